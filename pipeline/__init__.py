@@ -13,16 +13,21 @@ Every stage is a plain function with typed inputs; Snakemake rules and the CLI
 __version__ = "0.1.0"
 
 
-def _source_hash() -> str:
-    """SHA-256 (16 hex digits) of the package's sources (.py and .yaml)."""
+def _source_hash(compiled_only: bool = False) -> str:
+    """SHA-256 (16 hex digits) of the package's sources (.py and .yaml); with
+    ``compiled_only``, of the modules that import numba (the compiled code)."""
     import hashlib
     from pathlib import Path
 
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for p in sorted([*root.rglob("*.py"), *root.rglob("*.yaml")]):
+        data = p.read_bytes()
+        if compiled_only and ((p.name == "__init__.py" and p.parent == root)
+                              or b"import numba" not in data):
+            continue
         h.update(p.relative_to(root).as_posix().encode())
-        h.update(p.read_bytes())
+        h.update(data)
     return h.hexdigest()[:16]
 
 
@@ -44,7 +49,7 @@ def _numba_cache_dir() -> None:
 
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "airship-pipeline")
-    os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, "numba-" + SOURCE_HASH)
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, "numba-" + _source_hash(compiled_only=True))
 
 
 _numba_cache_dir()
