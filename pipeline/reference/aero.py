@@ -1099,7 +1099,10 @@ def generate_fluent(out_dir: pathlib.Path, V_m_s=(5.0, 10.0, 15.0, 20.0),
                     alpha_deg=(-20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0),
                     beta_deg=(0.0, 10.0, 20.0, 30.0), static_deflection=None,
                     monitor_points: dict[str, tuple[float, float, float]] | None = None,
-                    seed: int = 20260313, first_mode_hz: float = FIRST_MODE_HZ) -> dict:
+                    seed: int = 20260313, first_mode_hz: float = FIRST_MODE_HZ, *,
+                    conditions: Sequence[tuple[float, float, float]] | None = None,
+                    params: AeroParams | None = None, dt: float = TIME_STEP_S,
+                    n_steps: int = N_STEPS, writer: Callable | None = None) -> dict:
     """Write the Fluent coefficient and monitor report files of every flight condition.
 
     Parameters
@@ -1121,6 +1124,18 @@ def generate_fluent(out_dir: pathlib.Path, V_m_s=(5.0, 10.0, 15.0, 20.0),
     first_mode_hz : float
         Frequency of the structure's first (vertical) bending mode, Hz: sets
         the period of the FSI transient.
+    conditions : sequence of (V, alpha, beta), optional
+        Explicit (scattered) flight conditions instead of the full grid of
+        ``V_m_s x alpha_deg x beta_deg``.
+    params : AeroParams, optional
+        Vehicle aerodynamics (hull, fins, reference volume); default the
+        reference vehicle's.
+    dt, n_steps : float, int
+        Coupling step (s) and steps per run (rows 0..n_steps).
+    writer : callable, optional
+        ``writer(kind, path, title, columns, data, dt)`` with kind ``"fluent"``
+        or ``"monitor"`` writes a file instead of `write_report_file` (other
+        export layouts: extra columns, restarts, the older monitor format).
 
     Returns
     -------
@@ -1130,13 +1145,19 @@ def generate_fluent(out_dir: pathlib.Path, V_m_s=(5.0, 10.0, 15.0, 20.0),
     """
     out_dir = pathlib.Path(out_dir)
     mp = default_monitor_points() if monitor_points is None else dict(monitor_points)
-    grid = [(float(v), float(a), float(b)) for v in V_m_s for a in alpha_deg for b in beta_deg]
+    if conditions is None:
+        grid = [(float(v), float(a), float(b)) for v in V_m_s for a in alpha_deg
+                for b in beta_deg]
+    else:
+        grid = [(float(v), float(a), float(b)) for v, a, b in conditions]
     ids = [condition_id(*g) for g in grid]
     if len(set(ids)) != len(ids):
         raise ValueError("flight-condition grid has duplicate condition ids")
     if any(v <= 0.0 for v, _, _ in grid):
         raise ValueError("airspeeds must be > 0 m/s")
-    model = _model(static_deflection, None, mp)
+    model = _model(static_deflection, params, mp)
+    write = writer or (lambda kind, path, title, cols, data, step: write_report_file(
+        path, title, cols, data, step))
     arr = np.asarray(grid, dtype=float).reshape(-1, 3)
     state = model.solve(arr[:, 0], arr[:, 1], arr[:, 2])
     speeds = sorted({v for v, _, _ in grid})
@@ -1149,16 +1170,17 @@ def generate_fluent(out_dir: pathlib.Path, V_m_s=(5.0, 10.0, 15.0, 20.0),
     for i, (cid, (v, a, b)) in enumerate(zip(ids, grid)):
         rng = _condition_rng(seed, cid)
         steady = {c: float(state.coefficients[c][i]) for c in COEFFICIENTS}
-        hist = coefficient_history(steady, scale, v, rng, baseline[v],
+        hist = coefficient_history(steady, scale, v, rng, baseline[v], n_steps=n_steps, dt=dt,
                                    first_mode_hz=first_mode_hz)
-        write_report_file(out_dir / "fluent" / f"{cid}.out", f"{cid}-rfile", COEFFICIENTS, hist)
+        write("fluent", out_dir / "fluent" / f"{cid}.out", f"{cid}-rfile", COEFFICIENTS, hist,
+              dt)
         entry = {"id": cid, "V_m_s": v, "alpha_deg": a, "beta_deg": b,
                  "file": f"fluent/{cid}.out"}
         if mon_cols:
-            mags = monitor_history(state.monitor_displacement_m[i], v, rng,
-                                   first_mode_hz=first_mode_hz)
-            write_report_file(out_dir / "monitors" / f"{cid}.out", f"{cid}-disp-rfile",
-                              mon_cols, {c: mags[:, k] for k, c in enumerate(mon_cols)})
+            mags = monitor_history(state.monitor_displacement_m[i], v, rng, n_steps=n_steps,
+                                   dt=dt, first_mode_hz=first_mode_hz)
+            write("monitor", out_dir / "monitors" / f"{cid}.out", f"{cid}-disp-rfile",
+                  mon_cols, {c: mags[:, k] for k, c in enumerate(mon_cols)}, dt)
             entry["monitor_file"] = f"monitors/{cid}.out"
         conditions.append(entry)
     p = model.params
@@ -1166,7 +1188,7 @@ def generate_fluent(out_dir: pathlib.Path, V_m_s=(5.0, 10.0, 15.0, 20.0),
         "reference": {"area_m2": float(p.s_ref_m2), "length_m": float(p.l_ref_m),
                       "moment_center_m": [0.0, 0.0, 0.0]},
         "coefficients": {c: {"column": c, "scale": 1.0} for c in COEFFICIENTS},
-        "time_step_s": TIME_STEP_S,
+        "time_step_s": float(dt),
         "conditions": conditions,
     }}
 
