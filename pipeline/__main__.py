@@ -102,6 +102,13 @@ def _cmd_figures(a: argparse.Namespace) -> None:
         log.info("wrote %s", p)
 
 
+def _cmd_provenance(a: argparse.Namespace) -> None:
+    from .provenance import report
+
+    text, _ = report(a.artifact, as_json=a.json)
+    print(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -156,6 +163,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--sim-dir", required=True, type=Path)
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/figures/")
     s.set_defaults(func=_cmd_figures)
+
+    s = sub.add_parser("provenance",
+                       help="print an artifact's provenance chain back to the raw files")
+    s.add_argument("artifact", type=Path, help="a .parquet or .nc file under data/processed/")
+    s.add_argument("--json", action="store_true", help="print the chain as JSON")
+    s.set_defaults(func=_cmd_provenance)
 
     s = sub.add_parser("generate-reference",
                        help="(re)generate the shipped reference FSI dataset")

@@ -22,7 +22,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from . import __version__
+from . import SOURCE_HASH, __version__
 
 PROVENANCE_KEY = b"pipeline"
 
@@ -75,9 +75,11 @@ def provenance(stage: str, inputs: Mapping[str, str] | None = None,
     inputs : mapping of str to str, optional
         Input file (or artifact) name to its SHA-256.
     **extra
-        Anything else worth keeping (dataset hash, configuration, units).
+        Anything else worth keeping (dataset hash, configuration, units);
+        ``pipeline.provenance`` lists what every artifact records.
     """
-    rec: dict[str, Any] = {"stage": stage, "package_version": __version__}
+    rec: dict[str, Any] = {"stage": stage, "package_version": __version__,
+                           "source_hash": SOURCE_HASH}
     if inputs is not None:
         rec["inputs"] = dict(inputs)
     rec.update(extra)

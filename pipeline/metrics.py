@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .io import atomic_path, file_sha256, provenance, write_parquet
+from .io import atomic_path, provenance, write_parquet
 
 log = logging.getLogger(__name__)
 TRANSIENT_S = 20.0
@@ -294,10 +294,11 @@ def claims_markdown(claims: pd.DataFrame, dataset: str,
 
 def run_metrics(dataset_dir, fit_dir, sims, out_dir) -> list[Path]:
     out_dir = Path(out_dir)
-    rows = []
+    rows, up = [], {}
     for p in sims:
         with xr.open_dataset(p) as ds:
             rows.append(case_metrics(ds.load()))
+            up = up or json.loads(ds.attrs.get("pipeline_provenance", "{}"))
     m = pd.DataFrame(rows).sort_values("case").reset_index(drop=True)
     with xr.open_dataset(Path(fit_dir) / "modal_basis.nc") as b:
         basis = b.load()
@@ -308,7 +309,13 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir) -> list[Path]:
         if "B_singular_values" in basis else ""
     claims = claims_table(m, basis)
     comp = comparison_table(m)
-    meta = provenance("metrics", inputs={Path(p).name: file_sha256(p) for p in sims})
+    from .provenance import input_record
+
+    files = {Path(p).name: Path(p) for p in sims}
+    files["modal_basis.nc"] = Path(fit_dir) / "modal_basis.nc"
+    meta = provenance("metrics", **input_record(files, out_dir), options={},
+                      dataset=up.get("dataset", Path(dataset_dir).name),
+                      dataset_sha256=up.get("dataset_sha256"))
     paths = [write_parquet(m, out_dir / "metrics.parquet", meta),
              write_parquet(claims, out_dir / "claims.parquet", meta),
              write_parquet(comp, out_dir / "comparison.parquet", meta)]

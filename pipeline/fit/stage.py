@@ -22,8 +22,9 @@ import pandas as pd
 
 from ..config import AeroOptions, SteadyOptions
 from ..errors import InputError
-from ..io import file_sha256, provenance, read_parquet_meta, write_netcdf, write_parquet
+from ..io import provenance, read_parquet_meta, write_netcdf, write_parquet
 from ..manifest import load_manifest
+from ..provenance import input_record
 from .aero_table import AeroInterpolant, FastAero, build_table
 from .cross_validation import cross_validate
 from .steady import steady_table
@@ -69,9 +70,11 @@ def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pat
     fast = FastAero.from_interpolant(interp)
     table.attrs["fast_path_tabulation_error"] = fast.tabulation_error
     quality, points = cross_validate(table, tuple(aero.cv_methods))
-    inputs = {p.name: file_sha256(p) for p in (hist_path, cond_path)}
-    meta = provenance("fit", inputs=inputs,
-                      dataset_sha256=read_parquet_meta(hist_path).get("dataset_sha256"),
+    up = read_parquet_meta(hist_path)
+    meta = provenance("fit", **input_record({p.name: p for p in (hist_path, cond_path,
+                                                                  manifest.path)}, out_dir),
+                      dataset=up.get("dataset", manifest.name),
+                      dataset_sha256=up.get("dataset_sha256"),
                       options={"steady": steady.__dict__, "aero": aero.__dict__})
     out = {
         "steady": write_parquet(st, out_dir / "steady_coefficients.parquet", meta),
@@ -97,8 +100,11 @@ def run_modal(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pa
     paths = [ingest_dir / "mode_shapes.parquet", ingest_dir / "modes.parquet"]
     shapes, modes = (pd.read_parquet(p) for p in paths)
     ds = build_modal_basis(shapes, modes, manifest, options)
-    meta = provenance("fit", inputs={p.name: file_sha256(p) for p in paths},
-                      dataset_sha256=read_parquet_meta(paths[0]).get("dataset_sha256"),
+    up = read_parquet_meta(paths[0])
+    meta = provenance("fit", **input_record({p.name: p for p in [*paths, manifest.path]},
+                                            out_dir),
+                      dataset=up.get("dataset", manifest.name),
+                      dataset_sha256=up.get("dataset_sha256"),
                       options={"modal_basis": {k: list(v) if isinstance(v, tuple) else v
                                                for k, v in options.__dict__.items()}})
     out = write_netcdf(ds, out_dir / "modal_basis.nc", meta)

@@ -307,12 +307,22 @@ def ingest(raw_dir: str | Path) -> IngestResult:
     return IngestResult(cond, hist, mon, shapes, modes, hashes, units)
 
 
-def write_ingest(result: IngestResult, out_dir: str | Path, dataset: str) -> dict[str, Path]:
-    """Write the ingest tables atomically under ``out_dir`` (the stage folder)."""
+def write_ingest(result: IngestResult, out_dir: str | Path, dataset: str,
+                 raw_dir: str | Path | None = None) -> dict[str, Path]:
+    """Write the ingest tables atomically under ``out_dir`` (the stage folder).
+
+    With ``raw_dir`` (the dataset folder) the record also holds where each raw
+    file is, relative to ``out_dir`` (``python -m pipeline provenance``).
+    """
+    from ..provenance import input_record
+
     out_dir = Path(out_dir)
     dataset_hash = tree_sha256(result.hashes)
-    meta = provenance("ingest", inputs=result.hashes, dataset=dataset,
-                      dataset_sha256=dataset_hash, units=result.units)
+    where = ({"inputs": dict(result.hashes)} if raw_dir is None else
+             input_record({k: Path(raw_dir) / k.replace("\\", "/") for k in result.hashes},
+                          out_dir, result.hashes))
+    meta = provenance("ingest", **where, dataset=dataset, dataset_sha256=dataset_hash,
+                      options={}, units=result.units)
     return {name: write_parquet(df, out_dir / f"{name}.parquet", meta)
             for name, df in result.tables().items()}
 
@@ -320,4 +330,4 @@ def write_ingest(result: IngestResult, out_dir: str | Path, dataset: str) -> dic
 def run(raw_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
     """Ingest the dataset in ``raw_dir`` into ``out_dir`` (the stage entry point)."""
     res = ingest(raw_dir)
-    return write_ingest(res, out_dir, Path(raw_dir).name)
+    return write_ingest(res, out_dir, Path(raw_dir).name, raw_dir)

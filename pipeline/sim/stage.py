@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import logging
 from pathlib import Path
 
 import xarray as xr
 
-from ..io import file_sha256, provenance, write_netcdf
+from ..io import provenance, write_netcdf
 from ..manifest import load_manifest
+from ..provenance import input_record
 from .simulate import CaseOptions, simulate
 
 log = logging.getLogger(__name__)
@@ -25,8 +27,11 @@ def run_case(dataset_dir: str | Path, fit_dir: str | Path, name: str, case: dict
         table, basis = t.load(), b.load()
     log.info("case %s: %s", name, case)
     ds = simulate(manifest, table, basis, opts, name=name)
-    meta = provenance("sim", inputs={p.name: file_sha256(p) for p in paths}, case=name,
-                      options=case)
+    up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
+    meta = provenance("sim", **input_record({p.name: p for p in [*paths, manifest.path]},
+                                            Path(out).parent),
+                      case=name, options=case, dataset=up.get("dataset", manifest.name),
+                      dataset_sha256=up.get("dataset_sha256"))
     p = write_netcdf(ds, out, meta)
     log.info("case %s: %s, %.1f s simulated in %.2f s wall", name, ds.attrs["status"],
              float(ds.time[-1]), ds.attrs["wall_time_s"])
