@@ -2,7 +2,7 @@
 # when the workflow starts.
 
 # Dataset folders under raw_root; each is processed independently.
-datasets: [reference]
+datasets: [reference, skyship_b]
 raw_root: data/raw
 processed_root: data/processed
 log_root: logs
@@ -41,3 +41,10 @@ cases:
   sec_lqr: {controller: lqr, allocation: constrained, feedforward: keep_restoring}
   sec_lqr_rest: {controller: lqr, allocation: constrained, feedforward: keep_restoring,
                  initial: rest}
+
+# The second shipped dataset (docs/second_dataset.md): scattered FSI conditions need the
+# rbf interpolant; a reduced set of cases keeps the default run short.
+dataset_overrides:
+  skyship_b:
+    fit: {aero: {method: rbf}}
+    run_cases: [open_loop_low, ttc, sec, sec_lqr]

@@ -39,7 +39,17 @@ def fit_options(dataset, *sections):
 
 
 def case_names(dataset):
-    return sorted(dataset_config(config, dataset).get("cases", {}))
+    """The dataset's cases: every key of cases, or those named in run_cases."""
+    cfg = dataset_config(config, dataset)
+    cases = cfg.get("cases", {})
+    run = cfg.get("run_cases")
+    if run is None:
+        return sorted(cases)
+    unknown = sorted(set(run) - set(cases))
+    if unknown:
+        raise ValueError(f"run_cases of dataset {dataset!r} names unknown case(s) {unknown}; "
+                         f"config.yaml cases has {sorted(cases)}")
+    return sorted(run)
 
 
 def case_options(dataset, case):
@@ -60,4 +70,5 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/metrics/{f}" for f in (
             "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet")]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
+    out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
     return out

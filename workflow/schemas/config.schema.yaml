@@ -200,6 +200,13 @@ properties:
             modal_rate: {type: number, exclusiveMinimum: 0, description: "m kg1/2 s-1"}
             thrust_N: {type: number, exclusiveMinimum: 0}
             clip: {type: number, exclusiveMinimum: 0, description: "errors beyond clip x the excursions are clipped (1)"}
+  run_cases:
+    description: >
+      names of the cases (keys of cases) to run; default every case. Typically set per
+      dataset under dataset_overrides (the merge cannot remove a case from cases)
+    type: array
+    uniqueItems: true
+    items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   dataset_overrides:
     description: per-dataset configuration merged over the above, keyed by dataset name
     type: object

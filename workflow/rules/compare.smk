@@ -1,0 +1,32 @@
+# The datasets of the run side by side (pipeline/compare.py).
+
+if "compare" in config["datasets"]:
+    raise ValueError("config.yaml datasets: 'compare' is reserved for the cross-dataset "
+                     "comparison (data/processed/compare/); rename the dataset folder")
+
+COMPARE_INPUTS = ["ingest/conditions.parquet", "ingest/modes.parquet",
+                  "ingest/mode_shapes.parquet", "fit/steady_coefficients.parquet",
+                  "fit/aero_table.nc", "fit/aero_fit_quality.parquet", "fit/modal_basis.nc",
+                  "metrics/metrics.parquet", "metrics/claims.parquet"]
+
+
+rule compare:
+    """One row per dataset: vehicle, conditions, modes, fit quality, common-case metrics, claims."""
+    input:
+        manifests=[f"{RAW}/{ds}/manifest.yaml" for ds in config["datasets"]],
+        artifacts=[f"{PROCESSED}/{ds}/{f}" for ds in config["datasets"] for f in COMPARE_INPUTS],
+    output:
+        table=f"{PROCESSED}/compare/datasets.parquet",
+        figure=f"{PROCESSED}/compare/datasets.png",
+    log:
+        f"{LOGS}/compare.log",
+    params:
+        code=CODE,
+        datasets=" ".join(f"--dataset {ds} {RAW}/{ds} {PROCESSED}/{ds}"
+                          for ds in config["datasets"]),
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    shell:
+        '"{PY}" -m pipeline.compare --log {log:q} {params.datasets} '
+        "--out-dir {PROCESSED}/compare"
