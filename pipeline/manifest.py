@@ -33,13 +33,28 @@ def load_yaml_with_lines(path: Path) -> tuple[Any, dict[tuple, int]]:
     lines : dict
         ``{("aero", "conditions", 3, "file"): 57, ...}``.
     """
+    from .ingest.text import utf16_note
+
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise InputError("file not found", path,
                          hint="a dataset folder needs a manifest.yaml") from None
+    except IsADirectoryError:
+        raise InputError("expected a YAML file, found a directory", path) from None
+    note = utf16_note(raw)
+    if note:
+        raise InputError(f"{note}; expected UTF-8 YAML", path, 1,
+                         hint="save the manifest as UTF-8")
+    if b"\x00" in raw:
+        raise InputError("binary content (NUL byte); expected UTF-8 YAML text", path,
+                         raw[: raw.index(b"\x00")].count(b"\n") + 1)
+    try:
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text (byte {exc.start})", path) from None
+        raise InputError(f"not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r})",
+                         path, raw[: exc.start].count(b"\n") + 1,
+                         hint="save the manifest as UTF-8") from None
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
     try:
         node = yaml.compose(text, Loader=loader)
@@ -179,6 +194,10 @@ def load_manifest(root: str | Path) -> Manifest:
         msg = e.message
         if e.validator == "additionalProperties":
             msg = f"unknown key: {msg}"
+            known = set(e.schema.get("properties", {}))
+            extra = sorted(str(k) for k in e.instance if k not in known)
+            if extra:  # point at the unknown key itself, not at its parent
+                key = key + (extra[0],)
         raise InputError(f"{_dotted(key)}: {msg}", path, _line_for(lines, key), _dotted(key),
                          hint=f"{len(errors)} schema error(s); see docs/dataset_format.md")
     m = Manifest(root=root, data=data, lines=lines)

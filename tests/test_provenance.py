@@ -30,7 +30,7 @@ from pipeline.config import AeroOptions, SteadyOptions, modal_basis_options
 from pipeline.errors import InputError
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
-from pipeline.provenance import REQUIRED, chain, read_record
+from pipeline.provenance import REQUIRED, chain, read_record, report
 
 from conftest import REPO
 
@@ -157,8 +157,10 @@ def test_chain_reaches_the_raw_files(run_dir):
     assert r.stdout.index("stage sim") < r.stdout.index("stage fit") < r.stdout.index(
         "stage ingest")
     assert "all inputs match" in r.stdout
-    js = json.loads(_cli("provenance", "--json", str(sim)).stdout)
-    assert js["record"]["stage"] == "sim" and js["stale"] == 0
+    text, n = report(sim, as_json=True)  # what --json prints
+    js = json.loads(text)
+    assert js["record"]["stage"] == "sim" and js["stale"] == n == 0
+    assert js["inputs"][0]["artifact"]["record"]["stage"] == "fit"
 
 
 def test_modified_raw_file_is_reported_stale(run_dir, tmp_path):
@@ -181,8 +183,8 @@ def test_modified_raw_file_is_reported_stale(run_dir, tmp_path):
     assert len(flagged) == 1 and victim.name in flagged[0]
     assert "1 input(s) STALE or MISSING" in r.stdout  # one file, though two tables list it
     victim.unlink()
-    r = _cli("provenance", str(art))
-    assert any("MISSING" in ln and victim.name in ln for ln in r.stdout.splitlines())
+    text, n = report(art)
+    assert n == 1 and any("MISSING" in ln and victim.name in ln for ln in text.splitlines())
 
 
 def test_not_an_artifact_or_missing_exits_2(tmp_path):
@@ -198,16 +200,14 @@ def test_not_an_artifact_or_missing_exits_2(tmp_path):
                    (nc, "not an artifact of this pipeline")):
         with pytest.raises(InputError, match=msg):
             read_record(p)
-    r = _cli("provenance", str(plain))
-    assert r.returncode == 2 and "plain.parquet" in r.stderr and "not an artifact" in r.stderr
-    assert "Traceback" not in r.stderr
-    r = _cli("provenance", str(tmp_path / "nope.nc"))
-    assert r.returncode == 2 and "nope.nc" in r.stderr and "file not found" in r.stderr
     # a damaged artifact (truncated Parquet) is an input error too, not a traceback
     bad = tmp_path / "cut.parquet"
     bad.write_bytes(plain.read_bytes()[:20])
-    r = _cli("provenance", str(bad))
-    assert r.returncode == 2 and "cut.parquet" in r.stderr, r.stderr
+    with pytest.raises(InputError, match="unreadable Parquet"):
+        read_record(bad)
+    r = _cli("provenance", str(plain))
+    assert r.returncode == 2 and "plain.parquet" in r.stderr and "not an artifact" in r.stderr
+    assert "Traceback" not in r.stderr
 
 
 def test_ingest_tables_round_trip_unchanged_by_the_record(run_dir):

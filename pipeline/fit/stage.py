@@ -27,7 +27,7 @@ from ..manifest import load_manifest
 from ..provenance import input_record
 from .aero_table import AeroInterpolant, FastAero, build_table
 from .cross_validation import cross_validate
-from .steady import steady_table
+from .steady import MIN_SAMPLES, steady_table
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +41,14 @@ def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pat
     cond_path = ingest_dir / "conditions.parquet"
     hist = pd.read_parquet(hist_path)
     conds = pd.read_parquet(cond_path).set_index("condition")
+    short = conds[conds["n_rows"] < MIN_SAMPLES]
+    if len(short):
+        r = short.iloc[0]
+        raise InputError(f"condition {short.index[0]!r}: {int(r['n_rows'])} report rows (steps "
+                         f"{int(r['first_step'])} to {int(r['last_step'])}) are too short to "
+                         f"average over a period; at least {MIN_SAMPLES} are needed",
+                         manifest.root / r["file"],
+                         hint="run the FSI longer or remove the condition from the manifest")
     st = steady_table(hist, method=steady.method, tolerance=steady.tolerance,
                       min_periods=steady.min_periods)
     st["file"] = st["condition"].map(conds["file"])
@@ -53,6 +61,8 @@ def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pat
             r = bad.iloc[0]
             raise InputError(f"{len(bad)} history(ies) not converged: {listing}",
                              manifest.root / r["file"],
+                             column=manifest.data["aero"]["coefficients"].get(
+                                 r["coefficient"], {}).get("column", r["coefficient"]),
                              hint="run the FSI longer, or set fit.steady.non_converged: "
                                   "exclude")
         log.warning("%d non-converged histories excluded: %s", len(bad), listing)

@@ -218,7 +218,9 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                                                              atol=1e-4 * scale).all(1))[0])
                         raise InputError(f"node {node[bad]} is at {ex.xyz[order][bad]} here but "
                                          f"at {xyz[bad]} in {ref_file.name}; the exports must "
-                                         "come from one mesh", path)
+                                         "come from one mesh", path,
+                                         line=_node_line(path, int(node[bad])),
+                                         column="Node Number")
                 # ex.value is value * L(header); phi_SI = value * L(header) / L(solver) / sqrt(M)
                 comp[d] = ex.value[order] / Ls / np.sqrt(Ms)
             arr = np.zeros((node.size, 3))
@@ -283,8 +285,20 @@ def _align(nodes: np.ndarray, ref: np.ndarray, path: Path, ref_path: Path) -> np
         raise InputError(f"node set differs from {ref_path.name}: {nodes.size} nodes here vs "
                          f"{ref.size}; {missing.size} missing (e.g. {missing[:3].tolist()}), "
                          f"{extra.size} extra (e.g. {extra[:3].tolist()})", path,
+                         line=_node_line(path, int(extra[0])) if extra.size else None,
+                         column="Node Number",
                          hint="export every mode and direction on the same mesh")
     return order
+
+
+def _node_line(path: Path, node: int) -> int | None:
+    """1-based line of the row of ``node`` in a Mechanical export (for messages)."""
+    with open(path, encoding="utf-8-sig", errors="replace") as fh:
+        for i, ln in enumerate(fh, start=1):
+            head = ln.split("\t", 1)[0].split(",", 1)[0].strip()
+            if i > 1 and head == str(node):
+                return i
+    return None
 
 
 def ingest(raw_dir: str | Path) -> IngestResult:

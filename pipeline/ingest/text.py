@@ -35,6 +35,10 @@ def read_checked(path: Path, what: str) -> str:
         raise InputError(f"expected a {what}, found a directory", path) from None
     if not raw.strip():
         raise InputError(f"empty file; expected a {what}", path, 1)
+    utf16 = utf16_note(raw)
+    if utf16:
+        raise InputError(f"{utf16}; expected a {what} as UTF-8 or ASCII text", path, 1,
+                         hint="export it as UTF-8 or ASCII text, not as a UTF-16 or binary file")
     if b"\x00" in raw[:65536]:
         line = raw[: raw.index(b"\x00")].count(b"\n") + 1
         raise InputError(f"binary content (NUL byte); expected a {what} as text", path, line,
@@ -52,6 +56,21 @@ def read_checked(path: Path, what: str) -> str:
                          raw.count(b"\n") + 1,
                          hint="re-export the file; if it is complete, end it with a line break")
     return text
+
+
+def utf16_note(raw: bytes) -> str | None:
+    """'UTF-16 text (...)' if ``raw`` looks like UTF-16 or UTF-32 (a byte-order mark, or a
+    NUL in every other byte of ASCII text), else None."""
+    boms = ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+            (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
+    for bom, name in boms:
+        if raw.startswith(bom):
+            return f"{name} text (byte-order mark {bom.hex(' ')})"
+    head = raw[:512]
+    if len(head) >= 8 and (head[1::2].count(0) >= 0.9 * len(head[1::2])
+                           or head[0::2].count(0) >= 0.9 * len(head[0::2])):
+        return "UTF-16 text without a byte-order mark (every other byte is NUL)"
+    return None
 
 
 def parse_float(tok: str, path: Path, line: int, column: str) -> float:
