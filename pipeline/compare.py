@@ -2,7 +2,8 @@
 
 One row per dataset in ``compare/datasets.parquet`` (units in the column
 names): the vehicle (manifest), the FSI conditions (count, levels, whether
-they form a full grid, restarts, record length), the structural mesh and the
+they form a full grid, restarted files, files in the older format, record
+length), the structural mesh and the
 modes of the reduced basis, the fit (interpolant, steady estimators, leave-one-
 out error of the interpolant used), key metrics of every case the datasets
 have in common, and how many of the paper's claims hold. A PNG figure shows
@@ -32,6 +33,7 @@ import pandas as pd
 import xarray as xr
 
 from .errors import InputError, PipelineError
+from .ingest.fluent import parse_report
 from .io import atomic_path, provenance, read_parquet_meta, tree_sha256, write_parquet
 from .manifest import load_manifest
 
@@ -78,7 +80,8 @@ def _conditions(a: DatasetArtifacts) -> dict:
         "beta_max_deg": float(levels["beta_deg"][-1]),
         "rows_per_condition": float(c["n_rows"].median()),
         "n_restarted_files": int((c["restarts"] > 0).sum()),
-        "n_legacy_format_files": int(c["legacy_format"].sum()),
+        "n_legacy_format_files": int(c["legacy_format"].sum()) + sum(
+            parse_report(a.raw_dir / f).legacy for f in c["monitor_file"] if f),
     }, c
 
 
