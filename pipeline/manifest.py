@@ -62,7 +62,12 @@ def load_yaml_with_lines(path: Path) -> tuple[Any, dict[tuple, int]]:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = None if mark is None else mark.line + 1
-        raise InputError(f"invalid YAML: {getattr(exc, 'problem', exc)}", path, line) from None
+        hint = None
+        if isinstance(exc, yaml.constructor.ConstructorError):
+            hint = ("tags that build Python objects are refused: the manifest is loaded with "
+                    "YAML's safe loader; write plain values")
+        raise InputError(f"invalid YAML: {getattr(exc, 'problem', exc)}", path, line,
+                         hint=hint) from None
     lines: dict[tuple, int] = {}
 
     def walk(n: yaml.Node | None, key: tuple) -> None:

@@ -249,7 +249,7 @@ def _mech_duplicate_node(root):
     p = root / "mechanical" / "mode_01_y.txt"
     ls = lines_of(p)
     node = ls[10].split("\t")[0]
-    mech_cell(p, 11, "Node Number", node)  # data row 11 is line 13; its twin is line 12
+    mech_cell(p, 11, "Node Number", node)  # data row 11 is line 13; its twin is line 11
     return {"line": 13}
 
 
@@ -386,7 +386,7 @@ CASES = [
     Case("fluent-utf16", "saved as UTF-16", _utf16(F0), F0, "UTF-16", 1),
     Case("monitor-column-renamed", "monitor column disp-tail renamed", lambda r: put(
         r / M0, (r / M0).read_text().replace('"disp-tail"', '"disp-tial"')), M0,
-         "no column 'disp-tail'", 3, "disp-tail"),
+         "no column 'disp-tail'.*manifest's monitors", 3, "disp-tail"),
     Case("manifest-coefficient-column", "manifest maps cn to a column the file lacks",
          lambda r: {"x": edit_manifest(r, "cn: {column: cn", "cn: {column: CN")}, F0,
          "no column 'CN'", 3, "CN"),
@@ -414,8 +414,8 @@ CASES = [
     Case("mech-missing-node-id", "empty node-number cell", _mech_cell(
         MODE, 200, "Node Number", ""), MODE, "non-numeric value ''", column="Node Number"),
     Case("mech-node-not-integer", "node number 13362.5", _mech_cell(
-        MODE, 0, "Node Number", "13362.5"), MODE, "not a non-negative integer", 2,
-         "Node Number"),
+        MODE, 0, "Node Number", "13362.5"), MODE,
+         "node number 13362.5 is not a non-negative integer", 2, "Node Number"),
     Case("mech-node-set-missing", "a node missing from one export", _mech_drop_row,
          "mechanical/mode_02_z.txt", "node set differs from mode_01_x.txt",
          column="Node Number"),
@@ -477,7 +477,8 @@ CASES = [
          _manifest_symlink, "manifest.yaml", "resolves outside the dataset folder",
          column="aero.conditions[0].file"),
     Case("manifest-python-tag", "!!python/object/apply:os.system (must not run)",
-         _manifest_python_tag, "manifest.yaml", "could not determine a constructor.*python"),
+         _manifest_python_tag, "manifest.yaml",
+         "could not determine a constructor.*python.*safe loader"),
     Case("manifest-tab-indent", "a tab used for indentation", lambda r: {"line": edit_manifest(
         r, "  mass_kg: 2682.0", "\tmass_kg: 2682.0")}, "manifest.yaml",
          "invalid YAML.*tab character"),
@@ -501,11 +502,11 @@ KEEP_CONDITIONS = 4
 
 
 def trimmed(case: Case) -> bool:
-    """Cases whose broken file is read after every Fluent file (the modal exports) or that
-    fail in the fit run on the reference with its manifest cut to the first
-    KEEP_CONDITIONS conditions: the same files, 1 s less of parsing per case."""
-    return case.file.startswith("mechanical/") or case.stage == "fit" \
-        or case.id == "freq-missing-mode"
+    """Cases whose broken file is read after every Fluent file (the modal exports) run on
+    the reference with its manifest cut to the first KEEP_CONDITIONS conditions: the
+    same files, 1 s less of parsing per case. (The fit cases keep every condition: the
+    convergence test scales each coefficient by its range over the conditions.)"""
+    return case.file.startswith("mechanical/") or case.id == "freq-missing-mode"
 
 
 def _trim_manifest(p: Path, keep: int) -> None:
@@ -650,3 +651,10 @@ def test_fluent_tabs_or_commas_parse_equal(base, tmp_path, sep):
     a, b = parse_report(src), parse_report(p)
     np.testing.assert_array_equal(a.values, b.values)
     assert a.columns == b.columns
+
+
+def test_docs_list_every_case():
+    """docs/errors.md holds the table of every case (scripts/error_catalogue.py --write)."""
+    doc = (REPO / "docs" / "errors.md").read_text()
+    missing = [c.id for c in CASES if f"| `{c.id}` |" not in doc]
+    assert not missing, f"rerun scripts/error_catalogue.py --write; missing {missing}"

@@ -26,7 +26,7 @@ from pipeline.ingest import fluent, mechanical
 from conftest import REPO
 
 REF = REPO / "data" / "raw" / "reference"
-SETTINGS = settings(max_examples=80, derandomize=True, database=None, deadline=None,
+SETTINGS = settings(max_examples=200, derandomize=True, database=None, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -77,12 +77,13 @@ class ReportFile:
     restarts: list[int] = field(default_factory=list)
     legacy: bool = False
 
-    def column(self, name: str) -> np.ndarray:
+    def column(self, name: str,
+               hint: str = "fix the column name in the manifest's aero.coefficients"
+               ) -> np.ndarray:
         """Values of the column ``name``; InputError naming the columns present if absent."""
         if name not in self.columns:
             raise InputError(f"no column {name!r}; columns present: {self.columns}", self.path,
-                             2 if self.legacy else 3, name,
-                             hint="fix the column name in the manifest's aero.coefficients")
+                             2 if self.legacy else 3, name, hint=hint)
         return self.values[:, self.columns.index(name)]
 
     @property

@@ -137,7 +137,7 @@ def parse_deformation(path: str | Path) -> DeformationExport:
     node_f = arr[:, i_node]
     if not np.all(node_f == np.round(node_f)) or (node_f < 0).any():
         bad = int(np.flatnonzero((node_f != np.round(node_f)) | (node_f < 0))[0])
-        raise InputError(f"node number {node_f[bad]!r} is not a non-negative integer", path,
+        raise InputError(f"node number {node_f[bad]:g} is not a non-negative integer", path,
                          bad + 2, names[i_node])
     node = node_f.astype(np.int64)
     uniq, _first, counts = np.unique(node, return_index=True, return_counts=True)

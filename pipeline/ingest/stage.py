@@ -139,7 +139,8 @@ def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFram
                         "beta": np.full(n * k, beta), "step": np.tile(msteps, k),
                         "time": np.tile(mtimes, k),
                         "point": np.repeat(np.arange(k, dtype=np.int32), n),
-                        "displacement": np.concatenate([mrep.column(p["column"])
+                        "displacement": np.concatenate([mrep.column(
+                            p["column"], hint="fix the column name in the manifest's monitors")
                                                         for p in monitors])})
     cond = pd.DataFrame(cond_rows)
     hist_df = _long_table(hist, {"condition": cond_ids, "coefficient": list(COEFFICIENTS)})

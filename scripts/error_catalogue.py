@@ -1,0 +1,76 @@
+"""Run the bad-input corpus and write the table of cases and messages into docs/errors.md.
+
+    .venv/bin/python scripts/error_catalogue.py          # print the table
+    .venv/bin/python scripts/error_catalogue.py --write  # replace it in docs/errors.md
+
+The cases are those of tests/test_bad_input_corpus.py (one definition); each is
+built in a temporary folder and run through the same stage functions, and the
+message it gives is recorded verbatim, with the temporary dataset folder shown
+as a relative path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DOC = REPO / "docs" / "errors.md"
+BEGIN, END = "<!-- corpus:begin -->", "<!-- corpus:end -->"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def catalogue() -> list[tuple[str, str, str, str]]:
+    sys.path.insert(0, str(REPO / "tests"))
+    import test_bad_input_corpus as corpus
+
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        bases = {False: corpus._private_copy(d / "full" / "reference", None),
+                 True: corpus._private_copy(d / "trimmed" / "reference",
+                                            corpus.KEEP_CONDITIONS)}
+        for i, case in enumerate(corpus.CASES):
+            work = d / f"case{i:02d}"
+            root, _ = corpus.make_variant(case, bases[corpus.trimmed(case)], work)
+            err, _ = corpus.run_stage(case, root, work)
+            msg = str(err).replace(f"{root}/", "").replace(str(root), "<dataset>")
+            msg = msg.replace(str(work), "<tmp>")
+            rows.append((case.id, case.what, case.stage, msg))
+    return rows
+
+
+def table(rows) -> str:
+    out = ["| case | what is broken | fails at | message |", "|---|---|---|---|"]
+    out += [f"| `{cid}` | {_cell(what)} | {stage} | `{_cell(msg)}` |"
+            for cid, what, stage, msg in rows]
+    return "\n".join(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help=f"replace the table in {DOC}")
+    a = ap.parse_args()
+    t = table(catalogue())
+    if not a.write:
+        print(t)
+        return 0
+    text = DOC.read_text()
+    new, n = re.subn(re.escape(BEGIN) + r".*?" + re.escape(END),
+                     lambda _: f"{BEGIN}\n{t}\n{END}", text, flags=re.S)
+    if n != 1:
+        print(f"{DOC}: markers {BEGIN} ... {END} not found", file=sys.stderr)
+        return 1
+    DOC.write_text(new)
+    print(f"wrote {len(t.splitlines()) - 2} cases into {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
