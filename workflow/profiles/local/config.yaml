@@ -1,0 +1,23 @@
+# Snakemake 9 profile for one machine (this one: 2 cores, 24 GiB).
+# Use:  snakemake --profile workflow/profiles/local [targets]
+# The same per-rule resources as workflow/profiles/slurm, so a run here schedules what a
+# cluster run would, and the memory cap keeps concurrent jobs inside RAM.
+cores: 2
+resources:
+  - mem_mb=16000              # total over concurrent jobs
+keep-going: true              # one failed case does not stop the other jobs of a sweep
+rerun-incomplete: true
+printshellcmds: true
+rerun-triggers: [mtime, params, input, code, software-env]
+default-resources:
+  - mem_mb=1000
+  - runtime=10
+set-threads:
+  sim: 1
+set-resources:
+  ingest: {mem_mb: 2000, runtime: 10}
+  fit_aero: {mem_mb: 2000, runtime: 10}
+  fit_modal: {mem_mb: 2000, runtime: 10}
+  sim: {mem_mb: 2000, runtime: 20}
+  metrics: {mem_mb: 4000, runtime: 10}
+  figures: {mem_mb: 4000, runtime: 10}
