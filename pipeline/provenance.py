@@ -64,6 +64,13 @@ def input_record(files: Mapping[str, str | Path], out_dir: str | Path,
     }
 
 
+def require(paths: list[Path], hint: str) -> None:
+    """InputError naming the first of ``paths`` (a stage's input artifacts) that is missing."""
+    for p in paths:
+        if not Path(p).is_file():
+            raise InputError("input artifact not found", p, hint=hint)
+
+
 def read_record(path: str | Path) -> dict[str, Any]:
     """The provenance record of an artifact (Parquet or NetCDF).
 

@@ -215,3 +215,21 @@ def test_ingest_tables_round_trip_unchanged_by_the_record(run_dir):
     p = run_dir / "data/processed/small/ingest/conditions.parquet"
     df = pd.read_parquet(p)
     assert len(df) == 12 and set(df["V"]) == {5.0, 10.0}
+
+
+def test_missing_input_artifacts_are_input_errors(tmp_path):
+    """A stage pointed at a folder without its input artifacts says which one is missing."""
+    from pipeline.sim.stage import run_case
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(InputError, match=r"input artifact not found.*run the ingest") as e:
+        run_aero(REF, empty, tmp_path / "fit", tmp_path / "fig", SteadyOptions(), AeroOptions())
+    assert e.value.path == str(empty / "coefficient_histories.parquet")
+    with pytest.raises(InputError, match="run the ingest") as e:
+        run_modal(REF, empty, tmp_path / "fit", modal_basis_options(None))
+    assert e.value.path == str(empty / "mode_shapes.parquet")
+    with pytest.raises(InputError, match="run fit-aero and fit-modal") as e:
+        run_case(REF, empty, "sec", {"controller": "sec"}, tmp_path / "sim" / "sec.nc")
+    assert e.value.path == str(empty / "aero_table.nc")
+    assert not (tmp_path / "fit").exists() and not (tmp_path / "sim").exists()

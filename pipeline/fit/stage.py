@@ -24,7 +24,7 @@ from ..config import AeroOptions, SteadyOptions
 from ..errors import InputError
 from ..io import provenance, read_parquet_meta, write_netcdf, write_parquet
 from ..manifest import load_manifest
-from ..provenance import input_record
+from ..provenance import input_record, require
 from .aero_table import AeroInterpolant, FastAero, build_table
 from .cross_validation import cross_validate
 from .steady import MIN_SAMPLES, steady_table
@@ -39,6 +39,7 @@ def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pat
     manifest = load_manifest(dataset_dir)
     hist_path = ingest_dir / "coefficient_histories.parquet"
     cond_path = ingest_dir / "conditions.parquet"
+    require([hist_path, cond_path], "run the ingest stage first")
     hist = pd.read_parquet(hist_path)
     conds = pd.read_parquet(cond_path).set_index("condition")
     short = conds[conds["n_rows"] < MIN_SAMPLES]
@@ -108,6 +109,7 @@ def run_modal(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pa
     ingest_dir, out_dir = Path(ingest_dir), Path(out_dir)
     manifest = load_manifest(dataset_dir)
     paths = [ingest_dir / "mode_shapes.parquet", ingest_dir / "modes.parquet"]
+    require(paths, "run the ingest stage first")
     shapes, modes = (pd.read_parquet(p) for p in paths)
     ds = build_modal_basis(shapes, modes, manifest, options)
     up = read_parquet_meta(paths[0])

@@ -10,7 +10,7 @@ import xarray as xr
 
 from ..io import provenance, write_netcdf
 from ..manifest import load_manifest
-from ..provenance import input_record
+from ..provenance import input_record, require
 from .simulate import CaseOptions, simulate
 
 log = logging.getLogger(__name__)
@@ -23,6 +23,7 @@ def run_case(dataset_dir: str | Path, fit_dir: str | Path, name: str, case: dict
     manifest = load_manifest(dataset_dir)
     opts = CaseOptions.from_dict(case)
     paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
+    require(paths, "run fit-aero and fit-modal first")
     with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
         table, basis = t.load(), b.load()
     log.info("case %s: %s", name, case)
