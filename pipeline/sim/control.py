@@ -35,7 +35,7 @@ from .rigid import cross, euler_rate_matrix, euler_rate_matrix_dot, quat_to_eule
 Ctrl = namedtuple("Ctrl", [
     "mode", "KP", "KD", "Lam", "deformed", "observer", "restoring", "f_min", "f_max",
     "p0", "v_ref", "psi_ref", "trim_Tv", "B0_pinv", "alloc", "W", "qp_iter", "qp_tol",
-    "eso", "eso_L", "Klqr", "z_trim", "T_trim", "e_clip",
+    "eso", "eso_L", "Klqr", "z_trim", "T_trim", "e_clip", "guided", "G", "g_Ts", "lqr_speeds",
 ])
 """Controller parameters.
 
@@ -49,11 +49,15 @@ B0_pinv (12, 6 + nq): pseudo-inverse of the undeformed B (computed once);
 alloc: 0 pinv, 1 prioritized, 2 constrained (pipeline.sim.allocation); W (6 + nq,)
 row weights of the constrained allocation; qp_iter, qp_tol: its iteration limit and
 tolerance; eso: 0 the paper's first-order observer, 1 the extended-state
-observer with gains eso_L (3,); Klqr (12, 2 (6 + nq)), z_trim, T_trim (12,): the
-designed (LQR) controller of mode 2, T = T_trim + Klqr s (z_ref - z) with the
+observer with gains eso_L (3,); Klqr (ns, 12, 2 (6 + nq)), z_trim (ns, 2 (6 + nq)),
+T_trim (ns, 12) at the design speeds lqr_speeds (ns,): the designed (LQR) controller of
+mode 2, interpolated linearly on the command speed (a gain schedule; ns = 1 without
+guidance, at the reference speed), T = T_trim + Klqr s (z_ref - z) with the
 scale s <= 1 that brings the error inside the linear design's envelope e_clip
 (pipeline.sim.lqr), so a vehicle far from the track (from rest) is brought back
-along the direction the design would take, at the rate it can hold.
+along the direction the design would take, at the rate it can hold;
+guided 0/1: track the sampled guidance reference G (N, 12) (columns
+pipeline.sim.guidance.G_COLUMNS, sample interval g_Ts) instead of the track.
 """
 
 
@@ -63,6 +67,14 @@ def reference(C, t, n):
     Xc = np.zeros(n)
     Xd = np.zeros(n)
     Xa = np.zeros(n)
+    if C.guided == 1:
+        k = min(int(t / C.g_Ts + 0.5), C.G.shape[0] - 1)
+        g = C.G[k]
+        Xc[:3] = g[0:3]
+        Xd[:3] = g[3:6]
+        Xa[:3] = g[6:9]
+        Xc[5], Xd[5], Xa[5] = g[9], g[10], g[11]
+        return Xc, Xd, Xa
     Xc[:3] = C.p0 + C.v_ref * t
     Xc[5] = C.psi_ref
     Xd[:3] = C.v_ref
@@ -91,6 +103,23 @@ def allocation_matrix(P, q, deformed):
             B[6 + j, i] = P.phi_m[i, 0, j] * ce
             B[6 + j, 6 + i] = P.phi_m[i, 2, j]
     return B
+
+
+@numba.njit(cache=True)
+def scheduled_gains(C, speed):
+    """(K, z_trim, T_trim) of the LQR schedule at ``speed`` (linear in speed, clamped)."""
+    sp = C.lqr_speeds
+    ns = sp.size
+    if ns == 1 or speed <= sp[0]:
+        return C.Klqr[0], C.z_trim[0].copy(), C.T_trim[0]
+    if speed >= sp[ns - 1]:
+        return C.Klqr[ns - 1], C.z_trim[ns - 1].copy(), C.T_trim[ns - 1]
+    j = 0
+    while sp[j + 1] < speed:
+        j += 1
+    a = (speed - sp[j]) / (sp[j + 1] - sp[j])
+    return ((1 - a) * C.Klqr[j] + a * C.Klqr[j + 1], (1 - a) * C.z_trim[j] + a * C.z_trim[j + 1],
+            (1 - a) * C.T_trim[j] + a * C.T_trim[j + 1])
 
 
 @numba.njit(cache=True)
@@ -163,8 +192,14 @@ def control_step_warm(P, C, t, x, xi, V, Tprev):
     if C.mode == 2:
         nq = P.nq
         z = np.concatenate((X, x[7:13], x[13 + nq:13 + 2 * nq]))
-        zr = C.z_trim.copy()
+        Kl, zr, Tt = scheduled_gains(C, math.hypot(Xcd[0], Xcd[1]))
         zr[:3] = Xc[:3]
+        if C.guided == 1:  # the virtual vehicle's heading, surge speed and yaw rate
+            zr[5] = Xc[5]
+            cg, sg = math.cos(Xc[5]), math.sin(Xc[5])
+            zr[6 + nq] = cg * Xcd[0] + sg * Xcd[1]
+            zr[7 + nq] = -sg * Xcd[0] + cg * Xcd[1]
+            zr[11 + nq] = Xcd[5]
         e = zr - z
         e[5] = (e[5] + math.pi) % (2 * math.pi) - math.pi
         # heading scheduling: the dynamics are invariant under a rotation about the
@@ -183,7 +218,7 @@ def control_step_warm(P, C, t, x, xi, V, Tprev):
             worst = max(worst, abs(e[i]) / C.e_clip[i])
         if worst > 1.0:
             e = e / worst
-        Tl = C.T_trim + C.Klqr @ e
+        Tl = Tt + Kl @ e
         Fc = np.zeros(n)
         for r in range(n):
             acc = 0.0

@@ -37,6 +37,14 @@ class LQRWeights:
     thrust_N: float = 150.0
     clip: float = 3.0
     """errors beyond clip x the excursions above are clipped before the gain (inf: off)"""
+    schedule_m_s: tuple[float, ...] = ()
+    """design speeds of a gain schedule (m/s); empty: one design at the reference speed,
+    or, with guidance, DEFAULT_SCHEDULE_M_S plus the reference speed"""
+
+
+DEFAULT_SCHEDULE_M_S = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+"""Gain-schedule speeds with guidance: from near hover (0.5 m/s; at 0 the lateral channel
+loses its aerodynamic side force and the design its rank) to above the catch-up speed."""
 
 
 def trim(P, speed: float, psi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -157,6 +165,21 @@ def design(P, speed: float, psi: float, w: LQRWeights = LQRWeights()) -> LQRDesi
     unc = np.linalg.eigvals(Wc.T @ A @ Wc) if Wc.shape[1] else np.zeros(0)
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e)
+
+
+def design_schedule(P, speeds, psi: float, w: LQRWeights = LQRWeights()) -> list[LQRDesign]:
+    """One design per speed (ascending): the gain schedule interpolated on the command speed."""
+    out = []
+    for v in sorted(set(float(x) for x in speeds)):
+        d = design(P, v, psi, w)
+        if np.max(d.closed_loop_eigs.real) >= 0:
+            from ..errors import ConfigError
+
+            raise ConfigError(f"the LQR design at {v} m/s is not stable on the linearised "
+                              f"plant (max Re(eig) {np.max(d.closed_loop_eigs.real):.3g})",
+                              "config.yaml", column="cases.lqr")
+        out.append(d)
+    return out
 
 
 def wrap(a: float) -> float:

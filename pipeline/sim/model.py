@@ -189,8 +189,10 @@ def build_controller(P: Plant, manifest: Manifest, mode: int, KP, KD, Lam: float
                      deformed: bool, observer: bool, restoring: str, p0, v_ref, psi_ref: float,
                      trim_Tv: np.ndarray, allocation: str = "pinv", eso: bool = False,
                      eso_bandwidth: float = 20.0, qp_iter: int = 300,
-                     qp_tol: float = 1e-7, lqr=None) -> Ctrl:
-    """The Ctrl tuple of a case (see pipeline.sim.control.Ctrl)."""
+                     qp_tol: float = 1e-7, lqr: list | None = None,
+                     guidance: np.ndarray | None = None, Ts: float = 0.01) -> Ctrl:
+    """The Ctrl tuple of a case (see pipeline.sim.control.Ctrl); ``lqr``: the LQR designs
+    of the gain schedule in ascending speed (pipeline.sim.lqr.design_schedule)."""
     n = 6 + P.nq
     lim = manifest.data["vehicle"]["thrust_limits"]
     if allocation not in ALLOCATIONS:
@@ -207,7 +209,15 @@ def build_controller(P: Plant, manifest: Manifest, mode: int, KP, KD, Lam: float
         B0_pinv=np.ascontiguousarray(np.linalg.pinv(B0)), alloc=ALLOCATIONS[allocation],
         W=allocation_weights(B0), qp_iter=int(qp_iter), qp_tol=float(qp_tol),
         eso=int(bool(eso)), eso_L=np.array([3 * w, 3 * w * w, w**3]),
-        Klqr=np.zeros((12, 2 * n)) if lqr is None else np.ascontiguousarray(lqr.K),
-        z_trim=np.zeros(2 * n) if lqr is None else np.ascontiguousarray(lqr.z_trim),
-        T_trim=np.zeros(12) if lqr is None else np.ascontiguousarray(lqr.T_trim),
-        e_clip=np.full(2 * n, np.inf) if lqr is None else np.ascontiguousarray(lqr.e_clip))
+        Klqr=np.zeros((1, 12, 2 * n)) if not lqr else np.ascontiguousarray(
+            np.stack([d.K for d in lqr])),
+        z_trim=np.zeros((1, 2 * n)) if not lqr else np.ascontiguousarray(
+            np.stack([d.z_trim for d in lqr])),
+        T_trim=np.zeros((1, 12)) if not lqr else np.ascontiguousarray(
+            np.stack([d.T_trim for d in lqr])),
+        e_clip=np.full(2 * n, np.inf) if not lqr else np.ascontiguousarray(lqr[0].e_clip),
+        lqr_speeds=np.zeros(1) if not lqr else np.array(
+            [float(np.linalg.norm(d.z_trim[6 + P.nq:9 + P.nq])) for d in lqr]),
+        guided=int(guidance is not None),
+        G=np.zeros((1, 12)) if guidance is None else np.ascontiguousarray(guidance, dtype=float),
+        g_Ts=float(Ts))
