@@ -64,6 +64,7 @@ class CaseOptions:
     bounds: tuple[float, float, float, float] = (2000.0, 100.0, 10.0, 1e4)
     on_divergence: str = "truncate"
     lqr: dict = field(default_factory=dict)
+    guidance: dict = field(default_factory=lambda: {"type": "none"})
 
     @classmethod
     def from_dict(cls, d: dict) -> CaseOptions:
@@ -103,9 +104,62 @@ def _initial_state(case: CaseOptions, nq: int, psi_ref: float, speed: float) -> 
     return x
 
 
-def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
-             name: str = "case") -> xr.Dataset:
-    """Run one case and return its Dataset (see the module docstring)."""
+def _guidance(case: CaseOptions, P, manifest: Manifest, x0, speed, psi_ref, v_ref):
+    """The sampled guidance reference of a case (None: the paper's reference)."""
+    from .control import allocation_matrix
+    from .guidance import GuidanceOptions, limits, line_of_sight
+
+    try:
+        g = GuidanceOptions(**case.guidance)
+    except TypeError as exc:
+        raise ConfigError(f"bad guidance options {case.guidance}: {exc}", "config.yaml",
+                          column="cases.guidance") from None
+    if g.type == "none":
+        return None, g
+    if g.type != "line_of_sight":
+        raise ConfigError(f"unknown guidance type {g.type!r}; expected none or line_of_sight",
+                          "config.yaml", column="cases.guidance.type")
+    if case.controller == "open_loop":
+        raise ConfigError("guidance needs a closed-loop controller (open_loop has none)",
+                          "config.yaml", column="cases.guidance")
+    f_max = float(manifest.data["vehicle"]["thrust_limits"]["f_max_N"])
+    a_max, r_dot_max = limits(P.M, allocation_matrix(P, np.zeros(P.nq), 0), f_max, g.authority)
+    G = line_of_sight(x0, case.reference_start_m, v_ref, case.duration_s, case.Ts_s, g,
+                      a_max, r_dot_max)
+    return G, g
+
+
+@dataclass
+class CaseSetup:
+    """What the compiled loop needs for one case, and what the Dataset records of it."""
+
+    P: object
+    C: object
+    x0: np.ndarray
+    bounds: np.ndarray
+    n_steps: int
+    kp: list
+    kd: list
+    elastic: bool
+    deformed: bool
+    observer: bool
+    designs: list | None
+    design: object
+    G: np.ndarray | None
+    gopts: object
+    v_ref: np.ndarray
+    psi_ref: float
+
+
+def prepare(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
+            cache: dict | None = None) -> CaseSetup:
+    """Plant, controller, initial state and bounds of a case (what :func:`simulate` runs).
+
+    ``cache`` (a dict the caller keeps) shares the plant of cases that differ only in
+    their wind, and the LQR designs of cases whose plant and wind at t = 0 agree (the
+    design linearises at t = 0): the same objects a fresh build gives, built once
+    (pipeline.sim.batch runs many cases).
+    """
     v_ref = np.asarray(case.reference_velocity_m_s, float)
     psi_ref = math.atan2(v_ref[1], v_ref[0])
     speed = float(np.linalg.norm(v_ref))
@@ -116,7 +170,15 @@ def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Cas
     wt, wv = wind_series(case.wind, case.duration_s, case.Ts_s, speed, psi_ref)
     popts = PlantOptions(heaviness_N=case.heaviness_N, thrust_model=case.thrust_model,
                          zeta=case.zeta)
-    P, fast = build_plant(manifest, table, basis, popts, wt, wv)
+    pkey = ("plant", case.heaviness_N, case.thrust_model, case.zeta)
+    if cache is not None and pkey in cache:
+        P, fast = cache[pkey]
+        P = P._replace(wind_t=np.ascontiguousarray(wt, dtype=float),
+                       wind_v=np.ascontiguousarray(wv, dtype=float))
+    else:
+        P, fast = build_plant(manifest, table, basis, popts, wt, wv)
+        if cache is not None:
+            cache[pkey] = (P, fast)
     preset = {"open_loop": "ttc", "lqr": "sec_pitch"}.get(case.controller, case.controller)
     kp, kd = GAINS[preset]
     kp = list(case.KP) if case.KP is not None else list(kp)
@@ -134,36 +196,63 @@ def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Cas
         raise ConfigError(f"unknown observer_type {case.observer_type!r}; expected paper or "
                           "eso", "config.yaml", column="cases.observer_type")
     trim = _trim_thrust(P, fast, speed)
-    design = None
+    designs = None
     if case.controller == "lqr":
-        from .lqr import LQRWeights
-        from .lqr import design as lqr_design
+        from .lqr import DEFAULT_SCHEDULE_M_S, LQRWeights, design_schedule
 
+        lq = {k: tuple(v) if isinstance(v, list) else v for k, v in case.lqr.items()}
         try:
-            weights = LQRWeights(**case.lqr)
+            weights = LQRWeights(**lq)
         except TypeError as exc:
             raise ConfigError(f"bad lqr weights {case.lqr}: {exc}", "config.yaml",
                               column="cases.lqr") from None
-        design = lqr_design(P, speed, psi_ref, weights)
-        if np.max(design.closed_loop_eigs.real) >= 0:
-            raise ConfigError("the LQR design is not stable on the linearised plant "
-                              f"(max Re(eig) {np.max(design.closed_loop_eigs.real):.3g})",
-                              "config.yaml", column="cases.lqr")
+        guided = case.guidance.get("type", "none") != "none"
+        speeds = weights.schedule_m_s or (DEFAULT_SCHEDULE_M_S if guided else ())
+        dkey = ("lqr", pkey, speed, psi_ref, repr(weights), tuple(speeds),
+                tuple(wv[0]) if len(wv) else (0.0, 0.0, 0.0))
+        if cache is not None and dkey in cache:
+            designs = cache[dkey]
+        else:
+            designs = design_schedule(P, (*speeds, speed), psi_ref, weights)
+            if cache is not None:
+                cache[dkey] = designs
+        design = next(d for d in designs if abs(d.z_trim[6 + P.nq] - speed) < 1e-12)
     mode = {"open_loop": 0, "lqr": 2}.get(case.controller, 1)
+    x0 = _initial_state(case, P.nq, psi_ref, speed)
+    G, gopts = _guidance(case, P, manifest, x0, speed, psi_ref, v_ref)
     C = build_controller(P, manifest, mode, kp, kd,
                          case.observer_gain, deformed, observer, case.feedforward,
                          case.reference_start_m, v_ref, psi_ref, trim,
                          allocation=case.allocation, eso=case.observer_type == "eso",
-                         eso_bandwidth=case.observer_bandwidth_rad_s, lqr=design)
-    x0 = _initial_state(case, P.nq, psi_ref, speed)
-    t0 = time.perf_counter()
+                         eso_bandwidth=case.observer_bandwidth_rad_s, lqr=designs,
+                         guidance=G, Ts=case.Ts_s)
     bounds = np.asarray(case.bounds, float)
     if case.controller == "open_loop":
         bounds[0] = np.inf  # no feedback: drifting off the line is the result, not a failure
+    return CaseSetup(P, C, x0, bounds, n_steps, kp, kd, elastic, deformed, observer, designs,
+                     design if designs is not None else None, G, gopts, v_ref, psi_ref)
+
+
+def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
+             name: str = "case") -> xr.Dataset:
+    """Run one case and return its Dataset (see the module docstring)."""
+    s = prepare(manifest, table, basis, case)
+    P, C, x0, bounds, n_steps = s.P, s.C, s.x0, s.bounds, s.n_steps
+    kp, kd, elastic, deformed, observer = s.kp, s.kd, s.elastic, s.deformed, s.observer
+    designs, design, G, gopts = s.designs, s.design, s.G, s.gopts
+    v_ref, psi_ref = s.v_ref, s.psi_ref
+    t0 = time.perf_counter()
     out = run_loop(P, C, x0, case.Ts_s, n_steps, case.substeps, bounds)
     wall = time.perf_counter() - t0
     (X, Xref, Xm, Tcmd, Tsat, sat, Fc, Dh, Ftf, Fse, Wap, eps, air, status, last, xbad) = out
     k = last + 1
+    Xcmd = None
+    if G is not None:  # X_ref is always the track; the guidance command is kept beside it
+        Xcmd = Xref[:k].copy()
+        Xref = Xref.copy()
+        tt = np.arange(Xref.shape[0]) * case.Ts_s
+        Xref[:, :3] = np.asarray(case.reference_start_m) + np.outer(tt, v_ref)
+        Xref[:, 5] = psi_ref
     ds = _dataset(P, basis, manifest, X[:k], Xref[:k], Xm[:k], Tcmd[:k], Tsat[:k], sat[:k],
                   Fc[:k], Dh[:k], Ftf[:k], Fse[:k], Wap[:k], eps[:k], air[:k], case.Ts_s)
     ds.attrs.update({
@@ -179,8 +268,15 @@ def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Cas
         "rhs_evaluations": int(4 * case.substeps * last), "wall_time_s": wall,
         "status": STATUS[status], "completed": int(status == OK),
         "duration_requested_s": case.duration_s, "aero_method": table.attrs.get("method", ""),
+        "guidance": gopts.type,
     })
-    if design is not None:
+    if Xcmd is not None:
+        ds["X_command"] = (("time", "channel"), Xcmd, {
+            "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "
+            "(virtual vehicle converging on X_ref, pipeline.sim.guidance)"})
+        ds.attrs["guidance_options"] = json.dumps(asdict(gopts), sort_keys=True)
+    if designs is not None:
+        ds.attrs["lqr_schedule_m_s"] = json.dumps([float(d.z_trim[6 + P.nq]) for d in designs])
         ds.attrs.update({"lqr_controllable_rank": int(design.rank),
                          "lqr_state_dim": int(design.A.shape[0]),
                          "lqr_max_closed_loop_real": float(np.max(design.closed_loop_eigs.real)),

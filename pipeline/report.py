@@ -1,0 +1,107 @@
+"""Tables for the Snakemake report (``snakemake --report``): self-contained HTML pages.
+
+The report embeds every figure with its caption (``workflow/report/``) and
+these pages: the per-case metrics, the paper's claims tested on the dataset,
+the paper's preset beside the best working variant, and the dataset's
+provenance (manifest, raw files and their SHA-256, the code that ran).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+from pathlib import Path
+
+import pandas as pd
+
+from . import SOURCE_HASH, __version__
+from .io import atomic_path, read_parquet_meta
+from .manifest import load_manifest
+
+log = logging.getLogger(__name__)
+
+TABLES = ("metrics.html", "claims.html", "comparison.html", "provenance.html")
+
+_STYLE = """<style>
+body{font-family:sans-serif;font-size:13px;margin:1em}
+table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
+th{background:#eee}td:first-child,th:first-child{text-align:left}
+</style>"""
+
+METRIC_COLUMNS = [
+    "case", "controller", "allocation", "feedforward", "initial", "status",
+    "rms_position_error_m", "rms_position_error_last100s_m", "final_position_error_m",
+    "saturation_fraction", "rms_disp_mean_m", "final_pitch_rad", "wall_time_s",
+]
+
+
+def _page(title: str, body: str) -> str:
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+            f"</title>{_STYLE}</head><body><h2>{html.escape(title)}</h2>{body}</body></html>")
+
+
+def _write(target: Path, text: str) -> None:
+    with atomic_path(target) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def _table(df: pd.DataFrame) -> str:
+    return df.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0,
+                      na_rep="-", escape=True)
+
+
+def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: str | Path,
+                 out_dir: str | Path) -> dict[str, Path]:
+    """Write the report's HTML tables for one dataset into ``out_dir``."""
+    dataset_dir, metrics_dir, out_dir = Path(dataset_dir), Path(metrics_dir), Path(out_dir)
+    out: dict[str, Path] = {}
+    name = dataset_dir.name
+
+    metrics = pd.read_parquet(metrics_dir / "metrics.parquet")
+    cols = [c for c in METRIC_COLUMNS if c in metrics.columns]
+    disp = [c for c in metrics.columns if c.startswith("rms_disp_") and c != "rms_disp_mean_m"]
+    body = ("<p>One row per simulated case (300 s at 100 Hz unless configured). Position "
+            "errors against the track (m); saturation: fraction of samples with any "
+            "propeller at its limit; displacements at the mounts (m); pitch (rad); wall "
+            "time of the integration loop (s).</p>" + _table(metrics[cols + disp]))
+    out["metrics"] = out_dir / "metrics.html"
+    _write(out["metrics"], _page(f"Metrics per case: {name}", body))
+
+    claims = pd.read_parquet(metrics_dir / "claims.parquet")
+    out["claims"] = out_dir / "claims.html"
+    _write(out["claims"], _page(
+        f"The paper's claims on {name}",
+        "<p>Each claim of the paper with its value there, this dataset's value and "
+        "whether it holds; where it does not, the reason the pipeline found.</p>"
+        + _table(claims)))
+
+    comparison = pd.read_parquet(metrics_dir / "comparison.parquet")
+    out["comparison"] = out_dir / "comparison.html"
+    _write(out["comparison"], _page(
+        f"The paper's SEC preset beside the best working variant: {name}",
+        "<p>MODEL.md section 7 remedies (saturation-aware allocation, restoring terms "
+        "kept, designed gains, guidance from rest) against issue 5's targets.</p>"
+        + _table(comparison)))
+
+    manifest = load_manifest(dataset_dir)
+    meta = read_parquet_meta(Path(ingest_dir) / "conditions.parquet")
+    files = pd.DataFrame(sorted((meta.get("inputs") or {}).items()),
+                         columns=["raw file", "sha256"])
+    facts = pd.DataFrame([
+        ("dataset", name),
+        ("dataset content hash (sha256)", meta.get("dataset_sha256", "")),
+        ("description", str(manifest.data.get("description", ""))),
+        ("manifest", str(dataset_dir / "manifest.yaml")),
+        ("package version", __version__),
+        ("code (source hash)", SOURCE_HASH),
+        ("raw files", str(len(files))),
+    ], columns=["item", "value"])
+    body = (_table(facts) + "<h3>Manifest</h3><pre>"
+            + html.escape(json.dumps(manifest.data, indent=1, default=str)[:20000])
+            + "</pre><h3>Raw files</h3>" + _table(files))
+    out["provenance"] = out_dir / "provenance.html"
+    _write(out["provenance"], _page(f"Provenance: {name}", body))
+    for k, p in out.items():
+        log.info("wrote %s (%s)", p, k)
+    return out
