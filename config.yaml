@@ -14,6 +14,10 @@ fit:
   modal_basis: {selection: paper, orders: [1, 2], directions: [y, z], zeta: 0.02,
                 allocation_shapes: axis}
 
+# Rerun recordings, one per case (defaults shown; docs/recordings.md).
+recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 600, arrow_m_per_N: 0.02,
+             trajectory_rate_hz: 2.0}
+
 # Simulation cases (MODEL.md section 5), 300 s each, controller at 100 Hz.
 cases:
   open_loop_low: {controller: open_loop, initial_speed_m_s: 5.0}

@@ -109,6 +109,20 @@ def _cmd_provenance(a: argparse.Namespace) -> None:
     print(text)
 
 
+def _cmd_recordings(a: argparse.Namespace) -> None:
+    import json
+
+    from .config import dataset_config, load_config
+    from .recordings.stage import run_recording
+
+    if a.options is not None:
+        opts = json.loads(a.options)
+    else:
+        opts = dataset_config(load_config(a.config), Path(a.dataset_dir).name).get(
+            "recordings", {})
+    run_recording(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -169,6 +183,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("artifact", type=Path, help="a .parquet or .nc file under data/processed/")
     s.add_argument("--json", action="store_true", help="print the chain as JSON")
     s.set_defaults(func=_cmd_provenance)
+
+    s = sub.add_parser("recordings", help="Rerun recording (.rrd) of one simulated case")
+    s.add_argument("--dataset-dir", required=True, type=Path)
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet)")
+    s.add_argument("--fit-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/fit/ (modal_basis.nc)")
+    s.add_argument("--sim", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
+    s.add_argument("--out", required=True, type=Path,
+                   help="data/processed/<dataset>/recordings/<case>.rrd")
+    s.add_argument("--options", help="the recordings section of the configuration, as JSON")
+    s.add_argument("--config", type=Path, default=Path("config.yaml"))
+    s.set_defaults(func=_cmd_recordings)
 
     s = sub.add_parser("generate-reference",
                        help="(re)generate the shipped reference FSI dataset")

@@ -70,5 +70,6 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/metrics/{f}" for f in (
             "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet")]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
+        out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
     out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
     return out

@@ -207,6 +207,39 @@ properties:
     type: array
     uniqueItems: true
     items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+  recordings:
+    description: >
+      Rerun recordings, one per case (data/processed/<dataset>/recordings/<case>.rrd;
+      docs/recordings.md)
+    type: object
+    additionalProperties: false
+    properties:
+      exaggeration:
+        description: factor on the elastic displacements drawn in 3-D (1); colours and plots are true values
+        type: number
+        exclusiveMinimum: 0
+        default: 20.0
+      mesh_rate_hz:
+        description: rate of the 3-D scene (hull mesh, elastic axis, thrust arrows), Hz
+        type: number
+        exclusiveMinimum: 0
+        default: 10.0
+      max_vertices:
+        description: hull-mesh vertices kept from the surface nodes (farthest-point sampling)
+        type: integer
+        minimum: 20
+        maximum: 20000
+        default: 600
+      arrow_m_per_N:
+        description: drawn thrust-arrow length per newton, m/N
+        type: number
+        exclusiveMinimum: 0
+        default: 0.02
+      trajectory_rate_hz:
+        description: sample rate of the static trajectory polylines, Hz
+        type: number
+        exclusiveMinimum: 0
+        default: 2.0
   dataset_overrides:
     description: per-dataset configuration merged over the above, keyed by dataset name
     type: object

@@ -1,0 +1,602 @@
+"""One Rerun recording (``.rrd``) of one simulated case (issue 6 §1).
+
+:func:`write_recording` turns a simulation artifact (``sim/<case>.nc``), the
+modal basis (``fit/modal_basis.nc``), ingest's nodal mode shapes
+(``ingest/mode_shapes.parquet``) and the dataset manifest into a file that
+``rerun <file>`` opens in a ready layout. What is in it (entity paths, units,
+exaggeration, colours) is documented in ``docs/recordings.md``.
+
+Frames: ``/world`` is the inertial frame of the simulation, x north, y east,
+z down (Rerun view coordinates FRD); ``/world/body`` carries the body pose
+(translation = inertial position, rotation = the attitude quaternion, body to
+inertial), and everything under it is in body axes (x forward, y starboard,
+z down, origin at the centre of volume).
+
+The hull mesh is a decimated copy of the dataset's surface mesh: at most
+``max_vertices`` surface nodes, picked by farthest-point sampling (so they
+cover the surface evenly), triangulated once with their convex hull
+(:class:`scipy.spatial.ConvexHull`). A convex hull bridges every concave
+feature (fins, gondola, a waisted hull); on a body of revolution it is the
+surface itself. The shapes are sampled at the chosen nodes exactly (no
+interpolation). Vertex positions are ``x_node + exaggeration * Phi(node) q(t)``
+at ``mesh_rate_hz``; vertex colours show the true (not exaggerated)
+displacement magnitude on a fixed scale for the whole run.
+
+Bulk data go through ``send_columns`` (one call per entity), never one log call
+per step; the recording uses its own :class:`rerun.RecordingStream` (not the
+global one) with the wall-clock log time disabled.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import rerun as rr
+import rerun.blueprint as rrb
+import xarray as xr
+from scipy.spatial import ConvexHull, QhullError
+
+from .. import __version__
+from ..errors import ConfigError, InputError
+from ..io import atomic_path, file_sha256
+from ..manifest import Manifest, load_manifest
+
+log = logging.getLogger(__name__)
+
+TIMELINE = "sim_time"
+APPLICATION_ID = "airship_servoelastic"
+AXES = ("x", "y", "z")
+POSITION_NAMES = ("north", "east", "down")
+ATTITUDE_NAMES = ("roll", "pitch", "yaw")
+SIM_VARIABLES = ("position", "quaternion", "q", "X", "X_ref", "f", "mu", "saturated",
+                 "D", "fault_theory", "mount_displacement")
+FORCE_ROWS = ("Fx", "Fy", "Fz")
+MOMENT_ROWS = ("L", "M", "N")
+
+# colours (RGBA)
+C_ACTUAL = (31, 119, 180, 255)
+C_REFERENCE = (150, 150, 150, 255)
+C_LIMIT = (214, 39, 40, 255)
+C_THRUST = (255, 140, 0, 255)
+C_THRUST_SAT = (214, 39, 40, 255)
+C_TRAJ = (31, 119, 180, 255)
+C_REF_TRAJ = (255, 255, 255, 255)
+C_AXIS = (255, 215, 0, 255)
+C_AXIS0 = (120, 120, 120, 255)
+C_D = (44, 160, 44, 255)
+C_FAULT = (148, 103, 189, 255)
+C_PROP = [(31, 119, 180, 255), (255, 127, 14, 255), (44, 160, 44, 255),
+          (214, 39, 40, 255), (148, 103, 189, 255), (140, 86, 75, 255)]
+C_XYZ = [(214, 39, 40, 255), (44, 160, 44, 255), (31, 119, 180, 255)]
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    """Choices of a recording (config.yaml ``recordings:``).
+
+    Attributes
+    ----------
+    exaggeration : float
+        Factor on the elastic displacements drawn in 3-D (hull mesh, elastic
+        axis, mount positions), > 0. Colours and time series are true values.
+    mesh_rate_hz : float
+        Rate of the 3-D scene (mesh, elastic axis, thrust arrows), Hz, > 0;
+        capped at the simulation's sample rate.
+    max_vertices : int
+        Hull mesh vertices (surface nodes kept), >= 20.
+    arrow_m_per_N : float
+        Drawn arrow length per newton of thrust, m/N, > 0.
+    trajectory_rate_hz : float
+        Sample rate of the static trajectory polylines, Hz, > 0.
+    """
+
+    exaggeration: float = 20.0
+    mesh_rate_hz: float = 10.0
+    max_vertices: int = 600
+    arrow_m_per_N: float = 0.02
+    trajectory_rate_hz: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"recordings.{name} = {v!r}; expected a finite number > 0",
+                                  column=f"recordings.{name}")
+        if int(self.max_vertices) != self.max_vertices or self.max_vertices < 20:
+            raise ConfigError(f"recordings.max_vertices = {self.max_vertices!r}; expected an "
+                              "integer >= 20", column="recordings.max_vertices")
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> RecordingOptions:
+        d = dict(d or {})
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(f"unknown recordings option(s) {unknown}; expected "
+                              f"{sorted(cls.__dataclass_fields__)}", column="recordings")
+        return cls(**d)
+
+
+@dataclass
+class RecordingSummary:
+    """What was written (for logs, tests and the benchmark)."""
+
+    path: Path
+    n_samples: int
+    n_mesh_frames: int
+    n_vertices: int
+    n_triangles: int
+    n_surface_nodes: int
+    t_start: float
+    t_end: float
+    exaggeration: float
+    mesh_rate_hz: float
+    color_max_m: float
+    write_time_s: float
+    size_bytes: int
+    nodes: np.ndarray = field(repr=False)
+
+
+# --------------------------------------------------------------------------------------------
+# geometry
+
+
+def farthest_point_sample(xyz: np.ndarray, k: int) -> np.ndarray:
+    """Indices of ``k`` points of ``xyz`` spread evenly (greedy farthest-point sampling).
+
+    Deterministic: starts at the point of smallest x (ties: smallest index), so
+    the nose/tail extremes are always kept. Returns all points when k >= n.
+    """
+    n = xyz.shape[0]
+    if k >= n:
+        return np.arange(n)
+    idx = np.empty(k, dtype=np.int64)
+    idx[0] = int(np.argmin(xyz[:, 0]))
+    d2 = np.sum((xyz - xyz[idx[0]]) ** 2, axis=1)
+    for i in range(1, k):
+        j = int(np.argmax(d2))
+        idx[i] = j
+        np.minimum(d2, np.sum((xyz - xyz[j]) ** 2, axis=1), out=d2)
+    return np.sort(idx)
+
+
+def hull_triangles(xyz: np.ndarray, source: str) -> np.ndarray:
+    """(t, 3) outward-oriented triangles of the convex hull of ``xyz``.
+
+    Points strictly inside the hull belong to no triangle (they stay unused
+    vertices); the caller reports how many.
+    """
+    try:
+        h = ConvexHull(xyz)
+    except QhullError as exc:
+        raise InputError(f"cannot triangulate the surface nodes ({exc.args[0].splitlines()[0]});"
+                         " expected a 3-D surface mesh, not a line or a plane", source) from exc
+    tri = h.simplices.astype(np.int64)
+    # orient each facet outward: qhull's facet normals point out of the hull
+    a, b, c = xyz[tri[:, 0]], xyz[tri[:, 1]], xyz[tri[:, 2]]
+    n = np.cross(b - a, c - a)
+    flip = np.einsum("ij,ij->i", n, h.equations[:, :3]) < 0
+    tri[flip] = tri[flip][:, [0, 2, 1]]
+    return tri
+
+
+def rainbow(v: np.ndarray) -> np.ndarray:
+    """RGBA uint8 colours of values in [0, 1]: blue (0) to red (1), as ANSYS contours
+    (matplotlib's turbo between 0.1 and 0.95)."""
+    from matplotlib import colormaps
+
+    lut = (colormaps["turbo"](np.linspace(0.1, 0.95, 256)) * 255).round().astype(np.uint8)
+    i = np.clip((np.nan_to_num(v) * 255).round().astype(np.int64), 0, 255)
+    return lut[i]
+
+
+def vertex_normals(xyz: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(n, 3) unit normals: area-weighted mean of the adjacent (outward) face normals."""
+    fn = np.cross(xyz[tri[:, 1]] - xyz[tri[:, 0]], xyz[tri[:, 2]] - xyz[tri[:, 0]])
+    vn = np.zeros_like(xyz)
+    for k in range(3):
+        np.add.at(vn, tri[:, k], fn)
+    norm = np.linalg.norm(vn, axis=1, keepdims=True)
+    return vn / np.where(norm > 0, norm, 1.0)
+
+
+def rotvec_matrices(theta: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of rotation vectors theta (..., 3) (Rodrigues)."""
+    a = np.linalg.norm(theta, axis=-1)[..., None, None]
+    K = np.zeros(theta.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2] = -theta[..., 2], theta[..., 1]
+    K[..., 1, 0], K[..., 1, 2] = theta[..., 2], -theta[..., 0]
+    K[..., 2, 0], K[..., 2, 1] = -theta[..., 1], theta[..., 0]
+    safe = np.where(a > 1e-12, a, 1.0)
+    s = np.where(a > 1e-12, np.sin(a) / safe, 1.0)
+    c = np.where(a > 1e-12, (1 - np.cos(a)) / safe**2, 0.5)
+    return np.eye(3) + s * K + c * (K @ K)
+
+
+def thrust_vectors(f: np.ndarray, mu: np.ndarray, slopes: np.ndarray, model: str) -> np.ndarray:
+    """(n, p, 3) body-frame thrust force of each propeller as the plant applies it, N.
+
+    T_i = [f cos mu, 0, f sin mu] in the mount's vectoring plane (MODEL.md §3);
+    ``paper``: x scaled by cos(eps_i), y dropped (eps_i = lateral slope);
+    ``full``: rotated by the mount rotation [0, -slope_z, slope_y].
+    """
+    tx, tz = f * np.cos(mu), f * np.sin(mu)
+    if model == "paper":
+        return np.stack([np.cos(slopes[..., 1]) * tx, np.zeros_like(tx), tz], axis=-1)
+    if model == "full":
+        R = rotvec_matrices(np.stack([np.zeros_like(tx), -slopes[..., 2], slopes[..., 1]],
+                                     axis=-1))
+        return R[..., :, 0] * tx[..., None] + R[..., :, 2] * tz[..., None]
+    raise InputError(f"thrust_model = {model!r}; expected paper or full")
+
+
+# --------------------------------------------------------------------------------------------
+# inputs
+
+
+def _need(ds: xr.Dataset, names, source: Path) -> None:
+    missing = [n for n in names if n not in ds.variables]
+    if missing:
+        raise InputError(f"missing variable(s) {missing}; expected a simulation artifact "
+                         "written by the sim stage", source)
+
+
+def coordinate_shapes(basis: xr.Dataset, shapes: pd.DataFrame, source: str
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nodes, positions and per-coordinate nodal fields of the basis's coordinates.
+
+    Returns node (n,), xyz (n, 3) m, phi (nq, n, 3) kg^-1/2: coordinate j is the
+    nodal shape of Mechanical mode ``source_mode[j]``, keeping the components in
+    ``component[j]`` (y/z for the paper's split, xyz for full shapes).
+    """
+    from ..fit.modal_basis import nodal_shapes
+
+    ns = nodal_shapes(shapes, source)
+    src = [int(v) for v in basis["source_mode"].values]
+    comp = [str(c) for c in basis["component"].values]
+    phi = np.zeros((len(src), ns.xyz.shape[0], 3))
+    modes = list(map(int, ns.modes))
+    for j, (m, c) in enumerate(zip(src, comp)):
+        if m not in modes:
+            raise InputError(f"mode {m} (coordinate {basis['mode'].values[j]}) is not in the "
+                             f"nodal shapes (modes {modes}); expected the mode shapes the "
+                             "basis was fitted from", source)
+        keep = [AXES.index(a) for a in c] if c != "xyz" else [0, 1, 2]
+        phi[j][:, keep] = ns.u[modes.index(m)][:, keep]
+    return ns.node, ns.xyz, phi
+
+
+def _mount_indices(basis: xr.Dataset, names: list[str], source: Path) -> list[int]:
+    pts = [str(p) for p in basis["point"].values]
+    missing = [n for n in names if n not in pts]
+    if missing:
+        raise InputError(f"propeller mount(s) {missing} not among the basis's points {pts}",
+                         source)
+    return [pts.index(n) for n in names]
+
+
+# --------------------------------------------------------------------------------------------
+# the recording
+
+
+def write_recording(sim_nc: str | Path, basis_nc: str | Path,
+                    mode_shapes_parquet: str | Path, manifest: Manifest | str | Path,
+                    out_rrd: str | Path, options: RecordingOptions | None = None
+                    ) -> RecordingSummary:
+    """Write the Rerun recording of one simulated case.
+
+    Parameters
+    ----------
+    sim_nc : path
+        ``sim/<case>.nc`` (sim stage).
+    basis_nc : path
+        ``fit/modal_basis.nc`` (which modes the sim's q are, shapes at the mounts).
+    mode_shapes_parquet : path
+        ``ingest/mode_shapes.parquet`` (surface nodes and nodal shapes).
+    manifest : Manifest or dataset folder
+        The dataset (propeller mounts, thrust limits).
+    out_rrd : path
+        Target ``.rrd``, written atomically.
+    options : RecordingOptions, optional
+
+    Returns
+    -------
+    RecordingSummary
+    """
+    t0 = time.perf_counter()
+    opts = options or RecordingOptions()
+    sim_nc, basis_nc, shapes_pq, out_rrd = map(Path, (sim_nc, basis_nc, mode_shapes_parquet,
+                                                      out_rrd))
+    if not isinstance(manifest, Manifest):
+        manifest = load_manifest(manifest)
+    for p in (sim_nc, basis_nc, shapes_pq):
+        if not p.is_file():
+            raise InputError("file not found", p)
+    with xr.open_dataset(sim_nc) as s, xr.open_dataset(basis_nc) as b:
+        sim, basis = s.load(), b.load()
+    _need(sim, SIM_VARIABLES, sim_nc)
+    shapes = pd.read_parquet(shapes_pq)
+
+    # ---- simulation arrays (trimmed to the finite prefix: a diverged run stops there)
+    t = sim["time"].values.astype(float)
+    pos = sim["position"].transpose("time", "axis").values.astype(float)
+    quat = sim["quaternion"].transpose("time", "quat").values.astype(float)  # w x y z
+    q = sim["q"].transpose("time", "mode").values.astype(float)
+    ok = np.isfinite(pos).all(1) & np.isfinite(quat).all(1) & np.isfinite(q).all(1)
+    n = int(np.argmin(ok)) if not ok.all() else len(t)
+    if n < 2:
+        raise InputError("fewer than two finite samples; nothing to record", sim_nc)
+    if n < len(t):
+        log.warning("%s: non-finite state from t = %.3f s; recording the first %d samples",
+                    sim_nc, t[n], n)
+    sl = slice(0, n)
+    t, pos, quat, q = t[sl], pos[sl], quat[sl], q[sl]
+    dt = float(np.median(np.diff(t)))
+    sim_modes = [str(m) for m in sim["mode"].values]
+    basis_modes = [str(m) for m in basis["mode"].values]
+    if sim_modes != basis_modes:
+        raise InputError(f"the simulation's modal coordinates {sim_modes} differ from the "
+                         f"basis's {basis_modes}; expected the basis the case was run with",
+                         sim_nc)
+    props = manifest.data["vehicle"]["propellers"]
+    pnames = [p["name"] for p in props]
+    r_m = np.array([p["position_m"] for p in props], float)
+    lim = manifest.data["vehicle"]["thrust_limits"]
+    X = sim["X"].transpose("time", "channel").values[sl].astype(float)
+    Xr = sim["X_ref"].transpose("time", "channel").values[sl].astype(float)
+    f = sim["f"].transpose("time", "propeller").values[sl].astype(float)
+    mu = sim["mu"].transpose("time", "propeller").values[sl].astype(float)
+    sat = sim["saturated"].transpose("time", "propeller").values[sl] > 0.5
+    D = sim["D"].transpose("time", "wrench").values[sl].astype(float)
+    Ft = sim["fault_theory"].transpose("time", "wrench").values[sl].astype(float)
+    rows = [str(w) for w in sim["wrench"].values]
+    dm = sim["mount_displacement"].transpose("time", "propeller", "axis").values[sl]
+    model = str(sim.attrs.get("thrust_model", "paper"))
+    case = str(sim.attrs.get("case", sim_nc.stem))
+
+    # ---- hull mesh: decimated surface nodes, triangulated once
+    node, xyz, phi = coordinate_shapes(basis, shapes, str(shapes_pq))
+    sel = farthest_point_sample(xyz, int(opts.max_vertices))
+    v0, phi_v = xyz[sel], phi[:, sel, :]
+    tri = hull_triangles(v0, str(shapes_pq))
+    unused = v0.shape[0] - len(np.unique(tri))
+
+    stride = max(1, int(round(1.0 / (opts.mesh_rate_hz * dt))))
+    km = np.arange(0, n, stride)
+    if km[-1] != n - 1:
+        km = np.append(km, n - 1)  # the last state is always shown
+    tm = t[km]
+    u = (q[km] @ phi_v.reshape(phi_v.shape[0], -1)).reshape(len(km), -1, 3)  # true, m
+    umag = np.linalg.norm(u, axis=2)
+    # colour scale: the 95th percentile over the frames of each frame's largest |u| (one
+    # outlier frame does not wash out the rest; larger values show in the top colour)
+    cmax = float(np.percentile(umag.max(axis=1), 95)) if umag.size else 0.0
+    cmax = cmax if cmax > 0 else max(float(umag.max()) if umag.size else 0.0, 1e-12)
+    verts = (v0[None] + opts.exaggeration * u).astype(np.float32)
+    colors = rainbow(umag / cmax)
+
+    # elastic axis (stations) and mount kinematics from the basis
+    st_x = basis["station_x"].values.astype(float)
+    phi_st = basis["phi_station"].transpose("station", "axis", "mode").values.astype(float)
+    axis_u = np.einsum("kj,saj->ksa", q[km], phi_st)
+    axis_line = np.zeros_like(axis_u)
+    axis_line[..., 0] = st_x
+    axis_line += opts.exaggeration * axis_u
+    imount = _mount_indices(basis, pnames, basis_nc)
+    slope_m = basis["slope_axis"].transpose("point", "axis", "mode").values[imount]
+    slopes = np.einsum("paj,kj->kpa", slope_m, q[km])
+    F = thrust_vectors(f[km], mu[km], slopes, model)
+    origins = r_m[None] + opts.exaggeration * dm[km]
+
+    # ---- stream
+    rid = f"{manifest.name}/{case}"
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid, send_properties=False)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    info = {"case": case, "dataset": manifest.name, "controller": sim.attrs.get("controller"),
+            "status": sim.attrs.get("status"), "thrust_model": model,
+            "exaggeration": opts.exaggeration, "mesh_rate_hz": 1.0 / (stride * dt),
+            "mesh_vertices": int(v0.shape[0]), "mesh_triangles": int(tri.shape[0]),
+            "surface_nodes": int(xyz.shape[0]), "color_max_m": cmax,
+            "arrow_m_per_N": opts.arrow_m_per_N, "package_version": __version__,
+            "options": asdict(opts),
+            "inputs": {p.name: file_sha256(p) for p in (sim_nc, basis_nc, shapes_pq)}}
+    with atomic_path(out_rrd) as tmp:
+        rec.save(tmp, default_blueprint=blueprint(float(t[0]), float(t[-1]), v0))
+        rec.send_property("pipeline", rr.AnyValues(info=json.dumps(info, sort_keys=True,
+                                                                   default=str)))
+        _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, node[sel], st_x,
+                    pnames, lim, t, basis_modes)
+        T = [rr.TimeColumn(TIMELINE, duration=t)]
+        TM = [rr.TimeColumn(TIMELINE, duration=tm)]
+        rec.send_columns("world/body", T, rr.Transform3D.columns(
+            translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
+        rec.send_columns("world/body/hull", TM, rr.Mesh3D.columns(
+            vertex_positions=verts.reshape(-1, 3), vertex_colors=colors.reshape(-1, 4)
+        ).partition([v0.shape[0]] * len(km)))
+        rec.send_columns("world/body/elastic_axis", TM, rr.LineStrips3D.columns(
+            strips=list(axis_line.astype(np.float32))))
+        rec.send_columns("world/body/thrust", TM, rr.Arrows3D.columns(
+            vectors=(F * opts.arrow_m_per_N).reshape(-1, 3).astype(np.float32),
+            origins=origins.reshape(-1, 3).astype(np.float32),
+            colors=np.where(sat[km].reshape(-1, 1), np.array(C_THRUST_SAT, np.uint8),
+                            np.array(C_THRUST, np.uint8)),
+        ).partition([len(pnames)] * len(km)))
+        _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, basis_modes, lim)
+        rec.flush()
+        rec.disconnect()
+    size = out_rrd.stat().st_size
+    wt = time.perf_counter() - t0
+    log.info("wrote %s: %d samples, %d mesh frames of %d vertices (%d triangles, %d unused), "
+             "exaggeration %g, %.1f MB in %.2f s", out_rrd, n, len(km), v0.shape[0],
+             tri.shape[0], unused, opts.exaggeration, size / 1e6, wt)
+    return RecordingSummary(path=out_rrd, n_samples=n, n_mesh_frames=len(km),
+                            n_vertices=int(v0.shape[0]), n_triangles=int(tri.shape[0]),
+                            n_surface_nodes=int(xyz.shape[0]), t_start=float(t[0]),
+                            t_end=float(t[-1]), exaggeration=opts.exaggeration,
+                            mesh_rate_hz=1.0 / (stride * dt), color_max_m=cmax,
+                            write_time_s=wt, size_bytes=size, nodes=node[sel])
+
+
+def _series_style(rec, path: str, names, colors, width: float = 1.5) -> None:
+    rec.log(path, rr.SeriesLines(names=list(names), colors=list(colors),
+                                 widths=[width] * len(names)), static=True)
+
+
+def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, pnames, lim,
+                t, modes) -> None:
+    rec.log("world", rr.ViewCoordinates.FRD, static=True)  # x north, y east, z down
+    rec.log("world/body", rr.ViewCoordinates.FRD, static=True)  # x fwd, y starboard, z down
+    # topology and styles only as static: a static copy of a timed component (positions,
+    # strips, vectors) would hide every timed update of it
+    # static normals of the undeformed mesh: shading only (the deformation is small)
+    rec.log("world/body/hull", rr.Mesh3D.from_fields(
+        triangle_indices=tri, vertex_normals=vertex_normals(v0, tri).astype(np.float32)),
+        static=True)
+    rec.log("world/body/hull", rr.AnyValues(node_id=nodes.astype(np.int64),
+                                            exaggeration=float(opts.exaggeration),
+                                            color_max_m=float(info["color_max_m"])),
+            static=True)
+    edges = np.unique(np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]),
+                              axis=1), axis=0)
+    rec.log("world/body/hull_undeformed", rr.LineStrips3D(
+        v0[edges].astype(np.float32), colors=[(200, 200, 200, 90)], radii=[0.03]), static=True)
+    rec.log("world/body/elastic_axis_undeformed",
+            rr.LineStrips3D([np.column_stack([st_x, 0 * st_x, 0 * st_x])], colors=[C_AXIS0],
+                            radii=[0.08]), static=True)
+    rec.log("world/body/elastic_axis", rr.LineStrips3D.from_fields(colors=[C_AXIS],
+                                                                   radii=[0.15]), static=True)
+    rec.log("world/body/thrust", rr.Arrows3D.from_fields(labels=pnames, radii=[0.25],
+                                                         show_labels=False), static=True)
+    step = max(1, int(round(1.0 / (opts.trajectory_rate_hz * dt))))
+    idx = np.unique(np.append(np.arange(0, len(t), step), len(t) - 1))
+    rec.log("world/reference_trajectory",
+            rr.LineStrips3D([Xr[idx, :3]], colors=[C_REF_TRAJ], radii=[0.6],
+                            labels=["reference"]), static=True)
+    rec.log("world/trajectory", rr.LineStrips3D([pos[idx]], colors=[C_TRAJ], radii=[0.6],
+                                                labels=["flown"]), static=True)
+    rec.log("info", rr.TextDocument(_info_markdown(info, sim, basis, lim, t, modes),
+                                    media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def _info_markdown(info, sim, basis, lim, t, modes) -> str:
+    fr = basis["frequency_hz"].values
+    mode_rows = "\n".join(f"| {m} | {int(s)} | {c!s} | {float(h):.3g} |" for m, s, c, h in
+                          zip(modes, basis["source_mode"].values, basis["component"].values, fr))
+    return f"""# {info['dataset']} / {info['case']}
+
+controller **{info['controller']}**, status: {info['status']}, thrust model {info['thrust_model']},
+{t[0]:g} – {t[-1]:g} s (timeline `{TIMELINE}`, s).
+
+**3-D view** (inertial x north, y east, z down; body x forward, y starboard, z down):
+hull mesh of {info['mesh_vertices']} of the {info['surface_nodes']} surface nodes
+({info['mesh_triangles']} triangles, convex hull), elastic displacements drawn
+**x {info['exaggeration']:g}**, at {info['mesh_rate_hz']:.3g} Hz. Colour: true displacement
+magnitude |u|, viridis, 0 (dark blue) to {1000 * info['color_max_m']:.3g} mm (yellow).
+Yellow line: elastic axis (x {info['exaggeration']:g}); grey: undeformed axis.
+Arrows: applied thrust at the deformed mounts, {info['arrow_m_per_N']:g} m per N
+(orange; red = at a limit). Blue line: flown path; white: reference.
+
+**Limits**: f in [{lim['f_min_N']:g}, {lim['f_max_N']:g}] N, mu in
+[{lim['mu_min_deg']:g}, {lim['mu_max_deg']:g}] deg.
+
+| coordinate | Mechanical mode | shape components | f (Hz) |
+|---|---|---|---|
+{mode_rows}
+
+Time series: position (m) and attitude (deg) vs reference, modal coordinates
+(m kg^1/2), thrust f (N) and mu (deg) with limits, observer estimate D vs the
+theoretical fault (N, N m, N kg^-1/2), mount displacement (m, true scale).
+"""
+
+
+def _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, modes, lim) -> None:
+    """Time series, few entities with several series each (fewer rows: smaller file)."""
+    def send(path, names, colors, data, width=1.5):
+        _series_style(rec, path, names, colors, width)
+        rec.send_columns(path, T, rr.Scalars.columns(scalars=np.asarray(data, float)))
+
+    pair_c = [C for k in range(3) for C in (C_XYZ[k], C_REFERENCE)]
+    send("timeseries/position",
+         [f"{n}{s}" for n in POSITION_NAMES for s in ("", " reference")], pair_c,
+         np.column_stack([c for k in range(3) for c in (X[:, k], Xr[:, k])]))
+    send("timeseries/attitude",
+         [f"{n}{s} (deg)" for n in ATTITUDE_NAMES for s in ("", " reference")], pair_c,
+         np.degrees(np.column_stack([c for k in range(3) for c in (X[:, 3 + k], Xr[:, 3 + k])])))
+    send("timeseries/modal", list(modes), [C_PROP[j % len(C_PROP)] for j in range(len(modes))],
+         q.reshape(len(t), -1))
+    ends = [rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])]
+    pc = [C_PROP[i % len(C_PROP)] for i in range(len(pnames))]
+    for key, data, lo, hi, unit in (
+            ("f", f, lim["f_min_N"], lim["f_max_N"], "N"),
+            ("mu", np.degrees(mu), lim["mu_min_deg"], lim["mu_max_deg"], "deg")):
+        send(f"timeseries/thrust/{key}/applied", [f"{key} {p} ({unit})" for p in pnames], pc,
+             data)
+        for side, v in (("min", lo), ("max", hi)):
+            path = f"timeseries/thrust/{key}/limit_{side}"
+            _series_style(rec, path, [f"{key} {side} limit"], [C_LIMIT], width=2.5)
+            rec.send_columns(path, ends, rr.Scalars.columns(scalars=[float(v), float(v)]))
+    groups: dict[str, list[int]] = {"force": [], "moment": [], "modal": []}
+    for k, r in enumerate(rows):
+        groups["force" if r in FORCE_ROWS else "moment" if r in MOMENT_ROWS else "modal"].append(k)
+    for g, ks in groups.items():
+        if not ks:
+            continue
+        names = [f"{s} {rows[k]}" for k in ks for s in ("D", "fault")]
+        colors = [c for j in range(len(ks)) for c in (C_PROP[j % 6], _lighter(C_PROP[j % 6]))]
+        send(f"timeseries/observer/{g}", names, colors,
+             np.column_stack([c for k in ks for c in (D[:, k], Ft[:, k])]))
+    for a, ax in enumerate(AXES):
+        send(f"timeseries/mount_displacement/{ax}", [f"d{ax} {p} (m)" for p in pnames], pc,
+             dm[:, :, a])
+
+
+def _lighter(c):
+    return tuple(int(v + (255 - v) * 0.55) for v in c[:3]) + (255,)
+
+
+def blueprint(t0: float, t1: float, hull_xyz: np.ndarray) -> rrb.Blueprint:
+    """Default layout: the hull in body axes, the trajectory and the info text on the left,
+    a grid of grouped time-series views (whole run on the time axis) on the right."""
+    length = float(np.ptp(hull_xyz[:, 0])) or 1.0
+    # camera in body axes (x fwd, y starboard, z down): aft, to port and above, so the
+    # port-side mounts, the top of the hull and the vertical and lateral bending show
+    eye = rrb.EyeControls3D(position=[-0.45 * length, -0.55 * length, -0.6 * length],
+                            look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0])
+    close = rrb.Spatial3DView(origin="/world/body", name="Hull in body axes",
+                              eye_controls=eye, background=(30, 30, 40))
+    overview = rrb.Spatial3DView(origin="/world", name="Trajectory", background=(30, 30, 40))
+    axis = rrb.TimeAxis(view_range=rr.TimeRange(
+        start=rr.TimeRangeBoundary.absolute(seconds=t0),
+        end=rr.TimeRangeBoundary.absolute(seconds=t1)))
+
+    def ts(origin: str, name: str) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=origin, name=name, axis_x=axis,
+                                  plot_legend=rrb.Corner2D.RightTop)
+
+    series = [
+        ts("/timeseries/position", "Position vs reference (m)"),
+        ts("/timeseries/attitude", "Attitude vs reference (deg)"),
+        ts("/timeseries/modal", "Modal coordinates (m kg^1/2)"),
+        ts("/timeseries/thrust/f", "Thrust f (N) and limits"),
+        ts("/timeseries/thrust/mu", "Vectoring mu (deg) and limits"),
+        ts("/timeseries/mount_displacement", "Mount displacement (m)"),
+        ts("/timeseries/observer/force", "Observer D vs fault: forces (N)"),
+        ts("/timeseries/observer/moment", "Observer D vs fault: moments (N m)"),
+        ts("/timeseries/observer/modal", "Observer D vs fault: modal (N kg^-1/2)"),
+    ]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(close, overview, rrb.TextDocumentView(origin="/info", name="Info"),
+                         row_shares=[3, 2, 1]),
+            rrb.Grid(*series, grid_columns=3),
+            column_shares=[2, 3]),
+        rrb.TimePanel(state="collapsed"),
+        collapse_panels=True,
+    )
