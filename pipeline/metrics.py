@@ -259,8 +259,7 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
                                 "converges")):
         add(metric, paper, float(sec[col]) if sec is not None else np.nan,
             float(g.loc[best, col]), "report", True)
-    diverged = [c for c in g.index if c.startswith(best.split("_rest")[0])
-                and not g.loc[c, "completed"]]
+    diverged = [c for c in (best, rest) if c is not None and not g.loc[c, "completed"]]
     add("runs of the best variant that diverged", "-", np.nan, float(len(diverged)), "0",
         not diverged, ", ".join(diverged))
     return pd.DataFrame(rows)
@@ -281,8 +280,8 @@ def claims_markdown(claims: pd.DataFrame, dataset: str,
     if comparison is not None and len(comparison):
         lines += ["", "## The paper's preset and the best working variant", "",
                   f"Best variant: `{comparison['best_variant'].iloc[0]}` (MODEL.md section 7: "
-                  "saturation-aware allocation, restoring terms kept, pitch control; see "
-                  "docs/simulation.md).", "",
+                  "saturation-aware allocation, restoring terms kept, designed gains; from rest "
+                  "with the guidance layer; see docs/simulation.md).", "",
                   "| metric | paper | SEC (paper preset) | best variant | target | meets | note |",
                   "|---|---|---|---|---|---|---|"]
         for r in comparison.itertuples():
