@@ -63,19 +63,29 @@ def load_yaml_with_lines(path: Path) -> tuple[Any, dict[tuple, int]]:
         mark = getattr(exc, "problem_mark", None)
         line = None if mark is None else mark.line + 1
         hint = None
-        if isinstance(exc, yaml.constructor.ConstructorError):
+        if isinstance(exc, yaml.constructor.ConstructorError) and "python" in str(exc):
             hint = ("tags that build Python objects are refused: the manifest is loaded with "
                     "YAML's safe loader; write plain values")
         raise InputError(f"invalid YAML: {getattr(exc, 'problem', exc)}", path, line,
                          hint=hint) from None
     lines: dict[tuple, int] = {}
+    visited: set[int] = set()  # an alias repeats a node (and may make a cycle)
 
     def walk(n: yaml.Node | None, key: tuple) -> None:
-        if n is None:
+        if n is None or id(n) in visited:
             return
+        visited.add(id(n))
         lines[key] = n.start_mark.line + 1
         if isinstance(n, yaml.MappingNode):
+            first: dict[str, int] = {}
             for k, v in n.value:
+                if isinstance(k, yaml.ScalarNode) and k.value in first:
+                    # safe_load would silently keep the last one
+                    raise InputError(f"{_dotted(key + (k.value,))}: key {k.value!r} appears "
+                                     f"twice in one mapping (first at line {first[k.value]})",
+                                     path, k.start_mark.line + 1, _dotted(key + (k.value,)))
+                if isinstance(k, yaml.ScalarNode):
+                    first[k.value] = k.start_mark.line + 1
                 lines[key + (k.value,)] = k.start_mark.line + 1
                 walk(v, key + (k.value,))
                 lines[key + (k.value,)] = k.start_mark.line + 1
@@ -192,7 +202,12 @@ def load_manifest(root: str | Path) -> Manifest:
     if not isinstance(data, dict):
         raise InputError("the manifest must be a YAML mapping", path, 1)
     validator = jsonschema.Draft202012Validator(_schema())
-    errors = sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path)))
+    try:
+        errors = sorted(validator.iter_errors(data),
+                        key=lambda e: list(map(str, e.absolute_path)))
+    except RecursionError:
+        raise InputError("a YAML alias refers to itself (a recursive structure); expected "
+                         "plain nested values", path, 1) from None
     if errors:
         e = errors[0]
         key = tuple(e.absolute_path)

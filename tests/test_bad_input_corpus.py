@@ -458,6 +458,9 @@ CASES = [
     Case("manifest-unknown-key", "vehicle.mass_kgg", lambda r: {"line": insert_manifest_line(
         r, "  mass_kg: 2682.0", "  mass_kgg: 2682.0")}, "manifest.yaml", "unknown key",
          column="vehicle.mass_kgg"),
+    Case("manifest-duplicate-key", "vehicle.mass_kg given twice (YAML would keep the last)",
+         lambda r: {"line": insert_manifest_line(r, "  cg_m:", "  mass_kg: 1.0")},
+         "manifest.yaml", "key 'mass_kg' appears twice", column="vehicle.mass_kg"),
     Case("manifest-negative-mass", "vehicle.mass_kg: -2682", lambda r: {"line": edit_manifest(
         r, "  mass_kg: 2682.0", "  mass_kg: -2682.0")}, "manifest.yaml", "less than or equal",
          column="vehicle.mass_kg"),
