@@ -18,6 +18,7 @@ include: "workflow/rules/sim.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/compare.smk"
 include: "workflow/rules/recordings.smk"
+include: "workflow/rules/sweeps.smk"
 
 
 rule all:

@@ -46,6 +46,36 @@ cases:
   sec_lqr_rest: {controller: lqr, allocation: constrained, feedforward: keep_restoring,
                  initial: rest}
 
+# Sweeps (docs/sweeps.md): every parameter point runs every base case (paired comparison);
+# chunks of chunk_size cases are one job each, integrated together (pipeline/sim/batch.py).
+sweeps:
+  # the default robustness sweep: a (1 - cos) gust of three amplitudes from two directions,
+  # TTC against the designed-gains SEC, 60 s each (12 cases, 2 chunks; seconds)
+  robustness:
+    bases: [ttc, sec_lqr]
+    overrides: {duration_s: 60.0, wind: {type: gust, start_s: 10.0, length_m: 50.0}}
+    sampling: grid
+    parameters:
+      wind.amplitude_m_s: [0.5, 1.0, 2.0]
+      wind.azimuth_deg: [90.0, 0.0]
+    chunk_size: 6
+    datasets: [reference]
+  # Monte Carlo over gust amplitude, direction and length: 500 points x 2 bases = 1000
+  # cases of 300 s, 10 chunks (a few minutes on 2 cores). Run it: enabled: true
+  robustness_mc:
+    enabled: false
+    bases: [ttc, sec_lqr]
+    overrides: {wind: {type: gust, start_s: 50.0}}
+    sampling: random
+    samples: 500
+    seed: 20261213
+    parameters:
+      wind.amplitude_m_s: {uniform: [0.0, 3.0]}
+      wind.azimuth_deg: {uniform: [0.0, 360.0]}
+      wind.length_m: {uniform: [20.0, 200.0]}
+    chunk_size: 100
+    datasets: [reference]
+
 # The second shipped dataset (docs/second_dataset.md): scattered FSI conditions need the
 # rbf interpolant; a reduced set of cases keeps the default run short.
 dataset_overrides:

@@ -123,6 +123,31 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
     run_recording(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
 
 
+def _sweep_spec(a: argparse.Namespace) -> dict:
+    import json
+
+    from .config import dataset_config, load_config
+    from .sweeps import resolve
+
+    if a.spec is not None:
+        return json.loads(a.spec)
+    return resolve(dataset_config(load_config(a.config), Path(a.dataset_dir).name), a.sweep)
+
+
+def _cmd_sweep_chunk(a: argparse.Namespace) -> None:
+    from .sweeps import run_chunk
+
+    log.info("wrote %s", run_chunk(a.dataset_dir, a.fit_dir, _sweep_spec(a), a.chunk, a.out,
+                                   threads=a.threads))
+
+
+def _cmd_sweep_gather(a: argparse.Namespace) -> None:
+    from .sweeps import gather
+
+    for p in gather(a.chunks, _sweep_spec(a), a.out_dir):
+        log.info("wrote %s", p)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -196,6 +221,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--options", help="the recordings section of the configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.set_defaults(func=_cmd_recordings)
+
+    for name, func, hlp in (
+            ("sweep-chunk", _cmd_sweep_chunk, "simulate one chunk of a sweep (batched)"),
+            ("sweep-gather", _cmd_sweep_gather, "gather a sweep's chunks: metrics, summary")):
+        s = sub.add_parser(name, help=hlp)
+        s.add_argument("--dataset-dir", required=True, type=Path)
+        s.add_argument("--sweep", help="sweep name (config.yaml sweeps), when --spec is not given")
+        s.add_argument("--spec", help="the resolved sweep (pipeline.sweeps.resolve), as JSON")
+        s.add_argument("--config", type=Path, default=Path("config.yaml"))
+        if name == "sweep-chunk":
+            s.add_argument("--fit-dir", required=True, type=Path)
+            s.add_argument("--chunk", required=True, type=int)
+            s.add_argument("--threads", type=int, help="numba threads (default: all cores)")
+            s.add_argument("--out", required=True, type=Path,
+                           help="data/processed/<dataset>/sweeps/<sweep>/chunks/<chunk>.parquet")
+        else:
+            s.add_argument("--chunks", required=True, type=Path, nargs="+")
+            s.add_argument("--out-dir", required=True, type=Path,
+                           help="data/processed/<dataset>/sweeps/<sweep>/")
+        s.set_defaults(func=func)
 
     s = sub.add_parser("generate-reference",
                        help="(re)generate the shipped reference FSI dataset")

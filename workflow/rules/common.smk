@@ -71,5 +71,6 @@ def all_targets():
             "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet")]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
+        out += sweep_targets(ds)  # workflow/rules/sweeps.smk
     out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
     return out

@@ -240,6 +240,57 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 2.0
+  sweeps:
+    description: >
+      sweeps over case parameters (docs/sweeps.md, pipeline/sweeps.py): one Snakemake job per
+      chunk of cases (batched simulation), gathered into
+      data/processed/<dataset>/sweeps/<sweep>/metrics.parquet and summary.png
+    type: object
+    propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [bases, parameters]
+      properties:
+        enabled: {type: boolean, default: true, description: "part of the default run"}
+        bases:
+          description: base cases (names in cases); every parameter point runs each, the first is the reference of the ratios
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+        overrides: {type: object, description: "case options applied to every base (e.g. duration_s, wind)"}
+        sampling: {enum: [grid, random], default: grid}
+        samples: {type: integer, minimum: 1, maximum: 1000000, description: "random: number of points"}
+        seed: {type: integer, minimum: 0, description: "random: numpy default_rng seed"}
+        parameters:
+          description: >
+            dotted case-option paths (wind.amplitude_m_s, wind.azimuth_deg, wind.length_m,
+            wind.sigma_m_s, wind.seed, heaviness_N, zeta, thrust_model, lqr.position_m, ...)
+            or KP_scale / KD_scale / gain_scale; grid: a list of values; random: a list
+            (choice), {uniform: [lo, hi]} or {integers: [lo, hi]}
+          type: object
+          minProperties: 1
+          additionalProperties:
+            oneOf:
+              - {type: array, minItems: 1}
+              - type: object
+                additionalProperties: false
+                properties:
+                  uniform: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+                  integers: {type: array, items: {type: integer}, minItems: 2, maxItems: 2}
+                minProperties: 1
+                maxProperties: 1
+        chunk_size: {type: integer, minimum: 1, maximum: 100000, default: 50, description: "cases per job"}
+        datasets:
+          description: datasets the sweep runs on (default every dataset)
+          type: array
+          items: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}
+        summary:
+          type: object
+          additionalProperties: false
+          properties:
+            x: {type: string, description: "parameter on the summary figure's x axis (default: the first)"}
   dataset_overrides:
     description: per-dataset configuration merged over the above, keyed by dataset name
     type: object
