@@ -81,26 +81,39 @@ def run_loop(P, C, x0, Ts, n_steps, n_sub, bounds):
         last = k
         if k == N - 1:
             break
-        xi = observer_update(P, C, t, x, xi, B, tv, Ts)
-        h = Ts / n_sub
-        for j in range(n_sub):
-            x = rk4_step(P, t + j * h, x, tv, h)
-        # divergence checks on the new state
-        if not np.all(np.isfinite(x)):
-            status = NONFINITE
-            break
-        dp = x[:3] - (C.p0 + C.v_ref * (t + Ts))
-        vmag = math.sqrt(x[7] ** 2 + x[8] ** 2 + x[9] ** 2)
-        wmag = math.sqrt(x[10] ** 2 + x[11] ** 2 + x[12] ** 2)
-        qmax = 0.0
-        for j in range(nq):
-            qmax = max(qmax, abs(x[13 + j]))
-        if (math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2) > bounds[0] or vmag > bounds[1]
-                or wmag > bounds[2] or qmax > bounds[3]):
-            status = BOUNDS
-            break
-        s2 = 2 * (x[3] * x[5] - x[6] * x[4])
-        if abs(s2) > math.sin(math.radians(89.0)):
-            status = GIMBAL
+        x, xi = advance(P, C, t, x, xi, B, tv, Ts, n_sub)
+        status = check(P, C, x, t + Ts, bounds)
+        if status != OK:
             break
     return (X, Xref, Xm, Tcmd, Tsat, sat, Fc, Dh, Ftf, Fse, Wap, eps, air, status, last, x)
+
+
+@numba.njit(cache=True)
+def advance(P, C, t, x, xi, B, tv, Ts, n_sub):
+    """From sample t to t + Ts: the observer's update, then the plant under the held
+    thrust tv by n_sub RK4 steps. The one step body of run_loop and pipeline.sim.batch."""
+    xi = observer_update(P, C, t, x, xi, B, tv, Ts)
+    h = Ts / n_sub
+    for j in range(n_sub):
+        x = rk4_step(P, t + j * h, x, tv, h)
+    return x, xi
+
+
+@numba.njit(cache=True)
+def check(P, C, x, t, bounds):
+    """Status of the state x at time t: OK, or why the run stops (module docstring)."""
+    if not np.all(np.isfinite(x)):
+        return NONFINITE
+    dp = x[:3] - (C.p0 + C.v_ref * t)
+    vmag = math.sqrt(x[7] ** 2 + x[8] ** 2 + x[9] ** 2)
+    wmag = math.sqrt(x[10] ** 2 + x[11] ** 2 + x[12] ** 2)
+    qmax = 0.0
+    for j in range(P.nq):
+        qmax = max(qmax, abs(x[13 + j]))
+    if (math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2) > bounds[0] or vmag > bounds[1]
+            or wmag > bounds[2] or qmax > bounds[3]):
+        return BOUNDS
+    s2 = 2 * (x[3] * x[5] - x[6] * x[4])
+    if abs(s2) > math.sin(math.radians(89.0)):
+        return GIMBAL
+    return OK

@@ -1,0 +1,302 @@
+"""Sweeps: many simulation cases declared in configuration, run in chunks, gathered.
+
+A sweep (config.yaml ``sweeps.<name>``, docs/sweeps.md) names its base
+case(s) among ``cases``, overrides applied to all of them, and the
+parameters that vary, each a dotted path into the case options
+(``wind.amplitude_m_s``, ``wind.azimuth_deg``, ``wind.length_m``,
+``wind.sigma_m_s``, ``wind.seed``, ``heaviness_N``, ``zeta``,
+``thrust_model``, ``lqr.position_m``, ...) or a gain scale (``KP_scale``,
+``KD_scale``, ``gain_scale``: factors on the case's K_P / K_D, the preset's
+when the case gives none; PD controllers only).
+
+- ``sampling: grid``: the cartesian product of the parameters' value lists,
+  in the order they are declared (the last varies fastest);
+- ``sampling: random``: ``samples`` points drawn with ``numpy.random.default_rng(seed)``,
+  parameter by parameter in declared order: a list is sampled uniformly
+  (choice), ``{uniform: [lo, hi]}`` uniformly on [lo, hi),
+  ``{integers: [lo, hi]}`` uniformly among lo..hi.
+
+Every parameter point runs every base case (``bases: [ttc, sec_lqr]``): the
+paired comparison (ratio of each base's metric to the first base's at the
+same point) needs no matching afterwards. The case table (``expand``) is
+deterministic; its rows, point-major, are cut into chunks of ``chunk_size``
+consecutive rows, each chunk one job (``run_chunk``, the batched simulator,
+pipeline.sim.batch); ``gather`` checks that the chunks hold every case exactly
+once and writes ``sweeps/<sweep>/metrics.parquet`` (one row per case, the
+varied parameters as columns) and ``sweeps/<sweep>/summary.png``.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from .config import deep_merge
+from .errors import ConfigError
+from .io import atomic_path, file_sha256, provenance, write_parquet
+
+log = logging.getLogger(__name__)
+SCALES = ("KP_scale", "KD_scale", "gain_scale")
+ID_COLUMNS = ("case", "point", "base")
+
+
+def resolve(cfg: dict, name: str) -> dict:
+    """The sweep ``name`` of a dataset's configuration with its base cases embedded
+    (what a chunk job needs, as JSON in the rule's params: a change reruns the sweep)."""
+    sweeps = cfg.get("sweeps", {})
+    if name not in sweeps:
+        raise ConfigError(f"no sweep {name!r}; sweeps: {sorted(sweeps)}", "config.yaml",
+                          column="sweeps")
+    spec = copy.deepcopy(sweeps[name])
+    cases = cfg.get("cases", {})
+    bases = spec.get("bases") or []
+    missing = [b for b in bases if b not in cases]
+    if not bases or missing:
+        raise ConfigError(f"sweep {name}: bases {bases} must name cases of config.yaml "
+                          f"(missing: {missing}; cases: {sorted(cases)})", "config.yaml",
+                          column=f"sweeps.{name}.bases")
+    spec["name"] = name
+    spec["cases"] = {b: copy.deepcopy(cases[b]) for b in bases}
+    return spec
+
+
+def enabled_sweeps(cfg: dict, dataset: str) -> list[str]:
+    """Sweeps that run for ``dataset`` by default (enabled, dataset listed or none listed)."""
+    out = []
+    for name, s in sorted(cfg.get("sweeps", {}).items()):
+        if s.get("enabled", True) and dataset in s.get("datasets", [dataset]):
+            out.append(name)
+    return out
+
+
+def _points(spec: dict) -> tuple[list[str], list[tuple]]:
+    params = spec.get("parameters", {})
+    names = list(params)
+    where = f"sweeps.{spec['name']}.parameters"
+    if spec.get("sampling", "grid") == "grid":
+        for k, v in params.items():
+            if not isinstance(v, list) or not v:
+                raise ConfigError(f"{where}.{k}: a grid needs a non-empty list of values",
+                                  "config.yaml", column=f"{where}.{k}")
+        return names, list(itertools.product(*params.values()))
+    n = int(spec.get("samples", 0))
+    if n < 1:
+        raise ConfigError(f"sweeps.{spec['name']}: random sampling needs samples >= 1",
+                          "config.yaml", column=f"sweeps.{spec['name']}.samples")
+    rng = np.random.default_rng(int(spec.get("seed", 0)))
+    cols = []
+    for k, v in params.items():
+        if isinstance(v, list) and v:
+            cols.append([v[i] for i in rng.integers(0, len(v), n)])
+        elif isinstance(v, dict) and "uniform" in v:
+            lo, hi = v["uniform"]
+            cols.append([float(a) for a in rng.uniform(lo, hi, n)])
+        elif isinstance(v, dict) and "integers" in v:
+            lo, hi = v["integers"]
+            cols.append([int(a) for a in rng.integers(lo, hi + 1, n)])
+        else:
+            raise ConfigError(f"{where}.{k}: expected a list, {{uniform: [lo, hi]}} or "
+                              f"{{integers: [lo, hi]}}, got {v!r}", "config.yaml",
+                              column=f"{where}.{k}")
+    return names, list(zip(*cols)) if cols else [()] * n
+
+
+def _set(d: dict, path: str, value) -> None:
+    keys = path.split(".")
+    for k in keys[:-1]:
+        d = d.setdefault(k, {})
+        if not isinstance(d, dict):
+            raise ConfigError(f"sweep parameter {path}: {k} is not a mapping", "config.yaml",
+                              column="sweeps.parameters")
+    d[keys[-1]] = value
+
+
+def _scaled(case: dict, scales: dict) -> dict:
+    from .sim.model import GAINS
+
+    ctrl = case.get("controller", "sec")
+    if ctrl not in ("ttc", "sec", "sec_pitch"):
+        raise ConfigError(f"gain scales apply to the PD controllers (ttc, sec, sec_pitch), not "
+                          f"{ctrl!r}", "config.yaml", column="sweeps.parameters")
+    kp, kd = GAINS[ctrl]
+    kp = case.get("KP", kp)
+    kd = case.get("KD", kd)
+    g = float(scales.get("gain_scale", 1.0))
+    case["KP"] = [g * float(scales.get("KP_scale", 1.0)) * v for v in kp]
+    case["KD"] = [g * float(scales.get("KD_scale", 1.0)) * v for v in kd]
+    return case
+
+
+def _py(v):
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def expand(spec: dict) -> pd.DataFrame:
+    """The sweep's cases: case, point, base, one column per parameter, chunk, options (JSON)."""
+    names, points = _points(spec)
+    over = spec.get("overrides", {})
+    size = int(spec.get("chunk_size", 50))
+    rows = []
+    for p, values in enumerate(points):
+        for base in spec["bases"]:
+            case = deep_merge(spec["cases"][base], over)
+            scales = {}
+            for k, v in zip(names, values):
+                if k in SCALES:
+                    scales[k] = v
+                else:
+                    _set(case, k, _py(v))
+            if scales:
+                case = _scaled(case, scales)
+            i = len(rows)
+            rows.append({"case": f"p{p:05d}_{base}", "point": p, "base": base,
+                         **{k: _py(v) for k, v in zip(names, values)}, "chunk": i // size,
+                         "options": json.dumps(case, sort_keys=True)})
+    return pd.DataFrame(rows, columns=[*ID_COLUMNS, *names, "chunk", "options"])
+
+
+def n_chunks(spec: dict) -> int:
+    n = len(expand(spec))
+    return max(1, math.ceil(n / int(spec.get("chunk_size", 50))))
+
+
+def run_chunk(dataset_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: int,
+              out: str | Path, threads: int | None = None) -> Path:
+    """Simulate one chunk of a sweep (batched) and write its metrics table."""
+    from .manifest import load_manifest
+    from .sim.batch import run_batch
+    from .sim.simulate import CaseOptions
+
+    cases = expand(spec)
+    rows = cases[cases.chunk == chunk]
+    if rows.empty and chunk != 0:
+        raise ConfigError(f"sweep {spec['name']} has no chunk {chunk} (chunks 0.."
+                          f"{int(cases.chunk.max())})", "config.yaml",
+                          column=f"sweeps.{spec['name']}")
+    fit_dir = Path(fit_dir)
+    manifest = load_manifest(dataset_dir)
+    paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
+    with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
+        table, basis = t.load(), b.load()
+    opts = [CaseOptions.from_dict(json.loads(o)) for o in rows.options]
+    df = run_batch(manifest, table, basis, opts, list(rows.case), threads=threads)
+    log.info("sweep %s chunk %d: %d cases, setup %.2f s, compiled run %.2f s", spec["name"],
+             chunk, len(rows), df.attrs["setup_s"], df.attrs["run_s"])
+    keep = [c for c in rows.columns if c not in ("case",)]
+    df = pd.concat([rows[keep].reset_index(drop=True), df], axis=1)
+    df.insert(0, "case", df.pop("case"))
+    meta = provenance("sweep-chunk", inputs={p.name: file_sha256(p) for p in paths},
+                      sweep=spec["name"], chunk=chunk, spec=spec,
+                      setup_s=df.attrs.get("setup_s"), run_s=df.attrs.get("run_s"))
+    return write_parquet(df, out, meta)
+
+
+def gather(chunks: list[str | Path], spec: dict, out_dir: str | Path) -> list[Path]:
+    """Concatenate the chunk tables, check coverage, write metrics.parquet and summary.png."""
+    out_dir = Path(out_dir)
+    parts = [pd.read_parquet(p) for p in chunks]
+    df = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    want = expand(spec)
+    got = list(df["case"]) if len(df) else []
+    dup = sorted({c for c in got if got.count(c) > 1})
+    missing = sorted(set(want.case) - set(got))
+    extra = sorted(set(got) - set(want.case))
+    if dup or missing or extra:
+        from .errors import PipelineError
+
+        raise PipelineError(f"sweep {spec['name']}: the chunks do not hold every case exactly "
+                            f"once (duplicated {dup[:5]}, missing {missing[:5]}, unexpected "
+                            f"{extra[:5]}); rerun the chunks")
+    df = df.set_index("case").loc[list(want.case)].reset_index()
+    meta = provenance("sweep", inputs={Path(p).name: file_sha256(p) for p in chunks},
+                      sweep=spec["name"], spec=spec, n_cases=len(df),
+                      parameters=list(spec.get("parameters", {})))
+    m = write_parquet(df, out_dir / "metrics.parquet", meta)
+    f = summary_figure(df, spec, out_dir / "summary.png")
+    return [m, f]
+
+
+def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
+    """RMS tracking error per base and the mount-displacement ratio of each base to the
+    first against one parameter (median over the other parameters, 10-90 % band)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    params = list(spec.get("parameters", {}))
+    x = spec.get("summary", {}).get("x", params[0] if params else None)
+    bases = spec["bases"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    title = f"sweep {spec['name']}: {len(df)} cases"
+    if x is None or x not in df or not pd.api.types.is_numeric_dtype(df[x]):
+        for ax in axes:
+            ax.text(0.5, 0.5, "no numeric parameter to plot against", ha="center",
+                    transform=ax.transAxes)
+    else:
+        xlab = f"{x} ({_unit(x)})"
+        random = spec.get("sampling", "grid") == "random"
+        ref = df[df.base == bases[0]].set_index("point")
+        for b in bases:
+            g = df[df.base == b]
+            _band(axes[0], g[x], g["rms_position_error_m"], b, random)
+            done = g.groupby(x)["completed"].mean() if not random else None
+            if done is not None:
+                axes[2].plot(done.index, 100 * done.values, "o-", label=b)
+            if b != bases[0]:
+                gi = g.set_index("point")
+                r = gi["rms_disp_mean_m"] / ref["rms_disp_mean_m"].reindex(gi.index)
+                _band(axes[1], gi[x], r, f"{b} / {bases[0]}", random)
+        axes[0].set(xlabel=xlab, ylabel="RMS position error (m)", yscale="log",
+                    title="tracking error (median, 10-90 % band)")
+        axes[1].set(xlabel=xlab, ylabel="RMS mount displacement ratio (1)",
+                    title=f"mount displacement relative to {bases[0]}")
+        axes[1].axhline(1.0, color="0.5", lw=0.8)
+        if random:
+            for b in bases:
+                g = df[df.base == b]
+                axes[2].plot(g[x], g["simulated_s"], ".", label=b, alpha=0.6)
+            axes[2].set(xlabel=xlab, ylabel="simulated time before stop (s)",
+                        title="completion")
+        else:
+            axes[2].set(xlabel=xlab, ylabel="cases completed (%)", ylim=(-5, 105),
+                        title="completion (no divergence)")
+        for ax in axes:
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+            ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def _band(ax, x, y, label, scatter: bool) -> None:
+    d = pd.DataFrame({"x": np.asarray(x, float), "y": np.asarray(y, float)}).dropna()
+    if d.empty:
+        return
+    if scatter:
+        ax.plot(d.x, d.y, ".", alpha=0.6, label=label)
+        return
+    g = d.groupby("x")["y"]
+    med, lo, hi = g.median(), g.quantile(0.1), g.quantile(0.9)
+    ax.plot(med.index, med.values, "o-", label=label)
+    ax.fill_between(med.index, lo.values, hi.values, alpha=0.2)
+
+
+def _unit(path: str) -> str:
+    last = path.split(".")[-1]
+    for suf, u in (("_m_s", "m/s"), ("_deg", "deg"), ("_m", "m"), ("_N", "N"), ("_s", "s")):
+        if last.endswith(suf):
+            return u
+    return "1"

@@ -1,0 +1,118 @@
+"""The batched simulator (pipeline.sim.batch) against the single-case path.
+
+Each case of a batch must give the metrics pipeline.metrics.case_metrics computes from
+simulate()'s Dataset: the batch runs the same sample body, so anything beyond summation
+order (1e-15 relative) is a bug: a sample counted twice or missed, a state one step late,
+the rejected state of a diverged run counted, the wrong window for the last 100 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pipeline.manifest import load_manifest
+from pipeline.metrics import case_metrics
+from pipeline.sim.batch import run_batch
+from pipeline.sim.simulate import CaseOptions, simulate
+
+from conftest import REPO
+
+REF = REPO / "data" / "raw" / "reference"
+FIT = REPO / "data" / "processed" / "reference" / "fit"
+
+CASES = {
+    # PD, undeformed allocation, saturating
+    "ttc": {"controller": "ttc", "duration_s": 20.0},
+    # deformed pseudo-inverse, paper observer, from a 1-cos gust across the track
+    "sec_gust": {"controller": "sec", "duration_s": 20.0,
+                 "wind": {"type": "gust", "amplitude_m_s": 2.0, "start_s": 2.0,
+                          "length_m": 20.0, "azimuth_deg": 90.0}},
+    # designed gains, constrained allocation, turbulence, full thrust model, heavy
+    "lqr_turb": {"controller": "lqr", "allocation": "constrained",
+                 "feedforward": "keep_restoring", "duration_s": 20.0, "heaviness_N": 50.0,
+                 "thrust_model": "full", "wind": {"type": "turbulence", "sigma_m_s": 0.5,
+                                                  "seed": 3}},
+    # diverges: a 5 cm position bound is left within the first second
+    "diverges": {"controller": "sec", "duration_s": 20.0, "bounds": [0.05, 100.0, 10.0, 1e4]},
+    # long enough at a coarse rate for the last-100 s window to exclude samples
+    "window": {"controller": "sec_pitch", "allocation": "prioritized",
+               "feedforward": "keep_restoring", "duration_s": 130.0, "Ts_s": 0.05,
+               "zeta": 0.05},
+}
+SAME = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
+        "final_position_error_m", "rms_yaw_error_rad", "final_yaw_error_rad", "final_pitch_rad",
+        "altitude_change_m", "max_altitude_change_m", "saturation_fraction",
+        "saturation_fraction_per_propeller", "thrust_effort_N", "rms_disp_mean_m",
+        "final_disp_mean_m"]
+
+
+@pytest.fixture(scope="module")
+def data():
+    if not (FIT / "modal_basis.nc").is_file():
+        pytest.skip("needs the reference fit artifacts (data/processed/reference/fit): run the "
+                    "workflow's fit stage first")
+    m = load_manifest(REF)
+    with xr.open_dataset(FIT / "aero_table.nc") as t, xr.open_dataset(FIT / "modal_basis.nc") as b:
+        return m, t.load(), b.load()
+
+
+@pytest.fixture(scope="module")
+def both(data):
+    m, table, basis = data
+    opts = [CaseOptions.from_dict(d) for d in CASES.values()]
+    batch = run_batch(m, table, basis, opts, list(CASES), threads=2).set_index("case")
+    single = {n: simulate(m, table, basis, o, name=n) for n, o in zip(CASES, opts)}
+    return batch, single
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_batch_metrics_equal_the_single_case_path(both, name):
+    batch, single = both
+    ds = single[name]
+    ref = case_metrics(ds)
+    row = batch.loc[name]
+    assert row["status"] == ref["status"]
+    assert bool(row["completed"]) == ref["completed"]
+    cols = SAME + [c for c in ref if c.startswith(("rms_disp_T", "rms_q"))]
+    for c in cols:
+        assert row[c] == pytest.approx(ref[c], rel=1e-10, abs=1e-13), c
+    # the maxima, from the histories
+    e = (ds["X_ref"] - ds["X"]).values[:, :3]
+    assert row["max_position_error_m"] == pytest.approx(np.linalg.norm(e, axis=1).max(),
+                                                        rel=1e-12)
+    assert row["max_abs_pitch_rad"] == pytest.approx(
+        np.abs(ds["X"].sel(channel="theta").values).max(), rel=1e-12)
+    d = np.linalg.norm(ds["mount_displacement"].values, axis=2).max(axis=0)
+    for i, p in enumerate(map(str, ds["propeller"].values)):
+        assert row[f"max_disp_{p}_m"] == pytest.approx(d[i], rel=1e-12)
+    if ds.attrs["completed"]:
+        assert np.isnan(row["diverged_at_s"])
+    else:
+        assert row["diverged_at_s"] == pytest.approx(ds.attrs["diverged_at_s"])
+
+
+def test_the_cases_exercise_what_they_are_meant_to(both):
+    """Guards the test itself: a divergence, saturation, a last-100 s window that is not
+    the whole run."""
+    batch, _ = both
+    assert not batch.loc["diverges", "completed"]
+    assert batch.loc["diverges", "simulated_s"] < 2.0
+    assert batch.loc["ttc", "saturation_fraction"] > 0
+    w = batch.loc["window"]
+    assert w["simulated_s"] > 100 + 5 and w["completed"]
+    assert w["rms_position_error_last100s_m"] != pytest.approx(w["rms_position_error_m"])
+    assert batch["completed"].sum() >= 3
+
+
+def test_batch_result_does_not_depend_on_order_or_threads(data, both):
+    m, table, basis = data
+    batch, _ = both
+    names = ["lqr_turb", "diverges", "ttc"]
+    opts = [CaseOptions.from_dict(CASES[n]) for n in names]
+    again = run_batch(m, table, basis, opts, names, threads=1).set_index("case")
+    num = [c for c in again.columns if again[c].dtype.kind == "f"]
+    for n in names:
+        a, b = again.loc[n, num].to_numpy(float), batch.loc[n, num].to_numpy(float)
+        assert np.array_equal(a, b, equal_nan=True), n

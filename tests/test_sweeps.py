@@ -1,0 +1,168 @@
+"""Sweeps: deterministic expansion, chunk coverage, gather checks, a tiny sweep via Snakemake."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from pipeline.errors import ConfigError, PipelineError
+from pipeline.io import read_parquet_meta
+from pipeline.sweeps import expand, gather, n_chunks, resolve
+
+from conftest import REPO
+
+CASES = {"ttc": {"controller": "ttc"},
+         "sec_lqr": {"controller": "lqr", "allocation": "constrained",
+                     "feedforward": "keep_restoring"}}
+
+
+def _spec(**sweep):
+    return resolve({"cases": CASES, "sweeps": {"s": sweep}}, "s")
+
+
+def test_grid_is_the_cartesian_product_times_the_bases():
+    s = _spec(bases=["ttc", "sec_lqr"], parameters={"wind.amplitude_m_s": [0.5, 1, 2],
+                                                    "wind.azimuth_deg": [0, 90],
+                                                    "heaviness_N": [0.0, 10.0, 20.0, 30.0]},
+              overrides={"wind": {"type": "gust"}}, chunk_size=7)
+    df = expand(s)
+    assert len(df) == 3 * 2 * 4 * 2
+    assert df["point"].nunique() == 24
+    # every point runs every base, with the same parameter values
+    pairs = df.groupby("point")[["wind.amplitude_m_s", "wind.azimuth_deg", "heaviness_N"]]
+    assert (pairs.nunique() == 1).all().all()
+    assert set(map(tuple, df.drop_duplicates("point")[["wind.amplitude_m_s", "wind.azimuth_deg",
+                                                       "heaviness_N"]].values)) == \
+        {(a, z, h) for a in (0.5, 1, 2) for z in (0, 90) for h in (0.0, 10.0, 20.0, 30.0)}
+    assert df["case"].is_unique
+    assert expand(s).equals(df)  # deterministic
+    import json
+    o = json.loads(df.loc[df.base == "sec_lqr", "options"].iloc[-1])
+    assert o["controller"] == "lqr" and o["wind"] == {"type": "gust", "amplitude_m_s": 2,
+                                                      "azimuth_deg": 90}
+    assert o["heaviness_N"] == 30.0
+
+
+def test_chunks_cover_every_case_exactly_once():
+    for n_pts, size in ((5, 3), (6, 4), (1, 10), (12, 1)):
+        s = _spec(bases=["ttc", "sec_lqr"], parameters={"zeta": list(np.linspace(0, 0.1, n_pts))},
+                  chunk_size=size)
+        df = expand(s)
+        k = n_chunks(s)
+        assert k == -(-2 * n_pts // size)
+        got = [c for i in range(k) for c in df[df.chunk == i].case]
+        assert sorted(got) == sorted(df.case) and len(got) == len(set(got))
+        assert df.groupby("chunk").size().max() <= size
+
+
+def test_random_sampling_is_seeded_and_within_its_ranges():
+    kw = {"bases": ["ttc"], "sampling": "random", "samples": 200,
+          "parameters": {"wind.amplitude_m_s": {"uniform": [0.5, 3.0]},
+                         "wind.seed": {"integers": [1, 4]},
+                         "thrust_model": ["paper", "full"]}}
+    a, b = expand(_spec(seed=7, **kw)), expand(_spec(seed=7, **kw))
+    c = expand(_spec(seed=8, **kw))
+    assert a.equals(b)
+    assert not a["wind.amplitude_m_s"].equals(c["wind.amplitude_m_s"])
+    amp = a["wind.amplitude_m_s"]
+    assert amp.between(0.5, 3.0).all() and amp.std() > 0.5
+    assert set(a["wind.seed"]) == {1, 2, 3, 4}
+    assert set(a["thrust_model"]) == {"paper", "full"}
+
+
+def test_gain_scales_multiply_the_preset_gains():
+    from pipeline.sim.model import GAINS
+
+    s = _spec(bases=["ttc"], parameters={"KP_scale": [2.0], "KD_scale": [0.5]})
+    import json
+    o = json.loads(expand(s).options[0])
+    assert o["KP"] == [2.0 * v for v in GAINS["ttc"][0]]
+    assert o["KD"] == [0.5 * v for v in GAINS["ttc"][1]]
+    with pytest.raises(ConfigError, match="PD controllers"):
+        expand(_spec(bases=["sec_lqr"], parameters={"gain_scale": [2.0]}))
+
+
+def test_unknown_base_case_is_a_config_error():
+    with pytest.raises(ConfigError, match="nope"):
+        resolve({"cases": CASES, "sweeps": {"s": {"bases": ["nope"], "parameters": {"zeta": [0]}}}},
+                "s")
+
+
+def test_gather_refuses_missing_or_duplicated_cases(tmp_path):
+    s = _spec(bases=["ttc"], parameters={"zeta": [0.01, 0.02, 0.03]}, chunk_size=2)
+    df = expand(s)
+    t = df.drop(columns="options").assign(rms_position_error_m=1.0, rms_disp_mean_m=1.0,
+                                          completed=True, simulated_s=1.0)
+    p0, p1 = tmp_path / "0.parquet", tmp_path / "1.parquet"
+    t[t.chunk == 0].to_parquet(p0)
+    t[t.chunk == 1].to_parquet(p1)
+    with pytest.raises(PipelineError, match="missing"):
+        gather([p0], s, tmp_path / "out")
+    with pytest.raises(PipelineError, match="duplicated"):
+        gather([p0, p0, p1], s, tmp_path / "out")
+    assert not (tmp_path / "out" / "metrics.parquet").exists()
+    gather([p1, p0], s, tmp_path / "out")  # order of the chunks does not matter
+    got = pd.read_parquet(tmp_path / "out" / "metrics.parquet")
+    assert list(got.case) == list(df.case)
+    assert (tmp_path / "out" / "summary.png").stat().st_size > 10_000
+
+
+FIT = REPO / "data" / "processed" / "reference" / "fit"
+TINY = {"datasets": ["reference"], "cases": CASES,
+        "sweeps": {"tiny": {"bases": ["ttc", "sec_lqr"],
+                            "overrides": {"duration_s": 5.0, "wind": {"type": "gust",
+                                                                      "start_s": 1.0,
+                                                                      "length_m": 10.0}},
+                            "parameters": {"wind.amplitude_m_s": [0.5, 2.0]},
+                            "chunk_size": 3}}}
+
+
+@pytest.mark.slow
+def test_tiny_sweep_through_snakemake(tmp_path):
+    if not (FIT / "modal_basis.nc").is_file():
+        pytest.skip("needs the reference fit artifacts (data/processed/reference/fit)")
+    (tmp_path / "data" / "raw").mkdir(parents=True)
+    shutil.copytree(REPO / "data" / "raw" / "reference", tmp_path / "data/raw/reference")
+    time.sleep(0.05)
+    shutil.copytree(FIT, tmp_path / "data/processed/reference/fit")
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(TINY))
+    target = "data/processed/reference/sweeps/tiny/metrics.parquet"
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
+    cmd = [str(Path(sys.executable).with_name("snakemake")), "--snakefile",
+           str(REPO / "Snakefile"), "--directory", str(tmp_path), "--configfile",
+           str(tmp_path / "config.yaml"), "--cores", "2", target]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=600)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+        pytest.fail("snakemake did not finish in 600 s:\n" + out[-3000:])
+    assert proc.returncode == 0, out[-3000:]
+    m = pd.read_parquet(tmp_path / target)
+    assert len(m) == 4 and m["case"].is_unique
+    assert sorted(m["wind.amplitude_m_s"]) == [0.5, 0.5, 2.0, 2.0]
+    assert set(m.base) == {"ttc", "sec_lqr"}
+    assert m["simulated_s"].max() == pytest.approx(5.0)
+    # two chunks of at most three cases, each case in one of them
+    chunks = sorted((tmp_path / "data/processed/reference/sweeps/tiny/chunks").glob("*.parquet"))
+    assert [p.name for p in chunks] == ["0.parquet", "1.parquet"]
+    assert sum(len(pd.read_parquet(p)) for p in chunks) == 4
+    meta = read_parquet_meta(tmp_path / target)
+    assert meta["stage"] == "sweep" and meta["n_cases"] == 4
+    # the stronger gust moves the vehicle further off the track, for both controllers
+    g = m.set_index(["base", "wind.amplitude_m_s"])["max_position_error_m"]
+    for b in ("ttc", "sec_lqr"):
+        assert g[(b, 2.0)] > g[(b, 0.5)]
+    assert (tmp_path / "data/processed/reference/sweeps/tiny/summary.png").is_file()
