@@ -49,6 +49,10 @@ def _numba_cache_dir() -> None:
 
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "airship-pipeline")
+    if os.path.basename(os.path.normpath(base)).startswith("numba-"):
+        # inherited from a pipeline process (Snakemake -> its jobs): key its base, not a
+        # nested folder per generation (which would compile again in every job tree)
+        base = os.path.dirname(os.path.normpath(base))
     os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, "numba-" + _source_hash(compiled_only=True))
 
 
