@@ -245,25 +245,27 @@ def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
         xlab = f"{x} ({_unit(x)})"
         random = spec.get("sampling", "grid") == "random"
         ref = df[df.base == bases[0]].set_index("point")
-        for b in bases:
+        for i, b in enumerate(bases):
             g = df[df.base == b]
-            _band(axes[0], g[x], g["rms_position_error_m"], b, random)
+            col = f"C{i}"
+            _band(axes[0], g[x], g["rms_position_error_m"], b, random, col)
             done = g.groupby(x)["completed"].mean() if not random else None
             if done is not None:
-                axes[2].plot(done.index, 100 * done.values, "o-", label=b)
+                axes[2].plot(done.index, 100 * done.values, "o-", label=b, color=col)
             if b != bases[0]:
                 gi = g.set_index("point")
                 r = gi["rms_disp_mean_m"] / ref["rms_disp_mean_m"].reindex(gi.index)
-                _band(axes[1], gi[x], r, f"{b} / {bases[0]}", random)
+                _band(axes[1], gi[x], r, f"{b} / {bases[0]}", random, col)
         axes[0].set(xlabel=xlab, ylabel="RMS position error (m)", yscale="log",
-                    title="tracking error (median, 10-90 % band)")
+                    title="tracking error" + (" (per case)" if random else
+                                              " (median, 10-90 % band)"))
         axes[1].set(xlabel=xlab, ylabel="RMS mount displacement ratio (1)",
                     title=f"mount displacement relative to {bases[0]}")
         axes[1].axhline(1.0, color="0.5", lw=0.8)
         if random:
-            for b in bases:
+            for i, b in enumerate(bases):
                 g = df[df.base == b]
-                axes[2].plot(g[x], g["simulated_s"], ".", label=b, alpha=0.6)
+                axes[2].plot(g[x], g["simulated_s"], ".", label=b, alpha=0.6, color=f"C{i}")
             axes[2].set(xlabel=xlab, ylabel="simulated time before stop (s)",
                         title="completion")
         else:
@@ -281,17 +283,17 @@ def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
     return Path(path)
 
 
-def _band(ax, x, y, label, scatter: bool) -> None:
+def _band(ax, x, y, label, scatter: bool, color: str) -> None:
     d = pd.DataFrame({"x": np.asarray(x, float), "y": np.asarray(y, float)}).dropna()
     if d.empty:
         return
     if scatter:
-        ax.plot(d.x, d.y, ".", alpha=0.6, label=label)
+        ax.plot(d.x, d.y, ".", alpha=0.6, label=label, color=color)
         return
     g = d.groupby("x")["y"]
     med, lo, hi = g.median(), g.quantile(0.1), g.quantile(0.9)
-    ax.plot(med.index, med.values, "o-", label=label)
-    ax.fill_between(med.index, lo.values, hi.values, alpha=0.2)
+    ax.plot(med.index, med.values, "o-", label=label, color=color)
+    ax.fill_between(med.index, lo.values, hi.values, alpha=0.2, color=color)
 
 
 def _unit(path: str) -> str:
