@@ -445,8 +445,13 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
 
 
 def _series_style(rec, path: str, names, colors, width: float = 1.5) -> None:
+    # min-max aggregation: when many samples share a pixel column the plot shows their
+    # envelope (the viewer's default averages them, hiding modal oscillations and
+    # saturation switching)
     rec.log(path, rr.SeriesLines(names=list(names), colors=list(colors),
-                                 widths=[width] * len(names)), static=True)
+                                 widths=[width] * len(names),
+                                 aggregation_policy=rr.components.AggregationPolicy.MinMax),
+            static=True)
 
 
 def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, pnames, lim,
