@@ -496,16 +496,16 @@ def _info_markdown(info, sim, basis, lim, t, modes) -> str:
                           zip(modes, basis["source_mode"].values, basis["component"].values, fr))
     return f"""# {info['dataset']} / {info['case']}
 
-controller **{info['controller']}**, status: {info['status']}, thrust model {info['thrust_model']},
-{t[0]:g} – {t[-1]:g} s (timeline `{TIMELINE}`, s).
+Deformation drawn **x {info['exaggeration']:g}**; colour = true |u|, blue 0 to red
+{1000 * info['color_max_m']:.3g} mm. Controller **{info['controller']}**, status:
+{info['status']}, thrust model {info['thrust_model']}, {t[0]:g} to {t[-1]:g} s
+(timeline `{TIMELINE}`).
 
 **3-D view** (inertial x north, y east, z down; body x forward, y starboard, z down):
 hull mesh of {info['mesh_vertices']} of the {info['surface_nodes']} surface nodes
-({info['mesh_triangles']} triangles, convex hull), elastic displacements drawn
-**x {info['exaggeration']:g}**, at {info['mesh_rate_hz']:.3g} Hz. Colour: true displacement
-magnitude |u|, viridis, 0 (dark blue) to {1000 * info['color_max_m']:.3g} mm (yellow).
-Yellow line: elastic axis (x {info['exaggeration']:g}); grey: undeformed axis.
-Arrows: applied thrust at the deformed mounts, {info['arrow_m_per_N']:g} m per N
+({info['mesh_triangles']} triangles, convex hull) at {info['mesh_rate_hz']:.3g} Hz,
+grey wireframe = undeformed. Yellow line: elastic axis (inside the hull); grey: undeformed
+axis. Arrows: applied thrust at the deformed mounts, {info['arrow_m_per_N']:g} m per N
 (orange; red = at a limit). Blue line: flown path; white: reference.
 
 **Limits**: f in [{lim['f_min_N']:g}, {lim['f_max_N']:g}] N, mu in
