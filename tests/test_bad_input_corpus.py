@@ -416,6 +416,9 @@ CASES = [
     Case("mech-node-not-integer", "node number 13362.5", _mech_cell(
         MODE, 0, "Node Number", "13362.5"), MODE,
          "node number 13362.5 is not a non-negative integer", 2, "Node Number"),
+    Case("mech-node-overflow", "node number 1e20 (would overflow an int64)", _mech_cell(
+        MODE, 3, "Node Number", "100000000000000000000"), MODE,
+         "node number 1e\\+20 is not a non-negative integer", column="Node Number"),
     Case("mech-node-set-missing", "a node missing from one export", _mech_drop_row,
          "mechanical/mode_02_z.txt", "node set differs from mode_01_x.txt",
          column="Node Number"),

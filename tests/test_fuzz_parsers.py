@@ -6,13 +6,15 @@ or text-level mutations: bytes replaced, inserted or deleted, the file cut,
 lines dropped, duplicated or swapped, cells replaced by arbitrary text. The
 parser must return a result or raise the project's own error
 (``pipeline.errors.PipelineError``), never anything else (no IndexError,
-UnicodeError, numpy or pandas errors). Derandomized, no example database: CI
+UnicodeError, numpy or pandas errors, and no numpy RuntimeWarning such as an
+overflowing cast, which would mean a silently wrong number). Derandomized, no example database: CI
 runs the same examples every time.
 """
 
 from __future__ import annotations
 
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +59,8 @@ PARSERS = {
 NASTY = st.sampled_from(["", " ", "\t", ",", ";", "\r", "\n", "\r\n", '"', "(", ")", "nan",
                          "NaN", "inf", "-inf", "1e999", "-0", "1.#INF", "0x10", "1_000", "abc",
                          "\x00", "\ufeff", "µ", "\u00a0", "1e+000", "--1", "+", ".", "e5",
-                         "[Hz]", "(mm)", "Node Number", '"Time Step"', "9" * 40])
+                         "[Hz]", "(mm)", "Node Number", '"Time Step"', "9" * 40,
+                         "1e20", "-1"])
 
 
 @st.composite
@@ -118,7 +121,10 @@ def _is_utf8(b: bytes) -> bool:
 def _check(kind: str, data: bytes, path: Path) -> None:
     path.write_bytes(data)
     try:
-        out = PARSERS[kind](path)
+        with warnings.catch_warnings():
+            # numpy's "invalid value in cast" etc. mean a silently wrong number
+            warnings.simplefilter("error", RuntimeWarning)
+            out = PARSERS[kind](path)
     except PipelineError as exc:
         assert str(path) in str(exc)  # every error names the file
         return

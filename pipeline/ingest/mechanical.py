@@ -135,10 +135,11 @@ def parse_deformation(path: str | Path) -> DeformationExport:
     if arr.shape[0] == 0:
         raise InputError("no data rows after the header", path, 2)
     node_f = arr[:, i_node]
-    if not np.all(node_f == np.round(node_f)) or (node_f < 0).any():
-        bad = int(np.flatnonzero((node_f != np.round(node_f)) | (node_f < 0))[0])
-        raise InputError(f"node number {node_f[bad]:g} is not a non-negative integer", path,
-                         bad + 2, names[i_node])
+    wrong = (node_f != np.round(node_f)) | (node_f < 0) | (node_f > 2.0**53)
+    if wrong.any():  # (beyond 2^53 a float no longer holds every integer: no silent overflow)
+        bad = int(np.flatnonzero(wrong)[0])
+        raise InputError(f"node number {node_f[bad]:g} is not a non-negative integer "
+                         "(below 2^53)", path, bad + 2, names[i_node])
     node = node_f.astype(np.int64)
     uniq, _first, counts = np.unique(node, return_index=True, return_counts=True)
     if (counts > 1).any():
