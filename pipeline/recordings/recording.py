@@ -393,6 +393,12 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     slopes = np.einsum("paj,kj->kpa", slope_m, q[km])
     F = thrust_vectors(f[km], mu[km], slopes, model)
     origins = r_m[None] + opts.exaggeration * dm[km]
+    # outriggers: from the deformed hull-axis point at each mount's x to the deformed mount
+    phi_ax = basis["phi_axis"].transpose("point", "axis", "mode").values[imount]
+    root = np.zeros_like(origins)
+    root[..., 0] = r_m[:, 0]
+    root += opts.exaggeration * np.einsum("paj,kj->kpa", phi_ax, q[km])
+    arms = np.stack([root, origins], axis=2).astype(np.float32)  # (k, p, 2, 3)
 
     # ---- stream
     rid = f"{manifest.name}/{case}"
@@ -428,6 +434,8 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
             colors=np.where(sat[km].reshape(-1, 1), np.array(C_THRUST_SAT, np.uint8),
                             np.array(C_THRUST, np.uint8)),
         ).partition([len(pnames)] * len(km)))
+        rec.send_columns("world/body/outriggers", TM, rr.LineStrips3D.columns(
+            strips=list(arms.reshape(-1, 2, 3))).partition([len(pnames)] * len(km)))
         _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, basis_modes, lim)
         rec.flush()
         rec.disconnect()
@@ -458,6 +466,8 @@ def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, 
                 t, modes) -> None:
     rec.log("world", rr.ViewCoordinates.FRD, static=True)  # x north, y east, z down
     rec.log("world/body", rr.ViewCoordinates.FRD, static=True)  # x fwd, y starboard, z down
+    # body axes triad (x forward red, y starboard green, z down blue), a quarter hull long
+    rec.log("world/body", rr.TransformAxes3D(0.25 * float(np.ptp(v0[:, 0]))), static=True)
     # topology and styles only as static: a static copy of a timed component (positions,
     # strips, vectors) would hide every timed update of it
     # static normals of the undeformed mesh: shading only (the deformation is small)
@@ -477,6 +487,8 @@ def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, 
                             radii=[0.08]), static=True)
     rec.log("world/body/elastic_axis", rr.LineStrips3D.from_fields(colors=[C_AXIS],
                                                                    radii=[0.15]), static=True)
+    rec.log("world/body/outriggers", rr.LineStrips3D.from_fields(
+        colors=[(170, 170, 170, 255)], radii=[0.12]), static=True)
     rec.log("world/body/thrust", rr.Arrows3D.from_fields(labels=pnames, radii=[0.25],
                                                          show_labels=False), static=True)
     step = max(1, int(round(1.0 / (opts.trajectory_rate_hz * dt))))
