@@ -377,6 +377,9 @@ CASES = [
          "not finite", column="cz"),
     Case("fluent-shuffled-steps", "time-step rows shuffled", _fluent_shuffled, F0,
          "out of order"),
+    Case("fluent-step-overflow", "last step number 1e20 (would overflow an int64)", _fluent_cell(
+        F0, 120, "Time Step", "1e20"), F0, "step 1e\\+20 is not a whole step number",
+         column="Time Step"),
     Case("fluent-extra-field", "a row with 9 fields", _fluent_extra_field, F0,
          "9 fields, expected 8"),
     Case("fluent-no-header", "the three header lines removed", lambda r: put(

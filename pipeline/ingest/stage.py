@@ -77,6 +77,11 @@ def _steps_and_times(rep: ReportFile, dt: float | None, path: Path) -> tuple[np.
         times = steps * dt
     if steps.size < 2:
         raise InputError(f"only {steps.size} data row(s); a history needs at least 2", path)
+    big = np.flatnonzero(~(np.abs(steps) <= 2.0**53) | (steps != np.round(steps)))
+    if big.size:  # not a whole step number an int64 holds exactly
+        k = int(big[0])
+        raise InputError(f"step {steps[k]:g} is not a whole step number (below 2^53)", path,
+                         int(rep.lines[k]), rep.step_column or rep.time_column)
     return steps.astype(np.int64), times
 
 
