@@ -12,7 +12,8 @@ starting at 50 s, its amplitude (0-3 m/s), direction (0-360 deg) and length
 Monte Carlo sweep. The first call (numba's cache loaded, or the kernel
 compiled when the cache is cold) is timed separately on 2 short cases.
 For each N: wall time of ``run_batch`` (case setup, compiled run), per case,
-and per simulated sample. The target of issue 7: 1,000 cases of 300 s in
+and the CPU time (both threads) per simulated sample, which a loaded
+machine inflates less than the wall time. The target of issue 7: 1,000 cases of 300 s in
 under 2 minutes on 2 cores.
 """
 
@@ -68,17 +69,17 @@ def main() -> None:
     print(f"first call (numba cache load or compile, 2 cases of 1 s): "
           f"{time.perf_counter() - t0:.1f} s")
     print(f"base {a.base}, {a.duration:g} s per case, threads {a.threads or 'numba default'}")
-    print("| N | wall (s) | setup (s) | compiled run (s) | per case (s) | per sample (us) | "
-          "completed |")
-    print("|---|---|---|---|---|---|---|")
+    print("| N | wall (s) | setup (s) | compiled run (s) | CPU, all threads (s) | per case, wall "
+          "(s) | per sample, CPU (us) | completed |")
+    print("|---|---|---|---|---|---|---|---|")
     for n in a.n:
         cs = cases(a.base, n, a.duration)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         df = run_batch(m, table, basis, cs, threads=a.threads)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         samples = float((df["simulated_s"] / cs[0].Ts_s + 1).sum())
         print(f"| {n} | {wall:.1f} | {df.attrs['setup_s']:.1f} | {df.attrs['run_s']:.1f} | "
-              f"{wall / n:.3f} | {1e6 * df.attrs['run_s'] / samples:.1f} | "
+              f"{cpu:.1f} | {wall / n:.3f} | {1e6 * cpu / samples:.1f} | "
               f"{int(df['completed'].sum())}/{n} |", flush=True)
 
 

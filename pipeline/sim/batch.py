@@ -172,7 +172,8 @@ def _run_all(Ps, Cs, X0, Ts, n_steps, n_sub, bounds, ncol):
     n = X0.shape[0]
     out = np.zeros((n, ncol))
     for c in numba.prange(n):
-        out[c] = run_metrics(Ps[c], Cs[c], X0[c], Ts[c], n_steps[c], n_sub[c], bounds[c])
+        i = np.int64(c)  # prange's index is unsigned; the typed lists take a signed one
+        out[i] = run_metrics(Ps[i], Cs[i], X0[i], Ts[i], n_steps[i], n_sub[i], bounds[i])
     return out
 
 
@@ -187,7 +188,8 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
     """Metrics of many cases (one row each, in order), integrated in one compiled call.
 
     Every case must use the same dataset (one modal basis). ``threads``: numba threads
-    (default: numba's, i.e. every core or NUMBA_NUM_THREADS).
+    (default and at most: numba's, every core or NUMBA_NUM_THREADS). The frame's
+    ``attrs`` hold the setup and compiled-run wall times (s).
     """
     names = names or [f"case_{i}" for i in range(len(cases))]
     if len(names) != len(cases):
@@ -212,8 +214,8 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
     cols = columns(props, modes)
     if not cases:
         return pd.DataFrame(columns=["case", *cols])
-    if threads is not None:
-        numba.set_num_threads(int(threads))
+    if threads is not None:  # at most the threads numba started with (NUMBA_NUM_THREADS)
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     numba.set_parallel_chunksize(1)
     t1 = time.perf_counter()
     try:
