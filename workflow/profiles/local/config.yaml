@@ -14,6 +14,7 @@ default-resources:
   - runtime=10
 set-threads:
   sim: 1
+  sweep_chunk: 2              # both cores for a chunk of cases
 set-resources:
   ingest: {mem_mb: 2000, runtime: 10}
   fit_aero: {mem_mb: 2000, runtime: 10}
@@ -21,3 +22,6 @@ set-resources:
   sim: {mem_mb: 2000, runtime: 20}
   metrics: {mem_mb: 4000, runtime: 10}
   figures: {mem_mb: 4000, runtime: 10}
+  sweep_gather: {mem_mb: 2000, runtime: 10}
+  # sweep_chunk: memory and runtime scale with the chunk (computed in
+  # workflow/rules/sweeps.smk: 1500 MB + 2 MB per case; 10 min + the chunk's work)

@@ -30,6 +30,8 @@ default-resources:
   - runtime=10
 set-threads:
   sim: 1                      # one case, serial numba loop
+  sweep_chunk: 2              # a chunk of cases in parallel (results do not depend on it);
+                              # raise it on wider nodes together with a larger chunk_size
 set-resources:
   ingest: {mem_mb: 2000, runtime: 10}
   fit_aero: {mem_mb: 2000, runtime: 10}
@@ -37,3 +39,6 @@ set-resources:
   sim: {mem_mb: 2000, runtime: 20}
   metrics: {mem_mb: 4000, runtime: 10}
   figures: {mem_mb: 4000, runtime: 10}
+  sweep_gather: {mem_mb: 2000, runtime: 10}
+  # sweep_chunk: memory and runtime scale with the chunk (computed in
+  # workflow/rules/sweeps.smk: 1500 MB + 2 MB per case; 10 min + the chunk's work)

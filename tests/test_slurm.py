@@ -1,0 +1,218 @@
+"""The SLURM profile, for real: a single-node cluster on localhost (munged, slurmctld,
+slurmd; tests/slurm_cluster.py) runs the workflow through
+``snakemake --profile workflow/profiles/slurm``, and the gathered metrics must equal
+those of the same workflow run through ``workflow/profiles/local``.
+
+One command (as root, after ``scripts/system-deps.sh``)::
+
+    .venv/bin/python -m pytest tests/test_slurm.py
+
+Skipped, with the reason, where the cluster cannot start (not root, slurm-wlm or munge
+missing, a real /etc/slurm/slurm.conf). Every daemon and job runs under a hard
+wall-clock guard (SIGKILL of its process group), so the test cannot hang.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from slurm_cluster import ETC_CONF, ClusterUnavailableError, SlurmCluster, marked_pids, unavailable
+
+from conftest import REPO
+
+VENV_BIN = Path(sys.executable).parent
+SNAKEMAKE = str(VENV_BIN / "snakemake")
+PROFILES = REPO / "workflow" / "profiles"
+SLURM_DEADLINE_S = 240  # the cluster, the SLURM run and the shutdown, all together
+LOCAL_TIMEOUT_S = 900   # the local run may compile the numba loop first (40-60 s, more under load)
+
+# What runs: the reference dataset's ingest and fit (locally, once; not compared); the
+# compared part is a tiny sweep (config.yaml sweeps, docs/sweeps.md):
+# 2 base cases x 2 gust amplitudes, 5 s each, in 2 chunks, and its gathered metrics.
+DATASET = "reference"
+SWEEP = "tiny"
+CONFIG = {
+    "datasets": [DATASET],
+    "cases": {
+        "ttc": {"controller": "ttc"},
+        "sec_lqr": {"controller": "lqr", "allocation": "constrained",
+                    "feedforward": "keep_restoring"},
+    },
+    "sweeps": {
+        SWEEP: {
+            "bases": ["ttc", "sec_lqr"],
+            "overrides": {"duration_s": 5.0,
+                          "wind": {"type": "gust", "start_s": 1.0, "length_m": 10.0}},
+            "parameters": {"wind.amplitude_m_s": [0.5, 2.0]},
+            "chunk_size": 2,
+        },
+    },
+}
+N_CASES = 4
+TABLE = f"data/processed/{DATASET}/sweeps/{SWEEP}/metrics.parquet"
+TARGETS = [TABLE]
+COMPARED = [f"data/processed/{DATASET}/sweeps/{SWEEP}", f"logs/{DATASET}/sweeps/{SWEEP}"]
+PREPARE_RULES = {"ingest", "fit_aero", "fit_modal"}
+EXPECTED_RULES = {"sweep_chunk": 2, "sweep_gather": 1}  # jobs SLURM must run
+VOLATILE = ["wall_time_s"]  # machine-dependent columns (if any), left out of the comparison
+
+
+def _snakemake(workdir: Path, profile: str, *args: str) -> list[str]:
+    return [SNAKEMAKE, "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir),
+            "--configfile", str(workdir / "config.yaml"), "--profile", str(PROFILES / profile),
+            *args]
+
+
+def _env() -> dict:
+    return dict(os.environ, PATH=f"{VENV_BIN}:{os.environ['PATH']}")
+
+
+def _run_local(argv: list[str], timeout: float) -> subprocess.CompletedProcess:
+    """Run in its own process group; SIGKILL the group on timeout."""
+    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         stdin=subprocess.DEVNULL, env=_env(), start_new_session=True)
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, 9)
+        out, err = p.communicate()
+        pytest.fail(f"{' '.join(argv[-3:])} killed after {timeout} s:\n{err[-3000:]}")
+    finally:
+        try:
+            os.killpg(p.pid, 9)
+        except ProcessLookupError:
+            pass
+    return subprocess.CompletedProcess(argv, p.returncode, out, err)
+
+
+def _copy_without(src: Path, dst: Path, *drop: str) -> Path:
+    """A copy that keeps modification times and Snakemake's metadata (so finished outputs
+    count as up to date in the copy), without the folders ``drop`` (relative paths)."""
+    dropped = {(src / d).resolve() for d in drop}
+
+    def ignore(folder, names):
+        skip = {"locks", "incomplete", "slurm_logs", "log"} if folder.endswith(".snakemake") \
+            else set()
+        return skip | {n for n in names if (Path(folder) / n).resolve() in dropped}
+
+    shutil.copytree(src, dst, symlinks=True, ignore=ignore)
+    return dst
+
+
+def _jobs_submitted(log: str) -> dict[str, str]:
+    """Snakemake job id -> SLURM job id, from the submitting Snakemake's output."""
+    return dict(re.findall(r"Job (\d+) has been submitted with SLURM jobid (\d+)", log))
+
+
+@pytest.mark.slow
+def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
+    why = unavailable()
+    if why:
+        pytest.skip(why)
+    # Locally first, everything: ingest, fit and the sweep. This also warms the numba
+    # cache, so the SLURM run's guard measures SLURM, not a compile.
+    local = tmp_path / "local"
+    shutil.copytree(REPO / "data" / "raw" / DATASET, local / "data" / "raw" / DATASET)
+    (local / "config.yaml").write_text(yaml.safe_dump(CONFIG, sort_keys=False))
+    t0 = time.monotonic()
+    r_local = _run_local(_snakemake(local, "local", *TARGETS), LOCAL_TIMEOUT_S)
+    assert r_local.returncode == 0, r_local.stderr[-4000:]
+    t_local = time.monotonic() - t0
+    # The SLURM copy has the same ingest and fit; what is compared runs again on SLURM.
+    on_slurm = _copy_without(local, tmp_path / "slurm", *COMPARED)
+
+    t0 = time.monotonic()
+    try:
+        cluster = SlurmCluster(deadline_s=SLURM_DEADLINE_S)
+        cluster.start()
+    except ClusterUnavailableError as e:
+        pytest.skip(str(e))
+    try:
+        r = cluster.run(_snakemake(on_slurm, "slurm", "--slurm-keep-successful-logs",
+                                   *TARGETS), cwd=on_slurm, env=_env())
+        log = r.stdout + r.stderr
+        assert r.returncode == 0, f"{log[-5000:]}\n{cluster.logs()}"
+        jobs = cluster.jobs()
+    finally:
+        leftovers = cluster.stop()
+        cluster_root = cluster.root
+        cluster.cleanup()
+    t_slurm = time.monotonic() - t0
+    print(f"local run {t_local:.1f} s, SLURM run (cluster up to down) {t_slurm:.1f} s")
+    print("\n".join(re.findall(r"(?:^rule \w+:|reason: .*)", log, re.M)))
+
+    # Every daemon and job step is gone, and the default-path config with it.
+    assert leftovers == [], f"processes left running: {leftovers}"
+    assert marked_pids(str(cluster_root)) == []
+    assert not (ETC_CONF.exists() and str(cluster_root) in ETC_CONF.read_text())
+
+    # SLURM really ran the jobs: each submission has a COMPLETED job in slurmctld, in
+    # the SLURM copy, under the rule's name; nothing ran as a local rule.
+    submitted = _jobs_submitted(log)
+    assert submitted, log[-5000:]
+    by_id = {j["JobId"]: j for j in jobs}
+    assert set(submitted.values()) <= set(by_id), (submitted, sorted(by_id))
+    ran = {}
+    for sid in submitted.values():
+        job = by_id[sid]
+        assert job["JobState"] == "COMPLETED", job
+        assert job["WorkDir"] == str(on_slurm)
+        rule = re.match(r"rule_(\w+?)_wildcards", job["Comment"]).group(1)
+        ran[rule] = ran.get(rule, 0) + 1
+    # Only the compared jobs, unless the package changed since the local run (its source
+    # hash is a rule parameter), which reruns ingest and fit too.
+    reruns = set(ran) - set(EXPECTED_RULES)
+    assert reruns <= PREPARE_RULES, (ran, re.findall(r"reason: .*", log))
+    assert {k: ran.get(k, 0) for k in EXPECTED_RULES} == EXPECTED_RULES
+    assert "localrule" not in log
+    slurm_logs = list((on_slurm / ".snakemake" / "slurm_logs").rglob("*.log"))
+    assert {p.stem for p in slurm_logs} == set(submitted.values())
+
+    # The gathered metrics are the same, whichever executor ran the jobs.
+    a = pd.read_parquet(local / TABLE)
+    b = pd.read_parquet(on_slurm / TABLE)
+    a, b = (t.drop(columns=[c for c in VOLATILE if c in t.columns]) for t in (a, b))
+    assert len(a) == N_CASES
+    assert sorted(set(a["wind.amplitude_m_s"])) == [0.5, 2.0]
+    pd.testing.assert_frame_equal(a, b)
+
+
+@pytest.mark.slow
+def test_cluster_stops_everything_it_started_even_on_failure():
+    """A failure inside the cluster's lifetime still stops every daemon and job, and a
+    command that outlives its timeout is killed with its process group."""
+    try:
+        cluster = SlurmCluster(deadline_s=60)
+        cluster.start()
+    except ClusterUnavailableError as e:
+        pytest.skip(str(e))
+    with pytest.raises(RuntimeError, match="boom"):
+        try:
+            r = cluster.run(["sbatch", "--parsable", "--wrap", "sleep 300",
+                             "-o", str(cluster.root / "sleep.out")], timeout=20)
+            assert r.returncode == 0, r.stderr
+            end = time.monotonic() + 20
+            while time.monotonic() < end and not any(
+                    j["JobState"] == "RUNNING" for j in cluster.jobs()):
+                time.sleep(0.3)
+            assert any(j["JobState"] == "RUNNING" for j in cluster.jobs())
+            t0 = time.monotonic()
+            with pytest.raises(TimeoutError):
+                cluster.run(["sh", "-c", "sleep 300 & sleep 300"], timeout=1)
+            assert time.monotonic() - t0 < 5
+            raise RuntimeError("boom")
+        finally:
+            leftovers = cluster.stop()
+    assert leftovers == []
+    assert marked_pids(str(cluster.root)) == []
+    assert not (ETC_CONF.exists() and str(cluster.root) in ETC_CONF.read_text())
+    cluster.cleanup()
