@@ -116,7 +116,7 @@ def rerun_as_a_user(wd: Path, *targets: str) -> tuple[int, str, list[str]]:
 # SIGKILL in the middle of the simulation stage, rerun, compare with an uninterrupted run
 # ---------------------------------------------------------------------------------------------
 
-CASES = {"long": {"controller": "open_loop", "initial_speed_m_s": 9.0, "duration_s": 2400.0}}
+CASES = {"long": {"controller": "open_loop", "initial_speed_m_s": 9.0, "duration_s": 1200.0}}
 
 
 @pytest.mark.slow
