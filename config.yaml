@@ -43,8 +43,13 @@ cases:
   sec_rest: {controller: sec, initial: rest}
   # designed gains: LQR on the linearised plant, same saturation-aware allocation
   sec_lqr: {controller: lqr, allocation: constrained, feedforward: keep_restoring}
+  # from rest: a guidance layer (pipeline/sim/guidance.py) gives the LQR a feasible path onto
+  # the track and schedules its gains on the command speed; without it the linear law, far
+  # from its design point, never regains the track (kept as the evidence)
   sec_lqr_rest: {controller: lqr, allocation: constrained, feedforward: keep_restoring,
-                 initial: rest}
+                 initial: rest, guidance: {type: line_of_sight}}
+  sec_lqr_unguided_rest: {controller: lqr, allocation: constrained,
+                          feedforward: keep_restoring, initial: rest}
 
 # Sweeps (docs/sweeps.md): every parameter point runs every base case (paired comparison);
 # chunks of chunk_size cases are one job each, integrated together (pipeline/sim/batch.py).

@@ -102,11 +102,10 @@ def _cmd_figures(a: argparse.Namespace) -> None:
         log.info("wrote %s", p)
 
 
-def _cmd_provenance(a: argparse.Namespace) -> None:
-    from .provenance import report
+def _cmd_report_tables(a: argparse.Namespace) -> None:
+    from .report import write_tables
 
-    text, _ = report(a.artifact, as_json=a.json)
-    print(text)
+    write_tables(a.dataset_dir, a.ingest_dir, a.metrics_dir, a.out_dir)
 
 
 def _cmd_recordings(a: argparse.Namespace) -> None:
@@ -121,6 +120,13 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
         opts = dataset_config(load_config(a.config), Path(a.dataset_dir).name).get(
             "recordings", {})
     run_recording(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
+
+
+def _cmd_provenance(a: argparse.Namespace) -> None:
+    from .provenance import report
+
+    text, _ = report(a.artifact, as_json=a.json)
+    print(text)
 
 
 def _sweep_spec(a: argparse.Namespace) -> dict:
@@ -203,11 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/figures/")
     s.set_defaults(func=_cmd_figures)
 
-    s = sub.add_parser("provenance",
-                       help="print an artifact's provenance chain back to the raw files")
-    s.add_argument("artifact", type=Path, help="a .parquet or .nc file under data/processed/")
-    s.add_argument("--json", action="store_true", help="print the chain as JSON")
-    s.set_defaults(func=_cmd_provenance)
+    s = sub.add_parser("report-tables", help="HTML tables for the Snakemake report")
+    s.add_argument("--dataset-dir", required=True, type=Path)
+    s.add_argument("--ingest-dir", required=True, type=Path)
+    s.add_argument("--metrics-dir", required=True, type=Path)
+    s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/report/")
+    s.set_defaults(func=_cmd_report_tables)
 
     s = sub.add_parser("recordings", help="Rerun recording (.rrd) of one simulated case")
     s.add_argument("--dataset-dir", required=True, type=Path)
@@ -221,6 +228,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--options", help="the recordings section of the configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.set_defaults(func=_cmd_recordings)
+
+    s = sub.add_parser("provenance",
+                       help="print an artifact's provenance chain back to the raw files")
+    s.add_argument("artifact", type=Path, help="a .parquet or .nc file under data/processed/")
+    s.add_argument("--json", action="store_true", help="print the chain as JSON")
+    s.set_defaults(func=_cmd_provenance)
 
     for name, func, hlp in (
             ("sweep-chunk", _cmd_sweep_chunk, "simulate one chunk of a sweep (batched)"),

@@ -6,6 +6,7 @@ from pathlib import Path
 from pipeline import SOURCE_HASH
 from pipeline.config import dataset_config
 from pipeline.figures.stage import FIGURES
+from pipeline.report import TABLES as REPORT_TABLES
 
 FIGURE_FILES = list(FIGURES)
 
@@ -70,6 +71,7 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/metrics/{f}" for f in (
             "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet")]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
+        out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
         out += sweep_targets(ds)  # workflow/rules/sweeps.smk
     out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]

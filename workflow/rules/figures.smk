@@ -8,7 +8,9 @@ rule figures:
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
         sims=lambda wc: [f"{PROCESSED}/{wc.dataset}/sim/{c}.nc" for c in case_names(wc.dataset)],
     output:
-        [f"{PROCESSED}/{{dataset}}/figures/{f}" for f in FIGURE_FILES],
+        [report(f"{PROCESSED}/{{dataset}}/figures/{f}",
+                caption=f"../report/figures/{Path(f).stem}.rst", category="Figures",
+                subcategory="{dataset}") for f in FIGURE_FILES],
     log:
         f"{LOGS}/{{dataset}}/figures.log",
     params:
@@ -23,3 +25,29 @@ rule figures:
         "--fit-dir {PROCESSED}/{wildcards.dataset}/fit "
         "--sim-dir {PROCESSED}/{wildcards.dataset}/sim "
         "--out-dir {PROCESSED}/{wildcards.dataset}/figures"
+
+
+rule report_tables:
+    """HTML tables for `snakemake --report`: metrics, claims, comparison, provenance."""
+    input:
+        manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        conditions=f"{PROCESSED}/{{dataset}}/ingest/conditions.parquet",
+        metrics=f"{PROCESSED}/{{dataset}}/metrics/metrics.parquet",
+        claims=f"{PROCESSED}/{{dataset}}/metrics/claims.parquet",
+        comparison=f"{PROCESSED}/{{dataset}}/metrics/comparison.parquet",
+    output:
+        [report(f"{PROCESSED}/{{dataset}}/report/{t}", caption="../report/tables.rst",
+                category="Tables", subcategory="{dataset}") for t in REPORT_TABLES],
+    log:
+        f"{LOGS}/{{dataset}}/report_tables.log",
+    params:
+        code=CODE,
+        raw=lambda wc: f"{RAW}/{wc.dataset}",
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        '"{PY}" -m pipeline --log {log:q} report-tables --dataset-dir {params.raw:q} '
+        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
+        "--metrics-dir {PROCESSED}/{wildcards.dataset}/metrics "
+        "--out-dir {PROCESSED}/{wildcards.dataset}/report"

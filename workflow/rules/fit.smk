@@ -8,7 +8,9 @@ rule fit_aero:
         steady=f"{PROCESSED}/{{dataset}}/fit/steady_coefficients.parquet",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         quality=f"{PROCESSED}/{{dataset}}/fit/aero_fit_quality.parquet",
-        figure=f"{PROCESSED}/{{dataset}}/figures/aero_fit_quality.png",
+        figure=report(f"{PROCESSED}/{{dataset}}/figures/aero_fit_quality.png",
+                      caption="../report/figures/aero_fit_quality.rst", category="Figures",
+                      subcategory="{dataset}"),
     log:
         f"{LOGS}/{{dataset}}/fit_aero.log",
     params:

@@ -200,13 +200,21 @@ properties:
             modal_rate: {type: number, exclusiveMinimum: 0, description: "m kg1/2 s-1"}
             thrust_N: {type: number, exclusiveMinimum: 0}
             clip: {type: number, exclusiveMinimum: 0, description: "errors beyond clip x the excursions are clipped (1)"}
-  run_cases:
-    description: >
-      names of the cases (keys of cases) to run; default every case. Typically set per
-      dataset under dataset_overrides (the merge cannot remove a case from cases)
-    type: array
-    uniqueItems: true
-    items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+            schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); default: one design at the reference speed, or with guidance 0.5 to 8 m/s"}
+        guidance:
+          type: object
+          additionalProperties: false
+          description: "guidance: none (the paper's reference) or line_of_sight (a feasible virtual vehicle from the initial state onto the track, pipeline/sim/guidance.py)"
+          properties:
+            type: {enum: [none, line_of_sight]}
+            lookahead_m: {type: number, exclusiveMinimum: 0}
+            along_track_gain_1_s: {type: number, exclusiveMinimum: 0}
+            speed_gain_1_s: {type: number, exclusiveMinimum: 0}
+            speed_margin_m_s: {type: number, minimum: 0}
+            heading_bandwidth_rad_s: {type: number, exclusiveMinimum: 0}
+            yaw_rate_max_rad_s: {type: number, exclusiveMinimum: 0}
+            authority: {type: number, exclusiveMinimum: 0, maximum: 1, description: "fraction of the propellers' surge and yaw acceleration the guidance may use"}
+            heading_gate_deg: {type: number, exclusiveMinimum: 0, maximum: 180, description: "speed demand fades to zero as the heading error reaches this (turn, then go)"}
   recordings:
     description: >
       Rerun recordings, one per case (data/processed/<dataset>/recordings/<case>.rrd;
@@ -240,6 +248,13 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 2.0
+  run_cases:
+    description: >
+      names of the cases (keys of cases) to run; default every case. Typically set per
+      dataset under dataset_overrides (the merge cannot remove a case from cases)
+    type: array
+    uniqueItems: true
+    items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   sweeps:
     description: >
       sweeps over case parameters (docs/sweeps.md, pipeline/sweeps.py): one Snakemake job per
