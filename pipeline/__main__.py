@@ -122,6 +122,14 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
     run_recording(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
 
 
+def _cmd_compare(a: argparse.Namespace) -> None:
+    from .compare import DatasetArtifacts, run_compare
+
+    for q in run_compare([DatasetArtifacts(n, Path(r), Path(d)) for n, r, d in a.dataset],
+                         a.out_dir):
+        log.info("wrote %s", q)
+
+
 def _cmd_provenance(a: argparse.Namespace) -> None:
     from .provenance import report
 
@@ -228,6 +236,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--options", help="the recordings section of the configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.set_defaults(func=_cmd_recordings)
+
+    s = sub.add_parser("compare", help="the datasets side by side (data/processed/compare/)")
+    s.add_argument("--dataset", nargs=3, action="append", required=True,
+                   metavar=("NAME", "RAW_DIR", "PROCESSED_DIR"),
+                   help="one dataset: its name, raw folder and processed folder")
+    s.add_argument("--out-dir", type=Path, required=True)
+    s.set_defaults(func=_cmd_compare)
 
     s = sub.add_parser("provenance",
                        help="print an artifact's provenance chain back to the raw files")

@@ -17,7 +17,8 @@ rule compare:
         artifacts=[f"{PROCESSED}/{ds}/{f}" for ds in config["datasets"] for f in COMPARE_INPUTS],
     output:
         table=f"{PROCESSED}/compare/datasets.parquet",
-        figure=f"{PROCESSED}/compare/datasets.png",
+        figure=report(f"{PROCESSED}/compare/datasets.png",
+                      caption="../report/compare.rst", category="Datasets side by side"),
     log:
         f"{LOGS}/compare.log",
     params:
@@ -28,5 +29,5 @@ rule compare:
         mem_mb=2000,
         runtime=10,
     shell:
-        '"{PY}" -m pipeline.compare --log {log:q} {params.datasets} '
+        '"{PY}" -m pipeline --log {log:q} compare {params.datasets} '
         "--out-dir {PROCESSED}/compare"
