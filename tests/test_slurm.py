@@ -63,6 +63,13 @@ TARGETS = [TABLE]
 COMPARED = [f"data/processed/{DATASET}/sweeps/{SWEEP}", f"logs/{DATASET}/sweeps/{SWEEP}"]
 PREPARE_RULES = {"ingest", "fit_aero", "fit_modal"}
 EXPECTED_RULES = {"sweep_chunk": 2, "sweep_gather": 1}  # jobs SLURM must run
+# What each job must have asked SLURM for, from the rules and the profile: sweep_chunk
+# threads 2 (profile), 1500 + 2 MB per case (rule), 10 min + the chunk's work rounded up
+# (rule); sweep_gather 1 thread, 2000 MB and 10 min (profile).
+EXPECTED_REQUESTS = {
+    "sweep_chunk": {"NumCPUs": "2", "MinMemoryNode": "1504M", "TimeLimit": "00:11:00"},
+    "sweep_gather": {"NumCPUs": "1", "MinMemoryNode": "2000M", "TimeLimit": "00:10:00"},
+}
 VOLATILE = ["wall_time_s"]  # machine-dependent columns (if any), left out of the comparison
 
 
@@ -168,6 +175,8 @@ def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
         assert job["WorkDir"] == str(on_slurm)
         rule = re.match(r"rule_(\w+?)_wildcards", job["Comment"]).group(1)
         ran[rule] = ran.get(rule, 0) + 1
+        want = EXPECTED_REQUESTS.get(rule, {})
+        assert {k: job.get(k) for k in want} == want, (rule, sid)
     # Only the compared jobs, unless the package changed since the local run (its source
     # hash is a rule parameter), which reruns ingest and fit too.
     reruns = set(ran) - set(EXPECTED_RULES)
