@@ -192,6 +192,10 @@ def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
     a, b = (t.drop(columns=[c for c in VOLATILE if c in t.columns]) for t in (a, b))
     assert len(a) == N_CASES
     assert sorted(set(a["wind.amplitude_m_s"])) == [0.5, 2.0]
+    assert (a["status"] == "ok").all() and a["rms_position_error_m"].gt(0).all()
+    # the cases really differ: per base case, the stronger gust leaves the larger error
+    err = a.pivot(index="base", columns="wind.amplitude_m_s", values="rms_position_error_m")
+    assert (err[2.0] > err[0.5]).all(), err
     pd.testing.assert_frame_equal(a, b)
 
 
