@@ -130,3 +130,26 @@ def real_exports() -> Path:
 def copy_dataset(src: Path, dst: Path) -> Path:
     shutil.copytree(src, dst)
     return dst
+
+
+@pytest.fixture(scope="session")
+def reference_processed(tmp_path_factory) -> Path:
+    """Ingest and fit artifacts of the shipped reference dataset, built once per session
+    (about 6 s) in the session's temp folder: ``<root>/ingest``, ``<root>/fit``.
+
+    Tests that need fitted artifacts use this instead of data/processed/, which a fresh
+    clone does not have.
+    """
+    from pipeline.config import AeroOptions, SteadyOptions
+    from pipeline.fit.modal_basis import ModalBasisOptions
+    from pipeline.fit.stage import run_aero, run_modal
+    from pipeline.ingest.stage import run as run_ingest
+
+    ref = REPO / "data" / "raw" / "reference"
+    root = tmp_path_factory.getbasetemp() / "reference_processed"
+    if not (root / "fit" / "modal_basis.nc").is_file():
+        run_ingest(ref, root / "ingest")
+        run_aero(ref, root / "ingest", root / "fit", root / "figures", SteadyOptions(),
+                 AeroOptions())
+        run_modal(ref, root / "ingest", root / "fit", ModalBasisOptions())
+    return root

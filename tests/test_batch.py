@@ -20,7 +20,6 @@ from pipeline.sim.simulate import CaseOptions, simulate
 from conftest import REPO
 
 REF = REPO / "data" / "raw" / "reference"
-FIT = REPO / "data" / "processed" / "reference" / "fit"
 
 CASES = {
     # PD, undeformed allocation, saturating
@@ -49,12 +48,10 @@ SAME = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
 
 
 @pytest.fixture(scope="module")
-def data():
-    if not (FIT / "modal_basis.nc").is_file():
-        pytest.skip("needs the reference fit artifacts (data/processed/reference/fit): run the "
-                    "workflow's fit stage first")
+def data(reference_processed):
+    fit = reference_processed / "fit"
     m = load_manifest(REF)
-    with xr.open_dataset(FIT / "aero_table.nc") as t, xr.open_dataset(FIT / "modal_basis.nc") as b:
+    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
         return m, t.load(), b.load()
 
 

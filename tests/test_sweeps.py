@@ -117,7 +117,6 @@ def test_gather_refuses_missing_or_duplicated_cases(tmp_path):
     assert (tmp_path / "out" / "summary.png").stat().st_size > 10_000
 
 
-FIT = REPO / "data" / "processed" / "reference" / "fit"
 TINY = {"datasets": ["reference"], "cases": CASES,
         "sweeps": {"tiny": {"bases": ["ttc", "sec_lqr"],
                             "overrides": {"duration_s": 5.0, "wind": {"type": "gust",
@@ -128,13 +127,11 @@ TINY = {"datasets": ["reference"], "cases": CASES,
 
 
 @pytest.mark.slow
-def test_tiny_sweep_through_snakemake(tmp_path):
-    if not (FIT / "modal_basis.nc").is_file():
-        pytest.skip("needs the reference fit artifacts (data/processed/reference/fit)")
+def test_tiny_sweep_through_snakemake(tmp_path, reference_processed):
     (tmp_path / "data" / "raw").mkdir(parents=True)
     shutil.copytree(REPO / "data" / "raw" / "reference", tmp_path / "data/raw/reference")
     time.sleep(0.05)
-    shutil.copytree(FIT, tmp_path / "data/processed/reference/fit")
+    shutil.copytree(reference_processed / "fit", tmp_path / "data/processed/reference/fit")
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(TINY))
     target = "data/processed/reference/sweeps/tiny/metrics.parquet"
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")

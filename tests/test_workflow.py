@@ -62,3 +62,10 @@ def test_bad_dataset_fails_without_artifact(workdir):
     assert r.returncode != 0
     assert "c1.out" in r.stderr + r.stdout
     assert not list((workdir / "data/processed").rglob("*.parquet"))
+
+
+def test_readme_rule_graph_matches_the_workflow():
+    """The README's stage diagram is the workflow's own rule graph (no drift)."""
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "readme_rulegraph.py"), "--check"],
+                       capture_output=True, text=True, timeout=180, cwd=REPO)
+    assert r.returncode == 0, r.stderr
