@@ -72,7 +72,7 @@ def case_metrics(ds: xr.Dataset) -> dict:
     # observer: RMS error against the theoretical fault, forces (N) and moments (N m),
     # and relative to the RMS applied thrust (the fault can be identically zero: with
     # the paper's thrust model the deformed B describes the thrust exactly)
-    if ds.attrs.get("observer"):
+    if ds.attrs.get("observer") and after.any():  # (a run shorter than the transient: NaN)
         err = (ds["D"] - ds["fault_theory"]).values[after]
         wap = ds["applied_wrench"].values[after]
         fault = ds["fault_theory"].values[after]
