@@ -114,7 +114,7 @@ def test_entities_rows_and_time_range_match_the_simulation(recording):
     t_sim = sim["time"].values
     expected = {
         "/world", "/world/body", "/world/body/hull", "/world/body/hull_undeformed",
-        "/world/body/elastic_axis", "/world/body/elastic_axis_undeformed",
+        "/world/body/elastic_axis_undeformed",
         "/world/body/thrust", "/world/body/outriggers", "/world/trajectory",
         "/world/reference_trajectory", "/info",
         "/timeseries/position", "/timeseries/attitude", "/timeseries/modal",
@@ -133,8 +133,7 @@ def test_entities_rows_and_time_range_match_the_simulation(recording):
         assert tab.num_rows == n, e
         np.testing.assert_allclose(seconds(tab["sim_time"]), t_sim, atol=1e-9, err_msg=e)
     # the 3-D scene at 10 Hz: every 10th sample of the 100 Hz run, first and last included
-    for e in ("/world/body/hull", "/world/body/thrust", "/world/body/elastic_axis",
-              "/world/body/outriggers"):
+    for e in ("/world/body/hull", "/world/body/thrust", "/world/body/outriggers"):
         tm = seconds(timed(ch, e)["sim_time"])
         assert tm[0] == pytest.approx(t_sim[0]) and tm[-1] == pytest.approx(t_sim[-1])
         assert len(tm) == s.n_mesh_frames == int(round(DURATION_S * 10)) + 1

@@ -87,7 +87,7 @@ class RecordingOptions:
         Factor on the elastic displacements drawn in 3-D (hull mesh, elastic
         axis, mount positions), > 0. Colours and time series are true values.
     mesh_rate_hz : float
-        Rate of the 3-D scene (mesh, elastic axis, thrust arrows), Hz, > 0;
+        Rate of the 3-D scene (mesh, thrust arrows, outriggers), Hz, > 0;
         capped at the simulation's sample rate.
     max_vertices : int
         Hull mesh vertices (surface nodes kept), >= 20.
@@ -383,11 +383,6 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
 
     # elastic axis (stations) and mount kinematics from the basis
     st_x = basis["station_x"].values.astype(float)
-    phi_st = basis["phi_station"].transpose("station", "axis", "mode").values.astype(float)
-    axis_u = np.einsum("kj,saj->ksa", q[km], phi_st)
-    axis_line = np.zeros_like(axis_u)
-    axis_line[..., 0] = st_x
-    axis_line += opts.exaggeration * axis_u
     imount = _mount_indices(basis, pnames, basis_nc)
     slope_m = basis["slope_axis"].transpose("point", "axis", "mode").values[imount]
     slopes = np.einsum("paj,kj->kpa", slope_m, q[km])
@@ -426,8 +421,9 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
         rec.send_columns("world/body/hull", TM, rr.Mesh3D.columns(
             vertex_positions=verts.reshape(-1, 3), vertex_colors=colors.reshape(-1, 4)
         ).partition([v0.shape[0]] * len(km)))
-        rec.send_columns("world/body/elastic_axis", TM, rr.LineStrips3D.columns(
-            strips=list(axis_line.astype(np.float32))))
+        # the deformed elastic axis is not sent per frame: a 101-point strip per 10 Hz frame
+        # made `rerun rrd verify` take 25 s per file (nested lists verify slowly) for a line
+        # the opaque hull hides; its straight, undeformed axis stays as a static reference
         rec.send_columns("world/body/thrust", TM, rr.Arrows3D.columns(
             vectors=(F * opts.arrow_m_per_N).reshape(-1, 3).astype(np.float32),
             origins=origins.reshape(-1, 3).astype(np.float32),
@@ -485,8 +481,6 @@ def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, 
     rec.log("world/body/elastic_axis_undeformed",
             rr.LineStrips3D([np.column_stack([st_x, 0 * st_x, 0 * st_x])], colors=[C_AXIS0],
                             radii=[0.08]), static=True)
-    rec.log("world/body/elastic_axis", rr.LineStrips3D.from_fields(colors=[C_AXIS],
-                                                                   radii=[0.15]), static=True)
     rec.log("world/body/outriggers", rr.LineStrips3D.from_fields(
         colors=[(170, 170, 170, 255)], radii=[0.12]), static=True)
     rec.log("world/body/thrust", rr.Arrows3D.from_fields(labels=pnames, radii=[0.25],
@@ -516,7 +510,7 @@ Deformation drawn **x {info['exaggeration']:g}**; colour = true |u|, blue 0 to r
 **3-D view** (inertial x north, y east, z down; body x forward, y starboard, z down):
 hull mesh of {info['mesh_vertices']} of the {info['surface_nodes']} surface nodes
 ({info['mesh_triangles']} triangles, convex hull) at {info['mesh_rate_hz']:.3g} Hz,
-grey wireframe = undeformed. Yellow line: elastic axis (inside the hull); grey: undeformed
+grey wireframe = undeformed. Grey line: the undeformed elastic axis
 axis. Arrows: applied thrust at the deformed mounts, {info['arrow_m_per_N']:g} m per N
 (orange; red = at a limit). Blue line: flown path; white: reference.
 
