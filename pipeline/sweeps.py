@@ -41,7 +41,7 @@ import xarray as xr
 
 from .config import deep_merge
 from .errors import ConfigError
-from .io import atomic_path, file_sha256, provenance, write_parquet
+from .io import atomic_path, provenance, write_parquet
 
 log = logging.getLogger(__name__)
 SCALES = ("KP_scale", "KD_scale", "gain_scale")
@@ -193,9 +193,13 @@ def run_chunk(dataset_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: i
     keep = [c for c in rows.columns if c not in ("case",)]
     df = pd.concat([rows[keep].reset_index(drop=True), df], axis=1)
     df.insert(0, "case", df.pop("case"))
-    meta = provenance("sweep-chunk", inputs={p.name: file_sha256(p) for p in paths},
-                      sweep=spec["name"], chunk=chunk, spec=spec,
-                      setup_s=df.attrs.get("setup_s"), run_s=df.attrs.get("run_s"))
+    from .provenance import input_record
+
+    up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
+    meta = provenance("sweep-chunk", **input_record(
+        {p.name: p for p in [*paths, manifest.path]}, Path(out).parent),
+        sweep=spec["name"], chunk=chunk, options=spec,
+        dataset=up.get("dataset", manifest.name), dataset_sha256=up.get("dataset_sha256"))
     return write_parquet(df, out, meta)
 
 
@@ -216,9 +220,14 @@ def gather(chunks: list[str | Path], spec: dict, out_dir: str | Path) -> list[Pa
                             f"once (duplicated {dup[:5]}, missing {missing[:5]}, unexpected "
                             f"{extra[:5]}); rerun the chunks")
     df = df.set_index("case").loc[list(want.case)].reset_index()
-    meta = provenance("sweep", inputs={Path(p).name: file_sha256(p) for p in chunks},
-                      sweep=spec["name"], spec=spec, n_cases=len(df),
-                      parameters=list(spec.get("parameters", {})))
+    from .io import read_parquet_meta
+    from .provenance import input_record
+
+    up = read_parquet_meta(chunks[0]) if chunks else {}
+    meta = provenance("sweep", **input_record({Path(p).name: p for p in chunks}, out_dir),
+                      sweep=spec["name"], options=spec, n_cases=len(df),
+                      parameters=list(spec.get("parameters", {})),
+                      dataset=up.get("dataset"), dataset_sha256=up.get("dataset_sha256"))
     m = write_parquet(df, out_dir / "metrics.parquet", meta)
     f = summary_figure(df, spec, out_dir / "summary.png")
     return [m, f]

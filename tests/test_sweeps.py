@@ -158,6 +158,12 @@ def test_tiny_sweep_through_snakemake(tmp_path, reference_processed):
     assert sum(len(pd.read_parquet(p)) for p in chunks) == 4
     meta = read_parquet_meta(tmp_path / target)
     assert meta["stage"] == "sweep" and meta["n_cases"] == 4
+    # provenance: dataset hash, options, code, and the chunks' hashes (issue 8 §3)
+    assert meta["dataset"] == "reference" and len(meta["dataset_sha256"]) == 64
+    assert meta["options"]["name"] == "tiny" and meta["source_hash"]
+    assert set(meta["inputs"]) == {"0.parquet", "1.parquet"}
+    chunk_meta = read_parquet_meta(chunks[0])
+    assert {"aero_table.nc", "modal_basis.nc", "manifest.yaml"} <= set(chunk_meta["inputs"])
     # the stronger gust moves the vehicle further off the track, for both controllers
     g = m.set_index(["base", "wind.amplitude_m_s"])["max_position_error_m"]
     for b in ("ttc", "sec_lqr"):
