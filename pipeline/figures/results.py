@@ -292,3 +292,40 @@ def open_loop(cases: dict[str, xr.Dataset], target: Path) -> Path:
         ax.legend(fontsize=7)
     fig.suptitle("Open loop: constant trim thrust, no feedback")
     return _save(fig, target)
+
+
+def from_rest(cases: dict[str, xr.Dataset], target: Path) -> Path:
+    """From rest at the origin: the track (CMD), the guidance command and each case's
+    path (left, the first 400 m), and the distance to the track against time (right, log)."""
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(14, 6), constrained_layout=True)
+    first = next(iter(cases.values()))
+    ref = first["X_ref"].values
+    ax0.plot(ref[:, 1], ref[:, 0], "k--", label="CMD (track)")
+    for name, ds in cases.items():
+        p = ds["position"].values
+        (line,) = ax0.plot(p[:, 1], p[:, 0], label=LABEL.get(name, name))
+        if "X_command" in ds:
+            c = ds["X_command"].values
+            ax0.plot(c[:, 1], c[:, 0], ":", color=line.get_color(),
+                     label=f"{LABEL.get(name, name)}: guidance command")
+        e = np.linalg.norm((ds["X_ref"] - ds["X"]).values[:, :3], axis=1)
+        ax1.semilogy(_t(ds), np.maximum(e, 1e-4), color=line.get_color(),
+                     label=f"{LABEL.get(name, name)} ({ds.attrs.get('status', '')})")
+    ax0.set_xlim(-50, 350)
+    ax0.set_ylim(-50, 450)
+    ax0.set_aspect("equal")
+    ax0.set_xlabel("east y [m]")
+    ax0.set_ylabel("north x [m]")
+    ax0.set_title("path from rest at the origin (first 400 m)")
+    ax0.legend(fontsize=8)
+    ax0.grid(alpha=0.3)
+    ax1.axhline(1.0, color="grey", lw=0.8, ls="--", label="1 m")
+    ax1.axvspan(float(_t(first)[-1]) - 100, float(_t(first)[-1]), color="grey", alpha=0.1,
+                label="last 100 s")
+    ax1.set_xlabel("time [s]")
+    ax1.set_ylabel("distance to the track point [m]")
+    ax1.set_title("position error against the track")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3, which="both")
+    fig.suptitle("From rest: the guided LQR against the unguided one and the paper's TTC")
+    return _save(fig, target)

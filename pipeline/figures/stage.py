@@ -29,6 +29,7 @@ FIGURES = {
     "observer_sec.png": ("sec",),
     "pitch_control.png": ("sec", "sec_pitch"),
     "best_variant.png": ("ttc", "sec_lqr"),
+    "from_rest.png": ("sec_lqr_rest", "sec_lqr_unguided_rest", "ttc_rest"),
 }
 
 
@@ -96,6 +97,8 @@ def run_figures(dataset_dir, ingest_dir, fit_dir, sim_dir, out_dir) -> list[Path
             out.append(results.thrust(cs, target, f_max))
         elif fname == "control_demand_ttc_sec.png":
             out.append(results.control_demand(cs, target))
+        elif fname == "from_rest.png":
+            out.append(results.from_rest(cs, target))
         elif fname == "observer_sec.png":
             out.append(results.observer(next(iter(cs.values())), target, next(iter(cs))))
     log.info("%d figures in %s", len(out), out_dir)
