@@ -133,7 +133,7 @@ def test_entities_rows_and_time_range_match_the_simulation(recording):
         assert tab.num_rows == n, e
         np.testing.assert_allclose(seconds(tab["sim_time"]), t_sim, atol=1e-9, err_msg=e)
     # the 3-D scene at 10 Hz: every 10th sample of the 100 Hz run, first and last included
-    for e in ("/world/body/hull", "/world/body/thrust", "/world/body/outriggers"):
+    for e in ("/world/body/hull", "/world/body/thrust"):
         tm = seconds(timed(ch, e)["sim_time"])
         assert tm[0] == pytest.approx(t_sim[0]) and tm[-1] == pytest.approx(t_sim[-1])
         assert len(tm) == s.n_mesh_frames == int(round(DURATION_S * 10)) + 1
@@ -242,7 +242,6 @@ def test_thrust_arrows_scale_with_f_and_point_along_mu(recording):
     m = load_manifest(REF)
     r = np.array([p["position_m"] for p in m.data["vehicle"]["propellers"]])
     ar = timed(ch, "/world/body/thrust")
-    out = timed(ch, "/world/body/outriggers")
     tm = seconds(ar["sim_time"])
     idx = np.searchsorted(sim["time"].values, tm - 1e-9)
     f, mu = sim["f"].values[idx], sim["mu"].values[idx]
@@ -259,11 +258,6 @@ def test_thrust_arrows_scale_with_f_and_point_along_mu(recording):
         assert np.all(np.abs(v[:, 1]) < 1e-9)  # the paper's thrust model drops the y component
         # at the deformed mounts, with the stated exaggeration
         np.testing.assert_allclose(o, r + opts.exaggeration * d[k], atol=1e-4)
-        # the outriggers end at the arrows and start on the (deformed) hull axis at x_i
-        arms = np.asarray(out["LineStrips3D:strips"][k].as_py(), float)  # (p, 2, 3)
-        np.testing.assert_allclose(arms[:, 1], o, atol=1e-4)
-        np.testing.assert_allclose(arms[:, 0, 0], r[:, 0], atol=opts.exaggeration * 0.05)
-        assert np.all(np.hypot(arms[:, 0, 1], arms[:, 0, 2]) < opts.exaggeration * 0.05)
         checked += int(on.sum())
     assert checked > 20
 

@@ -87,7 +87,7 @@ class RecordingOptions:
         Factor on the elastic displacements drawn in 3-D (hull mesh, elastic
         axis, mount positions), > 0. Colours and time series are true values.
     mesh_rate_hz : float
-        Rate of the 3-D scene (mesh, thrust arrows, outriggers), Hz, > 0;
+        Rate of the 3-D scene (mesh, thrust arrows), Hz, > 0;
         capped at the simulation's sample rate.
     max_vertices : int
         Hull mesh vertices (surface nodes kept), >= 20.
@@ -388,12 +388,13 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     slopes = np.einsum("paj,kj->kpa", slope_m, q[km])
     F = thrust_vectors(f[km], mu[km], slopes, model)
     origins = r_m[None] + opts.exaggeration * dm[km]
-    # outriggers: from the deformed hull-axis point at each mount's x to the deformed mount
-    phi_ax = basis["phi_axis"].transpose("point", "axis", "mode").values[imount]
-    root = np.zeros_like(origins)
-    root[..., 0] = r_m[:, 0]
-    root += opts.exaggeration * np.einsum("paj,kj->kpa", phi_ax, q[km])
-    arms = np.stack([root, origins], axis=2).astype(np.float32)  # (k, p, 2, 3)
+    # outriggers (static): from the hull axis at each mount's x to the undeformed mount.
+    # Per-frame strips made `rerun rrd verify` take about 4 s per 300 s file (nested
+    # line-strip lists verify slowly: the pipeline's 18 recordings took over a minute);
+    # the thrust arrows already start at the deformed mounts.
+    root = np.zeros_like(r_m)
+    root[:, 0] = r_m[:, 0]
+    arms = np.stack([root, r_m], axis=1).astype(np.float32)  # (p, 2, 3)
 
     # ---- stream
     rid = f"{manifest.name}/{case}"
@@ -413,7 +414,7 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
         rec.send_property("pipeline", rr.AnyValues(info=json.dumps(info, sort_keys=True,
                                                                    default=str)))
         _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, node[sel], st_x,
-                    pnames, lim, t, basis_modes)
+                    pnames, lim, t, basis_modes, arms)
         T = [rr.TimeColumn(TIMELINE, duration=t)]
         TM = [rr.TimeColumn(TIMELINE, duration=tm)]
         rec.send_columns("world/body", T, rr.Transform3D.columns(
@@ -430,8 +431,6 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
             colors=np.where(sat[km].reshape(-1, 1), np.array(C_THRUST_SAT, np.uint8),
                             np.array(C_THRUST, np.uint8)),
         ).partition([len(pnames)] * len(km)))
-        rec.send_columns("world/body/outriggers", TM, rr.LineStrips3D.columns(
-            strips=list(arms.reshape(-1, 2, 3))).partition([len(pnames)] * len(km)))
         _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, basis_modes, lim)
         rec.flush()
         rec.disconnect()
@@ -459,7 +458,7 @@ def _series_style(rec, path: str, names, colors, width: float = 1.5) -> None:
 
 
 def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, pnames, lim,
-                t, modes) -> None:
+                t, modes, arms) -> None:
     rec.log("world", rr.ViewCoordinates.FRD, static=True)  # x north, y east, z down
     rec.log("world/body", rr.ViewCoordinates.FRD, static=True)  # x fwd, y starboard, z down
     # body axes triad (x forward red, y starboard green, z down blue), a quarter hull long
@@ -481,8 +480,8 @@ def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, 
     rec.log("world/body/elastic_axis_undeformed",
             rr.LineStrips3D([np.column_stack([st_x, 0 * st_x, 0 * st_x])], colors=[C_AXIS0],
                             radii=[0.08]), static=True)
-    rec.log("world/body/outriggers", rr.LineStrips3D.from_fields(
-        colors=[(170, 170, 170, 255)], radii=[0.12]), static=True)
+    rec.log("world/body/outriggers", rr.LineStrips3D(
+        list(arms), colors=[(170, 170, 170, 255)], radii=[0.12]), static=True)
     rec.log("world/body/thrust", rr.Arrows3D.from_fields(labels=pnames, radii=[0.25],
                                                          show_labels=False), static=True)
     step = max(1, int(round(1.0 / (opts.trajectory_rate_hz * dt))))
