@@ -10,6 +10,7 @@ See docs/reference_dataset.md for the physics and its sources.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tempfile
 from pathlib import Path
@@ -56,6 +57,33 @@ HEADER = """\
 """
 
 
+@contextlib.contextmanager
+def staged_folder(out_dir: Path):
+    """Yield a temporary folder beside ``out_dir``; on success it replaces ``out_dir``
+    (the old copy removed only after the new one is in place), on error it is removed."""
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        yield tmp
+        if out_dir.exists():
+            old = out_dir.with_name(f".{out_dir.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            out_dir.rename(old)
+            tmp.rename(out_dir)
+            shutil.rmtree(old)
+        else:
+            tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_manifest(path: Path, header: str, manifest: dict) -> None:
+    """The manifest as the generators write it: a comment header, then block YAML."""
+    path.write_text(header + yaml.safe_dump(_plain(manifest), sort_keys=False, width=100,
+                                            default_flow_style=None))
+
+
 def _plain(obj):
     """Make a structure YAML-safe: numpy scalars and arrays to Python types."""
     if isinstance(obj, dict):
@@ -88,9 +116,7 @@ def generate(out_dir: Path, n_nodes: int = 2000, seed: int = DEFAULT_SEED,
         eight and the lowest breathing pair).
     """
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with staged_folder(out_dir) as tmp:
         model = build_model(n_nodes=n_nodes, seed=seed)
         shape_modes = (default_shape_modes(model) if n_shape_modes is None
                        else list(range(n_shape_modes)))
@@ -124,18 +150,5 @@ def generate(out_dir: Path, n_nodes: int = 2000, seed: int = DEFAULT_SEED,
             "monitors": struct["monitors"],
             "structure": struct["structure"],
         }
-        text = HEADER + yaml.safe_dump(_plain(manifest), sort_keys=False, width=100,
-                                      default_flow_style=None)
-        (tmp / "manifest.yaml").write_text(text)
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out_dir.rename(old)
-            tmp.rename(out_dir)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        write_manifest(tmp / "manifest.yaml", HEADER, manifest)
     return out_dir

@@ -25,12 +25,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .. import __version__
 from .aero import (
@@ -42,7 +39,7 @@ from .aero import (
     lamb_k_factors,
     write_report_file,
 )
-from .generate import ATMOSPHERE, _plain
+from .generate import ATMOSPHERE, staged_folder, write_manifest
 from .hull import Hull
 from .structure import (
     StructureParameters,
@@ -275,9 +272,7 @@ def generate(out_dir: Path, n_nodes: int = N_NODES, seed: int = SEED,
              name: str = NAME) -> Path:
     """Write the second dataset into ``out_dir`` (replaced atomically)."""
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with staged_folder(out_dir) as tmp:
         model = build_model(n_nodes=n_nodes, seed=seed, params=structure_params(), hull=HULL)
         model = dataclasses.replace(model, node_numbers=block_node_numbers(model.mesh))
         shape_modes = default_shape_modes(model)
@@ -315,20 +310,7 @@ def generate(out_dir: Path, n_nodes: int = N_NODES, seed: int = SEED,
             "monitors": struct["monitors"],
             "structure": struct["structure"],
         }
-        text = HEADER + yaml.safe_dump(_plain(manifest), sort_keys=False, width=100,
-                                      default_flow_style=None)
-        (tmp / "manifest.yaml").write_text(text)
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out_dir.rename(old)
-            tmp.rename(out_dir)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        write_manifest(tmp / "manifest.yaml", HEADER, manifest)
     return out_dir
 
 
