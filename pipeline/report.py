@@ -68,21 +68,16 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
     out["metrics"] = out_dir / "metrics.html"
     _write(out["metrics"], _page(f"Metrics per case: {name}", body))
 
-    claims = pd.read_parquet(metrics_dir / "claims.parquet")
-    out["claims"] = out_dir / "claims.html"
-    _write(out["claims"], _page(
-        f"The paper's claims on {name}",
-        "<p>Each claim of the paper with its value there, this dataset's value and "
-        "whether it holds; where it does not, the reason the pipeline found.</p>"
-        + _table(claims)))
-
-    comparison = pd.read_parquet(metrics_dir / "comparison.parquet")
-    out["comparison"] = out_dir / "comparison.html"
-    _write(out["comparison"], _page(
-        f"The paper's SEC preset beside the best working variant: {name}",
-        "<p>MODEL.md section 7 remedies (saturation-aware allocation, restoring terms "
-        "kept, designed gains, guidance from rest) against issue 5's targets.</p>"
-        + _table(comparison)))
+    for key, title, intro in (
+            ("claims", f"The paper's claims on {name}",
+             "Each claim of the paper with its value there, this dataset's value and "
+             "whether it holds; where it does not, the reason the pipeline found."),
+            ("comparison", f"The paper's SEC preset beside the best working variant: {name}",
+             "MODEL.md section 7 remedies (saturation-aware allocation, restoring terms "
+             "kept, designed gains, guidance from rest) against issue 5's targets.")):
+        out[key] = out_dir / f"{key}.html"
+        _write(out[key], _page(title, f"<p>{intro}</p>"
+                               + _table(pd.read_parquet(metrics_dir / f"{key}.parquet"))))
 
     manifest = load_manifest(dataset_dir)
     meta = read_parquet_meta(Path(ingest_dir) / "conditions.parquet")

@@ -144,13 +144,3 @@ def line_of_sight(x0: np.ndarray, p0, v_ref, duration: float, Ts: float,
     G[:, 11] = acc[:, 1]
     return G
 
-
-def on_track(x0: np.ndarray, p0, v_ref, tol: float = 1e-9) -> bool:
-    """True when x0 is the track's own initial state (position, heading, speed)."""
-    from .rigid import quat_to_euler
-
-    v_ref = np.asarray(v_ref, float)
-    psi_ref = math.atan2(v_ref[1], v_ref[0])
-    psi0 = float(quat_to_euler(np.asarray(x0[3:7], float))[2])
-    return bool(np.allclose(x0[:3], p0, atol=tol) and abs(_wrap(psi0 - psi_ref)) < tol
-                and abs(x0[7] - np.linalg.norm(v_ref)) < tol and np.allclose(x0[8:13], 0))
