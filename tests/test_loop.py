@@ -111,3 +111,49 @@ def test_diverging_case_is_cut_and_flagged_without_nan(artifacts):  # noqa: F811
     for v in ds.data_vars.values():
         assert np.isfinite(v.values).all()
     assert float(ds.time[-1]) < 200.0
+
+
+GUST = {"type": "gust", "start_s": 0.5, "amplitude_m_s": 2.0, "azimuth_deg": 60.0,
+        "length_m": 20.0}
+
+
+@pytest.mark.parametrize("opts", [
+    {"controller": "lqr", "allocation": "constrained", "feedforward": "keep_restoring",
+     "wind": GUST},
+    {"controller": "sec_pitch", "allocation": "constrained", "feedforward": "keep_restoring",
+     "observer_type": "eso", "thrust_model": "full", "wind": GUST},
+    {"controller": "sec"},
+    {"controller": "ttc", "allocation": "prioritized"},
+    {"controller": "lqr", "allocation": "constrained", "feedforward": "keep_restoring",
+     "initial": "rest", "guidance": {"type": "line_of_sight"}},
+], ids=["lqr_gust", "sec_pitch_eso_full", "sec", "ttc_prioritized", "lqr_guided_rest"])
+def test_compiled_loop_equals_the_public_steps_bit_for_bit(artifacts, opts):  # noqa: F811
+    """The loop's kernel reuses one workspace for everything, hands the observer's model
+    forces to the first RK4 stage and leaves the allocations that allocate to its caller
+    (resuming the sample after them). Stepping the same case with the public functions,
+    each on a fresh workspace (control_step_warm, observer_update, rk4_step), gives the
+    same trajectory and thrust, bit for bit: no scratch array is shared by mistake."""
+    from pipeline.sim.control import control_step_warm, observer_init, observer_update
+    from pipeline.sim.plant import rk4_step
+    from pipeline.sim.simulate import prepare
+
+    m, table, basis = artifacts
+    case = CaseOptions.from_dict({"duration_s": 2.0, **opts})
+    s = prepare(m, table, basis, case, {})
+    P, C, Ts = s.P, s.C, case.Ts_s
+    out = run_loop(P, C, s.x0, Ts, s.n_steps, 1, s.bounds)
+    X, Tsat, last = out[0], out[4], out[14]
+    assert last == s.n_steps
+    x, xi = s.x0.copy(), observer_init(P, C, s.x0)
+    V, tv = np.eye(6 + P.nq), np.zeros((6, 2))
+    saturated = 0
+    for k in range(s.n_steps):
+        t = k * Ts
+        assert np.array_equal(X[k], x), k
+        _, tv, sat, _, B, _, _, _, V = control_step_warm(P, C, t, x, xi, V, tv)
+        saturated += sat.any()
+        assert np.array_equal(Tsat[k], np.r_[tv[:, 0], tv[:, 1]]), k
+        xi = observer_update(P, C, t, x, xi, B, tv, Ts)
+        x = rk4_step(P, t, x, tv, Ts)
+    if opts["controller"] == "sec":
+        assert saturated > 0  # the paper's SEC saturates: the clipping path is covered

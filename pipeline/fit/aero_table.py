@@ -192,18 +192,32 @@ class AeroInterpolant:
         return out.reshape(*shape, 6)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, _nrt=False)
+def search_left(ax, x):
+    """np.searchsorted(ax, x) (side left) for a sorted 1-d ax; inlined into the compiled
+    loop (a call passing an array costs numba an atomic reference count)."""
+    lo, hi = 0, ax.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if ax[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@numba.njit(cache=True, _nrt=False)
 def _locate(ax: np.ndarray, x: float) -> tuple[int, float, bool]:
     n = ax.size
     if x <= ax[0]:
         return 0, 0.0, x < ax[0]
     if x >= ax[n - 1]:
         return n - 2, 1.0, x > ax[n - 1]
-    i = np.searchsorted(ax, x) - 1
+    i = search_left(ax, x) - 1
     return i, (x - ax[i]) / (ax[i + 1] - ax[i]), False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def trilinear6(vax, aax, bax, table, V, alpha, beta, out):
     """All six coefficients by trilinear look-up on a rectilinear grid (clamped).
 
