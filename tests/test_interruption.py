@@ -116,7 +116,10 @@ def rerun_as_a_user(wd: Path, *targets: str) -> tuple[int, str, list[str]]:
 # SIGKILL in the middle of the simulation stage, rerun, compare with an uninterrupted run
 # ---------------------------------------------------------------------------------------------
 
-CASES = {"long": {"controller": "open_loop", "initial_speed_m_s": 9.0, "duration_s": 1200.0}}
+# 20 RK4 steps per sample: the compiled loop runs 1,200 s of this case in under a second
+# with one, and the kill must land inside the loop (about 10 s with 20)
+CASES = {"long": {"controller": "open_loop", "initial_speed_m_s": 9.0, "duration_s": 1200.0,
+                  "substeps": 20}}
 
 
 @pytest.mark.slow
