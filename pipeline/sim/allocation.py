@@ -26,11 +26,12 @@ import numba
 import numpy as np
 
 from .linalg import matvec, pinv_jacobi
+from .work import kernel
 
 PINV, PRIORITIZED, CONSTRAINED = 0, 1, 2
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def within_limits(T, f_max):
     for i in range(6):
         if T[i] * T[i] + T[6 + i] * T[6 + i] > f_max * f_max * (1 + 1e-12):

@@ -36,7 +36,7 @@ from .rigid import (
     quat_to_euler3,
     quat_to_R_into,
 )
-from .work import workspace
+from .work import inline, kernel, workspace
 
 Ctrl = namedtuple("Ctrl", [
     "mode", "KP", "KD", "Lam", "deformed", "observer", "restoring", "f_min", "f_max",
@@ -66,25 +66,10 @@ guided 0/1: track the sampled guidance reference G (N, 12) (columns
 pipeline.sim.guidance.G_COLUMNS, sample interval g_Ts) instead of the track.
 """
 
-
-hot = numba.njit(cache=True, _nrt=False)
-"""Decorator of the loop's compiled functions (as ``kernel``)."""
-
-inl = numba.njit(cache=True, inline="always")
-"""Decorator of the small helpers, inlined by numba into their callers (see
-pipeline.sim.plant.inl)."""
-
-kernel = numba.njit(cache=True, _nrt=False)
-"""Decorator of the loop's kernels (the controller, the observer, the plant's step):
-compiled without numba's reference counting. A kernel only reads and writes the
-arrays it is given (it cannot allocate), and no reference count is taken for
-each array it touches: those counts are atomic operations, and in the loop they
-cost more than the arithmetic (a 4x slower RK4 step, measured)."""
-
 ALLOC_DONE, ALLOC_CONSTRAINED, ALLOC_PRIORITIZED = 0, 1, 2
 
 
-@inl
+@inline
 def reference_into(C, t, Xc, Xcd, Xca):
     """X_c, X_c_dot, X_c_ddot at time t, into the three (n,) arrays."""
     n = Xc.size
@@ -109,17 +94,9 @@ def reference_into(C, t, Xc, Xcd, Xca):
     Xc[5] = C.psi_ref
 
 
-@numba.njit(cache=True)
-def reference(C, t, n):
-    """X_c, X_c_dot, X_c_ddot (n,) at time t."""
-    Xc = np.zeros(n)
-    Xd = np.zeros(n)
-    Xa = np.zeros(n)
-    reference_into(C, t, Xc, Xd, Xa)
-    return Xc, Xd, Xa
 
 
-@inl
+@inline
 def allocation_matrix_into(P, q, qo, deformed, B):
     """B ((6 + nq) x 12) into B at the modal coordinates q[qo:qo + nq]; see
     :func:`allocation_matrix`."""
@@ -158,7 +135,7 @@ def allocation_matrix(P, q, deformed):
     return B
 
 
-@inl
+@inline
 def _schedule(C, speed):
     """(j, a): the gains at ``speed`` are (1 - a) K_j + a K_{j+1}; a < 0 means K_j alone."""
     sp = C.lqr_speeds
@@ -183,7 +160,7 @@ def scheduled_gains(C, speed):
             (1 - a) * C.T_trim[j] + a * C.T_trim[j + 1])
 
 
-@inl
+@inline
 def measured_into(P, x, X, Xd, R, T):
     """X (6 + nq), X_dot, R_BI and the Euler-rate matrix T of the plant state, in place."""
     nq = P.nq
@@ -202,19 +179,9 @@ def measured_into(P, x, X, Xd, R, T):
         Xd[6 + j] = x[13 + nq + j]
 
 
-@numba.njit(cache=True)
-def measured(P, x):
-    """X (6 + nq), X_dot, Theta and the Euler-rate matrix of the plant state."""
-    n = 6 + P.nq
-    X = np.empty(n)
-    Xd = np.empty(n)
-    R = np.empty((3, 3))
-    T = np.empty((3, 3))
-    measured_into(P, x, X, Xd, R, T)
-    return X, Xd, R, T
 
 
-@inl
+@inline
 def saturate_into(C, Tvec, Tv, sat):
     """(6, 2) [T_x, T_z] into Tv from T_xz (12,), clipped to f_max keeping mu; flags into sat."""
     f_max = C.f_max
@@ -233,16 +200,9 @@ def saturate_into(C, Tvec, Tv, sat):
             sat[i] = 1.0
 
 
-@numba.njit(cache=True)
-def saturate(C, Tvec):
-    """(6, 2) [T_x, T_z] from T_xz (12,), clipped to f_max keeping mu; flags (6,)."""
-    Tv = np.empty((6, 2))
-    sat = np.zeros(6)
-    saturate_into(C, Tvec, Tv, sat)
-    return Tv, sat
 
 
-@inl
+@inline
 def _nu_into(P, x, nu):
     """nu = [v, omega, q_dot] (6 + nq,) of the plant state."""
     nq = P.nq
@@ -252,7 +212,7 @@ def _nu_into(P, x, nu):
         nu[6 + j] = x[13 + nq + j]
 
 
-@inl
+@inline
 def _lam_momentum_into(P, C, x, nu, Mnu, out):
     """out = Lambda (M nu): the observer's momentum term (n,); nu, Mnu scratch."""
     _nu_into(P, x, nu)
@@ -260,7 +220,7 @@ def _lam_momentum_into(P, C, x, nu, Mnu, out):
     matvec_into(C.Lam, Mnu, out)
 
 
-@hot
+@kernel
 def control_into(P, C, t, x, xi, W):
     """One controller sample into W: Tcmd (12,) commanded T_xz, Tv (6, 2) applied
     thrust, sat (6,), Fc (n,), B (n, 12) used, D (n,) observer estimate, Xc (n,)
@@ -413,10 +373,6 @@ def control_into(P, C, t, x, xi, W):
     return ALLOC_DONE
 
 
-@kernel
-def control_kernel(P, C, t, x, xi, W):
-    """:func:`control_into`, compiled once without reference counting."""
-    return control_into(P, C, t, x, xi, W)
 
 
 @numba.njit(cache=True)
@@ -439,7 +395,7 @@ def finish_allocation(C, W, code):
 @numba.njit(cache=True)
 def control_step_into(P, C, t, x, xi, W):
     """One whole controller sample into W (the kernel, then any allocation left)."""
-    code = control_kernel(P, C, t, x, xi, W)
+    code = control_into(P, C, t, x, xi, W)
     if code != ALLOC_DONE:
         finish_allocation(C, W, code)
 
@@ -490,20 +446,9 @@ def observer_init(P, C, x0):
     return xi
 
 
-@numba.njit(cache=True)
-def observer_estimate(P, C, x, xi):
-    """D from the observer state (zero when the observer is off)."""
-    n = 6 + P.nq
-    if C.observer == 0:
-        return np.zeros(n)
-    if C.eso == 0:
-        lm = np.empty(n)
-        _lam_momentum_into(P, C, x, np.empty(n), np.empty(n), lm)
-        return xi[:n] + lm
-    return xi[n:2 * n].copy()
 
 
-@hot
+@kernel
 def observer_update_into(P, C, t, x, xi, Ts, W, f0):
     """Observer state after one sample, in place in xi, under the sample's W.B and W.Tv;
     ``f0`` 1: W.Fo already holds model_forces(t, x, restoring=1) (not recomputed).
@@ -576,7 +521,7 @@ def observer_update(P, C, t, x, xi, B, Tv, Ts):
     return out
 
 
-@inl
+@inline
 def faults_into(P, x, B, Tv, W, ftf, fse, act, eps):
     """Theoretical thrust fault F_Tf = actual - B T_sat into ftf, the servo-elastic
     correction (thrust wrench without deformation minus with) into fse, the actual

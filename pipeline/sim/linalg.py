@@ -19,8 +19,10 @@ import math
 import numba
 import numpy as np
 
+from .work import inline, kernel
 
-@numba.njit(cache=True, _nrt=False)
+
+@kernel
 def matvec_into(A, x, out):
     """out = A @ x by loops, in place."""
     for i in range(A.shape[0]):
@@ -38,7 +40,16 @@ def matvec(A, x):
     return out
 
 
-@numba.njit(cache=True, _nrt=False)
+@inline
+def _row_nonzero(B, k):
+    """Whether row k of B has a nonzero entry."""
+    for i in range(B.shape[1]):
+        if B[k, i] != 0.0:
+            return True
+    return False
+
+
+@kernel
 def jacobi_into(B, V, G, sig, act, max_sweeps):
     """One-sided Jacobi SVD of B^T (Hestenes), in place.
 
@@ -55,12 +66,7 @@ def jacobi_into(B, V, G, sig, act, max_sweeps):
     """
     m, n = B.shape
     for k in range(m):
-        nz = 0.0
-        for i in range(n):
-            if B[k, i] != 0.0:
-                nz = 1.0
-                break
-        act[k] = nz
+        act[k] = 1.0 if _row_nonzero(B, k) else 0.0
     # G = B^T V0 (n x m): orthogonalise its columns. Accumulated over k outermost (the
     # same order of additions per element as a dot product over k), so the inner loop
     # runs along rows of V and G
@@ -133,7 +139,7 @@ def jacobi_into(B, V, G, sig, act, max_sweeps):
     return sweeps, max(m, n) * 2.220446049250313e-16 * smax
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def pinv_solve_into(G, sig, V, tol, f, out, y):
     """out = B^+ f from :func:`jacobi_into`'s factors: B^+ = U S^+ V^T, U S = G, so
     out = sum_j G_j (V_j . f) / s_j^2 over s_j > tol; y (m,): scratch."""
@@ -185,7 +191,7 @@ def pinv_jacobi(B, V0, max_sweeps=30):
     return Binv, V, sweeps
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def minnorm_into(B, f, out, A, perm, beta, y, act):
     """out = B^+ f by a column-pivoted Householder QR of the nonzero rows of B, when
     they have full row rank; returns False (out untouched) when that is not clear, and
@@ -205,12 +211,7 @@ def minnorm_into(B, f, out, A, perm, beta, y, act):
     m, n = B.shape
     p = 0
     for k in range(m):  # A = B_p^T, the nonzero rows as columns
-        nz = False
-        for i in range(n):
-            if B[k, i] != 0.0:
-                nz = True
-                break
-        if nz:
+        if _row_nonzero(B, k):
             for i in range(n):
                 A[i, p] = B[k, i]
             perm[p] = k

@@ -36,13 +36,12 @@ from .control import (
     control_into,
     faults_into,
     finish_allocation,
-    kernel,
     observer_init,
     observer_update_into,
 )
-from .plant import aero_into, model_forces_into, rk4_into
+from .plant import _modal_sum, aero_into, model_forces_into, rk4_into
 from .rigid import quat_to_R_into
-from .work import workspace
+from .work import inline, kernel, workspace
 
 # status codes
 OK, NONFINITE, BOUNDS, GIMBAL = 0, 1, 2, 3
@@ -56,7 +55,7 @@ NF = len(FIXED)
 LAST_S = 100.0
 
 
-@numba.njit(cache=True, inline="always")
+@inline
 def check(P, C, x, t, bounds):
     """Status of the state x at time t: OK, or why the run stops (module docstring)."""
     for i in range(x.size):
@@ -160,9 +159,7 @@ def loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k0, 
             acc[A_SF] += math.hypot(Wtv[i, 0], Wtv[i, 1])
             d2 = 0.0
             for a in range(3):
-                s = 0.0
-                for j in range(nq):
-                    s += phi_m[i, a, j] * x[13 + j]
+                s = _modal_sum(phi_m, i, a, x, 13, nq)
                 d2 += s * s
             acc[NA + i] += d2
             acc[NA + 6 + i] = max(acc[NA + 6 + i], math.sqrt(d2))

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..fit.aero_table import search_left, trilinear6
 from .rigid import quat_to_R, quat_to_R_into
-from .work import workspace
+from .work import inline, kernel, workspace
 
 Plant = namedtuple("Plant", [
     "nq", "M", "Minv", "m", "rG", "I0", "Mre", "Ma_cor", "W", "Bf", "g",
@@ -67,20 +67,8 @@ F_fault cos(fault_w t) (an actuator fault for observer studies; zero by default)
 
 PAPER, FULL = 0, 1
 
-hot = numba.njit(cache=True, _nrt=False)
-"""Decorator of the loop's compiled functions: no reference counting (see
-pipeline.sim.control.kernel)."""
 
-inl = numba.njit(cache=True, inline="always")
-"""Decorator of the helpers inlined by numba into their callers: a call passes the
-Plant and the workspace as some 700 scalar arguments (numba flattens tuples), which
-costs more than a small helper's arithmetic; the big functions stay calls (inlining
-everything made the first compile take 5 minutes)."""
-
-kernel = hot
-
-
-@inl
+@inline
 def _wind(P, t):
     """Inertial wind velocity at time t (m/s) as a 3-tuple: linear between samples, held outside."""
     wt = P.wind_t
@@ -106,26 +94,11 @@ def _wind(P, t):
             wv[i, 2] * (1 - f) + wv[i + 1, 2] * f)
 
 
-@numba.njit(cache=True)
-def wind_at(P, t):
-    """Inertial wind velocity at time t (m/s), linear between samples, held outside."""
-    w0, w1, w2 = _wind(P, t)
-    return np.array([w0, w1, w2])
 
 
-@numba.njit(cache=True)
-def mount_motion(P, q):
-    """Mount displacement d (6, 3), m, and x-slopes of the displacement (6, 3) at q."""
-    d = np.zeros((6, 3))
-    s = np.zeros((6, 3))
-    for i in range(6):
-        for a in range(3):
-            d[i, a] = _modal_sum(P.phi_m, i, a, q, 0, P.nq)
-            s[i, a] = _modal_sum(P.slope_m, i, a, q, 0, P.nq)
-    return d, s
 
 
-@inl
+@inline
 def _modal_sum(A, i, a, q, qo, nq):
     """sum_j A[i, a, j] q[qo + j]: a mount's displacement or slope component."""
     acc = 0.0
@@ -134,7 +107,7 @@ def _modal_sum(A, i, a, q, qo, nq):
     return acc
 
 
-@inl
+@inline
 def thrust_into(P, q, qo, Tv, model, w, Q, eps):
     """Thrust wrench into w (6,), generalised force into Q (nq,), lateral slopes into eps (6,).
 
@@ -155,7 +128,7 @@ def thrust_into(P, q, qo, Tv, model, w, Q, eps):
         tx, tz = Tv[i, 0], Tv[i, 1]
         if model == PAPER:
             F0, F1, F2 = math.cos(s1) * tx, 0.0, tz
-        else:  # the mount rotated by both bending slopes: rodrigues([0, -s_z, s_y])
+        else:  # the mount rotated by both bending slopes: Rodrigues of [0, -s_z, s_y]
             s2 = _modal_sum(slope_m, i, 2, q, qo, nq)
             th0, th1, th2 = 0.0, -s2, s1
             ang = math.sqrt(th0 ** 2 + th1 ** 2 + th2 ** 2)
@@ -211,7 +184,7 @@ def thrust_wrench(P, q, Tv, model):
     return w, Q, eps
 
 
-@inl
+@inline
 def aero_into(P, v0, v1, v2, R, t, c, w, Q):
     """Aerodynamic wrench into w (6,), generalised force into Q (nq,) at body velocity
     (v0, v1, v2) and attitude R; returns (V, alpha, beta, x_cp). c (6,): scratch."""
@@ -265,7 +238,7 @@ def aero_loads(P, v, R, t):
     return w, Q, np.array([V, alpha, beta, xcp])
 
 
-@inl
+@inline
 def _cross_add(out, o, a0, a1, a2, b0, b1, b2, sign):
     """out[o:o+3] += sign * (a x b)."""
     out[o] += sign * (a1 * b2 - a2 * b1)
@@ -273,7 +246,7 @@ def _cross_add(out, o, a0, a1, a2, b0, b1, b2, sign):
     out[o + 2] += sign * (a0 * b1 - a1 * b0)
 
 
-@inl
+@inline
 def model_forces_into(P, t, x, restoring, F, W):
     """F_S + F_I + F_G + F_B + F_A into F (6 + nq,); see :func:`model_forces`.
     Uses W.R (left holding R_BI of x), W.c6, W.wa, W.Qa."""
@@ -379,14 +352,14 @@ def _model_forces_kernel(P, t, x, restoring, F, W):
     model_forces_into(P, t, x, restoring, F, W)
 
 
-@hot
+@kernel
 def rhs_into(P, t, x, Tv, dx, W):
     """dx/dt of the plant under the held mount-plane thrust Tv (6, 2), into dx."""
     model_forces_into(P, t, x, 1, W.F, W)  # leaves R_BI of x in W.R
     _rhs_tail(P, t, x, Tv, dx, W)
 
 
-@inl
+@inline
 def _rhs_tail(P, t, x, Tv, dx, W):
     """The rest of :func:`rhs_into` once W.F holds model_forces(t, x) and W.R the
     attitude of x: thrust, injected fault, accelerations, kinematics."""
@@ -436,16 +409,13 @@ def _rhs_tail(P, t, x, Tv, dx, W):
 def rhs(P, t, x, Tv):
     """dx/dt of the plant under the held mount-plane thrust Tv (6, 2)."""
     dx = np.empty_like(x)
-    _rhs_kernel(P, t, x, Tv, dx, workspace(P.nq))
+    rhs_into(P, t, x, Tv, dx, workspace(P.nq))
     return dx
 
 
+
+
 @kernel
-def _rhs_kernel(P, t, x, Tv, dx, W):
-    rhs_into(P, t, x, Tv, dx, W)
-
-
-@hot
 def rk4_into(P, t, x, Tv, h, W, f0):
     """One classical Runge-Kutta step of size h (s) of x in place; the quaternion
     renormalised. Uses W.k (4, nx), W.xs and what rhs_into uses. ``f0`` 1: W.Fo
@@ -483,13 +453,10 @@ def rk4_into(P, t, x, Tv, h, W, f0):
 def rk4_step(P, t, x, Tv, h):
     """One classical Runge-Kutta step of size h (s); the quaternion renormalised."""
     xn = x.copy()
-    _rk4_kernel(P, t, xn, Tv, h, workspace(P.nq))
+    rk4_into(P, t, xn, Tv, h, workspace(P.nq), 0)
     return xn
 
 
-@kernel
-def _rk4_kernel(P, t, x, Tv, h, W):
-    rk4_into(P, t, x, Tv, h, W, 0)
 
 
 @numba.njit(cache=True)

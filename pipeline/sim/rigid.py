@@ -12,17 +12,10 @@ import math
 import numba
 import numpy as np
 
-
-@numba.njit(cache=True)
-def cross(a, b):
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
+from .work import kernel
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def quat_to_R_into(a, o, R):
     """R_BI (3, 3), into R, of the unit quaternion a[o:o + 4] = [w, x, y, z]."""
     w, x, y, z = a[o], a[o + 1], a[o + 2], a[o + 3]
@@ -55,7 +48,7 @@ def euler_to_quat(phi, theta, psi):
                      cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def quat_to_euler3(a, o):
     """Z-Y-X Euler angles (phi, theta, psi), rad, of the unit quaternion a[o:o + 4]."""
     w, x, y, z = a[o], a[o + 1], a[o + 2], a[o + 3]
@@ -74,18 +67,9 @@ def quat_to_euler(q):
     return np.array([phi, theta, psi])
 
 
-@numba.njit(cache=True)
-def quat_rate(q, w):
-    """dq/dt = 1/2 q (x) [0, omega] for body rates omega (rad/s)."""
-    out = np.empty(4)
-    out[0] = 0.5 * (-q[1] * w[0] - q[2] * w[1] - q[3] * w[2])
-    out[1] = 0.5 * (q[0] * w[0] + q[2] * w[2] - q[3] * w[1])
-    out[2] = 0.5 * (q[0] * w[1] - q[1] * w[2] + q[3] * w[0])
-    out[3] = 0.5 * (q[0] * w[2] + q[1] * w[1] - q[2] * w[0])
-    return out
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def euler_rate_matrix_into(phi, theta, T):
     """T(Theta) into T (3, 3): Euler-angle rates = T omega (singular at theta = +-90 deg)."""
     sp, cp = math.sin(phi), math.cos(phi)
@@ -103,7 +87,7 @@ def euler_rate_matrix(phi, theta):
     return T
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def euler_rate_matrix_dot_into(phi, theta, dphi, dtheta, D):
     """dT/dt into D (3, 3) for Euler-angle rates (dphi, dtheta), rad/s."""
     sp, cp = math.sin(phi), math.cos(phi)
@@ -120,24 +104,4 @@ def euler_rate_matrix_dot_into(phi, theta, dphi, dtheta, D):
     D[2, 2] = -sp / ct * dphi + cp * st / (ct * ct) * dtheta
 
 
-@numba.njit(cache=True)
-def euler_rate_matrix_dot(phi, theta, dphi, dtheta):
-    """dT/dt for Euler-angle rates (dphi, dtheta), rad/s."""
-    D = np.zeros((3, 3))
-    euler_rate_matrix_dot_into(phi, theta, dphi, dtheta, D)
-    return D
 
-
-@numba.njit(cache=True)
-def rodrigues(theta):
-    """Rotation matrix of a rotation vector theta (rad)."""
-    a = math.sqrt(theta[0] ** 2 + theta[1] ** 2 + theta[2] ** 2)
-    R = np.eye(3)
-    if a < 1e-12:
-        R[0, 1], R[0, 2] = -theta[2], theta[1]
-        R[1, 0], R[1, 2] = theta[2], -theta[0]
-        R[2, 0], R[2, 1] = -theta[1], theta[0]
-        return R
-    k = theta / a
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return R + math.sin(a) * K + (1 - math.cos(a)) * (K @ K)

@@ -32,6 +32,18 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+kernel = numba.njit(cache=True, _nrt=False)
+"""Decorator of the loop's compiled functions: built without numba's reference
+counting. Such a function only reads and writes the arrays it is given (it cannot
+allocate); the counts it saves are atomic operations, which in the loop cost more
+than the arithmetic (an RK4 step 11.9 us with them, 2.9 us without, measured)."""
+
+inline = numba.njit(cache=True, inline="always")
+"""Decorator of the small helpers, inlined by numba into their callers: a call passes
+the Plant and the workspace as some 700 scalar arguments (numba flattens tuples),
+which costs more than a small helper's arithmetic. The big functions stay calls
+(inlining everything made the first compile take 5 minutes)."""
+
 Work = namedtuple("Work", [
     "R", "c6", "wind", "wa", "Qa", "wt", "Qt", "eps", "F", "acc",
     "k", "xs",
