@@ -41,7 +41,7 @@ def test_qr_minimum_norm_solve_is_the_pseudo_inverse_or_declines(shape, rank, ze
     B[zero_rows] = 0.0
     f = 10.0 ** rng.uniform(-3, 3, size=m) * rng.choice([-1, 1], size=m)
     out = np.full(n, np.nan)
-    used = minnorm_into(B, f, out, np.zeros((n, m)), *[np.zeros(m) for _ in range(4)])
+    used = minnorm_into(B, f, out, np.zeros(m * n), *[np.zeros(m) for _ in range(4)])
     assert used is qr
     if qr:
         ref = np.linalg.pinv(B) @ f

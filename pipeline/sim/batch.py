@@ -3,11 +3,17 @@
 ``run_batch(manifest, table, basis, cases)`` sets every case up as
 :func:`pipeline.sim.simulate.prepare` does (plants and LQR designs shared
 through its cache: one aerodynamic table in memory however many cases), then
-runs all of them in one compiled call, ``numba.prange`` over the cases
-(dynamic scheduling, one case per work item, so early-diverging cases do not
-leave a thread idle). Each case runs the single-case loop itself
-(:func:`pipeline.sim.loop.drive`, without its histories), so its trajectory
-is the one :func:`pipeline.sim.simulate.simulate` computes, bit for bit.
+runs them in a compiled loop over cases (:func:`_run_cases`, compiled without
+the GIL), on one thread per core: each thread takes the next few cases of the
+batch when it is free (dynamic scheduling, so early-diverging cases do not
+leave a thread idle), and the run logs its progress. Each case runs the
+single-case loop itself (:func:`pipeline.sim.loop.drive`, without its
+histories), so its trajectory is the one
+:func:`pipeline.sim.simulate.simulate` computes, bit for bit.
+
+Threads over a ``nogil`` compiled loop rather than ``numba.prange``: the same
+speed (measured, docs/benchmarks.md), and the parallel kernel's first compile
+took 140-180 s on top of the loop's.
 
 No history is kept (1,000 cases x 300 s at 100 Hz would be gigabytes): the
 metrics are accumulated at every sample inside the loop with the definitions
@@ -20,25 +26,69 @@ status column says what happened.
 
 from __future__ import annotations
 
+import logging
+import os
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
 import pandas as pd
 from numba.typed import List
 
-from .loop import FIXED, OK, run_metrics
+from .loop import FIXED, OK, drive
 from .simulate import STATUS, CaseOptions, prepare
 
+log = logging.getLogger(__name__)
 
-@numba.njit(cache=True, parallel=True)
-def _run_all(Ps, Cs, X0, Ts, n_steps, n_sub, bounds, ncol):
-    n = X0.shape[0]
-    out = np.zeros((n, ncol))
-    for c in numba.prange(n):
-        i = np.int64(c)  # prange's index is unsigned; the typed lists take a signed one
-        out[i] = run_metrics(Ps[i], Cs[i], X0[i], Ts[i], n_steps[i], n_sub[i], bounds[i])
-    return out
+
+@numba.njit(cache=True, nogil=True)
+def _run_cases(Ps, Cs, X0, Ts, n_steps, n_sub, bounds, out, lo, hi):
+    """Cases lo .. hi - 1 through the single-case loop (no histories), their metrics
+    into the rows out[lo:hi]; runs without the GIL, so threads share one batch."""
+    for i in range(lo, hi):
+        out[i] = drive(Ps[i], Cs[i], X0[i], Ts[i], n_steps[i], n_sub[i], bounds[i], 0)[13]
+
+
+def cores() -> int:
+    """Cores this process may run on (a SLURM or taskset allocation included)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _run_parallel(args, out, threads: int) -> None:
+    """:func:`_run_cases` over every row of out on ``threads`` threads, a few cases at a
+    time each (dynamic scheduling), logging progress about every 10 %."""
+    n = out.shape[0]
+    _run_cases(*args, out, 0, 0)  # compiled (or loaded from the cache) here, once
+    step = max(1, min(8, n // (4 * threads)))
+    nxt = iter(range(0, n, step))
+    lock = threading.Lock()
+    done = [0, 0.0]  # cases finished, fraction last logged
+    t0 = time.perf_counter()
+
+    def work() -> None:
+        while True:
+            with lock:
+                lo = next(nxt, None)
+            if lo is None:
+                return
+            hi = min(n, lo + step)
+            _run_cases(*args, out, lo, hi)
+            with lock:
+                done[0] += hi - lo
+                if (n >= 20 and done[0] / n >= done[1] + 0.1) or done[0] == n:
+                    done[1] = done[0] / n
+                    el = time.perf_counter() - t0
+                    log.info("batch: %d/%d cases, %.0f s, about %.0f s to go", done[0], n, el,
+                             el * (n - done[0]) / done[0])
+
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="batch") as ex:
+        for f in [ex.submit(work) for _ in range(threads)]:
+            f.result()  # re-raised here if a thread failed
 
 
 def columns(props: list[str], modes: list[str]) -> list[str]:
@@ -51,9 +101,9 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
               threads: int | None = None) -> pd.DataFrame:
     """Metrics of many cases (one row each, in order), integrated in one compiled call.
 
-    Every case must use the same dataset (one modal basis). ``threads``: numba threads
-    (default and at most: numba's, every core or NUMBA_NUM_THREADS). The frame's
-    ``attrs`` hold the setup and compiled-run wall times (s).
+    Every case must use the same dataset (one modal basis). ``threads``: threads
+    (default: one per core this process may use, :func:`cores`; never more than cases).
+    The frame's ``attrs`` hold the setup and compiled-run wall times (s).
     """
     names = names or [f"case_{i}" for i in range(len(cases))]
     if len(names) != len(cases):
@@ -78,15 +128,11 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
     cols = columns(props, modes)
     if not cases:
         return pd.DataFrame(columns=["case", *cols])
-    if threads is not None:  # at most the threads numba started with (NUMBA_NUM_THREADS)
-        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-    numba.set_parallel_chunksize(1)
+    threads = max(1, min(int(threads or cores()), len(cases)))
     t1 = time.perf_counter()
-    try:
-        out = _run_all(Ps, Cs, np.array(x0s), np.array(ts, float), np.array(steps, np.int64),
-                       np.array(subs, np.int64), np.array(bnds, float), len(cols))
-    finally:
-        numba.set_parallel_chunksize(0)
+    out = np.zeros((len(cases), len(cols)))
+    _run_parallel((Ps, Cs, np.array(x0s), np.array(ts, float), np.array(steps, np.int64),
+                   np.array(subs, np.int64), np.array(bnds, float)), out, threads)
     t_run = time.perf_counter() - t1
     df = pd.DataFrame(out, columns=cols)
     code = df.pop("status_code").astype(int)

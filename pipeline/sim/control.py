@@ -360,7 +360,7 @@ def control_into(P, C, t, x, xi, W):
     if C.deformed == 0:
         matvec_into(C.B0_pinv, Fc, Tcmd)
     else:
-        if not minnorm_into(B, Fc, Tcmd, W.G, W.qp, W.qb, W.qy, W.act):  # QR, else the SVD
+        if not minnorm_into(B, Fc, Tcmd, W.qa, W.qp, W.qb, W.qy, W.act):  # QR, else the SVD
             _, tol = jacobi_into(B, W.V, W.G, W.sig, W.act, 30)
             pinv_solve_into(W.G, W.sig, W.V, tol, Fc, Tcmd, W.act)
     if C.alloc == CONSTRAINED and not within_limits(Tcmd, C.f_max):
@@ -449,9 +449,10 @@ def observer_init(P, C, x0):
 
 
 @kernel
-def observer_update_into(P, C, t, x, xi, Ts, W, f0):
-    """Observer state after one sample, in place in xi, under the sample's W.B and W.Tv;
-    ``f0`` 1: W.Fo already holds model_forces(t, x, restoring=1) (not recomputed).
+def observer_update_into(P, C, x, xi, Ts, W):
+    """Observer state after one sample, in place in xi, under the sample's W.B and W.Tv
+    and the model forces W.Fo = model_forces(t, x, restoring=1) (computed by the caller:
+    the loop hands them on to the first RK4 stage).
 
     - paper (Eq. 19-23): D = xi + Lambda M nu, xi_dot = -Lambda (F + B T + xi + Lambda M nu),
       explicit Euler: D_dot = Lambda (F_Tf - D), first order, bandwidth Lambda;
@@ -470,8 +471,6 @@ def observer_update_into(P, C, t, x, xi, Ts, W, f0):
     B = W.B
     Tv = W.Tv
     s = W.s
-    if f0 == 0:
-        model_forces_into(P, t, x, 1, Fo, W)
     for r in range(n):  # F + B T
         acc = 0.0
         for i in range(6):
@@ -506,8 +505,11 @@ def observer_update_into(P, C, t, x, xi, Ts, W, f0):
 
 @kernel
 def observer_kernel(P, C, t, x, xi, Ts, W):
-    """:func:`observer_update_into`, compiled once without reference counting."""
-    observer_update_into(P, C, t, x, xi, Ts, W, 0)
+    """The model forces at (t, x), then :func:`observer_update_into`; compiled once
+    without reference counting."""
+    if C.observer != 0:
+        model_forces_into(P, t, x, 1, W.Fo, W)
+    observer_update_into(P, C, x, xi, Ts, W)
 
 
 @numba.njit(cache=True)

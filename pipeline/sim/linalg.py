@@ -206,14 +206,19 @@ def minnorm_into(B, f, out, A, perm, beta, y, act):
     singular value too, so both give B^+ f to rounding (tested against numpy's pinv).
     About a fifth of the Jacobi SVD's work for the 10 x 12 allocation matrix.
 
-    B (m, n); f (m,); out (n,); scratch: A (n, m), perm, beta, y, act (m,).
+    The columns of B_p^T (B's nonzero rows) are stored one after the other in the flat
+    A, column j at A[j n : (j + 1) n]: every inner loop runs over contiguous memory
+    (twice as fast as the 2-D (n, m) layout, with the same operations in the same order).
+
+    B (m, n); f (m,); out (n,); scratch: A (m n,), perm, beta, y, act (m,).
     """
     m, n = B.shape
     p = 0
-    for k in range(m):  # A = B_p^T, the nonzero rows as columns
+    for k in range(m):  # column p of A = B_p^T: the nonzero rows of B
         if _row_nonzero(B, k):
+            o = p * n
             for i in range(n):
-                A[i, p] = B[k, i]
+                A[o + i] = B[k, i]
             perm[p] = k
             p += 1
     if p == 0:
@@ -223,9 +228,10 @@ def minnorm_into(B, f, out, A, perm, beta, y, act):
     if p > n:
         return False
     for j in range(p):  # remaining squared column norms
+        o = j * n
         acc = 0.0
         for i in range(n):
-            acc += A[i, j] * A[i, j]
+            acc += A[o + i] * A[o + i]
         act[j] = acc
     r11 = 0.0
     for k in range(p):
@@ -233,54 +239,60 @@ def minnorm_into(B, f, out, A, perm, beta, y, act):
         for j in range(k + 1, p):
             if act[j] > act[jm]:
                 jm = j
+        ok = k * n
         if jm != k:
+            om = jm * n
             for i in range(n):
-                A[i, k], A[i, jm] = A[i, jm], A[i, k]
+                A[ok + i], A[om + i] = A[om + i], A[ok + i]
             act[k], act[jm] = act[jm], act[k]
             perm[k], perm[jm] = perm[jm], perm[k]
-        # Householder reflector of A[k:, k]: (I - beta v v^T) A[k:, k] = (alpha, 0, ...)
+        # Householder reflector of column k below row k: (I - beta v v^T) a = (alpha, 0, ...)
         nrm = 0.0
         for i in range(k, n):
-            nrm += A[i, k] * A[i, k]
+            nrm += A[ok + i] * A[ok + i]
         nrm = math.sqrt(nrm)
         if nrm == 0.0:
             return False
-        alpha = -nrm if A[k, k] >= 0.0 else nrm
-        v0 = A[k, k] - alpha
-        A[k, k] = v0  # v = (v0, A[k+1:, k]) kept in place below the diagonal
+        alpha = -nrm if A[ok + k] >= 0.0 else nrm
+        v0 = A[ok + k] - alpha
+        A[ok + k] = v0  # v = (v0, the rest of column k) kept in place
         vv = v0 * v0
         for i in range(k + 1, n):
-            vv += A[i, k] * A[i, k]
-        beta[k] = 2.0 / vv
+            vv += A[ok + i] * A[ok + i]
+        bk = 2.0 / vv
+        beta[k] = bk
         for j in range(k + 1, p):
+            oj = j * n
             d = 0.0
             for i in range(k, n):
-                d += A[i, k] * A[i, j]
-            d *= beta[k]
+                d += A[ok + i] * A[oj + i]
+            d *= bk
             for i in range(k, n):
-                A[i, j] -= d * A[i, k]
-            act[j] -= A[k, j] * A[k, j]
+                A[oj + i] -= d * A[ok + i]
+            act[j] -= A[oj + k] * A[oj + k]
         y[k] = alpha  # R[k, k]
         if k == 0:
             r11 = abs(alpha)
-        # R[k, j] (j > k) sits in A[k, j]; the reflector's head in A[k, k]
+        # R[k, j] (j > k) sits in A[j n + k]; the reflector's head in A[k n + k]
     tol = max(m, n) * 2.220446049250313e-16 * math.sqrt(p) * r11
     if abs(y[p - 1]) <= 1e6 * tol:
         return False
     # R^T z = P^T f (forward substitution); z in act, the diagonal of R in y
     for k in range(p):
+        ok = k * n
         acc = f[int(perm[k])]
         for i in range(k):
-            acc -= A[i, k] * act[i]
+            acc -= A[ok + i] * act[i]
         act[k] = acc / y[k]
     # x = Q [z; 0]: the reflectors applied in reverse order
     for i in range(n):
         out[i] = act[i] if i < p else 0.0
     for k in range(p - 1, -1, -1):
+        ok = k * n
         d = 0.0
         for i in range(k, n):
-            d += A[i, k] * out[i]
+            d += A[ok + i] * out[i]
         d *= beta[k]
         for i in range(k, n):
-            out[i] -= d * A[i, k]
+            out[i] -= d * A[ok + i]
     return True

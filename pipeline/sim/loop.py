@@ -4,7 +4,8 @@ The one place the plant is integrated, for one case (:func:`run_loop`, every
 history kept) and for a batch (:func:`run_metrics`, metrics accumulated at
 every sample, no histories): both are :func:`drive`, one compiled loop whose
 samples run in :func:`loop_kernel` (compiled without numba's reference
-counting; the controller, observer, RK4 and check inlined, writing into one
+counting; the controller, the observer and the RK4 step (its right-hand side
+inlined once) are calls, the check is inlined, all writing into one
 preallocated workspace, pipeline.sim.work), so a batch case follows the
 single-case trajectory bit for bit. Classical fixed-step RK4 with ``n_sub``
 steps per sample under the zero-order-held thrust; its accuracy is checked against a tight-tolerance
@@ -175,7 +176,7 @@ def loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k0, 
         # the observer's update, then the plant under the held thrust by n_sub RK4 steps;
         # the model forces at (t, x) serve both the observer and the first RK4 stage
         model_forces_into(P, t, x, 1, W.Fo, W)
-        observer_update_into(P, C, t, x, xi, Ts, W, 1)
+        observer_update_into(P, C, x, xi, Ts, W)
         h = Ts / n_sub
         for j in range(n_sub):
             rk4_into(P, t + j * h, x, Wtv, h, W, 1 if j == 0 else 0)
@@ -282,7 +283,7 @@ def run_loop(P, C, x0, Ts, n_steps, n_sub, bounds):
     return (*r[:13], *r[14:])
 
 
-@numba.njit(cache=True)
 def run_metrics(P, C, x0, Ts, n_steps, n_sub, bounds):
-    """One case through the loop with no histories: its metrics (module docstring)."""
+    """One case through the loop with no histories: its metrics (module docstring); the
+    batch (pipeline.sim.batch) runs :func:`drive` the same way."""
     return drive(P, C, x0, Ts, n_steps, n_sub, bounds, 0)[13]

@@ -415,28 +415,33 @@ def rhs(P, t, x, Tv):
 
 
 
-@kernel
-def rk4_into(P, t, x, Tv, h, W, f0):
+@inline
+def rk4_body(P, t, x, Tv, h, W, f0):
     """One classical Runge-Kutta step of size h (s) of x in place; the quaternion
     renormalised. Uses W.k (4, nx), W.xs and what rhs_into uses. ``f0`` 1: W.Fo
-    already holds model_forces(t, x) and W.R the attitude of x (the loop computed
-    them for the observer), and the first stage uses them instead of computing
-    them again (the same numbers)."""
+    already holds model_forces(t, x) (the loop computed them for the observer), and
+    the first stage uses them instead of computing them again (the same numbers).
+
+    Inlined, with the right-hand side inlined once in the stage loop: a call passes
+    the Plant and the workspace as some 700 scalar arguments, and three right-hand
+    side calls per step cost about as much as one right-hand side."""
     nx = x.size
     k = W.k
     xs = W.xs
+    F = W.F
     h2 = h / 2
     for i in range(nx):
         xs[i] = x[i]
     for st in range(4):  # one right-hand side, four stages
-        ts = t + (0.0 if st == 0 else (h if st == 3 else h / 2))
+        ts = t + (0.0 if st == 0 else (h if st == 3 else h2))
         if st == 0 and f0 == 1:
-            F, Fo = W.F, W.Fo
+            Fo = W.Fo
             for r in range(F.size):
                 F[r] = Fo[r]
-            _rhs_tail(P, ts, xs, Tv, k[st], W)
+            quat_to_R_into(xs, 3, W.R)
         else:
-            rhs_into(P, ts, xs, Tv, k[st], W)
+            model_forces_into(P, ts, xs, 1, F, W)  # leaves R_BI of xs in W.R
+        _rhs_tail(P, ts, xs, Tv, k[st], W)
         if st < 3:
             hs = h if st == 2 else h2
             for i in range(nx):
@@ -447,6 +452,12 @@ def rk4_into(P, t, x, Tv, h, W, f0):
     qn = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
     for i in range(3, 7):
         x[i] /= qn
+
+
+@kernel
+def rk4_into(P, t, x, Tv, h, W, f0):
+    """:func:`rk4_body` as a compiled call (the public :func:`rk4_step`)."""
+    rk4_body(P, t, x, Tv, h, W, f0)
 
 
 @numba.njit(cache=True)

@@ -14,10 +14,11 @@ Which function may use which array is fixed here, so a callee never
 overwrites its caller's data:
 
 - plant (``rhs_into`` and what it calls): R, c6, wind, wa, Qa, wt, Qt, eps, F, acc;
-  ``rk4_into``: k (the four stages), xs; ``model_forces_into`` writes its result into the
+  ``rk4_body``: k (the four stages), xs; ``model_forces_into`` writes its result into the
   array it is given (F in the plant, Fo in the observer, Fcom in the controller);
 - controller (``control_into``): Rc, Tm, Td, X, Xd, Xc, Xcd, Xca, D, B, Fc, Tcmd,
-  Tv, sat, V, G, sig, act, qp, qb, qy, nu, Mnu, z, zr, e, Tl, Tt, a, nud, U, Fcom, T0;
+  Tv, sat, V, G, sig, act, qa (the QR), qp, qb, qy, nu, Mnu, z, zr, e, Tl, Tt, a, nud, U,
+  Fcom, T0;
 - observer (``observer_update_into``): Fo (the model forces at the sample, which
   the loop also hands to the first RK4 stage), Ft, nu, Mnu, s (nu and Mnu are
   scratch in both, never carried from one to the other);
@@ -49,7 +50,7 @@ Work = namedtuple("Work", [
     "k", "xs",
     "Rc", "Tm", "X", "Xd", "Xc", "Xcd", "Xca", "D", "B", "Fc", "Tcmd", "Tv", "sat",
     "V", "G", "sig", "nu", "Mnu", "z", "zr", "e", "Tl", "Tt", "a", "nud", "U", "Fcom",
-    "T0", "Fo", "s", "act", "Td", "zq", "Ft", "qp", "qb", "qy",
+    "T0", "Fo", "s", "act", "Td", "zq", "Ft", "qp", "qb", "qy", "qa",
 ])
 
 
@@ -70,4 +71,5 @@ def workspace(nq):
         np.zeros(2 * n), np.zeros(2 * n), np.zeros(12), np.zeros(12), np.zeros(n), np.zeros(n),
         np.zeros(n), np.zeros(n), np.zeros(12), np.zeros(n), np.zeros(n), np.zeros(n),
         np.zeros((3, 3)), np.zeros(nq), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
+        np.zeros(12 * n),
     )
