@@ -422,9 +422,8 @@ def rk4_body(P, t, x, Tv, h, W, f0):
     already holds model_forces(t, x) (the loop computed them for the observer), and
     the first stage uses them instead of computing them again (the same numbers).
 
-    Inlined, with the right-hand side inlined once in the stage loop: a call passes
-    the Plant and the workspace as some 700 scalar arguments, and three right-hand
-    side calls per step cost about as much as one right-hand side."""
+    The right-hand side is inlined once, in the stage loop (one copy of its code for
+    the four stages; :func:`rhs_into` is the same code as a call)."""
     nx = x.size
     k = W.k
     xs = W.xs

@@ -40,10 +40,11 @@ allocate); the counts it saves are atomic operations, which in the loop cost mor
 than the arithmetic (an RK4 step 11.9 us with them, 2.9 us without, measured)."""
 
 inline = numba.njit(cache=True, inline="always")
-"""Decorator of the small helpers, inlined by numba into their callers: a call passes
-the Plant and the workspace as some 700 scalar arguments (numba flattens tuples),
-which costs more than a small helper's arithmetic. The big functions stay calls
-(inlining everything made the first compile take 5 minutes)."""
+"""Decorator of the small helpers, inlined by numba into their callers, where a
+call would cost more than their few lines of arithmetic. The big functions stay
+calls (inlining everything made the first compile take 5 minutes). Passing the
+Plant and the workspace tuples costs nothing measurable: a call taking them took
+as long as one taking three arrays (LLVM drops the arguments a callee does not use)."""
 
 Work = namedtuple("Work", [
     "R", "c6", "wind", "wa", "Qa", "wt", "Qt", "eps", "F", "acc",
