@@ -66,7 +66,7 @@ sweeps:
     chunk_size: 6
     datasets: [reference]
   # Monte Carlo over gust amplitude, direction and length: 500 points x 2 bases = 1000
-  # cases of 300 s, 10 chunks (2 min 40 s on 2 cores, docs/sweeps.md). Run it: enabled: true
+  # cases of 300 s, 10 chunks (1 min 33 s on 2 cores, docs/sweeps.md). Run it: enabled: true
   robustness_mc:
     enabled: false
     bases: [ttc, sec_lqr]

@@ -113,3 +113,24 @@ def test_batch_result_does_not_depend_on_order_or_threads(data, both):
     for n in names:
         a, b = again.loc[n, num].to_numpy(float), batch.loc[n, num].to_numpy(float)
         assert np.array_equal(a, b, equal_nan=True), n
+
+
+def test_threads_run_every_case_once_and_log_progress(data, caplog):
+    """The thread pool hands out cases a few at a time: every row is filled by its own
+    case (identical cases give identical rows; a skipped case would leave zeros, a row
+    written by two threads would still match, so the count in the log is checked too),
+    and progress is logged with counts that rise to the total."""
+    import logging
+    import re
+
+    m, table, basis = data
+    n = 24
+    opts = [CaseOptions.from_dict({"controller": "ttc", "duration_s": 1.0}) for _ in range(n)]
+    with caplog.at_level(logging.INFO, logger="pipeline.sim.batch"):
+        df = run_batch(m, table, basis, opts, threads=2)
+    num = [c for c in df.columns if df[c].dtype.kind == "f"]
+    rows = df[num].to_numpy(float)
+    assert (rows[:, num.index("simulated_s")] == 1.0).all()
+    assert np.array_equal(rows, np.repeat(rows[:1], n, axis=0), equal_nan=True)
+    done = [int(g) for g in re.findall(r"batch: (\d+)/24 cases", caplog.text)]
+    assert done == sorted(done) and done[-1] == n and len(done) >= 5
