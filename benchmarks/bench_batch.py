@@ -12,9 +12,11 @@ starting at 50 s, its amplitude (0-3 m/s), direction (0-360 deg) and length
 Monte Carlo sweep. The first call (numba's cache loaded, or the kernel
 compiled when the cache is cold) is timed separately on 2 short cases.
 For each N: wall time of ``run_batch`` (case setup, compiled run), per case,
-and the CPU time (both threads) per simulated sample, which a loaded
-machine inflates less than the wall time. The target of issue 7: 1,000 cases of 300 s in
-under 2 minutes on 2 cores.
+the CPU time (both threads) per simulated sample, which a loaded
+machine inflates less than the wall time, and the share of the machine's CPU
+time the hypervisor took during the run (steal, Linux /proc/stat; a VM whose
+host is busy runs everything slower, and the run is then not comparable).
+The target of issue 7: 1,000 cases of 300 s in under 2 minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -50,6 +52,23 @@ def cases(base: str, n: int, duration: float, seed: int = 1) -> list[CaseOptions
     return out
 
 
+def _cpu_ticks() -> list[int] | None:
+    """The machine's CPU time counters (Linux /proc/stat, first line), or None."""
+    try:
+        with open("/proc/stat") as fh:
+            return [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def _steal(a: list[int] | None, b: list[int] | None) -> str:
+    """Steal time between two _cpu_ticks readings, % of all CPU time."""
+    if not a or not b or len(a) < 8:
+        return "n/a"
+    d = [y - x for x, y in zip(a, b)]
+    return f"{100 * d[7] / max(1, sum(d)):.1f} %"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -70,17 +89,17 @@ def main() -> None:
           f"{time.perf_counter() - t0:.1f} s")
     print(f"base {a.base}, {a.duration:g} s per case, threads {a.threads or 'numba default'}")
     print("| N | wall (s) | setup (s) | compiled run (s) | CPU, all threads (s) | per case, wall "
-          "(s) | per sample, CPU (us) | completed |")
-    print("|---|---|---|---|---|---|---|---|")
+          "(s) | per sample, CPU (us) | completed | CPU steal |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for n in a.n:
         cs = cases(a.base, n, a.duration)
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0, k0 = time.perf_counter(), time.process_time(), _cpu_ticks()
         df = run_batch(m, table, basis, cs, threads=a.threads)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        wall, cpu, k1 = time.perf_counter() - t0, time.process_time() - c0, _cpu_ticks()
         samples = float((df["simulated_s"] / cs[0].Ts_s + 1).sum())
         print(f"| {n} | {wall:.1f} | {df.attrs['setup_s']:.1f} | {df.attrs['run_s']:.1f} | "
               f"{cpu:.1f} | {wall / n:.3f} | {1e6 * cpu / samples:.1f} | "
-              f"{int(df['completed'].sum())}/{n} |", flush=True)
+              f"{int(df['completed'].sum())}/{n} | {_steal(k0, k1)} |", flush=True)
 
 
 if __name__ == "__main__":
