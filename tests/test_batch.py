@@ -134,3 +134,31 @@ def test_threads_run_every_case_once_and_log_progress(data, caplog):
     assert np.array_equal(rows, np.repeat(rows[:1], n, axis=0), equal_nan=True)
     done = [int(g) for g in re.findall(r"batch: (\d+)/24 cases", caplog.text)]
     assert done == sorted(done) and done[-1] == n and len(done) >= 5
+
+
+def test_a_failing_thread_stops_the_batch(monkeypatch):
+    """The scheduler on its own (the compiled kernel replaced by a stand-in): when one
+    thread's cases fail, the error reaches the caller and the other thread takes no
+    more cases, instead of running the rest of a 1,000-case batch first."""
+    import time
+
+    import pipeline.sim.batch as batch
+
+    taken = []
+
+    def kernel(*a):
+        out, lo, hi = a[-3:]
+        if hi == lo:  # the compile call
+            return
+        taken.append(lo)
+        if lo == 8:
+            raise RuntimeError("case 8 failed")
+        time.sleep(0.02)
+        out[lo:hi] = 1.0
+
+    monkeypatch.setattr(batch, "_run_cases", kernel)
+    out = np.zeros((400, 3))  # 50 chunks of 8 on 2 threads
+    with pytest.raises(RuntimeError, match="case 8 failed"):
+        batch._run_parallel((), out, 2)
+    assert 2 <= len(taken) <= 4
+    assert out.sum() < 400 * 3 / 10

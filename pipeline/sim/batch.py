@@ -11,9 +11,10 @@ single-case loop itself (:func:`pipeline.sim.loop.drive`, without its
 histories), so its trajectory is the one
 :func:`pipeline.sim.simulate.simulate` computes, bit for bit.
 
-Threads over a ``nogil`` compiled loop rather than ``numba.prange``: the same
-speed (measured, docs/benchmarks.md), and the parallel kernel's first compile
-took 140-180 s on top of the loop's.
+Threads over a ``nogil`` compiled loop rather than ``numba.prange``: 22-33 %
+faster in A/B runs (docs/benchmarks.md), and the parallel kernel's first
+compile took 140-180 s on top of the loop's. An interrupt (Ctrl-C) or a failing
+thread stops the others after the cases they are running (a few seconds).
 
 No history is kept (1,000 cases x 300 s at 100 Hz would be gigabytes): the
 metrics are accumulated at every sample inside the loop with the definitions
@@ -67,28 +68,38 @@ def _run_parallel(args, out, threads: int) -> None:
     step = max(1, min(8, n // (4 * threads)))
     nxt = iter(range(0, n, step))
     lock = threading.Lock()
+    stop = threading.Event()  # set on an interrupt or a failure: take no more cases
     done = [0, 0.0]  # cases finished, fraction last logged
     t0 = time.perf_counter()
 
     def work() -> None:
-        while True:
-            with lock:
-                lo = next(nxt, None)
-            if lo is None:
-                return
-            hi = min(n, lo + step)
-            _run_cases(*args, out, lo, hi)
-            with lock:
-                done[0] += hi - lo
-                if (n >= 20 and done[0] / n >= done[1] + 0.1) or done[0] == n:
-                    done[1] = done[0] / n
-                    el = time.perf_counter() - t0
-                    log.info("batch: %d/%d cases, %.0f s, about %.0f s to go", done[0], n, el,
-                             el * (n - done[0]) / done[0])
+        try:
+            while not stop.is_set():
+                with lock:
+                    lo = next(nxt, None)
+                if lo is None:
+                    return
+                hi = min(n, lo + step)
+                _run_cases(*args, out, lo, hi)
+                with lock:
+                    done[0] += hi - lo
+                    if (n >= 20 and done[0] / n >= done[1] + 0.1) or done[0] == n:
+                        done[1] = done[0] / n
+                        el = time.perf_counter() - t0
+                        log.info("batch: %d/%d cases, %.0f s, about %.0f s to go", done[0], n,
+                                 el, el * (n - done[0]) / done[0])
+        except BaseException:
+            stop.set()
+            raise
 
     with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="batch") as ex:
-        for f in [ex.submit(work) for _ in range(threads)]:
-            f.result()  # re-raised here if a thread failed
+        futures = [ex.submit(work) for _ in range(threads)]
+        try:
+            for f in futures:
+                f.result()  # re-raised here if a thread failed
+        except BaseException:  # KeyboardInterrupt included: the threads stop taking cases
+            stop.set()
+            raise
 
 
 def columns(props: list[str], modes: list[str]) -> list[str]:
@@ -99,7 +110,8 @@ def columns(props: list[str], modes: list[str]) -> list[str]:
 
 def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str] | None = None,
               threads: int | None = None) -> pd.DataFrame:
-    """Metrics of many cases (one row each, in order), integrated in one compiled call.
+    """Metrics of many cases (one row each, in order), integrated by a compiled loop
+    over cases on threads.
 
     Every case must use the same dataset (one modal basis). ``threads``: threads
     (default: one per core this process may use, :func:`cores`; never more than cases).
