@@ -103,7 +103,7 @@ def _run_parallel(args, out, threads: int) -> None:
 
 
 def columns(props: list[str], modes: list[str]) -> list[str]:
-    """Names of run_metrics' outputs."""
+    """Names of the metrics :func:`pipeline.sim.loop.drive` returns (record 0)."""
     return [*FIXED, *[f"rms_disp_{p}_m" for p in props], *[f"max_disp_{p}_m" for p in props],
             *[f"rms_{m}" for m in modes], *[f"max_abs_{m}" for m in modes]]
 

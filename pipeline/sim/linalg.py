@@ -207,8 +207,8 @@ def minnorm_into(B, f, out, A, perm, beta, y, act):
     About a fifth of the Jacobi SVD's work for the 10 x 12 allocation matrix.
 
     The columns of B_p^T (B's nonzero rows) are stored one after the other in the flat
-    A, column j at A[j n : (j + 1) n]: every inner loop runs over contiguous memory
-    (twice as fast as the 2-D (n, m) layout, with the same operations in the same order).
+    A, column j at A[j n : (j + 1) n], so every inner loop runs over contiguous memory
+    (the same operations in the same order as the 2-D (n, m) layout; measured no faster).
 
     B (m, n); f (m,); out (n,); scratch: A (m n,), perm, beta, y, act (m,).
     """

@@ -1,7 +1,7 @@
 """The sampled-data loop (compiled): controller and observer at Ts, plant by RK4 between.
 
 The one place the plant is integrated, for one case (:func:`run_loop`, every
-history kept) and for a batch (:func:`run_metrics`, metrics accumulated at
+history kept) and for a batch (``drive(..., record=0)``, metrics accumulated at
 every sample, no histories): both are :func:`drive`, one compiled loop whose
 samples run in :func:`loop_kernel` (compiled without numba's reference
 counting; the controller, the observer and the RK4 step (its right-hand side
@@ -14,7 +14,7 @@ that produces a non-finite state, leaves the stated physical bounds, or
 pitches to within 1 deg of +-90 deg (where the Euler-angle control law is
 undefined) stops at that sample and reports why.
 
-Metrics of :func:`run_metrics` (``FIXED``, then per mount RMS and max |d_i|
+Metrics of :func:`drive` (``FIXED``, then per mount RMS and max |d_i|
 (6 each), per mode RMS and max |q| (nq each)), with the definitions of
 :func:`pipeline.metrics.case_metrics` (same samples, the last good one
 included, nothing after a stop): RMS/final/max position error against the
@@ -282,8 +282,3 @@ def run_loop(P, C, x0, Ts, n_steps, n_sub, bounds):
     r = drive(P, C, x0, Ts, n_steps, n_sub, bounds, 1)
     return (*r[:13], *r[14:])
 
-
-def run_metrics(P, C, x0, Ts, n_steps, n_sub, bounds):
-    """One case through the loop with no histories: its metrics (module docstring); the
-    batch (pipeline.sim.batch) runs :func:`drive` the same way."""
-    return drive(P, C, x0, Ts, n_steps, n_sub, bounds, 0)[13]
