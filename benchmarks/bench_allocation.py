@@ -35,7 +35,7 @@ def _run(B, Fs, W, fmax, method):
             Bi, V, _ = pinv_jacobi(B, V)
             T = Bi @ Fs[k]
         elif method == 1:
-            T = prioritized(B, Fs[k], 6)
+            T = prioritized(B, Fs[k], 6)[0]
         else:
             T, _, it = constrained(B, Fs[k], W, fmax, T, 300, 1e-7)
             iters += it

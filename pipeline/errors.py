@@ -64,3 +64,13 @@ class InputError(PipelineError, ValueError):
 
 class ConfigError(InputError):
     """A configuration value that is missing, misspelt or out of range."""
+
+
+class NumericalError(PipelineError):
+    """A numerical failure of one case's setup: a design that does not exist or is not
+    stable (the LQR's Riccati equation, a gain schedule), an integration that fails.
+
+    Not an input error: the configuration is valid, and the same options may work at
+    another parameter point of a sweep. A job or a batch that meets it flags that
+    case (status and reason in its artifact and metrics row) and goes on (issue 14).
+    """

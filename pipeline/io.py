@@ -90,6 +90,40 @@ def provenance(stage: str, inputs: Mapping[str, str] | None = None,
     return rec
 
 
+def machine_record() -> dict[str, Any]:
+    """The machine that computed an artifact: CPU model, architecture, and the target
+    numba compiled the simulation for (its CPU name and features decide the machine
+    code, hence the last bits of a chaotic trajectory; docs/simulation.md,
+    "Reproducibility"). Recorded in the provenance of every simulation artifact."""
+    import platform
+
+    cpu = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    rec: dict[str, Any] = {"cpu_model": cpu or platform.processor() or "unknown",
+                           "machine": platform.machine(), "system": platform.system(),
+                           "cpu_count": os.cpu_count()}
+    try:
+        import llvmlite
+        import llvmlite.binding as ll
+        import numba
+
+        rec.update({"numba_version": numba.__version__,
+                    "llvmlite_version": llvmlite.__version__,
+                    "numba_target_cpu": numba.config.CPU_NAME or ll.get_host_cpu_name(),
+                    "numba_cpu_features": numba.config.CPU_FEATURES
+                    or ll.get_host_cpu_features().flatten()})
+    except ImportError:  # pragma: no cover - numba is a dependency
+        pass
+    return rec
+
+
 def write_parquet(df: pd.DataFrame, target: str | Path, meta: Mapping[str, Any]) -> Path:
     """Write ``df`` to Parquet atomically with ``meta`` (JSON) in the schema metadata."""
     table = pa.Table.from_pandas(df, preserve_index=False)

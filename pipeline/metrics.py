@@ -41,7 +41,10 @@ def case_metrics(ds: xr.Dataset) -> dict:
     row = {
         "case": ds.attrs["case"], "controller": ds.attrs["controller"],
         "status": ds.attrs["status"], "completed": bool(ds.attrs["completed"]),
-        "simulated_s": float(t[-1]), "feedforward": ds.attrs["feedforward"],
+        "simulated_s": float(t[-1]),
+        "stopped_at_s": float(ds.attrs.get("stopped_at_s", np.nan)),
+        "stop_reason": str(ds.attrs.get("stop_reason", "ok")),
+        "feedforward": ds.attrs["feedforward"],
         "allocation": ds.attrs["allocation"], "initial": ds.attrs["initial"],
         "rms_position_error_m": float(np.sqrt(np.mean(pos**2))),
         "rms_position_error_last100s_m": float(np.sqrt(np.mean(pos[t >= t[-1] - 100] ** 2))),

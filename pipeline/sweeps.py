@@ -41,7 +41,7 @@ import xarray as xr
 
 from .config import deep_merge
 from .errors import ConfigError
-from .io import atomic_path, provenance, write_parquet
+from .io import atomic_path, machine_record, provenance, write_parquet
 
 log = logging.getLogger(__name__)
 SCALES = ("KP_scale", "KD_scale", "gain_scale")
@@ -199,7 +199,8 @@ def run_chunk(dataset_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: i
     meta = provenance("sweep-chunk", **input_record(
         {p.name: p for p in [*paths, manifest.path]}, Path(out).parent),
         sweep=spec["name"], chunk=chunk, options=spec,
-        dataset=up.get("dataset", manifest.name), dataset_sha256=up.get("dataset_sha256"))
+        dataset=up.get("dataset", manifest.name), dataset_sha256=up.get("dataset_sha256"),
+        machine=machine_record())
     return write_parquet(df, out, meta)
 
 

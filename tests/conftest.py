@@ -153,3 +153,33 @@ def reference_processed(tmp_path_factory) -> Path:
                  AeroOptions())
         run_modal(ref, root / "ingest", root / "fit", ModalBasisOptions())
     return root
+
+
+def _process(name: str, root: Path) -> Path:
+    """ingest + fit of the shipped dataset ``name`` into ``root`` with the options
+    config.yaml gives it (its dataset_overrides merged in)."""
+    from pipeline.config import (
+        aero_options,
+        dataset_config,
+        load_config,
+        modal_basis_options,
+        steady_options,
+    )
+    from pipeline.fit.stage import run_aero, run_modal
+    from pipeline.ingest.stage import run as run_ingest
+
+    raw = REPO / "data" / "raw" / name
+    fit = dataset_config(load_config(REPO / "config.yaml"), name).get("fit", {})
+    if not (root / "fit" / "modal_basis.nc").is_file():
+        run_ingest(raw, root / "ingest")
+        run_aero(raw, root / "ingest", root / "fit", root / "figures",
+                 steady_options(fit.get("steady")), aero_options(fit.get("aero")))
+        run_modal(raw, root / "ingest", root / "fit", modal_basis_options(fit.get("modal_basis")))
+    return root
+
+
+@pytest.fixture(scope="session")
+def skyship_b_processed(tmp_path_factory) -> Path:
+    """Ingest and fit artifacts of the shipped ``skyship_b`` dataset (config.yaml's options
+    for it), built once per session: ``<root>/ingest``, ``<root>/fit``."""
+    return _process("skyship_b", tmp_path_factory.getbasetemp() / "skyship_b_processed")

@@ -29,7 +29,7 @@ def test_prioritized_reproduces_any_achievable_rigid_wrench(matrices):
         for _ in range(20):
             Fr = B[:6] @ rng.normal(0, 200, 12)  # achievable rigid wrench
             F = np.concatenate([Fr, rng.normal(0, 50, B.shape[0] - 6)])  # any modal demand
-            T = prioritized(B, F, 6)
+            T = prioritized(B, F, 6)[0]
             np.testing.assert_allclose(B[:6] @ T, Fr, atol=1e-8 * np.abs(Fr).max())
             # the modal part lives in the null space of the rigid rows
             Tr = np.linalg.pinv(B[:6]) @ Fr
@@ -40,7 +40,7 @@ def test_prioritized_modal_rows_get_what_the_null_space_allows(matrices):
     B = matrices[1]
     rng = np.random.default_rng(1)
     F = np.concatenate([B[:6] @ rng.normal(0, 100, 12), rng.normal(0, 20, B.shape[0] - 6)])
-    T = prioritized(B, F, 6)
+    T = prioritized(B, F, 6)[0]
     N = np.eye(12) - np.linalg.pinv(B[:6]) @ B[:6]
     best = np.linalg.lstsq(B[6:] @ N, F[6:] - B[6:] @ (np.linalg.pinv(B[:6]) @ F[:6]),
                            rcond=None)[0]

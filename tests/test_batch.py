@@ -85,9 +85,11 @@ def test_batch_metrics_equal_the_single_case_path(both, name):
     for i, p in enumerate(map(str, ds["propeller"].values)):
         assert row[f"max_disp_{p}_m"] == pytest.approx(d[i], rel=1e-12)
     if ds.attrs["completed"]:
-        assert np.isnan(row["diverged_at_s"])
+        assert np.isnan(row["stopped_at_s"])
+        assert row["stop_reason"] == ref["stop_reason"] == "ok"
     else:
-        assert row["diverged_at_s"] == pytest.approx(ds.attrs["diverged_at_s"])
+        assert row["stopped_at_s"] == pytest.approx(ds.attrs["stopped_at_s"])
+        assert row["stop_reason"] == ref["stop_reason"] == ds.attrs["stop_reason"]
 
 
 def test_the_cases_exercise_what_they_are_meant_to(both):
@@ -136,29 +138,25 @@ def test_threads_run_every_case_once_and_log_progress(data, caplog):
     assert done == sorted(done) and done[-1] == n and len(done) >= 5
 
 
-def test_a_failing_thread_stops_the_batch(monkeypatch):
-    """The scheduler on its own (the compiled kernel replaced by a stand-in): when one
-    thread's cases fail, the error reaches the caller and the other thread takes no
-    more cases, instead of running the rest of a 1,000-case batch first."""
+def test_a_failing_thread_stops_the_batch():
+    """The scheduler on its own (a stand-in for the case runner): when one thread's
+    cases fail, the error reaches the caller and the other thread takes no more cases,
+    instead of running the rest of a 1,000-case batch first."""
     import time
 
     import pipeline.sim.batch as batch
 
     taken = []
+    out = np.zeros(400)
 
-    def kernel(*a):
-        out, lo, hi = a[-3:]
-        if hi == lo:  # the compile call
-            return
-        taken.append(lo)
-        if lo == 8:
+    def run(i):
+        taken.append(i)
+        if i == 8:
             raise RuntimeError("case 8 failed")
-        time.sleep(0.02)
-        out[lo:hi] = 1.0
+        time.sleep(0.0025)
+        out[i] = 1.0
 
-    monkeypatch.setattr(batch, "_run_cases", kernel)
-    out = np.zeros((400, 3))  # 50 chunks of 8 on 2 threads
     with pytest.raises(RuntimeError, match="case 8 failed"):
-        batch._run_parallel((), out, 2)
-    assert 2 <= len(taken) <= 4
-    assert out.sum() < 400 * 3 / 10
+        batch._run_parallel(run, 400, 2)  # 50 chunks of 8 on 2 threads
+    assert 9 <= len(taken) <= 32
+    assert out.sum() < 400 / 10

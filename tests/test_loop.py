@@ -106,8 +106,8 @@ def test_diverging_case_is_cut_and_flagged_without_nan(artifacts):  # noqa: F811
     case = CaseOptions(controller="ttc", duration_s=200.0, initial="rest")
     ds = simulate(m, table, basis, case, name="rest_ttc")
     assert ds.attrs["completed"] == 0
-    assert "diverged_at_s" in ds.attrs and ds.attrs["diverged_at_s"] < 200.0
-    assert "at t =" in ds.attrs["divergence"]
+    assert "stopped_at_s" in ds.attrs and ds.attrs["stopped_at_s"] < 200.0
+    assert "at t =" in ds.attrs["stop_reason"]
     for v in ds.data_vars.values():
         assert np.isfinite(v.values).all()
     assert float(ds.time[-1]) < 200.0
@@ -127,12 +127,15 @@ GUST = {"type": "gust", "start_s": 0.5, "amplitude_m_s": 2.0, "azimuth_deg": 60.
     {"controller": "lqr", "allocation": "constrained", "feedforward": "keep_restoring",
      "initial": "rest", "guidance": {"type": "line_of_sight"}},
 ], ids=["lqr_gust", "sec_pitch_eso_full", "sec", "ttc_prioritized", "lqr_guided_rest"])
-def test_compiled_loop_equals_the_public_steps_bit_for_bit(artifacts, opts):  # noqa: F811
+def test_compiled_loop_equals_the_public_steps(artifacts, opts):  # noqa: F811
     """The loop's kernel reuses one workspace for everything, hands the observer's model
     forces to the first RK4 stage and leaves the allocations that allocate to its caller
     (resuming the sample after them). Stepping the same case with the public functions,
     each on a fresh workspace (control_step_warm, observer_update, rk4_step), gives the
-    same trajectory and thrust, bit for bit: no scratch array is shared by mistake."""
+    same trajectory and thrust: no scratch array is shared by mistake. Each step starts
+    from the loop's own state, so the comparison holds sample by sample to rounding
+    (1e-12 relative) even for a saturated, chaotic case, and does not depend on two
+    compiled functions giving the same last bits on this CPU (issue 14 §5)."""
     from pipeline.sim.control import control_step_warm, observer_init, observer_update
     from pipeline.sim.plant import rk4_step
     from pipeline.sim.simulate import prepare
@@ -149,10 +152,13 @@ def test_compiled_loop_equals_the_public_steps_bit_for_bit(artifacts, opts):  # 
     saturated = 0
     for k in range(s.n_steps):
         t = k * Ts
-        assert np.array_equal(X[k], x), k
+        np.testing.assert_allclose(X[k], x, rtol=1e-12, atol=1e-12, err_msg=str(k))
+        x = X[k].copy()  # the loop's state: one step's difference, never a chaotic growth
         _, tv, sat, _, B, _, _, _, V = control_step_warm(P, C, t, x, xi, V, tv)
         saturated += sat.any()
-        assert np.array_equal(Tsat[k], np.r_[tv[:, 0], tv[:, 1]]), k
+        np.testing.assert_allclose(Tsat[k], np.r_[tv[:, 0], tv[:, 1]], rtol=1e-9,
+                                   atol=1e-9 * 500, err_msg=str(k))
+        tv = Tsat[k].reshape(2, -1).T.copy()
         xi = observer_update(P, C, t, x, xi, B, tv, Ts)
         x = rk4_step(P, t, x, tv, Ts)
     if opts["controller"] == "sec":

@@ -19,11 +19,9 @@ import pytest
 import xarray as xr
 
 from pipeline.compare import DatasetArtifacts, run_compare
-from pipeline.config import aero_options, dataset_config, load_config, modal_basis_options
+from pipeline.config import dataset_config, load_config
 from pipeline.errors import InputError
 from pipeline.fit.aero_table import AeroInterpolant
-from pipeline.fit.stage import run_aero, run_modal
-from pipeline.ingest.stage import run as run_ingest
 from pipeline.io import read_parquet_meta
 from pipeline.manifest import load_manifest
 
@@ -33,18 +31,9 @@ RAW = REPO / "data/raw/skyship_b"
 
 
 @pytest.fixture(scope="module")
-def processed(tmp_path_factory):
+def processed(skyship_b_processed):
     """ingest + fit of skyship_b with the options config.yaml gives this dataset."""
-    cfg = dataset_config(load_config(REPO / "config.yaml"), "skyship_b")
-    fit = cfg.get("fit", {})
-    out = tmp_path_factory.mktemp("skyship_b")
-    run_ingest(RAW, out / "ingest")
-    from pipeline.config import steady_options
-
-    run_aero(RAW, out / "ingest", out / "fit", out / "figures",
-             steady_options(fit.get("steady")), aero_options(fit.get("aero")))
-    run_modal(RAW, out / "ingest", out / "fit", modal_basis_options(fit.get("modal_basis")))
-    return out
+    return skyship_b_processed
 
 
 def test_config_lists_it_with_a_scattered_fit_and_fewer_cases():

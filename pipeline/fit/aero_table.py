@@ -192,7 +192,7 @@ class AeroInterpolant:
         return out.reshape(*shape, 6)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def search_left(ax, x):
     """np.searchsorted(ax, x) (side left) for a sorted 1-d ax; inlined into the compiled
     loop (a call passing an array costs numba an atomic reference count)."""
@@ -206,18 +206,24 @@ def search_left(ax, x):
     return lo
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def _locate(ax: np.ndarray, x: float) -> tuple[int, float, bool]:
+    """(i, f, clamped): x between ax[i] and ax[i + 1] at fraction f (clamped to the
+    axis; a NaN x gives the first cell, flagged). ax has at least two increasing values
+    (FastAero's grid); a repeated value gives f = 0 rather than a division by zero."""
     n = ax.size
+    if not x == x:  # NaN: the caller's state is not finite; the loop stops on it
+        return 0, 0.0, True
     if x <= ax[0]:
         return 0, 0.0, x < ax[0]
     if x >= ax[n - 1]:
         return n - 2, 1.0, x > ax[n - 1]
     i = search_left(ax, x) - 1
-    return i, (x - ax[i]) / (ax[i + 1] - ax[i]), False
+    d = ax[i + 1] - ax[i]
+    return i, (x - ax[i]) / d if d > 0.0 else 0.0, False
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def trilinear6(vax, aax, bax, table, V, alpha, beta, out):
     """All six coefficients by trilinear look-up on a rectilinear grid (clamped).
 

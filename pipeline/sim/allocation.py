@@ -26,7 +26,7 @@ import numba
 import numpy as np
 
 from .linalg import matvec, pinv_jacobi
-from .work import kernel
+from .work import JIT, kernel
 
 PINV, PRIORITIZED, CONSTRAINED = 0, 1, 2
 
@@ -39,7 +39,7 @@ def within_limits(T, f_max):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def project_disks(T, f_max):
     """Each propeller's (T_x, T_z) onto the disk of radius f_max; flags (6,)."""
     act = np.zeros(6)
@@ -52,7 +52,7 @@ def project_disks(T, f_max):
     return act
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def _project_in_place(T, f_max):
     """project_disks without the flags (no allocation: the inner loop of FISTA)."""
     for i in range(6):
@@ -63,23 +63,26 @@ def _project_in_place(T, f_max):
             T[6 + i] *= s
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def prioritized(B, F, n_rigid):
-    """Rigid rows first, modal rows in their null space."""
+    """Rigid rows first, modal rows in their null space.
+
+    Returns T (12,) and the worse status of the two pseudo-inverses (negative: one
+    failed, pipeline.sim.linalg.jacobi_into)."""
     Br = B[:n_rigid].copy()
     Bm = B[n_rigid:].copy()
-    Br_p, _, _ = pinv_jacobi(Br, np.eye(n_rigid))
+    Br_p, _, s1 = pinv_jacobi(Br, np.eye(n_rigid))
     Tr = matvec(Br_p, F[:n_rigid])
     N = np.eye(12) - Br_p @ Br
     if Bm.shape[0] == 0:
-        return Tr
+        return Tr, s1
     BmN = Bm @ N
-    BmN_p, _, _ = pinv_jacobi(BmN, np.eye(Bm.shape[0]))
+    BmN_p, _, s2 = pinv_jacobi(BmN, np.eye(Bm.shape[0]))
     resid = F[n_rigid:] - matvec(Bm, Tr)
-    return Tr + matvec(N @ BmN_p, resid)
+    return Tr + matvec(N @ BmN_p, resid), min(s1, s2)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def constrained(B, F, W, f_max, T0, max_iter, tol):
     """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2, propellers in their disks (FISTA).
 

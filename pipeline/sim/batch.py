@@ -3,18 +3,22 @@
 ``run_batch(manifest, table, basis, cases)`` sets every case up as
 :func:`pipeline.sim.simulate.prepare` does (plants and LQR designs shared
 through its cache: one aerodynamic table in memory however many cases), then
-runs them in a compiled loop over cases (:func:`_run_cases`, compiled without
-the GIL), on one thread per core: each thread takes the next few cases of the
-batch when it is free (dynamic scheduling, so early-diverging cases do not
-leave a thread idle), and the run logs its progress. Each case runs the
-single-case loop itself (:func:`pipeline.sim.loop.drive`, without its
-histories), so its trajectory is the one
-:func:`pipeline.sim.simulate.simulate` computes, bit for bit.
-
-Threads over a ``nogil`` compiled loop rather than ``numba.prange``: 22-33 %
-faster in A/B runs (docs/benchmarks.md), and the parallel kernel's first
-compile took 140-180 s on top of the loop's. An interrupt (Ctrl-C) or a failing
+runs them on one thread per core: each thread takes the next few cases when it
+is free (dynamic scheduling, so early-stopping cases do not leave a thread
+idle) and runs each through the single-case loop itself,
+:func:`pipeline.sim.loop.drive` without its histories, which releases the GIL.
+It is the very compiled function :func:`pipeline.sim.simulate.simulate` calls,
+so a batch case's trajectory and metrics are the single case's, bit for bit, on
+any machine (issue 14: no second compiled copy of the loop whose machine code
+could differ). The run logs its progress. An interrupt (Ctrl-C) or a failing
 thread stops the others after the cases they are running (a few seconds).
+
+One case never takes the batch down (issue 14): a case that fails numerically
+inside the loop ends as a flagged stop (its ``status`` and ``stop_reason``), and
+a case whose setup fails numerically (:class:`pipeline.errors.NumericalError`:
+an LQR design that does not exist at that parameter point) gets a row with its
+reason and no simulation. Input errors (a misspelt option) still stop the
+batch: they would fail every case alike.
 
 No history is kept (1,000 cases x 300 s at 100 Hz would be gigabytes): the
 metrics are accumulated at every sample inside the loop with the definitions
@@ -33,23 +37,22 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-import numba
 import numpy as np
 import pandas as pd
-from numba.typed import List
 
-from .loop import FIXED, OK, drive
-from .simulate import STATUS, CaseOptions, prepare
+from ..errors import NumericalError
+from .loop import FIXED, OK, STATUS, drive
+from .simulate import SETUP_FAILED, CaseOptions, prepare, stop_reason
 
 log = logging.getLogger(__name__)
 
 
-@numba.njit(cache=True, nogil=True)
-def _run_cases(Ps, Cs, X0, Ts, n_steps, n_sub, bounds, out, lo, hi):
-    """Cases lo .. hi - 1 through the single-case loop (no histories), their metrics
-    into the rows out[lo:hi]; runs without the GIL, so threads share one batch."""
-    for i in range(lo, hi):
-        out[i] = drive(Ps[i], Cs[i], X0[i], Ts[i], n_steps[i], n_sub[i], bounds[i], 0)[13]
+def _run_case(setup) -> tuple[np.ndarray, int, int, np.ndarray]:
+    """One prepared case through :func:`pipeline.sim.loop.drive` without histories:
+    (metrics row, status, last good index, final state)."""
+    P, C, x0, Ts, n_steps, n_sub, bounds = setup
+    r = drive(P, C, x0, Ts, n_steps, n_sub, bounds, 0)
+    return r[13], int(r[14]), int(r[15]), r[16]
 
 
 def cores() -> int:
@@ -60,11 +63,9 @@ def cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _run_parallel(args, out, threads: int) -> None:
-    """:func:`_run_cases` over every row of out on ``threads`` threads, a few cases at a
-    time each (dynamic scheduling), logging progress about every 10 %."""
-    n = out.shape[0]
-    _run_cases(*args, out, 0, 0)  # compiled (or loaded from the cache) here, once
+def _run_parallel(run, n: int, threads: int) -> None:
+    """``run(i)`` for i in 0 .. n - 1 on ``threads`` threads, a few cases at a time
+    each (dynamic scheduling), logging progress about every 10 %."""
     step = max(1, min(8, n // (4 * threads)))
     nxt = iter(range(0, n, step))
     lock = threading.Lock()
@@ -80,7 +81,8 @@ def _run_parallel(args, out, threads: int) -> None:
                 if lo is None:
                     return
                 hi = min(n, lo + step)
-                _run_cases(*args, out, lo, hi)
+                for i in range(lo, hi):
+                    run(i)
                 with lock:
                     done[0] += hi - lo
                     if (n >= 20 and done[0] / n >= done[1] + 0.1) or done[0] == n:
@@ -110,8 +112,8 @@ def columns(props: list[str], modes: list[str]) -> list[str]:
 
 def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str] | None = None,
               threads: int | None = None) -> pd.DataFrame:
-    """Metrics of many cases (one row each, in order), integrated by a compiled loop
-    over cases on threads.
+    """Metrics of many cases (one row each, in order), integrated by the compiled loop
+    on threads.
 
     Every case must use the same dataset (one modal basis). ``threads``: threads
     (default: one per core this process may use, :func:`cores`; never more than cases).
@@ -122,39 +124,68 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
         raise ValueError("one name per case")
     t0 = time.perf_counter()
     cache: dict = {}
-    Ps, Cs = List(), List()
-    x0s, ts, steps, subs, bnds = [], [], [], [], []
-    for c in cases:
-        s = prepare(manifest, table, basis, c, cache)
-        Ps.append(s.P)
-        Cs.append(s.C)
-        x0s.append(s.x0)
-        ts.append(c.Ts_s)
-        steps.append(s.n_steps)
-        subs.append(c.substeps)
-        bnds.append(s.bounds)
+    setups: list = []
+    failed: dict[int, str] = {}
+    nq = None
+    for i, c in enumerate(cases):
+        try:
+            s = prepare(manifest, table, basis, c, cache)
+        except NumericalError as exc:  # this case alone: flagged, the batch goes on
+            failed[i] = f"{SETUP_FAILED}: {exc}"
+            log.warning("case %s: %s", names[i], failed[i])
+            setups.append(None)
+            continue
+        nq = s.P.nq
+        setups.append((s.P, s.C, s.x0, float(c.Ts_s), int(s.n_steps), int(c.substeps),
+                       np.asarray(s.bounds, float)))
     t_setup = time.perf_counter() - t0
     props = [p["name"] for p in manifest.data["vehicle"]["propellers"]]
-    nq = Ps[0].nq if len(cases) else 0
+    if nq is None:
+        nq = basis.sizes["mode"]
     modes = [str(m) for m in basis["mode"].values][:nq]
     cols = columns(props, modes)
     if not cases:
         return pd.DataFrame(columns=["case", *cols])
     threads = max(1, min(int(threads or cores()), len(cases)))
+    out = np.full((len(cases), len(cols)), np.nan)
+    status = np.full(len(cases), OK)
+    last = np.zeros(len(cases), int)
+    xf: list = [None] * len(cases)
+
+    def run(i: int) -> None:
+        if setups[i] is None:
+            return
+        out[i], status[i], last[i], xf[i] = _run_case(setups[i])
+
+    first = next((i for i, su in enumerate(setups) if su is not None), None)
     t1 = time.perf_counter()
-    out = np.zeros((len(cases), len(cols)))
-    _run_parallel((Ps, Cs, np.array(x0s), np.array(ts, float), np.array(steps, np.int64),
-                   np.array(subs, np.int64), np.array(bnds, float)), out, threads)
+    if first is not None:  # the loop compiled (or loaded from the cache) here, once
+        P, C, x0, Ts, _, n_sub, bounds = setups[first]
+        _run_case((P, C, x0, Ts, 1, n_sub, bounds))
+    _run_parallel(run, len(cases), threads)
     t_run = time.perf_counter() - t1
     df = pd.DataFrame(out, columns=cols)
-    code = df.pop("status_code").astype(int)
-    last = df.pop("last_index").astype(int)
-    Ts = np.array(ts, float)
+    df.pop("status_code")
+    df.pop("last_index")
+    Ts = np.array([c.Ts_s for c in cases], float)
+    reasons, stat = [], []
+    for i, c in enumerate(cases):
+        if i in failed:
+            stat.append(SETUP_FAILED)
+            reasons.append(failed[i])
+        else:
+            stat.append(STATUS[int(status[i])])
+            reasons.append(stop_reason(int(status[i]), (last[i] + 1) * Ts[i], xf[i], c))
+    ok = np.array([i not in failed and status[i] == OK for i in range(len(cases))])
+    sim_s = np.where([i in failed for i in range(len(cases))], 0.0, np.maximum(last, 0) * Ts)
+    stopped = np.where(ok, np.nan, np.where([i in failed for i in range(len(cases))], 0.0,
+                                            (last + 1) * Ts))
     df.insert(0, "case", names)
     df.insert(1, "controller", [c.controller for c in cases])
-    df.insert(2, "status", [STATUS[k] for k in code])
-    df.insert(3, "completed", code.values == OK)
-    df.insert(4, "simulated_s", last.values * Ts)
-    df.insert(5, "diverged_at_s", np.where(code.values == OK, np.nan, (last.values + 1) * Ts))
+    df.insert(2, "status", stat)
+    df.insert(3, "completed", ok)
+    df.insert(4, "simulated_s", sim_s)
+    df.insert(5, "stopped_at_s", stopped)
+    df.insert(6, "stop_reason", reasons)
     df.attrs.update({"setup_s": t_setup, "run_s": t_run})
     return df

@@ -36,7 +36,7 @@ from .rigid import (
     quat_to_euler3,
     quat_to_R_into,
 )
-from .work import inline, kernel, workspace
+from .work import JIT, inline, kernel, workspace
 
 Ctrl = namedtuple("Ctrl", [
     "mode", "KP", "KD", "Lam", "deformed", "observer", "restoring", "f_min", "f_max",
@@ -127,7 +127,7 @@ def allocation_matrix_into(P, q, qo, deformed, B):
             B[6 + j, 6 + i] = phi_m[i, 2, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def allocation_matrix(P, q, deformed):
     """B ((6 + nq) x 12): rows [Fx Fy Fz L M N Q...], columns [T1x..T6x, T1z..T6z]."""
     B = np.zeros((6 + P.nq, 12))
@@ -150,7 +150,7 @@ def _schedule(C, speed):
     return j, (speed - sp[j]) / (sp[j + 1] - sp[j])
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def scheduled_gains(C, speed):
     """(K, z_trim, T_trim) of the LQR schedule at ``speed`` (linear in speed, clamped)."""
     j, a = _schedule(C, speed)
@@ -361,8 +361,10 @@ def control_into(P, C, t, x, xi, W):
         matvec_into(C.B0_pinv, Fc, Tcmd)
     else:
         if not minnorm_into(B, Fc, Tcmd, W.qa, W.qp, W.qb, W.qy, W.act):  # QR, else the SVD
-            _, tol = jacobi_into(B, W.V, W.G, W.sig, W.act, 30)
-            pinv_solve_into(W.G, W.sig, W.V, tol, Fc, Tcmd, W.act)
+            status, tol, scale = jacobi_into(B, W.V, W.G, W.sig, W.act, 30)
+            if status < 0:
+                W.st[0] = status  # the loop stops the case (pipeline.sim.loop)
+            pinv_solve_into(W.G, W.sig, W.V, tol, scale, Fc, Tcmd, W.act)
     if C.alloc == CONSTRAINED and not within_limits(Tcmd, C.f_max):
         T0 = W.T0
         for i in range(6):
@@ -375,7 +377,7 @@ def control_into(P, C, t, x, xi, W):
 
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def finish_allocation(C, W, code):
     """The allocation :func:`control_into` left to do (its code), into W.Tv, W.sat
     (and W.Tcmd for the prioritized allocation)."""
@@ -386,13 +388,15 @@ def finish_allocation(C, W, code):
             W.Tv[i, 1] = Tq[6 + i]
             W.sat[i] = act[i]
     elif code == ALLOC_PRIORITIZED:
-        Tp = prioritized(W.B, W.Fc, 6)
+        Tp, status = prioritized(W.B, W.Fc, 6)
+        if status < 0:
+            W.st[0] = status
         for i in range(12):
             W.Tcmd[i] = Tp[i]
         saturate_into(C, W.Tcmd, W.Tv, W.sat)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def control_step_into(P, C, t, x, xi, W):
     """One whole controller sample into W (the kernel, then any allocation left)."""
     code = control_into(P, C, t, x, xi, W)
@@ -400,14 +404,14 @@ def control_step_into(P, C, t, x, xi, W):
         finish_allocation(C, W, code)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def control_step(P, C, t, x, xi):
     """One controller sample (see `control_step_warm`), the pseudo-inverse started cold."""
     out = control_step_warm(P, C, t, x, xi, np.eye(6 + P.nq), np.zeros((6, 2)))
     return out[:8]
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def control_step_warm(P, C, t, x, xi, V, Tprev):
     """One controller sample (:func:`control_into` on a fresh workspace).
 
@@ -428,7 +432,7 @@ def control_step_warm(P, C, t, x, xi, V, Tprev):
             W.Xc.copy(), W.X.copy(), W.V.copy())
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def observer_init(P, C, x0):
     """Observer state at t = 0 with D(0) = 0: xi (3 (6 + nq),)."""
     n = 6 + P.nq
@@ -512,7 +516,7 @@ def observer_kernel(P, C, t, x, xi, Ts, W):
     observer_update_into(P, C, x, xi, Ts, W)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def observer_update(P, C, t, x, xi, B, Tv, Ts):
     """Observer state after one sample (:func:`observer_update_into` on a copy of xi)."""
     W = workspace(P.nq)
@@ -546,7 +550,7 @@ def faults_into(P, x, B, Tv, W, ftf, fse, act, eps):
         fse[r] = und - act[r]
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def faults(P, x, B, Tv):
     """Theoretical thrust fault F_Tf = actual - B T_sat, the servo-elastic correction
     (thrust wrench without deformation minus with), the actual wrench (all (6 + nq,))

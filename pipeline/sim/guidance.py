@@ -127,8 +127,10 @@ def line_of_sight(x0: np.ndarray, p0, v_ref, duration: float, Ts: float,
     t_eval = np.arange(n) * Ts
     sol = solve_ivp(f, (0.0, t_eval[-1]), [x0[0], x0[1], psi0, u0, r0], t_eval=t_eval,
                     method="RK45", rtol=1e-9, atol=1e-9, max_step=0.5)
-    if not sol.success:  # pragma: no cover - smooth bounded right-hand side
-        raise RuntimeError(f"guidance integration failed: {sol.message}")
+    if not sol.success:  # smooth bounded right-hand side: not expected, but flagged
+        from ..errors import NumericalError
+
+        raise NumericalError(f"the guidance integration failed: {sol.message}")
     px, py, psi, u, r = sol.y
     G = np.zeros((n, len(G_COLUMNS)))
     G[:, 0], G[:, 1] = px, py

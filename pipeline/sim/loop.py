@@ -12,7 +12,12 @@ steps per sample under the zero-order-held thrust; its accuracy is checked again
 ``scipy.integrate.solve_ivp`` solution of the same loop in the tests. A run
 that produces a non-finite state, leaves the stated physical bounds, or
 pitches to within 1 deg of +-90 deg (where the Euler-angle control law is
-undefined) stops at that sample and reports why.
+undefined) stops at that sample and reports why (``STATUS``). So does a
+numerical failure inside a sample (issue 14): a non-finite observer estimate,
+control demand or thrust command, or an allocation whose pseudo-inverse did
+not converge. The loop never raises (numpy's error model, divisions guarded,
+pipeline.sim.work): a failing case ends as a flagged stop at its last good
+sample, and a job or a batch of many cases goes on.
 
 Metrics of :func:`drive` (``FIXED``, then per mount RMS and max |d_i|
 (6 each), per mode RMS and max |q| (nq each)), with the definitions of
@@ -42,10 +47,24 @@ from .control import (
 )
 from .plant import _modal_sum, aero_into, model_forces_into, rk4_into
 from .rigid import quat_to_R_into
-from .work import inline, kernel, workspace
+from .work import JIT, inline, kernel, workspace
 
-# status codes
-OK, NONFINITE, BOUNDS, GIMBAL = 0, 1, 2, 3
+# status codes: why a run stopped (OK: it ran to the end)
+(OK, NONFINITE, BOUNDS, GIMBAL, ALLOCATION, NONFINITE_D, NONFINITE_FC, NONFINITE_T,
+ NONFINITE_TV, OBSERVER) = range(10)
+STATUS = {OK: "ok", NONFINITE: "non-finite state", BOUNDS: "state beyond the stated bounds",
+          GIMBAL: "pitch within 1 deg of +-90 deg (Euler-angle control undefined)",
+          ALLOCATION: "numerical failure: the allocation's pseudo-inverse did not converge "
+                      "or B is not finite",
+          NONFINITE_D: "numerical failure: non-finite observer estimate D",
+          NONFINITE_FC: "numerical failure: non-finite control demand F_c",
+          NONFINITE_T: "numerical failure: non-finite thrust command T_xz",
+          NONFINITE_TV: "numerical failure: non-finite applied thrust",
+          OBSERVER: "numerical failure: non-finite observer state"}
+"""What each status code means (the ``status`` of a Dataset and of a metrics row)."""
+NUMERICAL = (ALLOCATION, NONFINITE_D, NONFINITE_FC, NONFINITE_T, NONFINITE_TV, OBSERVER)
+"""The statuses of a numerical failure inside the loop (as opposed to a run that left
+its physical bounds): the case stops there, flagged, and nothing raises."""
 
 FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_error_last100s_m",
          "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
@@ -81,6 +100,43 @@ def check(P, C, x, t, bounds):
     return OK
 
 
+@inline
+def _all_finite(a):
+    """Whether every entry of the 1-d array a is finite."""
+    for i in range(a.size):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@inline
+def _all_finite2(a):
+    """Whether every entry of the 2-d array a is finite."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[i, j]):
+                return False
+    return True
+
+
+@inline
+def control_failure(W):
+    """OK, or why the sample's controller output cannot be applied: the allocation
+    reported a failure (W.st[0] < 0), or D, F_c, T_xz or the applied thrust is not
+    finite (checked in that order: the first non-finite one names the cause)."""
+    if W.st[0] < 0:
+        return ALLOCATION
+    if not _all_finite(W.D):
+        return NONFINITE_D
+    if not _all_finite(W.Fc):
+        return NONFINITE_FC
+    if not _all_finite(W.Tcmd):
+        return NONFINITE_T
+    if not _all_finite2(W.Tv):
+        return NONFINITE_TV
+    return OK
+
+
 # metric accumulators (the array ``acc`` of loop_kernel), then s_d (6), m_d (6), s_q (nq), m_q (nq)
 (A_SPOS, A_MPOS, A_SYAW, A_MTH, A_MZ, A_NSATANY, A_NSAT, A_SF, A_POS, A_YAW, A_TH, A_DM, A_ZL,
  A_Z0, A_STATUS, A_LAST) = range(16)
@@ -111,10 +167,22 @@ def loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k0, 
     while k < N:
         t = k * Ts
         if resume == 0:
+            W.st[0] = 0.0
             code = control_into(P, C, t, x, xi, W)
             if code != ALLOC_DONE:
                 return k, code
         resume = 0
+        status = control_failure(W)
+        if status != OK:  # the thrust of sample k cannot be applied: the run ends at k - 1
+            acc[A_STATUS] = status
+            acc[A_LAST] = k - 1  # -1 at k = 0: no sample was completed
+            if k == 0 and record == 1:  # the Dataset keeps the initial state as its sample
+                for i in range(nx):
+                    X[0, i] = x[i]
+                for r in range(n):
+                    Xref[0, r] = W.Xc[r]
+                    Xm[0, r] = Wx[r]
+            break
         if record == 1:
             for i in range(nx):
                 X[k, i] = x[i]
@@ -177,6 +245,9 @@ def loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k0, 
         # the model forces at (t, x) serve both the observer and the first RK4 stage
         model_forces_into(P, t, x, 1, W.Fo, W)
         observer_update_into(P, C, x, xi, Ts, W)
+        if not _all_finite(xi):
+            acc[A_STATUS] = OBSERVER
+            break
         h = Ts / n_sub
         for j in range(n_sub):
             rk4_into(P, t + j * h, x, Wtv, h, W, 1 if j == 0 else 0)
@@ -188,7 +259,7 @@ def loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k0, 
     return k, -1
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT, nogil=True)
 def drive(P, C, x0, Ts, n_steps, n_sub, bounds, record):
     """Simulate n_steps samples from x0; ``record`` 1 keeps every history, 0 none.
 
@@ -231,7 +302,7 @@ def drive(P, C, x0, Ts, n_steps, n_sub, bounds, record):
     last = int(acc[A_LAST])
     Wr = ring.size
     out = np.zeros(NF + 12 + 2 * nq)
-    cnt = last + 1.0
+    cnt = max(last + 1.0, 1.0)
     t_last = last * Ts
     s_late = 0.0
     n_late = 0
@@ -239,6 +310,7 @@ def drive(P, C, x0, Ts, n_steps, n_sub, bounds, record):
         if k * Ts >= t_last - LAST_S:
             s_late += ring[k % Wr]
             n_late += 1
+    n_late = max(n_late, 1)  # none when the case failed at its first sample
     out[0] = status
     out[1] = last
     out[2] = math.sqrt(acc[A_SPOS] / cnt)

@@ -168,16 +168,25 @@ def design(P, speed: float, psi: float, w: LQRWeights = LQRWeights()) -> LQRDesi
 
 
 def design_schedule(P, speeds, psi: float, w: LQRWeights = LQRWeights()) -> list[LQRDesign]:
-    """One design per speed (ascending): the gain schedule interpolated on the command speed."""
+    """One design per speed (ascending): the gain schedule interpolated on the command speed.
+
+    Raises :class:`pipeline.errors.NumericalError` when a design does not exist (the
+    Riccati equation has no stabilising solution, a linearisation is not finite) or
+    is not stable on the linearised plant: the case is then flagged, not the run.
+    """
+    from ..errors import NumericalError
+
     out = []
     for v in sorted(set(float(x) for x in speeds)):
-        d = design(P, v, psi, w)
-        if np.max(d.closed_loop_eigs.real) >= 0:
-            from ..errors import ConfigError
-
-            raise ConfigError(f"the LQR design at {v} m/s is not stable on the linearised "
-                              f"plant (max Re(eig) {np.max(d.closed_loop_eigs.real):.3g})",
-                              "config.yaml", column="cases.lqr")
+        try:
+            d = design(P, v, psi, w)
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+            raise NumericalError(f"the LQR design at {v} m/s failed ({exc}); try other "
+                                 "lqr weights (cases.<case>.lqr)") from None
+        if not np.max(d.closed_loop_eigs.real) < 0:
+            raise NumericalError(f"the LQR design at {v} m/s is not stable on the linearised "
+                                 f"plant (max Re(eig) {np.max(d.closed_loop_eigs.real):.3g}); "
+                                 "try other lqr weights (cases.<case>.lqr)")
         out.append(d)
     return out
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..fit.aero_table import search_left, trilinear6
 from .rigid import quat_to_R, quat_to_R_into
-from .work import inline, kernel, workspace
+from .work import JIT, inline, kernel, workspace
 
 Plant = namedtuple("Plant", [
     "nq", "M", "Minv", "m", "rG", "I0", "Mre", "Ma_cor", "W", "Bf", "g",
@@ -162,7 +162,7 @@ def thrust_into(P, q, qo, Tv, model, w, Q, eps):
             Q[j] += F0 * phi_m[i, 0, j] + F1 * phi_m[i, 1, j] + F2 * phi_m[i, 2, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def thrust_wrench(P, q, Tv, model):
     """Body wrench (6,) and generalised force (nq,) of the mount-plane thrusts.
 
@@ -219,7 +219,8 @@ def aero_into(P, v0, v1, v2, R, t, c, w, Q):
     phi_st = P.phi_st
     xcp = min(st_x[-1], max(st_x[0], xcp))
     k = min(st_x.size - 2, max(0, search_left(st_x, xcp) - 1))
-    f = (xcp - st_x[k]) / (st_x[k + 1] - st_x[k])
+    ds = st_x[k + 1] - st_x[k]
+    f = (xcp - st_x[k]) / ds if ds > 0.0 else 0.0
     for j in range(nq):
         acc = 0.0
         for a in range(3):
@@ -228,7 +229,7 @@ def aero_into(P, v0, v1, v2, R, t, c, w, Q):
     return V, alpha, beta, xcp
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def aero_loads(P, v, R, t):
     """Aerodynamic wrench (6,), generalised force (nq,) and (V, alpha, beta, x_cp)."""
     w = np.zeros(6)
@@ -333,7 +334,7 @@ def model_forces_into(P, t, x, restoring, F, W):
         F[6 + j] += Qa[j]
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def model_forces(P, t, x, restoring):
     """F_S + F_I + F_G + F_B + F_A, the (6 + nq,) generalised force without thrust.
 
@@ -405,7 +406,7 @@ def _rhs_tail(P, t, x, Tv, dx, W):
         dx[13 + nq + j] = acc[6 + j]
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def rhs(P, t, x, Tv):
     """dx/dt of the plant under the held mount-plane thrust Tv (6, 2)."""
     dx = np.empty_like(x)
@@ -449,8 +450,9 @@ def rk4_body(P, t, x, Tv, h, W, f0):
     for i in range(nx):
         x[i] = x[i] + h6 * (k[0, i] + 2 * k[1, i] + 2 * k[2, i] + k[3, i])
     qn = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
-    for i in range(3, 7):
-        x[i] /= qn
+    if qn > 0.0:  # else the state is degenerate (zero or NaN): the loop's check stops it
+        for i in range(3, 7):
+            x[i] /= qn
 
 
 @kernel
@@ -459,7 +461,7 @@ def rk4_into(P, t, x, Tv, h, W, f0):
     rk4_body(P, t, x, Tv, h, W, f0)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def rk4_step(P, t, x, Tv, h):
     """One classical Runge-Kutta step of size h (s); the quaternion renormalised."""
     xn = x.copy()
@@ -469,7 +471,7 @@ def rk4_step(P, t, x, Tv, h):
 
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def energy(P, x):
     """Kinetic (1/2 nu^T M_sys nu) + elastic + gravity/buoyancy potential energy, J.
 

@@ -12,7 +12,7 @@ import math
 import numba
 import numpy as np
 
-from .work import kernel
+from .work import JIT, kernel
 
 
 @kernel
@@ -30,7 +30,7 @@ def quat_to_R_into(a, o, R):
     R[2, 2] = 1 - 2 * (x * x + y * y)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def quat_to_R(q):
     """R_BI (3, 3) of a unit quaternion [w, x, y, z]."""
     R = np.empty((3, 3))
@@ -38,7 +38,7 @@ def quat_to_R(q):
     return R
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def euler_to_quat(phi, theta, psi):
     """Unit quaternion of Z-Y-X Euler angles (rad)."""
     cr, sr = math.cos(phi / 2), math.sin(phi / 2)
@@ -60,7 +60,7 @@ def quat_to_euler3(a, o):
     return phi, theta, psi
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def quat_to_euler(q):
     """Z-Y-X Euler angles (phi, theta, psi), rad, of a unit quaternion."""
     phi, theta, psi = quat_to_euler3(q, 0)
@@ -79,7 +79,7 @@ def euler_rate_matrix_into(phi, theta, T):
     T[2, 0], T[2, 1], T[2, 2] = 0.0, sp / ct, cp / ct
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def euler_rate_matrix(phi, theta):
     """T(Theta): Euler-angle rates = T omega (singular at theta = +-90 deg)."""
     T = np.empty((3, 3))

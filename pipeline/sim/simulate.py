@@ -7,8 +7,12 @@ flags, F_c, the applied wrench, the observer estimate D beside the theoretical
 fault, the servo-elastic correction, and the mount displacements d_i and
 slopes eps_i, with units and the case's parameters as attributes.
 
-A run that diverges is cut at its last finite, in-bounds sample and flagged
-(``status``, ``diverged_at_s``, ``divergence``); nothing NaN is written.
+A run that diverges, or meets a numerical failure in its controller, observer
+or allocation, is cut at its last good sample and flagged (``status``,
+``stopped_at_s``, ``stop_reason``); so is a case whose setup fails numerically
+(an LQR design that does not exist, :class:`pipeline.errors.NumericalError`):
+its Dataset holds the initial state alone. Nothing NaN is written, and one
+failing case never takes a job or a batch down (issue 14).
 """
 
 from __future__ import annotations
@@ -22,16 +26,16 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import xarray as xr
 
-from ..errors import ConfigError
+from ..errors import ConfigError, NumericalError
 from ..manifest import Manifest
-from .loop import BOUNDS, GIMBAL, NONFINITE, OK, run_loop
+from .loop import ALLOCATION, NUMERICAL, OK, STATUS, run_loop
 from .model import GAINS, PlantOptions, build_controller, build_plant
 from .rigid import euler_to_quat, quat_to_euler
 from .wind import wind_series
 
 log = logging.getLogger(__name__)
-STATUS = {OK: "ok", NONFINITE: "non-finite state", BOUNDS: "state beyond the stated bounds",
-          GIMBAL: "pitch within 1 deg of +-90 deg (Euler-angle control undefined)"}
+SETUP_FAILED = "numerical failure: the case's setup"
+"""The status of a case whose setup raised :class:`pipeline.errors.NumericalError`."""
 CONTROLLERS = ("open_loop", "ttc", "sec", "sec_pitch", "lqr")
 
 
@@ -233,10 +237,39 @@ def prepare(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Case
                      design if designs is not None else None, G, gopts, v_ref, psi_ref)
 
 
+def stop_reason(status: int, t_stop: float, x: np.ndarray, case: CaseOptions) -> str:
+    """Why a run stopped, for a person: the status, when, the state it stopped in, and
+    for a numerical failure what to try (the ``stop_reason`` of a Dataset and of a
+    metrics row, the same text for the single case and the batch)."""
+    if status == OK:
+        return "ok"
+    msg = f"{STATUS[status]} at t = {t_stop:.2f} s"
+    if np.all(np.isfinite(x[:13])):
+        th = quat_to_euler(x[3:7] / max(float(np.linalg.norm(x[3:7])), 1e-300))
+        msg += (f": position {np.round(x[:3], 2).tolist()} m, Euler "
+                f"{np.round(np.degrees(th), 1).tolist()} deg, v {np.round(x[7:10], 2).tolist()}"
+                f" m/s, omega {np.round(x[10:13], 3).tolist()} rad/s")
+    if status in NUMERICAL:  # an observer that blows up shows first in any output
+        if case.observer_type == "paper" and case.observer_gain * case.Ts_s >= 2.0:
+            msg += (f"; the observer's explicit update is unstable for Lambda Ts = "
+                    f"{case.observer_gain * case.Ts_s:.3g} >= 2: lower observer_gain or Ts_s")
+        elif case.observer_type == "eso" and case.observer_bandwidth_rad_s * case.Ts_s / 4 >= 0.5:
+            msg += (f"; the extended-state observer's update (4 Euler substeps) is unstable "
+                    f"for bandwidth x Ts / 4 = {case.observer_bandwidth_rad_s * case.Ts_s / 4:.3g}"
+                    ": lower observer_bandwidth_rad_s or Ts_s")
+    if status == ALLOCATION:
+        msg += ("; the deformed allocation matrix B could not be pseudo-inverted: check the "
+                "modal amplitudes (q) and the modal basis (fit/modal_basis.nc)")
+    return msg
+
+
 def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
              name: str = "case") -> xr.Dataset:
     """Run one case and return its Dataset (see the module docstring)."""
-    s = prepare(manifest, table, basis, case)
+    try:
+        s = prepare(manifest, table, basis, case)
+    except NumericalError as exc:
+        return _setup_failure(manifest, table, basis, case, name, exc)
     P, C, x0, bounds, n_steps = s.P, s.C, s.x0, s.bounds, s.n_steps
     kp, kd, elastic, deformed, observer = s.kp, s.kd, s.elastic, s.deformed, s.observer
     designs, design, G, gopts = s.designs, s.design, s.G, s.gopts
@@ -245,7 +278,7 @@ def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Cas
     out = run_loop(P, C, x0, case.Ts_s, n_steps, case.substeps, bounds)
     wall = time.perf_counter() - t0
     (X, Xref, Xm, Tcmd, Tsat, sat, Fc, Dh, Ftf, Fse, Wap, eps, air, status, last, xbad) = out
-    k = last + 1
+    k = max(last + 1, 1)  # a case that fails at its first sample keeps its initial state
     Xcmd = None
     if G is not None:  # X_ref is always the track; the guidance command is kept beside it
         Xcmd = Xref[:k].copy()
@@ -255,20 +288,11 @@ def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Cas
         Xref[:, 5] = psi_ref
     ds = _dataset(P, basis, manifest, X[:k], Xref[:k], Xm[:k], Tcmd[:k], Tsat[:k], sat[:k],
                   Fc[:k], Dh[:k], Ftf[:k], Fse[:k], Wap[:k], eps[:k], air[:k], case.Ts_s)
+    ds.attrs.update(_case_attrs(case, name, kp, kd, elastic, deformed, observer, table))
     ds.attrs.update({
-        "case": name, "case_options": json.dumps(asdict(case), sort_keys=True),
-        "controller": case.controller, "elastic_gains": int(elastic),
-        "deformed_allocation": int(deformed), "observer": int(observer),
-        "feedforward": case.feedforward, "allocation": case.allocation,
-        "thrust_model": case.thrust_model, "initial": case.initial,
-        "K_P": json.dumps(kp), "K_D": json.dumps(kd), "Lambda": case.observer_gain,
-        "observer_type": case.observer_type,
-        "observer_bandwidth_rad_s": case.observer_bandwidth_rad_s,
-        "Ts_s": case.Ts_s, "integrator": f"RK4, {case.substeps} step(s) per sample",
-        "rhs_evaluations": int(4 * case.substeps * last), "wall_time_s": wall,
-        "status": STATUS[status], "completed": int(status == OK),
-        "duration_requested_s": case.duration_s, "aero_method": table.attrs.get("method", ""),
-        "guidance": gopts.type,
+        "rhs_evaluations": int(4 * case.substeps * max(last, 0)), "wall_time_s": wall,
+        "status": STATUS[status], "completed": int(status == OK), "guidance": gopts.type,
+        "stop_reason": "ok",
     })
     if Xcmd is not None:
         ds["X_command"] = (("time", "channel"), Xcmd, {
@@ -283,20 +307,72 @@ def simulate(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset, case: Cas
                          "lqr_uncontrollable_eigs": json.dumps(
                              [complex(e).real for e in design.uncontrollable_eigs])})
     if status != OK:
-        t_div = (last + 1) * case.Ts_s
-        th = quat_to_euler(xbad[3:7] / max(np.linalg.norm(xbad[3:7]), 1e-300)) \
-            if np.all(np.isfinite(xbad[3:7])) else np.full(3, np.nan)
-        msg = (f"case {name}: {STATUS[status]} at t = {t_div:.2f} s: position "
-               f"{np.round(xbad[:3], 2).tolist()} m, Euler {np.round(np.degrees(th), 1).tolist()}"
-               f" deg, v {np.round(xbad[7:10], 2).tolist()} m/s, omega "
-               f"{np.round(xbad[10:13], 3).tolist()} rad/s")
-        ds.attrs.update({"diverged_at_s": t_div, "divergence": msg})
-        log.warning("%s; the artifact ends at the last good sample t = %.2f s", msg,
-                    last * case.Ts_s)
-        if case.on_divergence == "fail":
-            from ..errors import PipelineError
+        _flag_stop(ds, case, name, (last + 1) * case.Ts_s,
+                   stop_reason(status, (last + 1) * case.Ts_s, xbad, case))
+    return ds
 
-            raise PipelineError(msg)
+
+def _case_attrs(case: CaseOptions, name: str, kp, kd, elastic: bool, deformed: bool,
+                observer: bool, table: xr.Dataset) -> dict:
+    """The attributes that record what a case was."""
+    return {
+        "case": name, "case_options": json.dumps(asdict(case), sort_keys=True),
+        "controller": case.controller, "elastic_gains": int(elastic),
+        "deformed_allocation": int(deformed), "observer": int(observer),
+        "feedforward": case.feedforward, "allocation": case.allocation,
+        "thrust_model": case.thrust_model, "initial": case.initial,
+        "K_P": json.dumps(list(kp)), "K_D": json.dumps(list(kd)),
+        "Lambda": case.observer_gain, "observer_type": case.observer_type,
+        "observer_bandwidth_rad_s": case.observer_bandwidth_rad_s,
+        "Ts_s": case.Ts_s, "integrator": f"RK4, {case.substeps} step(s) per sample",
+        "duration_requested_s": case.duration_s, "aero_method": table.attrs.get("method", ""),
+    }
+
+
+def _flag_stop(ds: xr.Dataset, case: CaseOptions, name: str, t_stop: float, reason: str):
+    """Record a stop in the Dataset's attributes and the log; ``on_divergence: fail``
+    turns it into an error instead."""
+    ds.attrs.update({"stopped_at_s": t_stop, "stop_reason": reason})
+    log.warning("case %s: %s; the artifact ends at the last good sample t = %.2f s", name,
+                reason, float(ds["time"].values[-1]))
+    if case.on_divergence == "fail":
+        from ..errors import PipelineError
+
+        raise PipelineError(f"case {name}: {reason}")
+
+
+def _setup_failure(manifest: Manifest, table: xr.Dataset, basis: xr.Dataset,
+                   case: CaseOptions, name: str, exc: NumericalError) -> xr.Dataset:
+    """The Dataset of a case whose setup failed numerically: its initial state alone,
+    no thrust, flagged with the reason (the job and the run go on)."""
+    P, _ = build_plant(manifest, table, basis, PlantOptions(
+        heaviness_N=case.heaviness_N, thrust_model=case.thrust_model, zeta=case.zeta))
+    v_ref = np.asarray(case.reference_velocity_m_s, float)
+    psi_ref = math.atan2(v_ref[1], v_ref[0])
+    speed = float(np.linalg.norm(v_ref))
+    x0 = _initial_state(case, P.nq, psi_ref, speed)
+    n = 6 + P.nq
+    Xm = np.zeros((1, n))
+    Xm[0, :3] = x0[:3]
+    Xm[0, 3:6] = quat_to_euler(x0[3:7])
+    Xref = np.zeros((1, n))
+    Xref[0, :3] = case.reference_start_m
+    Xref[0, 5] = psi_ref
+    z = np.zeros
+    ds = _dataset(P, basis, manifest, x0[None, :], Xref, Xm, z((1, 12)), z((1, 12)), z((1, 6)),
+                  z((1, n)), z((1, n)), z((1, n)), z((1, n)), z((1, n)), z((1, 6)), z((1, 4)),
+                  case.Ts_s)
+    kp, kd = GAINS[{"open_loop": "ttc", "lqr": "sec_pitch"}.get(case.controller,
+                                                                   case.controller)]
+    sec = case.controller in ("sec", "sec_pitch", "lqr")
+    ds.attrs.update(_case_attrs(case, name, case.KP or kp, case.KD or kd,
+                                sec if case.elastic_gains is None else case.elastic_gains,
+                                sec if case.deformed_allocation is None
+                                else case.deformed_allocation,
+                                sec if case.observer is None else case.observer, table))
+    ds.attrs.update({"rhs_evaluations": 0, "wall_time_s": 0.0, "status": SETUP_FAILED,
+                     "completed": 0, "guidance": case.guidance.get("type", "none")})
+    _flag_stop(ds, case, name, 0.0, f"{SETUP_FAILED}: {exc}")
     return ds
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from ..io import provenance, write_netcdf
+from ..io import machine_record, provenance, write_netcdf
 from ..manifest import load_manifest
 from ..provenance import input_record, require
 from .simulate import CaseOptions, simulate
@@ -32,7 +32,7 @@ def run_case(dataset_dir: str | Path, fit_dir: str | Path, name: str, case: dict
     meta = provenance("sim", **input_record({p.name: p for p in [*paths, manifest.path]},
                                             Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", manifest.name),
-                      dataset_sha256=up.get("dataset_sha256"))
+                      dataset_sha256=up.get("dataset_sha256"), machine=machine_record())
     p = write_netcdf(ds, out, meta)
     log.info("case %s: %s, %.1f s simulated in %.2f s wall", name, ds.attrs["status"],
              float(ds.time[-1]), ds.attrs["wall_time_s"])

@@ -22,6 +22,9 @@ overwrites its caller's data:
 - observer (``observer_update_into``): Fo (the model forces at the sample, which
   the loop also hands to the first RK4 stage), Ft, nu, Mnu, s (nu and Mnu are
   scratch in both, never carried from one to the other);
+- the sample's failure flag ``st`` (2,): st[0] the allocation's (0, or a negative
+  status of pipeline.sim.linalg.jacobi_into), written by the controller, read by the
+  loop's check (st[1] unused);
 - the recorded diagnostics (``faults_into``, between samples): wt, Qt, eps, and zq
   (zeros, never written: the undeformed modal coordinates).
 """
@@ -33,13 +36,20 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-kernel = numba.njit(cache=True, _nrt=False)
+JIT = {"cache": True, "error_model": "numpy"}
+"""Options of every compiled function of the simulation: cached, and numpy's error
+model, under which a float division by zero gives an infinity or a NaN instead of
+raising ``ZeroDivisionError`` (numba's default, Python's model). The loop never
+raises: a non-finite value ends the case as a flagged stop (pipeline.sim.loop), and
+the divisions are guarded where a zero denominator is possible (issue 14)."""
+
+kernel = numba.njit(**JIT, _nrt=False)
 """Decorator of the loop's compiled functions: built without numba's reference
 counting. Such a function only reads and writes the arrays it is given (it cannot
 allocate); the counts it saves are atomic operations, which in the loop cost more
 than the arithmetic (an RK4 step 11.9 us with them, 2.9 us without, measured)."""
 
-inline = numba.njit(cache=True, inline="always")
+inline = numba.njit(**JIT, inline="always")
 """Decorator of the small helpers, inlined by numba into their callers, where a
 call would cost more than their few lines of arithmetic. The big functions stay
 calls (inlining everything made the first compile take 5 minutes). Passing the
@@ -51,11 +61,11 @@ Work = namedtuple("Work", [
     "k", "xs",
     "Rc", "Tm", "X", "Xd", "Xc", "Xcd", "Xca", "D", "B", "Fc", "Tcmd", "Tv", "sat",
     "V", "G", "sig", "nu", "Mnu", "z", "zr", "e", "Tl", "Tt", "a", "nud", "U", "Fcom",
-    "T0", "Fo", "s", "act", "Td", "zq", "Ft", "qp", "qb", "qy", "qa",
+    "T0", "Fo", "s", "act", "Td", "zq", "Ft", "qp", "qb", "qy", "qa", "st",
 ])
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def workspace(nq):
     """A fresh :data:`Work` for a plant with nq modes (V starts as the identity:
     the first deformed pseudo-inverse is computed cold)."""
@@ -72,5 +82,5 @@ def workspace(nq):
         np.zeros(2 * n), np.zeros(2 * n), np.zeros(12), np.zeros(12), np.zeros(n), np.zeros(n),
         np.zeros(n), np.zeros(n), np.zeros(12), np.zeros(n), np.zeros(n), np.zeros(n),
         np.zeros((3, 3)), np.zeros(nq), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-        np.zeros(12 * n),
+        np.zeros(12 * n), np.zeros(2),
     )
