@@ -4,7 +4,8 @@ Every artifact is written to a temporary name beside its target and renamed
 into place (``os.replace``, atomic on POSIX), so an interrupted stage leaves
 either the previous artifact or none, never half a file. Parquet tables carry
 their provenance in the schema metadata (key ``pipeline``, JSON); NetCDF files
-in the global attribute ``pipeline_provenance``.
+in the global attribute ``pipeline_provenance``; JSON artifacts (``vehicle.json``)
+under the top-level key ``pipeline_provenance``.
 """
 
 from __future__ import annotations
@@ -140,6 +141,15 @@ def read_parquet_meta(path: str | Path) -> dict[str, Any]:
     md = pq.read_schema(path).metadata or {}
     raw = md.get(PROVENANCE_KEY)
     return {} if raw is None else json.loads(raw)
+
+
+def write_json(doc: Mapping[str, Any], target: str | Path, meta: Mapping[str, Any]) -> Path:
+    """Write a JSON artifact atomically with ``meta`` under ``pipeline_provenance``."""
+    out = dict(doc)
+    out["pipeline_provenance"] = dict(meta)
+    with atomic_path(target) as tmp:
+        tmp.write_text(json.dumps(out, indent=1, sort_keys=True, default=str) + "\n")
+    return Path(target)
 
 
 def write_netcdf(ds: Any, target: str | Path, meta: Mapping[str, Any]) -> Path:

@@ -72,7 +72,7 @@ def require(paths: list[Path], hint: str) -> None:
 
 
 def read_record(path: str | Path) -> dict[str, Any]:
-    """The provenance record of an artifact (Parquet or NetCDF).
+    """The provenance record of an artifact (Parquet, NetCDF or JSON).
 
     Raises
     ------
@@ -95,6 +95,13 @@ def read_record(path: str | Path) -> dict[str, Any]:
             raw = (pq.read_schema(path).metadata or {}).get(PROVENANCE_KEY)
         except Exception as exc:  # pyarrow raises ArrowInvalid/OSError on a damaged file
             raise InputError(f"unreadable Parquet file ({exc})", path) from None
+    elif magic.lstrip()[:1] == b"{" and path.suffix == ".json":
+        try:
+            doc = json.loads(path.read_text())
+        except ValueError as exc:
+            raise InputError(f"unreadable JSON file ({exc})", path) from None
+        rec = doc.get(NETCDF_ATTR) if isinstance(doc, dict) else None
+        raw = None if rec is None else json.dumps(rec)
     elif magic == b"\x89HDF\r\n\x1a\n":
         import h5netcdf
 
@@ -164,7 +171,7 @@ def chain(path: str | Path, _seen: dict[str, dict] | None = None) -> dict[str, A
             cur = file_sha256(p)
             item["current_sha256"] = cur
             item["status"] = "ok" if cur == sha else "stale"
-            if p.suffix in (".parquet", ".nc") and _is_artifact(p):
+            if p.suffix in (".parquet", ".nc", ".json") and _is_artifact(p):
                 item["artifact"] = chain(p, seen)
                 bad.update(item["artifact"]["stale_paths"])
                 unchecked.update(item["artifact"].get("unchecked", []))

@@ -25,7 +25,7 @@ def _edit_manifest(root, fn):
 def test_tables_and_metadata(tiny, tmp_path):
     out = tmp_path / "out"
     paths = run(tiny, out)
-    assert set(paths) == set(TABLES)
+    assert set(paths) == {*TABLES, "vehicle"}
     h = pd.read_parquet(paths["coefficient_histories"])
     assert list(h.columns) == ["condition", "V", "alpha", "beta", "step", "time",
                                "coefficient", "value"]
@@ -160,3 +160,49 @@ def test_manifest_error_names_line(tiny):
     with pytest.raises(InputError, match="volume_m3") as e:
         ingest(tiny)
     assert e.value.line == lineno
+
+
+def test_the_vehicle_is_written_once_in_si(tiny, tmp_path):
+    """ingest/vehicle.json: the manifest's vehicle in SI (angles in rad, inertia as the
+    matrix with the products' minus sign, added mass 6 x 6), loaded back equal, with a
+    provenance record the provenance command follows, and the manifest lines kept for
+    later stages' messages."""
+    import math
+
+    from pipeline.provenance import read_record
+    from pipeline.vehicle import load_vehicle
+
+    def lim(m):
+        m["vehicle"]["thrust_limits"].update({"mu_min_deg": -90.0, "mu_max_deg": 45.0})
+        m["vehicle"]["inertia_kg_m2"]["Ixz"] = 70.0
+
+    _edit_manifest(tiny, lim)
+    paths = run(tiny, tmp_path / "out")
+    v = load_vehicle(paths["vehicle"])
+    assert v.n_propellers == 1 and v.propeller_names == ["T1"]
+    assert v.thrust_limits.mu_min_rad == pytest.approx(-math.pi / 2)
+    assert v.thrust_limits.mu_max_rad == pytest.approx(math.pi / 4)
+    assert not v.thrust_limits.full_circle
+    assert v.inertia_matrix()[0, 2] == -70.0 and v.inertia_matrix()[2, 0] == -70.0
+    M = v.rigid_mass_matrix()
+    np.testing.assert_allclose(M, M.T)
+    np.testing.assert_allclose(M[0, 4], v.mass_kg * v.cg_m[2])  # -m S(r_G): x-pitch coupling
+    assert v.added_mass_matrix()[1, 5] == v.added_mass_matrix()[5, 1]
+    rec = read_record(paths["vehicle"])
+    assert rec["stage"] == "ingest" and "manifest.yaml" in rec["inputs"]
+    path, line = v.where("vehicle.propellers[0].position_m")
+    assert path.endswith("manifest.yaml") and isinstance(line, int)
+    text = (tiny / "manifest.yaml").read_text().splitlines()[line - 1]
+    assert "position_m" in text
+
+
+def test_two_propellers_with_one_name_are_refused(tiny, tmp_path):
+    def dup(m):
+        p = m["vehicle"]["propellers"]
+        p.append({"name": p[0]["name"], "position_m": [1.0, -8.0, 0.0]})
+
+    _edit_manifest(tiny, dup)
+    with pytest.raises(InputError, match="more than once") as e:
+        run(tiny, tmp_path / "out")
+    assert e.value.column == "vehicle.propellers"
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())

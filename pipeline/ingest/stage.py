@@ -12,6 +12,9 @@ Outputs (``data/processed/<dataset>/ingest/``):
   shapes mass-normalised in kg (units kg^-1/2).
 - ``modes.parquet``: (mode, label, kind, order, direction, frequency_hz,
   omega_rad_s, gamma_x, gamma_y, gamma_z, gamma_rx, gamma_ry, gamma_rz).
+- ``vehicle.json``: the vehicle (mass, inertia, added mass, propellers, thrust
+  and vectoring limits, atmosphere, aerodynamic reference, monitors, mass model)
+  in SI, the one source every later stage reads (pipeline.vehicle).
 
 Angles in rad, speeds in m/s, time in s, lengths in m. Every table records the
 source units, the hashes of the raw files and the dataset hash in its Parquet
@@ -30,6 +33,7 @@ import pandas as pd
 from ..errors import InputError
 from ..io import file_sha256, provenance, tree_sha256, write_parquet
 from ..manifest import Manifest, load_manifest
+from ..vehicle import VEHICLE_FILE, Vehicle, vehicle_from_manifest, write_vehicle
 from .fluent import ReportFile, parse_report
 from .mechanical import (
     PARTICIPATION_COLUMNS,
@@ -39,6 +43,7 @@ from .mechanical import (
 )
 
 TABLES = ("conditions", "coefficient_histories", "monitor_histories", "mode_shapes", "modes")
+"""The Parquet tables of the stage (beside them, ``vehicle.json``)."""
 COEFFICIENTS = ("cx", "cy", "cz", "cl", "cm", "cn")
 LENGTH = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
 MASS = {"kg": 1.0, "t": 1e3, "g": 1e-3}
@@ -53,6 +58,7 @@ class IngestResult:
     monitor_histories: pd.DataFrame
     mode_shapes: pd.DataFrame
     modes: pd.DataFrame
+    vehicle: Vehicle
     hashes: dict
     units: dict
 
@@ -316,6 +322,7 @@ def ingest(raw_dir: str | Path) -> IngestResult:
         ``data/raw/<dataset>/`` with its ``manifest.yaml``.
     """
     m = load_manifest(raw_dir)
+    vehicle = vehicle_from_manifest(m)
     cond, hist, mon, h1 = read_histories(m)
     shapes, modes, h2, src_units = read_modes(m)
     hashes = {"manifest.yaml": file_sha256(m.path), **h1, **h2}
@@ -324,7 +331,7 @@ def ingest(raw_dir: str | Path) -> IngestResult:
              "modal coordinate of a kg-mass-normalised mode)", "frequency_hz": "Hz",
              "omega_rad_s": "rad/s", "gamma_x": "kg^0.5", "gamma_rx": "kg^0.5 m",
              "source": src_units}
-    return IngestResult(cond, hist, mon, shapes, modes, hashes, units)
+    return IngestResult(cond, hist, mon, shapes, modes, vehicle, hashes, units)
 
 
 def write_ingest(result: IngestResult, out_dir: str | Path, dataset: str,
@@ -343,8 +350,10 @@ def write_ingest(result: IngestResult, out_dir: str | Path, dataset: str,
                           out_dir, result.hashes))
     meta = provenance("ingest", **where, dataset=dataset, dataset_sha256=dataset_hash,
                       options={}, units=result.units)
-    return {name: write_parquet(df, out_dir / f"{name}.parquet", meta)
-            for name, df in result.tables().items()}
+    out = {name: write_parquet(df, out_dir / f"{name}.parquet", meta)
+           for name, df in result.tables().items()}
+    out["vehicle"] = write_vehicle(result.vehicle, out_dir / VEHICLE_FILE, meta)
+    return out
 
 
 def run(raw_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:

@@ -65,6 +65,7 @@ def all_targets():
     out = []
     for ds in config["datasets"]:
         out += [f"{PROCESSED}/{ds}/ingest/{t}.parquet" for t in INGEST_TABLES]
+        out.append(f"{PROCESSED}/{ds}/ingest/vehicle.json")
         out += [f"{PROCESSED}/{ds}/fit/{f}" for f in (
             "steady_coefficients.parquet", "aero_table.nc", "aero_fit_quality.parquet",
             "modal_basis.nc")]

@@ -1,10 +1,12 @@
 rule ingest:
-    """Parse the dataset's Fluent and Mechanical exports into tidy SI Parquet tables."""
+    """Parse the dataset's Fluent and Mechanical exports into tidy SI Parquet tables, and the
+    vehicle (mass, inertia, propellers, limits, atmosphere) once, in SI, into vehicle.json."""
     input:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
         files=dataset_files,
     output:
         [f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in INGEST_TABLES],
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
     log:
         f"{LOGS}/{{dataset}}/ingest.log",
     params:

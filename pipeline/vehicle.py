@@ -1,0 +1,336 @@
+"""The vehicle: what every stage after ingest knows about the airship, in SI.
+
+Ingest reads the manifest's ``vehicle``, ``atmosphere``, ``aero.reference``,
+``monitors`` and ``structure.mass_model`` once, converts them to SI (angles in
+rad), checks them and writes ``ingest/vehicle.json`` with its provenance. Every
+later stage (fit, sim, figures, recordings, compare) takes the typed
+:class:`Vehicle` loaded from that artifact (:func:`load_vehicle`), never the raw
+manifest: the one place a vehicle quantity is parsed is :func:`vehicle_from_manifest`.
+
+Frames: positions are in the body frame (x forward, y starboard, z down, origin
+at the centre of volume), the frame every manifest position is written in
+(docs/dataset_format.md). Inertia about the body origin; products of inertia
+enter the inertia matrix with a minus sign (MODEL.md §3).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+VEHICLE_FILE = "vehicle.json"
+"""The ingest artifact's file name."""
+N_RIGID = 6
+"""Rigid-body degrees of freedom: surge, sway, heave, roll, pitch, yaw."""
+
+
+@dataclass(frozen=True)
+class ThrustLimits:
+    """What one propeller can give (paper Table 1): thrust magnitude f in
+    [f_min_N, f_max_N], vectoring angle mu (in the mount's x-z plane, from the body x
+    axis towards +z) in [mu_min_rad, mu_max_rad]. The same limits for every propeller.
+    """
+
+    f_min_N: float
+    f_max_N: float
+    mu_min_rad: float = -math.pi
+    mu_max_rad: float = math.pi
+
+    @property
+    def full_circle(self) -> bool:
+        """Whether every vectoring angle is allowed (the paper's +-180 deg)."""
+        return self.mu_max_rad - self.mu_min_rad >= 2 * math.pi - 1e-12
+
+
+@dataclass(frozen=True)
+class Propeller:
+    """A vectored propeller: its name and mount position (m, body frame)."""
+
+    name: str
+    position_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """A concentrated mass of the structural mass model (gondola, propellers, fins):
+    mass (kg), position (m, body frame) and the hull station it hangs from (m)."""
+
+    name: str
+    mass_kg: float
+    position_m: tuple[float, float, float]
+    attach_x_m: float | None = None
+
+
+@dataclass(frozen=True)
+class MassModel:
+    """The structural mass distribution the modal basis is checked against
+    (``structure.mass_model``): envelope areal density (kg/m^2), lifting gas and
+    internal structure per m^3 of hull volume (kg/m^3), concentrated masses."""
+
+    envelope_areal_density_kg_m2: float = 0.0
+    gas_density_kg_m3: float = 0.0
+    internal_structure_density_kg_m3: float = 0.0
+    concentrated_masses: tuple[PointMass, ...] = ()
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """An FSI monitor point: name and position (m, body frame)."""
+
+    name: str
+    position_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    """The operating point's air (density, kg/m^3) and gravity (m/s^2)."""
+
+    density_kg_m3: float
+    gravity_m_s2: float
+    altitude_m: float | None = None
+    temperature_K: float | None = None
+
+
+@dataclass(frozen=True)
+class AeroReference:
+    """Reference quantities of the aerodynamic coefficients: area (m^2), length (m),
+    moment centre (m, body frame)."""
+
+    area_m2: float
+    length_m: float
+    moment_center_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The airship, SI, body frame (module docstring)."""
+
+    name: str
+    length_m: float
+    max_diameter_m: float
+    volume_m3: float
+    mass_kg: float
+    cg_m: tuple[float, float, float]
+    inertia_kg_m2: tuple[tuple[float, float, float], ...]
+    """3 x 3 inertia matrix about the body origin (products with their minus sign)."""
+    added_mass: tuple[tuple[float, ...], ...]
+    """6 x 6 added-mass matrix M_A (kg, kg m, kg m^2), symmetric."""
+    propellers: tuple[Propeller, ...]
+    thrust_limits: ThrustLimits
+    atmosphere: Atmosphere
+    aero_reference: AeroReference
+    monitors: tuple[Monitor, ...] = ()
+    mass_model: MassModel | None = None
+    envelope: dict = field(default_factory=dict)
+    """Envelope material (free-form SI numbers: youngs_modulus_Pa, ...), for reports."""
+    description: str = ""
+    source: dict = field(default_factory=dict)
+    """Where each quantity came from: ``{"path": the manifest, "lines": {dotted key:
+    line}}``, so a later stage's message can still name the manifest line (:meth:`where`)."""
+
+    def where(self, key: str) -> tuple[str | None, int | None]:
+        """(manifest path, line) of a dotted manifest key (``vehicle.propellers[2]``), or of
+        its nearest parent that has a line."""
+        lines = self.source.get("lines", {})
+        while key and key not in lines:
+            cut = max(key.rfind("."), key.rfind("["))
+            key = key[:cut] if cut > 0 else ""
+        return self.source.get("path"), lines.get(key)
+
+    @property
+    def n_propellers(self) -> int:
+        return len(self.propellers)
+
+    @property
+    def propeller_names(self) -> list[str]:
+        return [p.name for p in self.propellers]
+
+    def propeller_positions(self) -> np.ndarray:
+        """(n_propellers, 3) mount positions, m, body frame."""
+        return np.array([p.position_m for p in self.propellers], float).reshape(-1, 3)
+
+    def inertia_matrix(self) -> np.ndarray:
+        return np.array(self.inertia_kg_m2, float)
+
+    def added_mass_matrix(self) -> np.ndarray:
+        return np.array(self.added_mass, float)
+
+    def rigid_mass_matrix(self) -> np.ndarray:
+        """M_RB (6 x 6) about the body origin with the CG offset (MODEL.md §3):
+        [[m I, -m S(r_G)], [m S(r_G), I_0]], S(a) b = a x b."""
+        m = self.mass_kg
+        S = skew(np.asarray(self.cg_m, float))
+        M = np.zeros((N_RIGID, N_RIGID))
+        M[:3, :3] = m * np.eye(3)
+        M[:3, 3:] = -m * S
+        M[3:, :3] = m * S
+        M[3:, 3:] = self.inertia_matrix()
+        return M
+
+    @property
+    def weight_N(self) -> float:
+        return self.mass_kg * self.atmosphere.gravity_m_s2
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Vehicle:
+        d = dict(d)
+        d["cg_m"] = tuple(d["cg_m"])
+        d["inertia_kg_m2"] = tuple(tuple(r) for r in d["inertia_kg_m2"])
+        d["added_mass"] = tuple(tuple(r) for r in d["added_mass"])
+        d["propellers"] = tuple(Propeller(p["name"], tuple(p["position_m"]))
+                                for p in d["propellers"])
+        d["thrust_limits"] = ThrustLimits(**d["thrust_limits"])
+        d["atmosphere"] = Atmosphere(**d["atmosphere"])
+        ar = dict(d["aero_reference"])
+        ar["moment_center_m"] = tuple(ar.get("moment_center_m", (0.0, 0.0, 0.0)))
+        d["aero_reference"] = AeroReference(**ar)
+        d["monitors"] = tuple(Monitor(m["name"], tuple(m["position_m"]))
+                              for m in d.get("monitors", ()))
+        mm = d.get("mass_model")
+        if mm is not None:
+            mm = dict(mm)
+            mm["concentrated_masses"] = tuple(
+                PointMass(c["name"], c["mass_kg"], tuple(c["position_m"]), c.get("attach_x_m"))
+                for c in mm.get("concentrated_masses", ()))
+            d["mass_model"] = MassModel(**mm)
+        return cls(**d)
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """S(a) with S(a) b = a x b."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _inertia(d: dict) -> tuple[tuple[float, float, float], ...]:
+    ixx, iyy, izz = d["Ixx"], d["Iyy"], d["Izz"]
+    ixy, ixz, iyz = d.get("Ixy", 0.0), d.get("Ixz", 0.0), d.get("Iyz", 0.0)
+    return ((ixx, -ixy, -ixz), (-ixy, iyy, -iyz), (-ixz, -iyz, izz))
+
+
+def _added_mass(am: dict) -> tuple[tuple[float, ...], ...]:
+    """M_A (6 x 6), symmetric: the diagonal and the m26 (v-r), m35 (w-q) couplings."""
+    M = np.diag([float(am[f"m{i}{i}"]) for i in range(1, N_RIGID + 1)])
+    M[1, 5] = M[5, 1] = am.get("m26", 0.0)
+    M[2, 4] = M[4, 2] = am.get("m35", 0.0)
+    return tuple(tuple(float(x) for x in r) for r in M)
+
+
+def _vec(v) -> tuple[float, float, float]:
+    return tuple(float(x) for x in v)
+
+
+def vehicle_from_manifest(manifest) -> Vehicle:
+    """The :class:`Vehicle` of a loaded, validated manifest (pipeline.manifest), in SI.
+
+    Raises InputError naming the manifest and key for what a schema cannot check:
+    two propellers with one name, an inverted thrust or vectoring range.
+    """
+    data = manifest.data
+    veh = data["vehicle"]
+    path = manifest.path
+    names = [p["name"] for p in veh["propellers"]]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"propeller name(s) {dup} appear more than once; each propeller "
+                         "needs its own name", path, manifest.line(("vehicle", "propellers")),
+                         "vehicle.propellers")
+    lim = veh["thrust_limits"]
+    if lim["f_min_N"] > lim["f_max_N"]:
+        raise InputError(f"f_min_N {lim['f_min_N']} exceeds f_max_N {lim['f_max_N']}", path,
+                         manifest.line(("vehicle", "thrust_limits")),
+                         "vehicle.thrust_limits")
+    if lim["mu_min_deg"] >= lim["mu_max_deg"]:
+        raise InputError(f"mu_min_deg {lim['mu_min_deg']} is not below mu_max_deg "
+                         f"{lim['mu_max_deg']}", path,
+                         manifest.line(("vehicle", "thrust_limits")), "vehicle.thrust_limits")
+    atm = data["atmosphere"]
+    ref = data["aero"]["reference"]
+    mm = (data.get("structure") or {}).get("mass_model")
+    mass_model = None
+    if mm is not None:
+        mass_model = MassModel(
+            envelope_areal_density_kg_m2=float(mm.get("envelope_areal_density_kg_m2", 0.0)),
+            gas_density_kg_m3=float(mm.get("gas_density_kg_m3", 0.0)),
+            internal_structure_density_kg_m3=float(
+                mm.get("internal_structure_density_kg_m3", 0.0)),
+            concentrated_masses=tuple(
+                PointMass(c["name"], float(c["mass_kg"]), _vec(c["position_m"]),
+                          None if c.get("attach_x_m") is None else float(c["attach_x_m"]))
+                for c in mm.get("concentrated_masses", []) or []))
+    return Vehicle(
+        name=str(data.get("name", manifest.name)),
+        length_m=float(veh["length_m"]), max_diameter_m=float(veh["max_diameter_m"]),
+        volume_m3=float(veh["volume_m3"]), mass_kg=float(veh["mass_kg"]),
+        cg_m=_vec(veh["cg_m"]), inertia_kg_m2=_inertia(veh["inertia_kg_m2"]),
+        added_mass=_added_mass(veh["added_mass"]),
+        propellers=tuple(Propeller(p["name"], _vec(p["position_m"])) for p in veh["propellers"]),
+        thrust_limits=ThrustLimits(float(lim["f_min_N"]), float(lim["f_max_N"]),
+                                   math.radians(lim["mu_min_deg"]),
+                                   math.radians(lim["mu_max_deg"])),
+        atmosphere=Atmosphere(float(atm["density_kg_m3"]), float(atm["gravity_m_s2"]),
+                              None if atm.get("altitude_m") is None
+                              else float(atm["altitude_m"]),
+                              None if atm.get("temperature_K") is None
+                              else float(atm["temperature_K"])),
+        aero_reference=AeroReference(float(ref["area_m2"]), float(ref["length_m"]),
+                                     _vec(ref.get("moment_center_m", (0.0, 0.0, 0.0)))),
+        monitors=tuple(Monitor(m["name"], _vec(m["position_m"]))
+                       for m in data.get("monitors", []) or []),
+        mass_model=mass_model,
+        envelope={k: float(v) for k, v in (veh.get("envelope") or {}).items()},
+        description=str(data.get("description", "")),
+        source={"path": str(path), "lines": _vehicle_lines(manifest)},
+    )
+
+
+VEHICLE_KEYS = ("vehicle", "atmosphere", "aero.reference", "monitors", "structure.mass_model")
+"""The manifest sections the vehicle is made of."""
+
+
+def _vehicle_lines(manifest) -> dict[str, int]:
+    from .manifest import _dotted
+
+    out = {}
+    for key, line in manifest.lines.items():
+        d = _dotted(key)
+        if d.startswith(VEHICLE_KEYS):
+            out[d] = line
+    return dict(sorted(out.items()))
+
+
+def write_vehicle(vehicle: Vehicle, target: str | Path, meta: dict[str, Any]) -> Path:
+    """Write ``vehicle.json`` atomically: ``{"vehicle": ..., "pipeline_provenance": ...}``."""
+    from .io import write_json
+
+    return write_json({"vehicle": vehicle.to_dict()}, target, meta)
+
+
+def load_vehicle(path: str | Path) -> Vehicle:
+    """The :class:`Vehicle` of an ingest artifact (``ingest/vehicle.json``, or the folder
+    that holds it)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / VEHICLE_FILE
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError("input artifact not found", path,
+                         hint="run ingest first (it writes ingest/vehicle.json)") from None
+    except ValueError as exc:
+        raise InputError(f"not valid JSON ({exc})", path,
+                         hint="rerun ingest to write it again") from None
+    try:
+        return Vehicle.from_dict(doc["vehicle"])
+    except (KeyError, TypeError) as exc:
+        raise InputError(f"not a vehicle artifact of this pipeline version (missing {exc})",
+                         path, hint="rerun ingest to write it again") from None
