@@ -19,50 +19,48 @@ import numpy as np
 import xarray as xr
 
 from pipeline.manifest import load_manifest
-from pipeline.sim.allocation import constrained, prioritized
-from pipeline.sim.control import allocation_matrix
-from pipeline.sim.linalg import pinv_jacobi
-from pipeline.sim.model import PlantOptions, allocation_weights, build_plant
+from pipeline.options import Allocation
+from pipeline.sim import parts
+from pipeline.sim.allocation import allocate_into, allocation_matrix
+from pipeline.sim.build import allocation_weights, build_plant, limits_part
+from pipeline.vehicle import vehicle_from_manifest
 
 
 @numba.njit(cache=True)
-def _run(B, Fs, W, fmax, method):
-    T = np.zeros(12)
-    V = np.eye(B.shape[0])
-    iters = 0
+def _run(allocator, limits, B, Fs, als):
+    n_prop = B.shape[1] // 2
+    Tcmd = np.zeros(2 * n_prop)
+    Tv = np.zeros((n_prop, 2))
+    sat = np.zeros(n_prop)
     for k in range(Fs.shape[0]):
-        if method == 0:
-            Bi, V, _ = pinv_jacobi(B, V)
-            T = Bi @ Fs[k]
-        elif method == 1:
-            T = prioritized(B, Fs[k], 6)[0]
-        else:
-            T, _, it = constrained(B, Fs[k], W, fmax, T, 300, 1e-7)
-            iters += it
-    return T, iters
+        allocate_into(allocator, limits, B, Fs[k], Tv, Tcmd, Tv, sat, als)
+    return Tv
 
 
 def main() -> None:
-    m = load_manifest("data/raw/reference")
+    v = vehicle_from_manifest(load_manifest("data/raw/reference"))
     table = xr.open_dataset("data/processed/reference/fit/aero_table.nc").load()
     basis = xr.open_dataset("data/processed/reference/fit/modal_basis.nc").load()
-    P, _ = build_plant(m, table, basis, PlantOptions())
+    P, _ = build_plant(v, table, basis)
+    nq, n_prop = parts.sizes(P)
     rng = np.random.default_rng(0)
-    B = allocation_matrix(P, rng.normal(0, 0.2, P.nq), 1)
-    W = allocation_weights(allocation_matrix(P, np.zeros(P.nq), 0))
+    B = allocation_matrix(P.mounts, rng.normal(0, 0.2, nq), 1)
+    B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
+    limits = limits_part(v)
     n = 20000
     t = np.arange(n) * 0.01
-    base = B @ rng.normal(0, 900, 12)
+    base = B @ rng.normal(0, 900, 2 * n_prop)
     Fs = base[None, :] * (1 + 0.3 * np.sin(0.5 * t))[:, None] \
-        + (B @ rng.normal(0, 200, 12))[None, :] * np.cos(0.2 * t)[:, None]
-    for name, k in (("pinv (Jacobi, warm)", 0), ("prioritized", 1),
-                    ("constrained (FISTA, warm)", 2)):
-        _run(B, Fs[:10], W, 500.0, k)
+        + (B @ rng.normal(0, 200, 2 * n_prop))[None, :] * np.cos(0.2 * t)[:, None]
+    for kind in Allocation:
+        allocator = parts.Allocator(kind=kind.code, deformed=1, B0_pinv=np.linalg.pinv(B0),
+                                    W=allocation_weights(B0), qp_iter=300, qp_tol=1e-7)
+        _run(allocator, limits, B, Fs[:10], parts.alloc_scratch(nq, n_prop))
+        als = parts.alloc_scratch(nq, n_prop)
         t0 = time.perf_counter()
-        _, iters = _run(B, Fs, W, 500.0, k)
+        _run(allocator, limits, B, Fs, als)
         dt = (time.perf_counter() - t0) / n
-        extra = f", {iters / n:.1f} iterations per call" if k == 2 else ""
-        print(f"{name:28s} {dt * 1e6:8.2f} us per call{extra}")
+        print(f"{kind!s:28s} {dt * 1e6:8.2f} us per call (warm, as the loop calls it)")
 
 
 if __name__ == "__main__":

@@ -28,8 +28,9 @@ import numpy as np
 import xarray as xr
 
 from pipeline.manifest import load_manifest
+from pipeline.options import CaseOptions
 from pipeline.sim.batch import run_batch
-from pipeline.sim.simulate import CaseOptions
+from pipeline.vehicle import vehicle_from_manifest
 
 BASES = {
     "sec_lqr": {"controller": "lqr", "allocation": "constrained",
@@ -79,7 +80,7 @@ def main() -> None:
     ap.add_argument("--base", default="sec_lqr", choices=sorted(BASES))
     ap.add_argument("--threads", type=int, default=None)
     a = ap.parse_args()
-    m = load_manifest(a.dataset)
+    m = vehicle_from_manifest(load_manifest(a.dataset))
     with xr.open_dataset(f"{a.fit}/aero_table.nc") as t, \
             xr.open_dataset(f"{a.fit}/modal_basis.nc") as b:
         table, basis = t.load(), b.load()

@@ -23,7 +23,9 @@ import xarray as xr
 
 from pipeline.config import dataset_config, load_config
 from pipeline.manifest import load_manifest
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.options import CaseOptions
+from pipeline.sim.simulate import simulate
+from pipeline.vehicle import vehicle_from_manifest
 
 DEFAULT = ("ttc", "sec", "sec_no_elastic_gains", "sec_constrained", "sec_lqr", "sec_lqr_rest")
 
@@ -35,7 +37,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=300.0)
     a = ap.parse_args()
     cfg = dataset_config(load_config("config.yaml"), "reference")
-    m = load_manifest("data/raw/reference")
+    m = vehicle_from_manifest(load_manifest("data/raw/reference"))
     table = xr.open_dataset("data/processed/reference/fit/aero_table.nc").load()
     basis = xr.open_dataset("data/processed/reference/fit/modal_basis.nc").load()
     print(f"{'case':24s} {'status':10s} {'loop median':>12s} {'best':>8s} {'per sample':>11s}")

@@ -30,9 +30,10 @@ import numpy as np
 import xarray as xr
 
 from pipeline.manifest import load_manifest
-from pipeline.sim.control import allocation_matrix
+from pipeline.sim.allocation import allocation_matrix
+from pipeline.sim.build import build_plant
 from pipeline.sim.linalg import jacobi_into, minnorm_into, pinv_solve_into
-from pipeline.sim.model import PlantOptions, build_plant
+from pipeline.vehicle import vehicle_from_manifest
 
 
 @numba.njit(cache=True)
@@ -76,14 +77,14 @@ def main() -> None:
     ap.add_argument("--case", default="sec_no_elastic_gains")
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
-    m = load_manifest("data/raw/reference")
+    m = vehicle_from_manifest(load_manifest("data/raw/reference"))
     table = xr.open_dataset("data/processed/reference/fit/aero_table.nc").load()
     basis = xr.open_dataset("data/processed/reference/fit/modal_basis.nc").load()
-    P = build_plant(m, table, basis, PlantOptions())[0]
+    P = build_plant(m, table, basis)[0]
     with xr.open_dataset(f"data/processed/reference/sim/{a.case}.nc") as ds:
         q = ds["q"].values
         Fc = ds["F_c"].values
-    Bs = np.ascontiguousarray(np.stack([allocation_matrix(P, qk, 1) for qk in q]))
+    Bs = np.ascontiguousarray(np.stack([allocation_matrix(P.mounts, qk, 1) for qk in q]))
     Fs = np.ascontiguousarray(Fc)
     N = Bs.shape[0]
     ref = np.stack([np.linalg.pinv(B) @ f for B, f in zip(Bs, Fs)])

@@ -4,17 +4,17 @@ On demand (not a test)::
 
     .venv/bin/python benchmarks/bench_sim.py [--duration 300] [--baseline-duration 300]
 
-1. The pipeline: ``simulate(manifest, table, basis, CaseOptions(controller="sec",
+1. The pipeline: ``simulate(vehicle, table, basis, CaseOptions(controller="sec",
    duration_s=...))`` end to end (plant build, compiled loop, Dataset), best of
    ``--repeat`` after a warm-up call that loads (or compiles) the numba cache;
    and the compiled loop alone (``ds.attrs["wall_time_s"]``).
-2. Accuracy match. The same sampled-data loop (compiled ``control_step_warm`` and
-   ``observer_update`` at Ts, zero-order-held thrust) integrated between the
+2. Accuracy match. The same sampled-data loop (compiled ``control_step`` and
+   ``observer_step`` at Ts, zero-order-held thrust) integrated between the
    samples by a tight reference (``solve_ivp`` DOP853, rtol 1e-11, atol 1e-12,
-   compiled right-hand side), by the pipeline's RK4 (``run_loop`` with the
+   compiled right-hand side), by the pipeline's RK4 (``drive`` with the
    plant, controller and initial state ``simulate`` builds; the Python loop
    with the same RK4 is checked to reproduce it), and by ``solve_ivp`` RK45 with the plain-NumPy
-   right-hand side (:func:`pipeline.sim.python_rhs.rhs_python`) over a ladder
+   right-hand side (``tests/oracle_rhs.py``, ``rhs_python``) over a ladder
    of tolerances, loosest first. Two measures, per state group (position,
    body velocity [v, omega], modal q, modal q_dot; largest component error):
 
@@ -48,23 +48,34 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import xarray as xr
 from scipy.integrate import solve_ivp
 
-import pipeline.sim.simulate as sim_mod
 from pipeline.manifest import load_manifest
-from pipeline.sim.control import (
-    control_step_warm,
-    observer_init,
-    observer_update,
-)
-from pipeline.sim.loop import OK, run_loop
+from pipeline.options import CaseOptions
+from pipeline.sim import parts
+from pipeline.sim.control import control_step
+from pipeline.sim.forces import generalized_forces
+from pipeline.sim.loop import OK, drive
+from pipeline.sim.observer import observer_init, observer_step
 from pipeline.sim.plant import rhs, rk4_step
-from pipeline.sim.python_rhs import rhs_python
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.sim.simulate import prepare, simulate
+from pipeline.vehicle import vehicle_from_manifest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracle_rhs import rhs_python
+
+
+def run_loop(P, C, x0, Ts, n_steps, n_sub, bounds):
+    """(X history, status) of the compiled loop."""
+    r = drive(P, C, x0, Ts, n_steps, n_sub, bounds, 1, 1)
+    return r.history.X, r.history.T_applied, r.status
+
 
 # RK45 tolerance ladder, loosest first: (rtol, atol)
 LADDER = [(r, r * 1e-3) for r in (1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6,
@@ -79,22 +90,11 @@ def groups(nq: int) -> dict[str, slice]:
             "modal q": slice(13, 13 + nq), "modal q_dot": slice(13 + nq, 13 + 2 * nq)}
 
 
-def capture(manifest, table, basis, case: CaseOptions):
-    """Plant, controller, initial state, bounds and substeps exactly as ``simulate`` builds
-    them for ``case``: its call of the compiled loop is intercepted (and cut to one sample)."""
-    got = {}
-
-    def spy(P, C, x0, Ts, n_steps, n_sub, bounds):
-        got.update(P=P, C=C, x0=x0.copy(), n_sub=n_sub, bounds=bounds.copy())
-        return run_loop(P, C, x0, Ts, 1, n_sub, bounds)
-
-    real = sim_mod.run_loop
-    sim_mod.run_loop = spy
-    try:
-        simulate(manifest, table, basis, case)
-    finally:
-        sim_mod.run_loop = real
-    return got["P"], got["C"], got["x0"], got["n_sub"], got["bounds"]
+def capture(vehicle, table, basis, case: CaseOptions):
+    """Plant, controller, initial state, substeps and bounds exactly as ``simulate`` builds
+    them for ``case`` (pipeline.sim.simulate.prepare)."""
+    s = prepare(vehicle, table, basis, case)
+    return s.plant, s.ctrl, s.x0, int(case.substeps), s.bounds
 
 
 def python_loop(P, C, x0, Ts: float, n_steps: int, integrate) -> np.ndarray:
@@ -104,16 +104,17 @@ def python_loop(P, C, x0, Ts: float, n_steps: int, integrate) -> np.ndarray:
     States at the samples (N, nx)."""
     X = np.zeros((n_steps + 1, x0.size))
     x = x0.copy()
-    xi = observer_init(P, C, x0)
-    V = np.eye(6 + P.nq)
-    tv = np.zeros((6, 2))
+    xi = observer_init(C.observer, P.inertia.M, x0)
+    nq, n_prop = parts.sizes(P)
+    cs, als = parts.control_scratch(nq, n_prop), parts.alloc_scratch(nq, n_prop)
     for k in range(n_steps + 1):
         t = k * Ts
         X[k] = x
         if k == n_steps:
             break
-        _tc, tv, _s, _fc, B, _D, _xc, _xm, V = control_step_warm(P, C, t, x, xi, V, tv)
-        xi = observer_update(P, C, t, x, xi, B, tv, Ts)
+        _tc, tv, _s, _fc, B, _D, _xc, _xm = control_step(C, t, x, xi, cs, als)
+        Fo = generalized_forces(P, t, x, tv, parts.MODELLED)
+        xi = observer_step(C.observer, P.inertia.M, x, xi, Ts, Fo, B, tv)
         x = integrate(t, x, tv, Ts)
     return X
 
@@ -185,6 +186,7 @@ def row(label: str, e: dict, extra: str = "") -> str:
 
 def time_pipeline(manifest, table, basis, case: CaseOptions, repeat: int):
     simulate(manifest, table, basis, case)  # warm-up: loads (or compiles) the numba cache
+    # (manifest: the Vehicle)
     best, best_loop = np.inf, np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -196,15 +198,14 @@ def time_pipeline(manifest, table, basis, case: CaseOptions, repeat: int):
 
 def accuracy(P, C, x0, n_sub, bounds, Ts, a) -> tuple[float, float]:
     """Print the errors of RK4 and the RK45 ladder; return the chosen (rtol, atol)."""
-    nq = P.nq
+    nq = parts.sizes(P)[0]
     names = list(groups(nq))
     head = "    " + " " * 28 + "".join(f"{n[:18]:>19s}" for n in names)
 
     # global: the closed loop over a short span
     n_g = int(round(a.accuracy_duration / Ts))
-    out = run_loop(P, C, x0, Ts, n_g, n_sub, bounds)
-    assert out[13] == OK, "the SEC case left its bounds in the accuracy span"
-    X_rk4 = out[0]
+    X_rk4, _, status = run_loop(P, C, x0, Ts, n_g, n_sub, bounds)
+    assert status == OK, "the SEC case left its bounds in the accuracy span"
     # the Python loop reproduces the compiled one when it integrates with the same RK4
     same = float(np.abs(python_loop(P, C, x0, Ts, n_g, rk4(P, n_sub)) - X_rk4).max())
     t0 = time.perf_counter()
@@ -224,9 +225,9 @@ def accuracy(P, C, x0, n_sub, bounds, Ts, a) -> tuple[float, float]:
     print(row("pipeline RK4, h = Ts", eg_rk4))
     # local: one interval at a time on the pipeline's own trajectory
     n_l = int(round(a.local_duration / Ts))
-    out = run_loop(P, C, x0, Ts, n_l, n_sub, bounds)
-    X = out[0]
-    Tv = np.stack([out[4][:, :6], out[4][:, 6:]], axis=2)  # (N, 6, 2) held thrust
+    X, Ta, _ = run_loop(P, C, x0, Ts, n_l, n_sub, bounds)
+    n_prop = Ta.shape[1] // 2
+    Tv = np.stack([Ta[:, :n_prop], Ta[:, n_prop:]], axis=2)  # (N, n_prop, 2) held thrust
     idx = range(0, n_l, a.local_stride)
     L_ref = local(P, X, Tv, Ts, idx, ivp(numba_fun(P), "DOP853", *REF_TOL))
     L_ref2 = local(P, X, Tv, Ts, idx, ivp(numba_fun(P), "DOP853", *REF_TIGHT))
@@ -292,11 +293,11 @@ def main() -> None:
                          "selection, one rhs evaluation per sample)")
     a = ap.parse_args()
 
-    manifest = load_manifest(a.dataset)
+    manifest = vehicle_from_manifest(load_manifest(a.dataset))
     with xr.open_dataset(f"{a.fit}/aero_table.nc") as t, \
             xr.open_dataset(f"{a.fit}/modal_basis.nc") as b:
         table, basis = t.load(), b.load()
-    case = CaseOptions(controller="sec", duration_s=a.duration)
+    case = CaseOptions.from_dict({"controller": "sec", "duration_s": a.duration})
     Ts = case.Ts_s
 
     # 1. the pipeline

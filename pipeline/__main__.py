@@ -72,20 +72,27 @@ def _cmd_fit_modal(a: argparse.Namespace) -> None:
 def _cmd_sim(a: argparse.Namespace) -> None:
     import json
 
-    from .config import load_config
+    from .config import dataset_config, load_config
     from .sim.stage import run_case
 
     if a.options is not None:
-        case = json.loads(a.options)
+        try:
+            case = json.loads(a.options)
+        except ValueError as exc:
+            from .errors import ConfigError
+
+            raise ConfigError(f"--options is not valid JSON ({exc})", "command line",
+                              column="--options") from None
     else:
-        cases = load_config(a.config).get("cases", {})
+        dataset = a.dataset or a.ingest_dir.resolve().parent.name
+        cases = dataset_config(load_config(a.config), dataset).get("cases", {})
         if a.case not in cases:
             from .errors import ConfigError
 
             raise ConfigError(f"no case {a.case!r}; cases: {sorted(cases)}", a.config,
                               column="cases")
         case = cases[a.case]
-    run_case(a.dataset_dir, a.fit_dir, a.case, case, a.out)
+    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out)
 
 
 def _cmd_metrics(a: argparse.Namespace) -> None:
@@ -145,13 +152,13 @@ def _sweep_spec(a: argparse.Namespace) -> dict:
 
     if a.spec is not None:
         return json.loads(a.spec)
-    return resolve(dataset_config(load_config(a.config), Path(a.dataset_dir).name), a.sweep)
+    return resolve(dataset_config(load_config(a.config), a.dataset), a.sweep)
 
 
 def _cmd_sweep_chunk(a: argparse.Namespace) -> None:
     from .sweeps import run_chunk
 
-    log.info("wrote %s", run_chunk(a.dataset_dir, a.fit_dir, _sweep_spec(a), a.chunk, a.out,
+    log.info("wrote %s", run_chunk(a.ingest_dir, a.fit_dir, _sweep_spec(a), a.chunk, a.out,
                                    threads=a.threads))
 
 
@@ -194,8 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
         s.set_defaults(func=func)
 
     s = sub.add_parser("sim", help="simulate one case")
-    s.add_argument("--dataset-dir", required=True, type=Path)
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (vehicle.json)")
     s.add_argument("--fit-dir", required=True, type=Path, help="data/processed/<dataset>/fit/")
+    s.add_argument("--dataset", help="dataset name for config.yaml's overrides, when --options "
+                   "is not given (default: the ingest folder's parent's name)")
     s.add_argument("--case", required=True, help="case name (config.yaml cases)")
     s.add_argument("--options", help="the case's configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
@@ -254,11 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
             ("sweep-chunk", _cmd_sweep_chunk, "simulate one chunk of a sweep (batched)"),
             ("sweep-gather", _cmd_sweep_gather, "gather a sweep's chunks: metrics, summary")):
         s = sub.add_parser(name, help=hlp)
-        s.add_argument("--dataset-dir", required=True, type=Path)
+        s.add_argument("--dataset", help="dataset name for config.yaml, when --spec is not given")
         s.add_argument("--sweep", help="sweep name (config.yaml sweeps), when --spec is not given")
         s.add_argument("--spec", help="the resolved sweep (pipeline.sweeps.resolve), as JSON")
         s.add_argument("--config", type=Path, default=Path("config.yaml"))
         if name == "sweep-chunk":
+            s.add_argument("--ingest-dir", required=True, type=Path,
+                           help="data/processed/<dataset>/ingest/ (vehicle.json)")
             s.add_argument("--fit-dir", required=True, type=Path)
             s.add_argument("--chunk", required=True, type=int)
             s.add_argument("--threads", type=int, help="numba threads (default: all cores)")

@@ -24,20 +24,32 @@ TRANSIENT_S = 20.0
 STEADY_S = 50.0
 
 
+LOOP_METRICS = ("rms_position_error_m", "rms_position_error_last100s_m",
+                "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
+                "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad",
+                "altitude_change_m", "max_altitude_change_m", "saturation_fraction",
+                "saturation_fraction_per_propeller", "thrust_effort_N", "rms_disp_mean_m",
+                "final_disp_mean_m", "max_disp_m")
+"""The run-wide metrics the compiled loop accumulates (pipeline.sim.run_metrics): the
+single case reads them from its Dataset's ``loop_metrics``, the batch computes the same."""
+
+
 def case_metrics(ds: xr.Dataset) -> dict:
-    """Scalar metrics of one simulated case."""
+    """Scalar metrics of one simulated case: the loop's (``loop_metrics``, defined once in
+    pipeline.sim.run_metrics), and what needs the histories (steady means over the last
+    50 s, the thrust impulse, the observer's error against the theoretical fault, the
+    correlations of yaw and pitch with the modes)."""
     t = ds["time"].values
     e = (ds["X_ref"] - ds["X"]).values
     e[:, 5] = (e[:, 5] + np.pi) % (2 * np.pi) - np.pi
-    pos = np.linalg.norm(e[:, :3], axis=1)
     late = t >= t[-1] - STEADY_S
     after = t >= TRANSIENT_S
     theta = ds["X"].sel(channel="theta").values
-    z = ds["position"].sel(axis="z").values
     d = np.linalg.norm(ds["mount_displacement"].values, axis=2)  # (time, prop)
     f = ds["f"].values
-    sat = ds["saturated"].values
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    loop = ({str(k): float(v) for k, v in zip(ds["metric"].values, ds["loop_metrics"].values)}
+            if "loop_metrics" in ds else {})
     row = {
         "case": ds.attrs["case"], "controller": ds.attrs["controller"],
         "status": ds.attrs["status"], "completed": bool(ds.attrs["completed"]),
@@ -46,31 +58,22 @@ def case_metrics(ds: xr.Dataset) -> dict:
         "stop_reason": str(ds.attrs.get("stop_reason", "ok")),
         "feedforward": ds.attrs["feedforward"],
         "allocation": ds.attrs["allocation"], "initial": ds.attrs["initial"],
-        "rms_position_error_m": float(np.sqrt(np.mean(pos**2))),
-        "rms_position_error_last100s_m": float(np.sqrt(np.mean(pos[t >= t[-1] - 100] ** 2))),
-        "final_position_error_m": float(pos[-1]),
-        "rms_yaw_error_rad": float(np.sqrt(np.mean(e[:, 5] ** 2))),
-        "final_yaw_error_rad": float(e[-1, 5]),
-        "final_pitch_rad": float(theta[-1]), "steady_pitch_rad": float(theta[late].mean()),
+        **{k: loop.get(k, np.nan) for k in LOOP_METRICS},
+        "steady_pitch_rad": float(theta[late].mean()),
         "pitch_std_last50s_rad": float(theta[late].std()),
-        "altitude_change_m": float(-(z[-1] - z[0])),
-        "max_altitude_change_m": float(np.max(np.abs(z - z[0]))),
-        "saturation_fraction": float(sat.any(axis=1).mean()),
-        "saturation_fraction_per_propeller": float(sat.mean()),
-        "thrust_effort_N": float(f.sum(axis=1).mean()),
         "thrust_impulse_N_s": float(f.sum(axis=1).sum() * dt),
         "rhs_evaluations": int(ds.attrs["rhs_evaluations"]),
         "wall_time_s": float(ds.attrs["wall_time_s"]),
         "integrator": ds.attrs["integrator"],
     }
     for i, p in enumerate(map(str, ds["propeller"].values)):
-        row[f"rms_disp_{p}_m"] = float(np.sqrt(np.mean(d[:, i] ** 2)))
+        row[f"rms_disp_{p}_m"] = loop.get(f"rms_disp_{p}_m", np.nan)
+        row[f"max_disp_{p}_m"] = loop.get(f"max_disp_{p}_m", np.nan)
         row[f"steady_disp_{p}_m"] = float(d[late, i].mean())
-    row["rms_disp_mean_m"] = float(np.sqrt(np.mean(d**2)))
-    row["final_disp_mean_m"] = float(d[-1].mean())
     for m in map(str, ds["mode"].values):
         qm = ds["q"].sel(mode=m).values
-        row[f"rms_{m}"] = float(np.sqrt(np.mean(qm**2)))
+        row[f"rms_{m}"] = loop.get(f"rms_{m}", np.nan)
+        row[f"max_abs_{m}"] = loop.get(f"max_abs_{m}", np.nan)
         row[f"steady_{m}"] = float(qm[late].mean())
     # observer: RMS error against the theoretical fault, forces (N) and moments (N m),
     # and relative to the RMS applied thrust (the fault can be identically zero: with

@@ -120,13 +120,13 @@ def _set(d: dict, path: str, value) -> None:
 
 
 def _scaled(case: dict, scales: dict) -> dict:
-    from .sim.model import GAINS
+    from .options import GAINS, Controller
 
     ctrl = case.get("controller", "sec")
     if ctrl not in ("ttc", "sec", "sec_pitch"):
         raise ConfigError(f"gain scales apply to the PD controllers (ttc, sec, sec_pitch), not "
                           f"{ctrl!r}", "config.yaml", column="sweeps.parameters")
-    kp, kd = GAINS[ctrl]
+    kp, kd = GAINS[Controller(ctrl)]
     kp = case.get("KP", kp)
     kd = case.get("KD", kd)
     g = float(scales.get("gain_scale", 1.0))
@@ -168,12 +168,12 @@ def n_chunks(spec: dict) -> int:
     return max(1, math.ceil(n / int(spec.get("chunk_size", 50))))
 
 
-def run_chunk(dataset_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: int,
+def run_chunk(ingest_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: int,
               out: str | Path, threads: int | None = None) -> Path:
     """Simulate one chunk of a sweep (batched) and write its metrics table."""
-    from .manifest import load_manifest
+    from .options import CaseOptions
     from .sim.batch import run_batch
-    from .sim.simulate import CaseOptions
+    from .vehicle import VEHICLE_FILE, load_vehicle
 
     cases = expand(spec)
     rows = cases[cases.chunk == chunk]
@@ -182,12 +182,14 @@ def run_chunk(dataset_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: i
                           f"{int(cases.chunk.max())})", "config.yaml",
                           column=f"sweeps.{spec['name']}")
     fit_dir = Path(fit_dir)
-    manifest = load_manifest(dataset_dir)
+    vpath = Path(ingest_dir) / VEHICLE_FILE
+    vehicle = load_vehicle(vpath)
     paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
     with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
         table, basis = t.load(), b.load()
-    opts = [CaseOptions.from_dict(json.loads(o)) for o in rows.options]
-    df = run_batch(manifest, table, basis, opts, list(rows.case), threads=threads)
+    opts = [CaseOptions.from_dict(json.loads(o), where=f"sweeps.{spec['name']} case {c}")
+            for c, o in zip(rows.case, rows.options)]
+    df = run_batch(vehicle, table, basis, opts, list(rows.case), threads=threads)
     log.info("sweep %s chunk %d: %d cases, setup %.2f s, compiled run %.2f s", spec["name"],
              chunk, len(rows), df.attrs["setup_s"], df.attrs["run_s"])
     keep = [c for c in rows.columns if c not in ("case",)]
@@ -197,9 +199,9 @@ def run_chunk(dataset_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: i
 
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sweep-chunk", **input_record(
-        {p.name: p for p in [*paths, manifest.path]}, Path(out).parent),
+        {p.name: p for p in [*paths, vpath]}, Path(out).parent),
         sweep=spec["name"], chunk=chunk, options=spec,
-        dataset=up.get("dataset", manifest.name), dataset_sha256=up.get("dataset_sha256"),
+        dataset=up.get("dataset", vehicle.name), dataset_sha256=up.get("dataset_sha256"),
         machine=machine_record())
     return write_parquet(df, out, meta)
 

@@ -183,3 +183,25 @@ def skyship_b_processed(tmp_path_factory) -> Path:
     """Ingest and fit artifacts of the shipped ``skyship_b`` dataset (config.yaml's options
     for it), built once per session: ``<root>/ingest``, ``<root>/fit``."""
     return _process("skyship_b", tmp_path_factory.getbasetemp() / "skyship_b_processed")
+
+
+def _load(root: Path, name: str):
+    import xarray as xr
+
+    from pipeline.vehicle import load_vehicle
+
+    with xr.open_dataset(root / "fit" / "aero_table.nc") as t, \
+            xr.open_dataset(root / "fit" / "modal_basis.nc") as b:
+        return load_vehicle(root / "ingest"), t.load(), b.load()
+
+
+@pytest.fixture(scope="session")
+def reference_data(reference_processed):
+    """(Vehicle, aero table, modal basis) of the shipped reference dataset."""
+    return _load(reference_processed, "reference")
+
+
+@pytest.fixture(scope="session")
+def skyship_b_data(skyship_b_processed):
+    """(Vehicle, aero table, modal basis) of the shipped skyship_b dataset."""
+    return _load(skyship_b_processed, "skyship_b")

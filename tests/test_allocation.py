@@ -4,23 +4,59 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_plant import artifacts  # noqa: F401
 
-from pipeline.sim.allocation import constrained, prioritized
-from pipeline.sim.control import allocation_matrix
-from pipeline.sim.model import PlantOptions, allocation_weights, build_plant
+from pipeline.options import Allocation
+from pipeline.sim import parts
+from pipeline.sim.allocation import allocate, allocation_matrix
+from pipeline.sim.build import allocation_weights, build_plant
 
 FMAX = 500.0
 
 
 @pytest.fixture(scope="module")
-def matrices(artifacts):  # noqa: F811
-    m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
+def artifacts(reference_data):
+    return reference_data
+
+
+@pytest.fixture(scope="module")
+def matrices(artifacts):
+    v, table, basis = artifacts
+    P, _ = build_plant(v, table, basis)
+    nq, _ = parts.sizes(P)
     rng = np.random.default_rng(5)
-    B0 = allocation_matrix(P, np.zeros(P.nq), 0)
-    Bd = allocation_matrix(P, rng.normal(0, 0.1, P.nq), 1)
+    B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
+    Bd = allocation_matrix(P.mounts, rng.normal(0, 0.1, nq), 1)
     return B0, Bd
+
+
+def _limits(f_max=FMAX, f_min=0.0, mu=(-np.pi, np.pi)):
+    full = mu[1] - mu[0] >= 2 * np.pi - 1e-12
+    return parts.Limits(f_min=f_min, f_max=f_max, mu_min=mu[0], mu_max=mu[1],
+                        full_circle=1 if full else 0)
+
+
+def _allocator(kind, B, W=None, qp_iter=3000, qp_tol=1e-10):
+    return parts.Allocator(kind=kind.code, deformed=1, B0_pinv=np.linalg.pinv(B),
+                           W=allocation_weights(B) if W is None else W, qp_iter=qp_iter,
+                           qp_tol=qp_tol)
+
+
+def prioritized(B, F):
+    """The prioritized allocation's command (before any limit)."""
+    nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
+    Tcmd, _, _, status = allocate(_allocator(Allocation.PRIORITIZED, B), _limits(np.inf), B, F,
+                                  np.zeros((n_prop, 2)), parts.alloc_scratch(nq, n_prop))
+    assert status == 0
+    return Tcmd
+
+
+def constrained(B, F, W, f_max, limits=None):
+    """The constrained allocation's applied thrust T_xz and active set, from rest."""
+    nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
+    _, Tv, sat, _ = allocate(_allocator(Allocation.CONSTRAINED, B, W),
+                             limits or _limits(f_max), B, F, np.zeros((n_prop, 2)),
+                             parts.alloc_scratch(nq, n_prop))
+    return np.r_[Tv[:, 0], Tv[:, 1]], sat
 
 
 def test_prioritized_reproduces_any_achievable_rigid_wrench(matrices):
@@ -29,7 +65,7 @@ def test_prioritized_reproduces_any_achievable_rigid_wrench(matrices):
         for _ in range(20):
             Fr = B[:6] @ rng.normal(0, 200, 12)  # achievable rigid wrench
             F = np.concatenate([Fr, rng.normal(0, 50, B.shape[0] - 6)])  # any modal demand
-            T = prioritized(B, F, 6)[0]
+            T = prioritized(B, F)
             np.testing.assert_allclose(B[:6] @ T, Fr, atol=1e-8 * np.abs(Fr).max())
             # the modal part lives in the null space of the rigid rows
             Tr = np.linalg.pinv(B[:6]) @ Fr
@@ -40,7 +76,7 @@ def test_prioritized_modal_rows_get_what_the_null_space_allows(matrices):
     B = matrices[1]
     rng = np.random.default_rng(1)
     F = np.concatenate([B[:6] @ rng.normal(0, 100, 12), rng.normal(0, 20, B.shape[0] - 6)])
-    T = prioritized(B, F, 6)[0]
+    T = prioritized(B, F)
     N = np.eye(12) - np.linalg.pinv(B[:6]) @ B[:6]
     best = np.linalg.lstsq(B[6:] @ N, F[6:] - B[6:] @ (np.linalg.pinv(B[:6]) @ F[:6]),
                            rcond=None)[0]
@@ -56,7 +92,7 @@ def test_constrained_never_exceeds_the_limit_and_beats_clipping(matrices):
             F = B @ rng.normal(0, 600, 12)
             Tp = np.linalg.pinv(B) @ F
             F = F * 2.0 * FMAX / np.hypot(Tp[:6], Tp[6:]).max()  # pinv asks for 2 x 500 N
-            T, act, _it = constrained(B, F, W, FMAX, np.zeros(12), 3000, 1e-10)
+            T, act = constrained(B, F, W, FMAX)
             f = np.hypot(T[:6], T[6:])
             assert f.max() <= FMAX * (1 + 1e-9)
             assert set(np.flatnonzero(act)) == set(np.flatnonzero(f >= FMAX * (1 - 1e-9)))
@@ -71,18 +107,20 @@ def test_constrained_never_exceeds_the_limit_and_beats_clipping(matrices):
     B = matrices[0]
     F = np.zeros(B.shape[0])
     F[0] = 2 * 6 * FMAX
-    T, act, _ = constrained(B, F, allocation_weights(B), FMAX, np.zeros(12), 3000, 1e-10)
+    T, act = constrained(B, F, allocation_weights(B), FMAX)
     assert act.all()
     np.testing.assert_allclose(T[:6], FMAX, rtol=1e-6)  # all forward, at the limit
 
 
-def test_constrained_equals_pinv_when_nothing_saturates(artifacts):  # noqa: F811
-    from pipeline.sim.simulate import CaseOptions, simulate
+def test_constrained_equals_pinv_when_nothing_saturates(artifacts):
+    from pipeline.options import CaseOptions
+    from pipeline.sim.simulate import simulate
 
     m, table, basis = artifacts
     opts = {"controller": "sec", "deformed_allocation": False, "duration_s": 20.0}
-    a = simulate(m, table, basis, CaseOptions(allocation="pinv", **opts), name="a")
-    b = simulate(m, table, basis, CaseOptions(allocation="constrained", **opts), name="b")
+    a = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "pinv", **opts}), "a")
+    b = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "constrained", **opts}),
+                 "b")
     unsat = a["saturated"].values.sum(axis=1) == 0
     assert unsat.sum() > 10  # the first samples do not saturate
     k = int(np.argmax(~unsat)) if (~unsat).any() else unsat.size

@@ -1,9 +1,12 @@
 """The batched simulator (pipeline.sim.batch) against the single-case path.
 
-Each case of a batch must give the metrics pipeline.metrics.case_metrics computes from
-simulate()'s Dataset: the batch runs the same sample body, so anything beyond summation
-order (1e-15 relative) is a bug: a sample counted twice or missed, a state one step late,
-the rejected state of a diverged run counted, the wrong window for the last 100 s.
+The batch runs each case through the very compiled function a single case runs
+(pipeline.sim.loop.drive, without histories), so its rows equal the single case's loop
+metrics exactly. And those metrics, accumulated sample by sample inside the loop
+(pipeline.sim.run_metrics), must equal an independent NumPy computation from the single
+case's histories (:func:`history_metrics`, here): anything beyond summation order
+(1e-15 relative) is a bug: a sample counted twice or missed, a state one step late, the
+rejected state of a diverged run counted, the wrong window for the last 100 s.
 """
 
 from __future__ import annotations
@@ -12,14 +15,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.manifest import load_manifest
 from pipeline.metrics import case_metrics
+from pipeline.options import CaseOptions
 from pipeline.sim.batch import run_batch
-from pipeline.sim.simulate import CaseOptions, simulate
-
-from conftest import REPO
-
-REF = REPO / "data" / "raw" / "reference"
+from pipeline.sim.simulate import simulate
 
 CASES = {
     # PD, undeformed allocation, saturating
@@ -40,19 +39,42 @@ CASES = {
                "feedforward": "keep_restoring", "duration_s": 130.0, "Ts_s": 0.05,
                "zeta": 0.05},
 }
-SAME = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
-        "final_position_error_m", "rms_yaw_error_rad", "final_yaw_error_rad", "final_pitch_rad",
-        "altitude_change_m", "max_altitude_change_m", "saturation_fraction",
-        "saturation_fraction_per_propeller", "thrust_effort_N", "rms_disp_mean_m",
-        "final_disp_mean_m"]
-
-
 @pytest.fixture(scope="module")
-def data(reference_processed):
-    fit = reference_processed / "fit"
-    m = load_manifest(REF)
-    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
-        return m, t.load(), b.load()
+def data(reference_data):
+    return reference_data
+
+
+def history_metrics(ds: xr.Dataset) -> dict:
+    """The loop's metrics computed again from the histories with NumPy."""
+    t = ds["time"].values
+    e = (ds["X_ref"] - ds["X"]).values
+    e[:, 5] = (e[:, 5] + np.pi) % (2 * np.pi) - np.pi
+    pos = np.linalg.norm(e[:, :3], axis=1)
+    theta = ds["X"].sel(channel="theta").values
+    z = ds["position"].sel(axis="z").values
+    d = np.linalg.norm(ds["mount_displacement"].values, axis=2)
+    sat = ds["saturated"].values
+    f = ds["f"].values
+    out = {
+        "rms_position_error_m": np.sqrt(np.mean(pos**2)),
+        "rms_position_error_last100s_m": np.sqrt(np.mean(pos[t >= t[-1] - 100] ** 2)),
+        "final_position_error_m": pos[-1], "max_position_error_m": pos.max(),
+        "rms_yaw_error_rad": np.sqrt(np.mean(e[:, 5] ** 2)), "final_yaw_error_rad": e[-1, 5],
+        "final_pitch_rad": theta[-1], "max_abs_pitch_rad": np.abs(theta).max(),
+        "altitude_change_m": -(z[-1] - z[0]), "max_altitude_change_m": np.abs(z - z[0]).max(),
+        "saturation_fraction": sat.any(axis=1).mean(),
+        "saturation_fraction_per_propeller": sat.mean(),
+        "thrust_effort_N": f.sum(axis=1).mean(), "rms_disp_mean_m": np.sqrt(np.mean(d**2)),
+        "final_disp_mean_m": d[-1].mean(), "max_disp_m": d.max(),
+    }
+    for i, p in enumerate(map(str, ds["propeller"].values)):
+        out[f"rms_disp_{p}_m"] = np.sqrt(np.mean(d[:, i] ** 2))
+        out[f"max_disp_{p}_m"] = d[:, i].max()
+    for m in map(str, ds["mode"].values):
+        q = ds["q"].sel(mode=m).values
+        out[f"rms_{m}"] = np.sqrt(np.mean(q**2))
+        out[f"max_abs_{m}"] = np.abs(q).max()
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -72,18 +94,12 @@ def test_batch_metrics_equal_the_single_case_path(both, name):
     row = batch.loc[name]
     assert row["status"] == ref["status"]
     assert bool(row["completed"]) == ref["completed"]
-    cols = SAME + [c for c in ref if c.startswith(("rms_disp_T", "rms_q"))]
-    for c in cols:
-        assert row[c] == pytest.approx(ref[c], rel=1e-10, abs=1e-13), c
-    # the maxima, from the histories
-    e = (ds["X_ref"] - ds["X"]).values[:, :3]
-    assert row["max_position_error_m"] == pytest.approx(np.linalg.norm(e, axis=1).max(),
-                                                        rel=1e-12)
-    assert row["max_abs_pitch_rad"] == pytest.approx(
-        np.abs(ds["X"].sel(channel="theta").values).max(), rel=1e-12)
-    d = np.linalg.norm(ds["mount_displacement"].values, axis=2).max(axis=0)
-    for i, p in enumerate(map(str, ds["propeller"].values)):
-        assert row[f"max_disp_{p}_m"] == pytest.approx(d[i], rel=1e-12)
+    loop = dict(zip(map(str, ds["metric"].values), ds["loop_metrics"].values))
+    hist = history_metrics(ds)
+    for c, want in hist.items():
+        assert row[c] == loop[c] == ref[c], c  # the same compiled code, the same numbers
+        assert row[c] == pytest.approx(want, rel=1e-10, abs=1e-13), c
+    assert row["simulated_s"] == ref["simulated_s"]
     if ds.attrs["completed"]:
         assert np.isnan(row["stopped_at_s"])
         assert row["stop_reason"] == ref["stop_reason"] == "ok"

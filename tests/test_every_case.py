@@ -15,12 +15,11 @@ import json
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from pipeline.config import dataset_config, load_config
-from pipeline.manifest import load_manifest
+from pipeline.options import CaseOptions
 from pipeline.sim.loop import NUMERICAL, STATUS
-from pipeline.sim.simulate import SETUP_FAILED, CaseOptions, simulate
+from pipeline.sim.simulate import SETUP_FAILED, simulate
 
 from conftest import REPO
 
@@ -30,15 +29,9 @@ FAILED = {STATUS[s] for s in NUMERICAL} | {SETUP_FAILED}
 
 
 @pytest.fixture(scope="module")
-def datasets(reference_processed, skyship_b_processed):
-    roots = {"reference": reference_processed, "skyship_b": skyship_b_processed}
-    assert set(CFG["datasets"]) <= set(roots), "a dataset of config.yaml has no fixture here"
-    out = {}
-    for name in CFG["datasets"]:
-        fit = roots[name] / "fit"
-        with xr.open_dataset(fit / "aero_table.nc") as t, \
-                xr.open_dataset(fit / "modal_basis.nc") as b:
-            out[name] = (load_manifest(REPO / "data" / "raw" / name), t.load(), b.load())
+def datasets(reference_data, skyship_b_data):
+    out = {"reference": reference_data, "skyship_b": skyship_b_data}
+    assert set(CFG["datasets"]) <= set(out), "a dataset of config.yaml has no fixture here"
     return out
 
 

@@ -19,11 +19,11 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from pipeline.manifest import load_manifest
 from pipeline.metrics import case_metrics
+from pipeline.options import CaseOptions
 from pipeline.sim import simulate as sim_mod
 from pipeline.sim.batch import run_batch
-from pipeline.sim.simulate import SETUP_FAILED, CaseOptions, simulate
+from pipeline.sim.simulate import SETUP_FAILED, simulate
 
 from conftest import REPO
 
@@ -34,11 +34,8 @@ sample, so its estimate overflows after about 3 s and the thrust command becomes
 
 
 @pytest.fixture(scope="module")
-def data(reference_processed):
-    fit = reference_processed / "fit"
-    m = load_manifest(REF)
-    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
-        return m, t.load(), b.load()
+def data(reference_data):
+    return reference_data
 
 
 def _assert_clean(ds: xr.Dataset) -> None:
@@ -79,22 +76,25 @@ def test_injected_numerical_failures_end_the_case_flagged(data, monkeypatch, inj
     def plant(*a, **k):
         P, fast = build_plant(*a, **k)
         if inject == "aero_nan":
-            t = P.table.copy()
+            t = P.aero.table.copy()
             t[..., 2] = np.nan
-            P = P._replace(table=t)
-        elif inject == "mount_nan":
-            P = P._replace(slope_m=np.full_like(P.slope_m, np.nan))  # the deformed B only
+            P = P._replace(aero=P.aero._replace(table=t))
+        elif inject == "mount_nan":  # the deformed B only
+            P = P._replace(mounts=P.mounts._replace(slope=np.full_like(P.mounts.slope, np.nan)))
         elif inject == "fault_huge":
-            P = P._replace(F_fault=np.full_like(P.F_fault, 1e308))
+            P = P._replace(fault=P.fault._replace(F=np.full_like(P.fault.F, 1e308)))
         return P, fast
 
     def controller(*a, **k):
         C = build_controller(*a, **k)
-        return C._replace(KP=np.full_like(C.KP, np.inf)) if inject == "gain_inf" else C
+        if inject == "gain_inf":
+            C = C._replace(law=C.law._replace(KP=np.full_like(C.law.KP, np.inf)))
+        return C
 
     monkeypatch.setattr(sim_mod, "build_plant", plant)
     monkeypatch.setattr(sim_mod, "build_controller", controller)
-    ds = simulate(m, table, basis, CaseOptions(controller="sec", duration_s=2.0), name=inject)
+    ds = simulate(m, table, basis, CaseOptions.from_dict({"controller": "sec", "duration_s": 2.0}),
+                  name=inject)
     assert ds.attrs["completed"] == 0
     assert status in ds.attrs["status"], ds.attrs["stop_reason"]
     assert ds.sizes["time"] >= 1
@@ -109,8 +109,7 @@ def _fail_lqr_design_when_thrust_n_is(monkeypatch, value: float) -> None:
 
     design = lqr.design
 
-    def failing(P, speed, psi, w=None):
-        w = w or lqr.LQRWeights()
+    def failing(P, speed, psi, w=lqr.DEFAULT_WEIGHTS):
         if w.thrust_N == value:
             raise np.linalg.LinAlgError("Failed to find a finite solution.")
         return design(P, speed, psi, w)
@@ -179,8 +178,8 @@ def test_one_failing_case_does_not_take_a_sweep_chunk_down(data, reference_proce
     spec = {"name": "fragile", "bases": ["sec"], "cases": {"sec": {"controller": "sec"}},
             "overrides": {"duration_s": 6.0}, "sampling": "grid",
             "parameters": {"observer_gain": [1.0, 1000.0]}, "chunk_size": 10}
-    out = run_chunk(REF, reference_processed / "fit", spec, 0, tmp_path / "chunk.parquet",
-                    threads=2)
+    out = run_chunk(reference_processed / "ingest", reference_processed / "fit", spec, 0,
+                    tmp_path / "chunk.parquet", threads=2)
     df = pd.read_parquet(out).set_index("observer_gain")
     assert len(df) == 2
     assert df.loc[1.0, "completed"] and df.loc[1.0, "stop_reason"] == "ok"
@@ -195,7 +194,7 @@ def test_a_failing_case_is_a_successful_sim_job(reference_processed, tmp_path):
     out = tmp_path / "sim" / "bad.nc"
     log = tmp_path / "bad.log"
     r = subprocess.run([sys.executable, "-m", "pipeline", "--log", str(log), "sim",
-                        "--dataset-dir", str(REF), "--fit-dir",
+                        "--ingest-dir", str(reference_processed / "ingest"), "--fit-dir",
                         str(reference_processed / "fit"), "--case", "bad", "--options",
                         json.dumps(UNSTABLE_OBSERVER), "--out", str(out)],
                        capture_output=True, text=True, timeout=600, cwd=REPO)

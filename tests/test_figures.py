@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 from PIL import Image
-from test_plant import artifacts  # noqa: F401
 
 from pipeline.figures.stage import FIGURES, run_figures
 from pipeline.io import write_netcdf
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.options import CaseOptions
+from pipeline.sim.simulate import simulate
 
 from conftest import REPO
 
@@ -16,11 +16,12 @@ REF = REPO / "data" / "raw" / "reference"
 
 
 @pytest.fixture(scope="module")
-def sim_dir(artifacts, tmp_path_factory):  # noqa: F811
-    m, table, basis = artifacts
+def sim_dir(reference_data, tmp_path_factory):
+    m, table, basis = reference_data
     d = tmp_path_factory.mktemp("sim")
     for name, ctrl in (("ttc", "ttc"), ("sec", "sec"), ("open_loop_low", "open_loop")):
-        ds = simulate(m, table, basis, CaseOptions(controller=ctrl, duration_s=10.0), name=name)
+        ds = simulate(m, table, basis,
+                      CaseOptions.from_dict({"controller": ctrl, "duration_s": 10.0}), name=name)
         write_netcdf(ds, d / f"{name}.nc", {"stage": "test"})
     return d
 

@@ -5,15 +5,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from test_plant import artifacts  # noqa: F401
+import pytest
 
 from pipeline.metrics import case_metrics
-from pipeline.sim import lqr
-from pipeline.sim.control import Ctrl, allocation_matrix, scheduled_gains
-from pipeline.sim.guidance import GuidanceOptions, limits, line_of_sight
-from pipeline.sim.model import PlantOptions, build_plant
+from pipeline.options import CaseOptions, GuidanceOptions
+from pipeline.sim import lqr, parts
+from pipeline.sim.allocation import allocation_matrix
+from pipeline.sim.build import build_plant
+from pipeline.sim.control import scheduled_gains
+from pipeline.sim.guidance import limits, line_of_sight
 from pipeline.sim.rigid import euler_to_quat
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.sim.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def artifacts(reference_data):
+    return reference_data
 
 P0 = np.array([5.0, 7.0, 0.0])
 V_REF = np.array([3.0, 4.0, 0.0])
@@ -63,30 +70,34 @@ def test_from_rest_the_virtual_vehicle_is_feasible_and_reaches_the_track():
     assert abs(speed[-1] - 5.0) < 1e-3
 
 
-def test_guidance_limits_scale_with_the_propellers(artifacts):  # noqa: F811
+def test_guidance_limits_scale_with_the_propellers(artifacts):
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
-    B0 = allocation_matrix(P, np.zeros(P.nq), 0)
-    a1, r1 = limits(P.M, B0, 500.0, 0.3)
-    a2, r2 = limits(P.M, B0, 250.0, 0.3)
+    P, _ = build_plant(m, table, basis)
+    nq, n_prop = parts.sizes(P)
+    B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
+    M = P.inertia.M
+    a1, r1 = limits(M, B0, 500.0, 0.3)
+    a2, r2 = limits(M, B0, 250.0, 0.3)
     assert math.isclose(a1, 2 * a2) and math.isclose(r1, 2 * r2)
-    # all six propellers forward over the surge mass (with the added mass)
-    assert math.isclose(a1, 0.3 * 3000.0 / P.M[0, 0])
+    # all propellers forward over the surge mass (with the added mass)
+    assert math.isclose(a1, 0.3 * n_prop * 500.0 / M[0, 0])
 
 
-def test_gain_schedule_interpolates_between_designs(artifacts):  # noqa: F811
+def test_gain_schedule_interpolates_between_designs(artifacts):
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
+    P, _ = build_plant(m, table, basis)
+    nq, _ = parts.sizes(P)
     designs = lqr.design_schedule(P, (2.0, 5.0, 3.0), PSI)
-    speeds = [float(d.z_trim[6 + P.nq]) for d in designs]
-    assert speeds == [2.0, 3.0, 5.0]
+    speeds = [float(d.z_trim[6 + nq]) for d in designs]  # the trim's surge speed
+    assert speeds == [2.0, 3.0, 5.0] == [d.speed for d in designs]
     for d in designs:  # every design of the schedule is stable on its linearisation
         assert np.max(d.closed_loop_eigs.real) < 0
     K = np.stack([d.K for d in designs])
     Z = np.stack([d.z_trim for d in designs])
     T = np.stack([d.T_trim for d in designs])
-    C = Ctrl(*([0] * len(Ctrl._fields)))._replace(Klqr=K, z_trim=Z, T_trim=T,
-                                                  lqr_speeds=np.array(speeds))
+    C = parts.Law(kind=parts.LQR, KP=np.zeros(1), KD=np.zeros(1), feedforward=0,
+                  trim_T=np.zeros((1, 2)), K=K, z_trim=Z, T_trim=T, e_clip=np.zeros(1),
+                  speeds=np.array(speeds))
     k, z, tt = scheduled_gains(C, 3.0)
     np.testing.assert_array_equal(k, K[1])
     np.testing.assert_array_equal(z, Z[1])
@@ -98,12 +109,13 @@ def test_gain_schedule_interpolates_between_designs(artifacts):  # noqa: F811
     np.testing.assert_array_equal(k, K[2])
 
 
-def test_guided_lqr_from_rest_regains_the_track(artifacts):  # noqa: F811
+def test_guided_lqr_from_rest_regains_the_track(artifacts):
     """Issue 5's stress case: from rest at the origin, back on the track within 200 s."""
     m, table, basis = artifacts
     opts = dict(controller="lqr", allocation="constrained", feedforward="keep_restoring",
                 initial="rest")
-    guided = simulate(m, table, basis, CaseOptions(**opts, guidance={"type": "line_of_sight"}),
+    guided = simulate(m, table, basis,
+                      CaseOptions.from_dict({**opts, "guidance": {"type": "line_of_sight"}}),
                       name="guided")
     assert guided.attrs["completed"] == 1
     r = case_metrics(guided)
@@ -113,7 +125,8 @@ def test_guided_lqr_from_rest_regains_the_track(artifacts):  # noqa: F811
     np.testing.assert_allclose(guided["X_ref"].sel(channel="x").values, 5.0 + 3.0 * t)
     assert np.linalg.norm(guided["X_command"].values[0, :3]) < 1e-9
     # the same controller without guidance does not regain the track
-    plain = simulate(m, table, basis, CaseOptions(**opts, duration_s=150.0), name="plain")
+    plain = simulate(m, table, basis, CaseOptions.from_dict({**opts, "duration_s": 150.0}),
+                     name="plain")
     tp = plain["time"].values
     err = np.linalg.norm((plain["X_ref"] - plain["X"]).values[:, :3], axis=1)
     assert err[tp >= 100].mean() > 10.0

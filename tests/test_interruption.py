@@ -163,8 +163,8 @@ def test_sigkill_mid_simulation_then_rerun_equals_uninterrupted(tmp_path):
     shutil.copytree(proc_dir / "fit", fit)
     raw = wd / "data/raw/skyship_b"
     direct = [subprocess.Popen(
-        [sys.executable, "-m", "pipeline", "sim", "--dataset-dir", str(raw), "--fit-dir",
-         str(fit), "--case", c, "--options", json.dumps(o, sort_keys=True),
+        [sys.executable, "-m", "pipeline", "sim", "--ingest-dir", str(proc_dir / "ingest"),
+         "--fit-dir", str(fit), "--case", c, "--options", json.dumps(o, sort_keys=True),
          "--out", str(ref / "sim" / f"{c}.nc")], stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True, start_new_session=True, cwd=REPO)
         for c, o in CASES.items()]

@@ -187,26 +187,20 @@ def test_near_null_column_does_not_underflow_into_a_division_by_zero():
 
 
 @pytest.fixture(scope="module")
-def failing_trajectory(reference_processed):
+def failing_trajectory(reference_data):
     """The deformed B and the demands F_c of every sample of 300 s of
     ``sec_no_elastic_gains``, the case that raised ZeroDivisionError on an AMD EPYC."""
-    import xarray as xr
+    from pipeline.options import CaseOptions
+    from pipeline.sim.allocation import allocation_matrix
+    from pipeline.sim.build import build_plant
+    from pipeline.sim.simulate import simulate
 
-    from pipeline.manifest import load_manifest
-    from pipeline.sim.control import allocation_matrix
-    from pipeline.sim.model import PlantOptions, build_plant
-    from pipeline.sim.simulate import CaseOptions, simulate
-
-    from conftest import REPO
-
-    fit = reference_processed / "fit"
-    m = load_manifest(REPO / "data" / "raw" / "reference")
-    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
-        table, basis = t.load(), b.load()
-    ds = simulate(m, table, basis, CaseOptions(controller="sec", elastic_gains=False), "sec_neg")
-    P = build_plant(m, table, basis, PlantOptions())[0]
+    v, table, basis = reference_data
+    case = CaseOptions.from_dict({"controller": "sec", "elastic_gains": False})
+    ds = simulate(v, table, basis, case, "sec_neg")
+    P = build_plant(v, table, basis)[0]
     q = ds["q"].values
-    Bs = np.stack([allocation_matrix(P, qk, 1) for qk in q])
+    Bs = np.stack([allocation_matrix(P.mounts, qk, 1) for qk in q])
     return Bs, ds["F_c"].values, ds.attrs["status"]
 
 
@@ -231,7 +225,7 @@ def test_warm_started_sequence_along_the_trajectory_that_failed(failing_trajecto
 
 
 def test_the_undeformed_allocation_matrix_converges_without_a_shrinking_null_column(
-        reference_processed):
+        reference_data):
     """The mechanism of issue 14 on the matrix that showed it: the reference's B0 (rank
     6, seven nonzero rows: Fz, M, q1z, q2z act through the three port/starboard pair
     sums) from the identity. Before, its near-null column was rotated on every sweep,
@@ -239,19 +233,12 @@ def test_the_undeformed_allocation_matrix_converges_without_a_shrinking_null_col
     some CPUs, its squared norm underflowed to zero before its inner products did. Now
     the column is null once it reaches the rank tolerance: a few sweeps, and no
     singular value below it but the null ones, which stay where they were."""
-    import xarray as xr
+    from pipeline.sim.allocation import allocation_matrix
+    from pipeline.sim.build import build_plant
 
-    from pipeline.manifest import load_manifest
-    from pipeline.sim.control import allocation_matrix
-    from pipeline.sim.model import PlantOptions, build_plant
-
-    from conftest import REPO
-
-    fit = reference_processed / "fit"
-    m = load_manifest(REPO / "data" / "raw" / "reference")
-    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
-        P = build_plant(m, t.load(), b.load(), PlantOptions())[0]
-    B0 = allocation_matrix(P, np.zeros(P.nq), 0)
+    v, table, basis = reference_data
+    P = build_plant(v, table, basis)[0]
+    B0 = allocation_matrix(P.mounts, np.zeros(basis.sizes["mode"]), 0)
     assert np.linalg.matrix_rank(B0) == 6 and (np.abs(B0).sum(axis=1) > 0).sum() == 7
     G, sig, act = np.zeros((12, 10)), np.zeros(10), np.zeros(10)
     status, tol, _ = jacobi_into(B0, np.eye(10), G, sig, act, 30)

@@ -5,65 +5,65 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from test_plant import artifacts  # noqa: F401  (module fixture)
 
+from pipeline.options import CaseOptions, resolve
+from pipeline.sim import parts
+from pipeline.sim.build import PlantOptions, build_controller, build_plant
 from pipeline.sim.control import control_step
-from pipeline.sim.loop import run_loop
-from pipeline.sim.model import GAINS, PlantOptions, build_controller, build_plant
+from pipeline.sim.loop import drive
 from pipeline.sim.plant import rhs
-from pipeline.sim.rigid import euler_to_quat
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.sim.simulate import initial_state, prepare, simulate
 
-PSI = np.arctan2(4.0, 3.0)
-
-
-def _x0(P):
-    x = np.zeros(13 + 2 * P.nq)
-    x[:3] = (5.0, 7.0, 0.0)
-    x[3:7] = euler_to_quat(0.0, 0.0, PSI)
-    x[7] = 5.0
-    return x
+BOUNDS = np.array([1e4, 1e3, 1e3, 1e6])
 
 
-def _ctrl(P, m, mode=1, preset="sec", lam=1.0, observer=True, trim=None, deformed=True):
-    kp, kd = GAINS[preset]
-    return build_controller(P, m, mode, kp, kd, lam, deformed, observer, "paper", (5, 7, 0),
-                            (3, 4, 0), PSI, np.zeros((6, 2)) if trim is None else trim)
+@pytest.fixture(scope="module")
+def artifacts(reference_data):
+    return reference_data
+
+
+def _setup(vehicle, basis, plant, trim=None, **options):
+    """(controller, x0) of a case's options on a given plant (which may carry a fault)."""
+    rc = resolve(CaseOptions.from_dict(options), basis.sizes["mode"])
+    n_prop = vehicle.n_propellers
+    T = np.zeros((n_prop, 2)) if trim is None else trim
+    return build_controller(plant, vehicle, rc, T), initial_state(rc, basis.sizes["mode"])
+
+
+def _trim(vehicle):
+    T = np.zeros((vehicle.n_propellers, 2))
+    T[:, 0] = 10.0
+    return T
 
 
 @pytest.mark.parametrize("lam", [1.0, 3.0])
-def test_observer_converges_to_a_constant_fault_at_the_rate_lambda(artifacts, lam):  # noqa: F811
-    m, table, basis = artifacts
+def test_observer_converges_to_a_constant_fault_at_the_rate_lambda(artifacts, lam):
+    v, table, basis = artifacts
     fault = np.array([80.0, -40.0, 120.0, 300.0, -900.0, 500.0, 0.0, 0.0, 0.0, 0.0])
-    P, _ = build_plant(m, table, basis, PlantOptions(fault=tuple(fault)))
-    trim = np.zeros((6, 2))
-    trim[:, 0] = 10.0
-    C = _ctrl(P, m, mode=0, lam=lam, trim=trim)  # open loop: the thrust does not react
-    out = run_loop(P, C, _x0(P), 0.01, 600, 1, np.array([1e4, 1e3, 1e3, 1e6]))
-    D, status = out[7], out[13]
-    assert status == 0
-    t = np.arange(601) * 0.01
+    P, _ = build_plant(v, table, basis, PlantOptions(fault=tuple(fault)))
+    # open loop: the thrust does not react; the paper's observer on
+    C, x0 = _setup(v, basis, P, _trim(v), controller="open_loop", observer=True,
+                   observer_gain=lam)
+    r = drive(P, C, x0, 0.01, 600, 1, BOUNDS, 1, 1)
+    assert r.status == 0
+    D = r.history.D
     for tk in (0.5, 1.0, 2.0, 5.0):
         k = int(round(tk / 0.01))
         want = fault * (1 - np.exp(-lam * tk))
         np.testing.assert_allclose(D[k, :6], want[:6], rtol=0.03, atol=1e-3 * np.abs(fault).max())
-    assert t[-1] == pytest.approx(6.0)
 
 
 def test_eso_follows_a_fault_at_the_first_modal_frequency_the_paper_observer_does_not(
-        artifacts):  # noqa: F811
-    m, table, basis = artifacts
+        artifacts):
+    v, table, basis = artifacts
     w = float(basis["omega_rad_s"].values.min())  # first bending mode, rad/s
     fault = np.array([0.0, 0.0, 200.0, 0.0, 2000.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    P, _ = build_plant(m, table, basis, PlantOptions(fault=tuple(fault), fault_omega_rad_s=w))
-    trim = np.zeros((6, 2))
-    trim[:, 0] = 10.0
-    kp, kd = GAINS["sec"]
+    P, _ = build_plant(v, table, basis, PlantOptions(fault=tuple(fault), fault_omega_rad_s=w))
     errs = {}
-    for name, eso in (("paper", False), ("eso", True)):
-        C = build_controller(P, m, 0, kp, kd, 1.0, True, True, "paper", (5, 7, 0), (3, 4, 0),
-                             PSI, trim, eso=eso, eso_bandwidth=40.0)
-        D = run_loop(P, C, _x0(P), 0.01, 2000, 1, np.array([1e4, 1e3, 1e3, 1e6]))[7]
+    for name in ("paper", "eso"):
+        C, x0 = _setup(v, basis, P, _trim(v), controller="open_loop", observer=True,
+                       observer_type=name, observer_bandwidth_rad_s=40.0)
+        D = drive(P, C, x0, 0.01, 2000, 1, BOUNDS, 1, 1).history.D
         t = np.arange(2001) * 0.01
         true = fault[None, :] * np.cos(w * t)[:, None]
         late = t > 5.0
@@ -73,19 +73,19 @@ def test_eso_follows_a_fault_at_the_first_modal_frequency_the_paper_observer_doe
     assert errs["eso"] < 0.06  # ramp-model ESO: error ~ 3 (omega / bandwidth)^2
 
 
-def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):  # noqa: F811
+def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):
     """The RK4 loop against the same sampled controller with DOP853 between samples (TTC,
     5 s from the on-track start), and convergence of the error under refinement."""
-    m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
-    C = _ctrl(P, m, preset="ttc", observer=False, deformed=False)
-    x0 = _x0(P)
+    v, table, basis = artifacts
+    P, _ = build_plant(v, table, basis)
+    C, x0 = _setup(v, basis, P, controller="ttc")
+    nq, n_prop = parts.sizes(P)
     n, Ts = 500, 0.01
-    bounds = np.array([1e4, 1e3, 1e3, 1e6])
-    x, xi = x0.copy(), np.zeros(6 + P.nq)
+    x, xi = x0.copy(), np.zeros(3 * (6 + nq))
+    cs, als = parts.control_scratch(nq, n_prop), parts.alloc_scratch(nq, n_prop)
     for k in range(n):
         t = k * Ts
-        tv = control_step(P, C, t, x, xi)[1]
+        tv = control_step(C, t, x, xi, cs, als)[1]
         sol = solve_ivp(lambda tt, y, tv=tv: rhs(P, tt, y, tv), (t, t + Ts), x, method="DOP853",
                         rtol=1e-11, atol=1e-12)
         x = sol.y[:, -1]
@@ -93,7 +93,7 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):  # no
     ref = x
     errs = []
     for sub in (1, 4):
-        got = run_loop(P, C, x0, Ts, n, sub, bounds)[0][n]
+        got = drive(P, C, x0, Ts, n, sub, BOUNDS, 1, 1).history.X[n]
         errs.append(np.abs(got - ref).max())
         # stated tolerance: 10 um in position, 2e-4 in velocities, rates and modal states
         np.testing.assert_allclose(got[:3], ref[:3], atol=1e-5)
@@ -101,15 +101,15 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):  # no
     assert errs[1] < errs[0] / 10  # RK4: refining the step 4x cuts the error 256x in theory
 
 
-def test_diverging_case_is_cut_and_flagged_without_nan(artifacts):  # noqa: F811
-    m, table, basis = artifacts
-    case = CaseOptions(controller="ttc", duration_s=200.0, initial="rest")
-    ds = simulate(m, table, basis, case, name="rest_ttc")
+def test_diverging_case_is_cut_and_flagged_without_nan(artifacts):
+    v, table, basis = artifacts
+    case = CaseOptions.from_dict({"controller": "ttc", "duration_s": 200.0, "initial": "rest"})
+    ds = simulate(v, table, basis, case, name="rest_ttc")
     assert ds.attrs["completed"] == 0
     assert "stopped_at_s" in ds.attrs and ds.attrs["stopped_at_s"] < 200.0
     assert "at t =" in ds.attrs["stop_reason"]
-    for v in ds.data_vars.values():
-        assert np.isfinite(v.values).all()
+    for x in ds.data_vars.values():
+        assert np.isfinite(x.values).all()
     assert float(ds.time[-1]) < 200.0
 
 
@@ -127,39 +127,41 @@ GUST = {"type": "gust", "start_s": 0.5, "amplitude_m_s": 2.0, "azimuth_deg": 60.
     {"controller": "lqr", "allocation": "constrained", "feedforward": "keep_restoring",
      "initial": "rest", "guidance": {"type": "line_of_sight"}},
 ], ids=["lqr_gust", "sec_pitch_eso_full", "sec", "ttc_prioritized", "lqr_guided_rest"])
-def test_compiled_loop_equals_the_public_steps(artifacts, opts):  # noqa: F811
-    """The loop's kernel reuses one workspace for everything, hands the observer's model
-    forces to the first RK4 stage and leaves the allocations that allocate to its caller
-    (resuming the sample after them). Stepping the same case with the public functions,
-    each on a fresh workspace (control_step_warm, observer_update, rk4_step), gives the
-    same trajectory and thrust: no scratch array is shared by mistake. Each step starts
-    from the loop's own state, so the comparison holds sample by sample to rounding
-    (1e-12 relative) even for a saturated, chaotic case, and does not depend on two
-    compiled functions giving the same last bits on this CPU (issue 14 §5)."""
-    from pipeline.sim.control import control_step_warm, observer_init, observer_update
+def test_compiled_loop_equals_the_public_steps(artifacts, opts):
+    """The loop hands the observer's model forces to the first RK4 stage and shares the
+    scratch of its parts between samples. Stepping the same case with the Python entry
+    points (control_step, observer_step, rk4_step: each of its own scratch) gives the same
+    trajectory and thrust: no scratch array is shared by mistake. Each step starts from
+    the loop's own state, so the comparison holds sample by sample to rounding (1e-12
+    relative) even for a saturated, chaotic case, and does not depend on two compiled
+    functions giving the same last bits on this CPU (issue 14 §5)."""
+    from pipeline.sim.forces import generalized_forces
+    from pipeline.sim.observer import observer_init, observer_step
     from pipeline.sim.plant import rk4_step
-    from pipeline.sim.simulate import prepare
 
-    m, table, basis = artifacts
+    v, table, basis = artifacts
     case = CaseOptions.from_dict({"duration_s": 2.0, **opts})
-    s = prepare(m, table, basis, case, {})
-    P, C, Ts = s.P, s.C, case.Ts_s
-    out = run_loop(P, C, s.x0, Ts, s.n_steps, 1, s.bounds)
-    X, Tsat, last = out[0], out[4], out[14]
-    assert last == s.n_steps
-    x, xi = s.x0.copy(), observer_init(P, C, s.x0)
-    V, tv = np.eye(6 + P.nq), np.zeros((6, 2))
+    s = prepare(v, table, basis, case, {})
+    P, C, Ts = s.plant, s.ctrl, case.Ts_s
+    nq, n_prop = parts.sizes(P)
+    r = drive(P, C, s.x0, Ts, s.resolved.n_steps, 1, s.bounds, 1, 1)
+    X, Tsat = r.history.X, r.history.T_applied
+    assert r.last == s.resolved.n_steps
+    x, xi = s.x0.copy(), observer_init(C.observer, P.inertia.M, s.x0)
+    cs, als = parts.control_scratch(nq, n_prop), parts.alloc_scratch(nq, n_prop)
     saturated = 0
-    for k in range(s.n_steps):
+    for k in range(s.resolved.n_steps):
         t = k * Ts
         np.testing.assert_allclose(X[k], x, rtol=1e-12, atol=1e-12, err_msg=str(k))
         x = X[k].copy()  # the loop's state: one step's difference, never a chaotic growth
-        _, tv, sat, _, B, _, _, _, V = control_step_warm(P, C, t, x, xi, V, tv)
+        _, tv, sat, _, B, _, _, _ = control_step(C, t, x, xi, cs, als)
         saturated += sat.any()
         np.testing.assert_allclose(Tsat[k], np.r_[tv[:, 0], tv[:, 1]], rtol=1e-9,
                                    atol=1e-9 * 500, err_msg=str(k))
         tv = Tsat[k].reshape(2, -1).T.copy()
-        xi = observer_update(P, C, t, x, xi, B, tv, Ts)
+        cs.Tv[:] = tv
+        Fo = generalized_forces(P, t, x, tv, parts.MODELLED)
+        xi = observer_step(C.observer, P.inertia.M, x, xi, Ts, Fo, B, tv)
         x = rk4_step(P, t, x, tv, Ts)
     if opts["controller"] == "sec":
         assert saturated > 0  # the paper's SEC saturates: the clipping path is covered

@@ -3,26 +3,33 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
-from test_plant import artifacts  # noqa: F401
 
 from pipeline.sim import lqr
-from pipeline.sim.model import PlantOptions, build_plant
+from pipeline.sim.build import build_plant
+from pipeline.sim.parts import sizes
 
 PSI = np.arctan2(4.0, 3.0)
 
 
-def test_linear_model_predicts_the_nonlinear_response(artifacts):  # noqa: F811
+@pytest.fixture(scope="module")
+def artifacts(reference_data):
+    return reference_data
+
+
+def test_linear_model_predicts_the_nonlinear_response(artifacts):
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
+    P, _ = build_plant(m, table, basis)
     A, B, zt, Tt = lqr.linearize(P, 5.0, PSI)
     xt, _ = lqr.trim(P, 5.0, PSI)
     dz = np.zeros_like(zt)
     dz[4] = 0.01    # 0.01 rad of pitch
-    dz[9 + P.nq] = 0.002  # roll rate
+    nq, n_prop = sizes(P)
+    dz[9 + nq] = 0.002  # roll rate
     dz[6] = 0.02    # q1y
-    dT = np.zeros(12)
-    dT[6:] = [30.0, -20.0, 10.0, 30.0, -20.0, 10.0]
+    dT = np.zeros(2 * n_prop)
+    dT[n_prop:] = np.resize([30.0, -20.0, 10.0], n_prop)
     drift = lqr._zdot(P, zt, Tt, xt)  # the trim is not an exact equilibrium (small)
 
     T_end = 2.0
@@ -38,9 +45,9 @@ def test_linear_model_predicts_the_nonlinear_response(artifacts):  # noqa: F811
     assert out[0.5] < 0.6 * out[1.0]
 
 
-def test_lqr_closed_loop_of_the_linear_model_is_stable(artifacts):  # noqa: F811
+def test_lqr_closed_loop_of_the_linear_model_is_stable(artifacts):
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
+    P, _ = build_plant(m, table, basis)
     d = lqr.design(P, 5.0, PSI)
     assert np.max(d.closed_loop_eigs.real) < 0
     n = d.A.shape[0]

@@ -6,18 +6,19 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
-from test_plant import artifacts  # noqa: F401
 
 from pipeline.metrics import case_metrics, claims_markdown, claims_table
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.options import CaseOptions
+from pipeline.sim.simulate import simulate
 
 
 @pytest.fixture(scope="module")
-def short_cases(artifacts):  # noqa: F811
-    m, table, basis = artifacts
+def short_cases(reference_data):
+    m, table, basis = reference_data
     out = {}
     for name, ctrl in (("ttc", "ttc"), ("sec", "sec")):
-        out[name] = simulate(m, table, basis, CaseOptions(controller=ctrl, duration_s=30.0),
+        out[name] = simulate(m, table, basis,
+                             CaseOptions.from_dict({"controller": ctrl, "duration_s": 30.0}),
                              name=name)
     return out, basis
 

@@ -4,45 +4,32 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import xarray as xr
 from scipy.integrate import solve_ivp
 
-from pipeline.config import AeroOptions, SteadyOptions
-from pipeline.fit.modal_basis import ModalBasisOptions
-from pipeline.fit.stage import run_aero, run_modal
-from pipeline.ingest.stage import run as run_ingest
-from pipeline.manifest import load_manifest
-from pipeline.sim.control import allocation_matrix
-from pipeline.sim.model import PlantOptions, build_plant
-from pipeline.sim.plant import energy, rhs, rk4_step, thrust_wrench
+from pipeline.sim.allocation import allocation_matrix
+from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.sim.forces import thrust_wrench
+from pipeline.sim.parts import MODES, QUAT, VEL, n_state, sizes
+from pipeline.sim.plant import energy, rhs, rk4_step
 from pipeline.sim.rigid import euler_to_quat, quat_to_R
-
-from conftest import REPO
-
-REF = REPO / "data" / "raw" / "reference"
 
 
 @pytest.fixture(scope="module")
-def artifacts(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ref")
-    run_ingest(REF, root / "ingest")
-    run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(), AeroOptions())
-    run_modal(REF, root / "ingest", root / "fit", ModalBasisOptions())
-    m = load_manifest(REF)
-    table = xr.open_dataset(root / "fit" / "aero_table.nc").load()
-    basis = xr.open_dataset(root / "fit" / "modal_basis.nc").load()
-    return m, table, basis
+def artifacts(reference_data):
+    """(Vehicle, aero table, modal basis) of the reference dataset."""
+    return reference_data
 
 
 def _state(P, p=(0, 0, 0), euler=(0, 0, 0), nu=(0,) * 6, q=None, qd=None):
-    x = np.zeros(13 + 2 * P.nq)
+    nq, _ = sizes(P)
+    x = np.zeros(n_state(nq))
     x[:3] = p
-    x[3:7] = euler_to_quat(*euler)
-    x[7:13] = nu
+    x[QUAT:QUAT + 4] = euler_to_quat(*euler)
+    x[VEL:VEL + 6] = nu
     if q is not None:
-        x[13:13 + P.nq] = q
+        x[MODES:MODES + nq] = q
     if qd is not None:
-        x[13 + P.nq:] = qd
+        x[MODES + nq:] = qd
     return x
 
 
@@ -69,14 +56,15 @@ def test_energy_conserved_without_thrust_aero_damping(artifacts):
     P, _ = build_plant(m, table, basis, PlantOptions(aero=False, damping=False,
                                                       added_mass_coriolis=True))
     x0 = _state(P, euler=(0.3, -0.2, 1.0), nu=(1.0, -0.5, 0.3, 0.05, -0.04, 0.08),
-                q=0.02 * np.ones(P.nq), qd=0.05 * np.ones(P.nq))
+                q=0.02 * np.ones(sizes(P)[0]), qd=0.05 * np.ones(sizes(P)[0]))
+    n_prop = sizes(P)[1]
     e0 = energy(P, x0)
-    x = _integrate(P, x0, np.zeros((6, 2)), 20.0, 0.005)
-    scale = abs(e0) + P.W * 1.0  # J; energy of order W x 1 m
+    x = _integrate(P, x0, np.zeros((n_prop, 2)), 20.0, 0.005)
+    scale = abs(e0) + P.gravity.W * 1.0  # J; energy of order W x 1 m
     assert abs(energy(P, x) - e0) / scale < 1e-6
     # and the check can fail: with structural damping on, energy is lost, 50x the tolerance
     Pd, _ = build_plant(m, table, basis, PlantOptions(aero=False, added_mass_coriolis=True))
-    xd = _integrate(Pd, x0, np.zeros((6, 2)), 20.0, 0.005)
+    xd = _integrate(Pd, x0, np.zeros((n_prop, 2)), 20.0, 0.005)
     assert energy(Pd, xd) < e0 - 50 * 1e-6 * scale
 
 
@@ -85,9 +73,10 @@ def test_trimmed_vehicle_at_rest_stays_at_rest(artifacts):
     P, _ = build_plant(m, table, basis, PlantOptions())
     # static elastic equilibrium under the gravity/buoyancy distribution difference
     eb = np.array([0.0, 0.0, 1.0])
-    q_s = np.linalg.solve(P.K, P.g * eb @ P.grav_f - P.Bf * eb @ P.buoy_f)
+    G = P.gravity
+    q_s = np.linalg.solve(P.structure.K, G.g * eb @ G.grav_f - G.B * eb @ G.buoy_f)
     x0 = _state(P, p=(1.0, 2.0, 3.0), euler=(0.0, 0.0, 0.7), q=q_s)
-    x = _integrate(P, x0, np.zeros((6, 2)), 60.0, 0.01)
+    x = _integrate(P, x0, np.zeros((sizes(P)[1], 2)), 60.0, 0.01)
     np.testing.assert_allclose(x[:3], x0[:3], atol=1e-6)
     np.testing.assert_allclose(x[7:13], 0.0, atol=1e-8)
     np.testing.assert_allclose(x[13:], x0[13:], atol=1e-8)
@@ -118,10 +107,12 @@ def test_without_modes_equals_independent_rigid_body_model(artifacts):
                    [20.0, 0.0]])
     x0 = _state(P, euler=(0.1, 0.05, 0.4), nu=(2.0, 0.3, -0.1, 0.01, 0.02, -0.03))
     x = _integrate(P, x0, Tv, 30.0, 0.01)
-    w, _, _ = thrust_wrench(P, np.zeros(0), Tv, 0)
+    w, _, _ = thrust_wrench(P, np.zeros(0), Tv)
     y0 = np.concatenate([x0[:3], [0.1, 0.05, 0.4], x0[7:13]])
+    inertia = P.inertia
     sol = solve_ivp(_rigid_rhs, (0, 30), y0, rtol=1e-10, atol=1e-10,
-                    args=(P.M, P.m, P.rG, P.I0, P.W, P.Bf, w))
+                    args=(inertia.M, inertia.m, inertia.rG, inertia.I0, P.gravity.W,
+                          P.gravity.B, w))
     y = sol.y[:, -1]
     np.testing.assert_allclose(x[:3], y[:3], atol=1e-5)
     np.testing.assert_allclose(x[7:13], y[6:], atol=1e-7)
@@ -134,26 +125,29 @@ def test_symmetric_commands_give_no_lateral_force(artifacts):
     m, table, basis = artifacts
     P, _ = build_plant(m, table, basis, PlantOptions())
     rng = np.random.default_rng(0)
-    q = rng.normal(0, 0.05, P.nq)
-    Tv = np.zeros((6, 2))
-    Tv[:3] = rng.uniform(0, 300, (3, 2))
-    Tv[3:] = Tv[:3]  # T4..T6 mirror T1..T3 (port/starboard pairs)
-    w, _, _ = thrust_wrench(P, q, Tv, 0)
+    nq, n_prop = sizes(P)
+    q = rng.normal(0, 0.05, nq)
+    Tv = np.zeros((n_prop, 2))
+    half = n_prop // 2
+    Tv[:half] = rng.uniform(0, 300, (half, 2))
+    Tv[half:] = Tv[:half]  # T4..T6 mirror T1..T3 (port/starboard pairs)
+    w, _, _ = thrust_wrench(P, q, Tv)
     assert w[1] == 0.0
-    w0, _, _ = thrust_wrench(P, np.zeros(P.nq), Tv, 0)
+    w0, _, _ = thrust_wrench(P, np.zeros(nq), Tv)
     assert abs(w0[3]) < 1e-9 and abs(w0[5]) < 1e-9  # no roll or yaw undeformed
 
 
 def test_allocation_reproduces_an_achievable_wrench(artifacts):
     m, table, basis = artifacts
     P, _ = build_plant(m, table, basis, PlantOptions())
-    B0 = allocation_matrix(P, np.zeros(P.nq), 0)
+    nq, n_prop = sizes(P)
+    B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
     np.testing.assert_allclose(B0, basis["B0"].values, atol=1e-9)
     rng = np.random.default_rng(1)
-    F = B0 @ rng.normal(0, 100, 12)  # achievable by construction
+    F = B0 @ rng.normal(0, 100, 2 * n_prop)  # achievable by construction
     np.testing.assert_allclose(B0 @ np.linalg.pinv(B0) @ F, F, atol=1e-8 * np.abs(F).max())
-    Bd = allocation_matrix(P, rng.normal(0, 0.05, P.nq), 1)
-    Fd = Bd @ rng.normal(0, 100, 12)
+    Bd = allocation_matrix(P.mounts, rng.normal(0, 0.05, nq), 1)
+    Fd = Bd @ rng.normal(0, 100, 2 * n_prop)
     np.testing.assert_allclose(Bd @ np.linalg.pinv(Bd) @ Fd, Fd, atol=1e-8 * np.abs(Fd).max())
 
 

@@ -66,7 +66,7 @@ def run_dir(tmp_path_factory) -> Path:
 
     import pipeline.sim.stage as sim_stage
 
-    def fake_simulate(manifest, table, basis, opts, name):
+    def fake_simulate(vehicle, table, basis, opts, name):
         t = np.arange(0.0, opts.duration_s + 1e-9, opts.Ts_s)
         return xr.Dataset({"x": ("time", np.zeros_like(t))}, coords={"time": t},
                           attrs={"status": "ok", "wall_time_s": 0.0})
@@ -74,8 +74,8 @@ def run_dir(tmp_path_factory) -> Path:
     mp = pytest.MonkeyPatch()
     mp.setattr(sim_stage, "simulate", fake_simulate)
     try:
-        sim_stage.run_case(raw, proc / "fit", "sec", {"controller": "sec", "duration_s": 0.5},
-                           proc / "sim" / "sec.nc")
+        sim_stage.run_case(proc / "ingest", proc / "fit", "sec",
+                           {"controller": "sec", "duration_s": 0.5}, proc / "sim" / "sec.nc")
     finally:
         mp.undo()
     return root
@@ -83,7 +83,7 @@ def run_dir(tmp_path_factory) -> Path:
 
 def _artifacts(root: Path) -> list[Path]:
     proc = root / "data" / "processed" / "small"
-    return sorted([*proc.rglob("*.parquet"), *proc.rglob("*.nc")])
+    return sorted([*proc.rglob("*.parquet"), *proc.rglob("*.nc"), *proc.rglob("*.json")])
 
 
 def _raw_referenced(raw: Path) -> dict[str, str]:
@@ -129,7 +129,7 @@ def test_every_artifact_records_the_four_items_and_the_code(run_dir):
                                   "manifest.yaml"}
     sim = read_record(run_dir / "data/processed/small/sim/sec.nc")
     assert sim["options"] == {"controller": "sec", "duration_s": 0.5} and sim["case"] == "sec"
-    assert set(sim["inputs"]) == {"aero_table.nc", "modal_basis.nc", "manifest.yaml"}
+    assert set(sim["inputs"]) == {"aero_table.nc", "modal_basis.nc", "vehicle.json"}
 
 
 def _leaves(node: dict, out: dict) -> dict:
@@ -229,7 +229,11 @@ def test_missing_input_artifacts_are_input_errors(tmp_path):
     with pytest.raises(InputError, match="run the ingest") as e:
         run_modal(REF, empty, tmp_path / "fit", modal_basis_options(None))
     assert e.value.path == str(empty / "mode_shapes.parquet")
+    with pytest.raises(InputError, match="run ingest first") as e:
+        run_case(empty, empty, "sec", {"controller": "sec"}, tmp_path / "sim" / "sec.nc")
+    assert e.value.path == str(empty / "vehicle.json")
+    (empty / "vehicle.json").write_text("{}")
     with pytest.raises(InputError, match="run fit-aero and fit-modal") as e:
-        run_case(REF, empty, "sec", {"controller": "sec"}, tmp_path / "sim" / "sec.nc")
+        run_case(empty, empty, "sec", {"controller": "sec"}, tmp_path / "sim" / "sec.nc")
     assert e.value.path == str(empty / "aero_table.nc")
     assert not (tmp_path / "fit").exists() and not (tmp_path / "sim").exists()

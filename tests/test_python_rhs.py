@@ -1,6 +1,6 @@
 """The plain-NumPy right-hand side equals the compiled plant's (an independent implementation).
 
-:func:`pipeline.sim.python_rhs.rhs_python` is written again from MODEL.md §3
+:func:`oracle_rhs.rhs_python` (tests/oracle_rhs.py) is written again from MODEL.md §3
 without numba; on random states (inside and outside the aerodynamic table,
 deformed, spinning), both thrust models, with and without wind, it must give
 the compiled :func:`pipeline.sim.plant.rhs` to round-off, and so must its
@@ -13,39 +13,21 @@ import dataclasses
 
 import numpy as np
 import pytest
-import xarray as xr
+from oracle_rhs import aero, generalised_force, rhs_python, thrust
 
-from pipeline.config import AeroOptions, SteadyOptions
-from pipeline.fit.modal_basis import ModalBasisOptions
-from pipeline.fit.stage import run_aero, run_modal
-from pipeline.ingest.stage import run as run_ingest
-from pipeline.manifest import load_manifest
-from pipeline.sim.model import PlantOptions, build_plant
-from pipeline.sim.plant import FULL, PAPER, aero_loads, model_forces, rhs, thrust_wrench
-from pipeline.sim.python_rhs import aero, generalised_force, rhs_python, thrust
+from pipeline.options import ThrustModel
+from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.sim.forces import generalized_forces, thrust_wrench
+from pipeline.sim.parts import AERODYNAMIC, MODELLED, n_state, sizes
+from pipeline.sim.plant import rhs
 from pipeline.sim.rigid import quat_to_R
 
-from conftest import REPO
-
-REF = REPO / "data" / "raw" / "reference"
-FIT = REPO / "data" / "processed" / "reference" / "fit"
 RTOL = 1e-10
 
 
 @pytest.fixture(scope="module")
-def artifacts(tmp_path_factory):
-    """The shipped fit artifacts, or (when absent) the same produced from the reference."""
-    fit = FIT
-    if not ((fit / "aero_table.nc").is_file() and (fit / "modal_basis.nc").is_file()):
-        root = tmp_path_factory.mktemp("ref")
-        run_ingest(REF, root / "ingest")
-        run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(),
-                 AeroOptions())
-        run_modal(REF, root / "ingest", root / "fit", ModalBasisOptions())
-        fit = root / "fit"
-    m = load_manifest(REF)
-    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
-        return m, t.load(), b.load()
+def artifacts(reference_data):
+    return reference_data
 
 
 def _wind(rng):
@@ -59,7 +41,8 @@ def _states(P, rng, n=8):
     """Random states and held thrusts: in and out of the table's envelope, deformed."""
     out = []
     for k in range(n):
-        x = np.zeros(13 + 2 * P.nq)
+        nq, n_prop = sizes(P)
+        x = np.zeros(n_state(nq))
         x[:3] = rng.normal(0.0, 200.0, 3)
         quat = rng.normal(size=4)
         x[3:7] = quat / np.linalg.norm(quat)
@@ -70,9 +53,9 @@ def _states(P, rng, n=8):
         else:
             x[7:10] = [rng.uniform(2.0, 22.0), rng.normal(0.0, 3.0), rng.normal(0.0, 3.0)]
         x[10:13] = rng.normal(0.0, 0.05, 3)
-        x[13:13 + P.nq] = rng.normal(0.0, 0.3, P.nq)
-        x[13 + P.nq:] = rng.normal(0.0, 1.0, P.nq)
-        Tv = rng.uniform(-400.0, 400.0, (6, 2))
+        x[13:13 + nq] = rng.normal(0.0, 0.3, nq)
+        x[13 + nq:] = rng.normal(0.0, 1.0, nq)
+        Tv = rng.uniform(-400.0, 400.0, (n_prop, 2))
         out.append((float(rng.uniform(-1.0, 11.0)), x, Tv))
     return out
 
@@ -91,22 +74,25 @@ def test_rhs_python_equals_the_compiled_rhs(artifacts, model, wind):
     m, table, basis = artifacts
     rng = np.random.default_rng(CASES.index((model, wind)))
     wt, wv = _wind(rng) if wind else (None, None)
-    P, _ = build_plant(m, table, basis, PlantOptions(thrust_model=model), wt, wv)
-    assert P.thrust_model == (PAPER if model == "paper" else FULL)
-    assert P.wind_t.size == (21 if wind else 0)
+    tm = ThrustModel(model)
+    P, _ = build_plant(m, table, basis, PlantOptions(thrust_model=tm), wt, wv)
+    assert P.mounts.model == tm.code
+    assert P.wind.t.size == (21 if wind else 0)
+    nq, n_prop = sizes(P)
     for t, x, Tv in _states(P, rng):
         R = quat_to_R(x[3:7])
-        w_nb, Q_nb, _ = aero_loads(P, x[7:10], R, t)
+        F_nb = generalized_forces(P, t, x, Tv, AERODYNAMIC)
         w_py, Q_py = aero(P, t, x[7:10], R)
-        _close(w_py, w_nb, "aerodynamic wrench")
-        _close(Q_py, Q_nb, "Q_A")
-        q = x[13:13 + P.nq]
-        w_nb, Q_nb, _ = thrust_wrench(P, q, Tv, P.thrust_model)
-        w_py, Q_py = thrust(P, q, Tv, P.thrust_model)
+        _close(w_py, F_nb[:6], "aerodynamic wrench")
+        _close(Q_py, F_nb[6:], "Q_A")
+        q = x[13:13 + nq]
+        w_nb, Q_nb, _ = thrust_wrench(P, q, Tv)
+        w_py, Q_py = thrust(P, q, Tv, P.mounts.model)
         _close(w_py, w_nb, "thrust wrench")
         _close(Q_py, Q_nb, "Q_T")
-        _close(generalised_force(P, t, x, np.zeros((6, 2))), model_forces(P, t, x, 1),
-               "F_S + F_I + F_G + F_B + F_A")
+        zero = np.zeros((n_prop, 2))
+        _close(generalised_force(P, t, x, zero),
+               generalized_forces(P, t, x, zero, MODELLED), "F_S + F_I + F_G + F_B + F_A")
         _close(rhs_python(P, t, x, Tv), rhs(P, t, x, Tv), "dx/dt")
 
 
@@ -115,8 +101,8 @@ def test_rhs_python_sees_what_the_compiled_rhs_sees(artifacts):
     m, table, basis = artifacts
     rng = np.random.default_rng(7)
     wt, wv = _wind(rng)
-    Pw, _ = build_plant(m, table, basis, PlantOptions(thrust_model="full"), wt, wv)
-    P0, _ = build_plant(m, table, basis, PlantOptions(thrust_model="paper"))
+    Pw, _ = build_plant(m, table, basis, PlantOptions(thrust_model=ThrustModel.FULL), wt, wv)
+    P0, _ = build_plant(m, table, basis, PlantOptions(thrust_model=ThrustModel.PAPER))
     t, x, Tv = _states(P0, rng)[3]
     a, b = rhs(Pw, t, x, Tv), rhs_python(P0, t, x, Tv)
     assert np.abs(a - b).max() > 1e3 * RTOL * np.abs(a).max()

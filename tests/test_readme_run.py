@@ -68,17 +68,15 @@ def _warm_numba_cache(reference_processed) -> None:
     """Compile (or load) the simulation's compiled code once, in this process, into the
     numba cache the workflow's jobs share (NUMBA_CACHE_DIR is inherited): otherwise
     the first two parallel sim jobs would each compile it when this test runs first."""
-    import xarray as xr
-
-    from pipeline.manifest import load_manifest
+    from pipeline.options import CaseOptions
     from pipeline.sim.batch import run_batch
-    from pipeline.sim.simulate import CaseOptions, simulate
+    from pipeline.sim.simulate import simulate
 
-    fit = reference_processed / "fit"
-    m = load_manifest(REPO / "data" / "raw" / "reference")
-    with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:
-        table, basis = t.load(), b.load()
-    case = CaseOptions(controller="lqr", allocation="constrained", duration_s=0.05)
+    from conftest import _load
+
+    m, table, basis = _load(reference_processed, "reference")
+    case = CaseOptions.from_dict({"controller": "lqr", "allocation": "constrained",
+                                  "duration_s": 0.05})
     simulate(m, table, basis, case)
     run_batch(m, table, basis, [case], threads=1)
 

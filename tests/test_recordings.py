@@ -29,8 +29,10 @@ from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.io import write_netcdf
 from pipeline.manifest import load_manifest
+from pipeline.options import CaseOptions
 from pipeline.recordings import RecordingOptions, write_recording
-from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.sim.simulate import simulate
+from pipeline.vehicle import vehicle_from_manifest
 
 from conftest import REPO
 
@@ -56,7 +58,8 @@ def recording(tmp_path_factory):
         with xr.open_dataset(root / "fit" / "aero_table.nc") as t, \
                 xr.open_dataset(root / "fit" / "modal_basis.nc") as b:
             table, basis = t.load(), b.load()
-        ds = simulate(m, table, basis, CaseOptions(controller="sec", duration_s=DURATION_S),
+        ds = simulate(vehicle_from_manifest(m), table, basis,
+                      CaseOptions.from_dict({"controller": "sec", "duration_s": DURATION_S}),
                       name="sec")
         write_netcdf(ds, sim_nc, {"stage": "test"})
     opts = RecordingOptions(max_vertices=300)

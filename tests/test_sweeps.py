@@ -81,13 +81,13 @@ def test_random_sampling_is_seeded_and_within_its_ranges():
 
 
 def test_gain_scales_multiply_the_preset_gains():
-    from pipeline.sim.model import GAINS
+    from pipeline.options import GAINS, Controller
 
     s = _spec(bases=["ttc"], parameters={"KP_scale": [2.0], "KD_scale": [0.5]})
     import json
     o = json.loads(expand(s).options[0])
-    assert o["KP"] == [2.0 * v for v in GAINS["ttc"][0]]
-    assert o["KD"] == [0.5 * v for v in GAINS["ttc"][1]]
+    assert o["KP"] == [2.0 * v for v in GAINS[Controller.TTC][0]]
+    assert o["KD"] == [0.5 * v for v in GAINS[Controller.TTC][1]]
     with pytest.raises(ConfigError, match="PD controllers"):
         expand(_spec(bases=["sec_lqr"], parameters={"gain_scale": [2.0]}))
 
@@ -163,7 +163,7 @@ def test_tiny_sweep_through_snakemake(tmp_path, reference_processed):
     assert meta["options"]["name"] == "tiny" and meta["source_hash"]
     assert set(meta["inputs"]) == {"0.parquet", "1.parquet"}
     chunk_meta = read_parquet_meta(chunks[0])
-    assert {"aero_table.nc", "modal_basis.nc", "manifest.yaml"} <= set(chunk_meta["inputs"])
+    assert {"aero_table.nc", "modal_basis.nc", "vehicle.json"} <= set(chunk_meta["inputs"])
     # the stronger gust moves the vehicle further off the track, for both controllers
     g = m.set_index(["base", "wind.amplitude_m_s"])["max_position_error_m"]
     for b in ("ttc", "sec_lqr"):

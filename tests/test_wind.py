@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from pipeline.errors import ConfigError
-from pipeline.sim.wind import wind_series
+from pipeline.options import WindOptions
+from pipeline.sim.wind import wind_series as _series
+
+
+def wind_series(spec, *a):
+    return _series(WindOptions.from_dict(spec), *a)
 
 
 def test_gust_shape_and_timing():
@@ -40,7 +45,7 @@ def test_dryden_intensity_and_seed():
 
 
 def test_bad_wind_options():
-    with pytest.raises(ConfigError, match="unknown wind type"):
+    with pytest.raises(ConfigError, match="'hurricane' is not one of"):
         wind_series({"type": "hurricane"}, 1.0, 0.1, 5.0, 0.0)
     with pytest.raises(ConfigError, match="amplitud"):
         wind_series({"type": "gust", "amplitud_m_s": 1.0}, 1.0, 0.1, 5.0, 0.0)

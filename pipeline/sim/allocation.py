@@ -1,118 +1,201 @@
-"""Thrust allocation: the paper's pseudo-inverse and two saturation-aware methods (MODEL.md §4, §7).
+"""Thrust allocation: the matrix B and three allocators (paper Eq. 16-18, MODEL.md §4, §7).
 
-T_xz (12: T1x..T6x, T1z..T6z) from the demand F_c ((6 + nq,): Fx Fy Fz L M N Q...):
+T_xz (2 n_prop: the x components, then the z components) from the demand F_c
+(6 + nq: Fx Fy Fz L M N Q...), with B = [P; modal rows] (6 + nq, 2 n_prop):
 
-- ``pinv`` (the paper's, Eq. 16): T = B^+ F_c, then each propeller clipped to
-  f_max keeping its angle.
-- ``prioritized``: rigid-body rows first, T_r = B_r^+ F_r; the modal rows
-  only in the null space of B_r: T = T_r + N (B_m N)^+ (F_m - B_m T_r),
-  N = I - B_r^+ B_r. An achievable rigid wrench is reproduced exactly
-  whatever the modal demand.
-- ``constrained``: the pseudo-inverse when it respects every limit (then the
-  two are identical); otherwise min 1/2 |W (B T - F_c)|^2 + eps/2 |T|^2 with
-  each propeller's (T_x, T_z) in its disk of radius f_max (the exact circle,
-  not a polygon), by accelerated projected gradient (FISTA with adaptive
-  restart, step from the largest eigenvalue of the Hessian) warm-started
-  from the previous sample. W normalises B's mixed units (rows scaled to unit
-  norm, so a newton, a newton-metre over 1 m and a unit modal force weigh
-  alike; configurable).
+- :func:`allocation_matrix_into`: B at the modal coordinates q. Undeformed (TTC,
+  Eq. 16a): the mounts at r_i. Deformed (SEC, Eq. 16b): the mounts at r_i + d_i and
+  the x columns scaled by the efficiency cos eps_i (the matrix Delta). The one
+  function that builds B: the fit's B0 (pipeline.fit) and the loop's both call it.
+- ``pinv`` (the paper's): T = B^+ F_c (pipeline.sim.linalg: pivoted QR, else the
+  warm-started Jacobi SVD), then the saturation of pipeline.sim.limits;
+- ``prioritized``: rigid-body rows first, T_r = B_r^+ F_r; the modal rows only in the
+  null space of B_r: T = T_r + N (B_m N)^+ (F_m - B_m T_r), N = I - B_r^+ B_r. An
+  achievable rigid wrench is reproduced exactly whatever the modal demand;
+- ``constrained``: the pseudo-inverse when it is feasible (then the two are
+  identical); otherwise min 1/2 |W (B T - F_c)|^2 + eps/2 |T|^2 over the feasible set
+  of every propeller (pipeline.sim.limits.project_into: the disk of f_max, and f_min
+  and the vectoring range when they bind), by accelerated projected gradient (FISTA
+  with adaptive restart, step from the largest eigenvalue of the Hessian),
+  warm-started from the previous sample's applied thrust. W normalises B's mixed units
+  (rows scaled to unit norm, so a newton, a newton-metre over 1 m and a unit modal
+  force weigh alike).
+
+Every allocator writes into preallocated scratch (pipeline.sim.parts.AllocScratch):
+none allocates, so the loop never leaves its compiled kernel.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from .linalg import matvec, pinv_jacobi
-from .work import JIT, kernel
+from ..vehicle import N_RIGID
+from .forces import modal_sum
+from .jit import inline, kernel, wrapper
+from .limits import project_into, saturate_into, within_limits
+from .linalg import jacobi_into, matvec_into, minnorm_into, pinv_solve_into
+from .parts import CONSTRAINED, PRIORITIZED
 
-PINV, PRIORITIZED, CONSTRAINED = 0, 1, 2
+
+@inline
+def allocation_matrix_into(mounts, q, qo, deformed, B):
+    """B (6 + nq, 2 n_prop) into B: rows [Fx Fy Fz L M N Q...], columns [T_1x..T_nx,
+    T_1z..T_nz], at the modal coordinates ``q[qo:qo + nq]`` (deformed 1) or undeformed.
+
+    P: Fx = [1..1 | 0], Fz = [0 | 1..1], L = [0 | y_i], M = [z_i | -x_i], N = [-y_i | 0]
+    (Fy = 0: the thrust lies in the mounts' x-z planes); the modal rows are the
+    generalised forces of T_xz (Q_T with the mounts' shapes). Deformed: r_i + d_i and
+    the x columns times cos eps_i (Eq. 16b)."""
+    phi = mounts.phi
+    slope = mounts.slope
+    r = mounts.r
+    n_prop = r.shape[0]
+    nq = phi.shape[2]
+    for i in range(B.shape[0]):
+        for c in range(B.shape[1]):
+            B[i, c] = 0.0
+    for i in range(n_prop):
+        if deformed == 1:
+            ce = math.cos(modal_sum(slope, i, 1, q, qo, nq))
+            d0 = modal_sum(phi, i, 0, q, qo, nq)
+            d1 = modal_sum(phi, i, 1, q, qo, nq)
+            d2 = modal_sum(phi, i, 2, q, qo, nq)
+        else:
+            ce, d0, d1, d2 = 1.0, 0.0, 0.0, 0.0
+        r0, r1, r2 = r[i, 0] + d0, r[i, 1] + d1, r[i, 2] + d2
+        xi, zi = i, n_prop + i
+        B[0, xi] = ce
+        B[2, zi] = 1.0
+        B[3, zi] = r1
+        B[4, xi] = r2 * ce
+        B[4, zi] = -r0
+        B[5, xi] = -r1 * ce
+        for j in range(nq):
+            B[N_RIGID + j, xi] = phi[i, 0, j] * ce
+            B[N_RIGID + j, zi] = phi[i, 2, j]
 
 
 @kernel
-def within_limits(T, f_max):
-    for i in range(6):
-        if T[i] * T[i] + T[6 + i] * T[6 + i] > f_max * f_max * (1 + 1e-12):
-            return False
-    return True
+def _allocation_matrix_kernel(mounts, q, deformed, B):
+    allocation_matrix_into(mounts, q, 0, deformed, B)
 
 
-@numba.njit(**JIT)
-def project_disks(T, f_max):
-    """Each propeller's (T_x, T_z) onto the disk of radius f_max; flags (6,)."""
-    act = np.zeros(6)
-    for i in range(6):
-        f = math.hypot(T[i], T[6 + i])
-        if f > f_max:
-            T[i] *= f_max / f
-            T[6 + i] *= f_max / f
-            act[i] = 1.0
-    return act
+@wrapper
+def allocation_matrix(mounts, q, deformed):
+    """B (6 + nq, 2 n_prop) of the Mounts part at the modal coordinates q (nq): for Python
+    callers (the fit's B0, the guidance limits, the tests)."""
+    B = np.zeros((N_RIGID + mounts.phi.shape[2], 2 * mounts.r.shape[0]))
+    _allocation_matrix_kernel(mounts, q, deformed, B)
+    return B
 
 
-@numba.njit(**JIT)
-def _project_in_place(T, f_max):
-    """project_disks without the flags (no allocation: the inner loop of FISTA)."""
-    for i in range(6):
-        f2 = T[i] * T[i] + T[6 + i] * T[6 + i]
-        if f2 > f_max * f_max:
-            s = f_max / math.sqrt(f2)
-            T[i] *= s
-            T[6 + i] *= s
+@inline
+def pinv_into(B, f, out, als):
+    """out = B^+ f: the QR of B's nonzero rows when they have full row rank, else the
+    warm Jacobi SVD (als.V carried between calls); a failed SVD sets als.status[0]."""
+    if not minnorm_into(B, f, out, als.qa, als.qp, als.qb, als.qy, als.act):
+        status, tol, scale = jacobi_into(B, als.V, als.G, als.sig, als.act, 30)
+        if status < 0:
+            als.status[0] = status
+        pinv_solve_into(als.G, als.sig, als.V, tol, scale, f, out, als.act)
 
 
-@numba.njit(**JIT)
-def prioritized(B, F, n_rigid):
-    """Rigid rows first, modal rows in their null space.
-
-    Returns T (12,) and the worse status of the two pseudo-inverses (negative: one
-    failed, pipeline.sim.linalg.jacobi_into)."""
-    Br = B[:n_rigid].copy()
-    Bm = B[n_rigid:].copy()
-    Br_p, _, s1 = pinv_jacobi(Br, np.eye(n_rigid))
-    Tr = matvec(Br_p, F[:n_rigid])
-    N = np.eye(12) - Br_p @ Br
-    if Bm.shape[0] == 0:
-        return Tr, s1
-    BmN = Bm @ N
-    BmN_p, _, s2 = pinv_jacobi(BmN, np.eye(Bm.shape[0]))
-    resid = F[n_rigid:] - matvec(Bm, Tr)
-    return Tr + matvec(N @ BmN_p, resid), min(s1, s2)
+@inline
+def _pinv_cold(B, f, out, V, G, sig, act):
+    """out = B^+ f by the Jacobi SVD from the identity (V reset); returns the status and
+    leaves the factors in V, G, sig for the caller (the prioritized allocation's
+    projector)."""
+    m = V.shape[0]
+    for i in range(m):
+        for j in range(m):
+            V[i, j] = 1.0 if i == j else 0.0
+    status, tol, scale = jacobi_into(B, V, G, sig, act, 30)
+    pinv_solve_into(G, sig, V, tol, scale, f, out, act)
+    return status, tol
 
 
-@numba.njit(**JIT)
-def constrained(B, F, W, f_max, T0, max_iter, tol):
-    """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2, propellers in their disks (FISTA).
+@inline
+def prioritized_into(B, F, out, als):
+    """Rigid rows first, modal rows in their null space (module docstring), into out."""
+    m = B.shape[1]
+    nq = B.shape[0] - N_RIGID
+    Br = B[:N_RIGID]
+    Tr, N, res = als.Tr, als.N, als.res
+    s1, tol = _pinv_cold(Br, F[:N_RIGID], Tr, als.Vr, als.Gr, als.sr, als.ar)
+    # N = I - B_r^+ B_r = I - sum_j u_j u_j^T over the kept singular vectors u_j = G_j / s_j
+    for a in range(m):
+        for b in range(m):
+            N[a, b] = 1.0 if a == b else 0.0
+    for j in range(N_RIGID):
+        s = als.sr[j]
+        if s > tol:
+            inv2 = 1.0 / (s * s)
+            for a in range(m):
+                ga = als.Gr[a, j] * inv2
+                for b in range(m):
+                    N[a, b] -= ga * als.Gr[b, j]
+    for i in range(m):
+        out[i] = Tr[i]
+    if nq == 0:
+        if s1 < 0:
+            als.status[0] = s1
+        return
+    Bm = als.Bm
+    for j in range(nq):  # B_m N, and the modal residual F_m - B_m T_r
+        acc = 0.0
+        for c in range(m):
+            acc += B[N_RIGID + j, c] * Tr[c]
+            s = 0.0
+            for a in range(m):
+                s += B[N_RIGID + j, a] * N[a, c]
+            Bm[j, c] = s
+        res[j] = F[N_RIGID + j] - acc
+    # (B_m N)^+ maps into the range of N in exact arithmetic; N again removes what the
+    # inversion of B_m N's small singular values amplified of the rounding outside it
+    s2, _ = _pinv_cold(Bm, res[:nq], als.xn, als.Vm, als.Gm, als.sm, als.am)
+    for a in range(m):
+        acc = 0.0
+        for b in range(m):
+            acc += N[a, b] * als.xn[b]
+        out[a] += acc
+    if min(s1, s2) < 0:
+        als.status[0] = min(s1, s2)
 
-    Returns T (12,), active (6,) disk constraints at the limit, iterations used.
-    """
+
+@inline
+def constrained_into(allocator, limits, B, F, T0, out, active, als):
+    """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2 over the feasible sets, from the warm start T0
+    (2 n_prop), into out; active (n_prop) 1 where a limit binds at the solution. Returns
+    the iterations used."""
     n = B.shape[0]
-    WB = np.empty_like(B)
+    m = B.shape[1]
+    n_prop = m // 2
+    W = allocator.W
+    WB, H, v, w, WF, g0 = als.WB, als.H, als.pv, als.pw, als.WF, als.g0
+    x, y, xn = als.x, als.y, als.xn
     for r in range(n):
-        for c in range(12):
+        for c in range(m):
             WB[r, c] = W[r] * B[r, c]
-    H = np.zeros((12, 12))
-    for r in range(12):
-        for c in range(r, 12):
+    for r in range(m):
+        for c in range(r, m):
             acc = 0.0
             for k in range(n):
                 acc += WB[k, r] * WB[k, c]
             H[r, c] = acc
             H[c, r] = acc
     # Lipschitz constant: the largest eigenvalue of H by power iteration from the
-    # all-ones vector, times 1.01 (a few per cent over-estimate keeps the step safe;
-    # the Frobenius bound used before was ~1.5x too large and cost iterations)
-    v = np.full(12, 1.0 / math.sqrt(12.0))
-    w = np.empty(12)
+    # all-ones vector, times 1.01 (a few per cent over-estimate keeps the step safe)
+    for r in range(m):
+        v[r] = 1.0 / math.sqrt(m)
     lam = 0.0
     for _ in range(30):
         nw = 0.0
         lam_new = 0.0
-        for r in range(12):
+        for r in range(m):
             acc = 0.0
-            for c in range(12):
+            for c in range(m):
                 acc += H[r, c] * v[c]
             w[r] = acc
             nw += acc * acc
@@ -120,54 +203,115 @@ def constrained(B, F, W, f_max, T0, max_iter, tol):
         if nw == 0.0:
             break
         nw = math.sqrt(nw)
-        for r in range(12):
+        for r in range(m):
             v[r] = w[r] / nw
         if abs(lam_new - lam) <= 1e-6 * lam_new:
             lam = lam_new
             break
         lam = lam_new
-    L = 1.01 * max(lam, 1e-300) if lam > 0 else 1.0
+    L = 1.01 * lam if lam > 0 else 1.0
     eps = 1e-9 * L
     L += eps
-    WF = np.empty(n)
     for r in range(n):
         WF[r] = W[r] * F[r]
-    g0 = WB.T @ WF
-    x = T0.copy()
-    project_disks(x, f_max)
-    y = x.copy()
+    for c in range(m):
+        acc = 0.0
+        for r in range(n):
+            acc += WB[r, c] * WF[r]
+        g0[c] = acc
+    for i in range(m):
+        x[i] = T0[i]
+    project_into(limits, x, active)
+    for i in range(m):
+        y[i] = x[i]
     tk = 1.0
     used = 0
-    xn = np.empty(12)
     inv_L = 1.0 / L
-    for _ in range(max_iter):
+    scale = 1.0 + limits.f_max
+    for _ in range(allocator.qp_iter):
         used += 1
-        for r in range(12):
+        for r in range(m):
             acc = eps * y[r] - g0[r]
-            for c in range(12):
+            for c in range(m):
                 acc += H[r, c] * y[c]
             xn[r] = y[r] - acc * inv_L
-        _project_in_place(xn, f_max)
-        # adaptive restart (O'Donoghue & Candes 2015): drop the momentum when it
-        # points against the gradient step, which makes FISTA linear on this
-        # ill-conditioned problem (singular values of B span three decades)
+        project_into(limits, xn, active)
+        # adaptive restart (O'Donoghue & Candes 2015): drop the momentum when it points
+        # against the gradient step, which makes FISTA linear on this ill-conditioned
+        # problem (singular values of B span three decades)
         dot = 0.0
-        for i in range(12):
+        for i in range(m):
             dot += (y[i] - xn[i]) * (xn[i] - x[i])
         if dot > 0.0:
             tk = 1.0
         tn = 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * tk * tk))
         step = 0.0
-        for i in range(12):
+        for i in range(m):
             d = xn[i] - x[i]
             step += d * d
             y[i] = xn[i] + (tk - 1.0) / tn * d
             x[i] = xn[i]
         tk = tn
-        if math.sqrt(step) <= tol * (1.0 + f_max):
+        if math.sqrt(step) <= allocator.qp_tol * scale:
             break
-    act = np.zeros(6)
-    for i in range(6):
-        if math.hypot(x[i], x[6 + i]) >= f_max * (1 - 1e-9):
-            act[i] = 1.0
-    return x, act, used
+    hi = limits.f_max * (1 - 1e-9)
+    lo = limits.f_min * (1 + 1e-9)
+    for i in range(n_prop):
+        out[i] = x[i]
+        out[n_prop + i] = x[n_prop + i]
+        f = math.hypot(x[i], x[n_prop + i])
+        on = f >= hi or (limits.f_min > 0.0 and f <= lo)
+        if not on and limits.full_circle == 0 and f > 0.0:
+            mu = math.atan2(x[n_prop + i], x[i])
+            on = (abs((mu - limits.mu_min + math.pi) % (2 * math.pi) - math.pi) < 1e-9
+                  or abs((mu - limits.mu_max + math.pi) % (2 * math.pi) - math.pi) < 1e-9)
+        active[i] = 1.0 if on else 0.0
+    return used
+
+
+@inline
+def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
+    """The allocator's thrust for the demand Fc: the command Tcmd (2 n_prop, before the
+    limits; the pseudo-inverse's for the constrained allocation) and the applied thrust
+    Tv (n_prop, 2) with its saturation flags sat (n_prop). Tprev (n_prop, 2): the previous
+    sample's applied thrust, the constrained allocation's warm start. A failure of a
+    pseudo-inverse is left in als.status[0] (the loop stops the case on it)."""
+    n_prop = Tv.shape[0]
+    if allocator.kind == PRIORITIZED:
+        prioritized_into(B, Fc, Tcmd, als)
+        saturate_into(limits, Tcmd, Tv, sat)
+        return
+    if allocator.deformed == 0:
+        matvec_into(allocator.B0_pinv, Fc, Tcmd)
+    else:
+        pinv_into(B, Fc, Tcmd, als)
+    if allocator.kind == CONSTRAINED and not within_limits(limits, Tcmd):
+        T0, Tq = als.T0, als.Tr
+        for i in range(n_prop):
+            T0[i] = Tprev[i, 0]
+            T0[n_prop + i] = Tprev[i, 1]
+        constrained_into(allocator, limits, B, Fc, T0, Tq, sat, als)
+        for i in range(n_prop):
+            Tv[i, 0] = Tq[i]
+            Tv[i, 1] = Tq[n_prop + i]
+        return
+    saturate_into(limits, Tcmd, Tv, sat)
+
+
+@kernel
+def _allocate_kernel(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
+    allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als)
+
+
+@wrapper
+def allocate(allocator, limits, B, Fc, Tprev, als):
+    """(Tcmd (2 n_prop), Tv (n_prop, 2), sat (n_prop), status) of one allocation, for
+    Python callers (the benchmark, the tests); ``als`` (pipeline.sim.parts.alloc_scratch)
+    carries the warm starts from call to call."""
+    n_prop = B.shape[1] // 2
+    Tcmd = np.zeros(2 * n_prop)
+    Tv = np.zeros((n_prop, 2))
+    sat = np.zeros(n_prop)
+    als.status[0] = 0.0
+    _allocate_kernel(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als)
+    return Tcmd, Tv, sat, als.status[0]

@@ -41,8 +41,10 @@ import numpy as np
 import pandas as pd
 
 from ..errors import NumericalError
-from .loop import FIXED, OK, STATUS, drive
-from .simulate import SETUP_FAILED, CaseOptions, prepare, stop_reason
+from ..options import CaseOptions
+from .loop import OK, STATUS
+from .run_metrics import names as metric_names
+from .simulate import SETUP_FAILED, prepare, run, stop_reason
 
 log = logging.getLogger(__name__)
 
@@ -50,9 +52,8 @@ log = logging.getLogger(__name__)
 def _run_case(setup) -> tuple[np.ndarray, int, int, np.ndarray]:
     """One prepared case through :func:`pipeline.sim.loop.drive` without histories:
     (metrics row, status, last good index, final state)."""
-    P, C, x0, Ts, n_steps, n_sub, bounds = setup
-    r = drive(P, C, x0, Ts, n_steps, n_sub, bounds, 0)
-    return r[13], int(r[14]), int(r[15]), r[16]
+    r = run(setup, 0)
+    return r.metrics, int(r.status), int(r.last), r.x
 
 
 def cores() -> int:
@@ -105,19 +106,18 @@ def _run_parallel(run, n: int, threads: int) -> None:
 
 
 def columns(props: list[str], modes: list[str]) -> list[str]:
-    """Names of the metrics :func:`pipeline.sim.loop.drive` returns (record 0)."""
-    return [*FIXED, *[f"rms_disp_{p}_m" for p in props], *[f"max_disp_{p}_m" for p in props],
-            *[f"rms_{m}" for m in modes], *[f"max_abs_{m}" for m in modes]]
+    """Names of the metrics the loop returns (pipeline.sim.run_metrics)."""
+    return metric_names(props, modes)
 
 
-def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str] | None = None,
+def run_batch(vehicle, table, basis, cases: list[CaseOptions], names: list[str] | None = None,
               threads: int | None = None) -> pd.DataFrame:
     """Metrics of many cases (one row each, in order), integrated by the compiled loop
     on threads.
 
-    Every case must use the same dataset (one modal basis). ``threads``: threads
-    (default: one per core this process may use, :func:`cores`; never more than cases).
-    The frame's ``attrs`` hold the setup and compiled-run wall times (s).
+    Every case must use the same dataset (one vehicle and modal basis). ``threads``:
+    threads (default: one per core this process may use, :func:`cores`; never more
+    than cases). The frame's ``attrs`` hold the setup and compiled-run wall times (s).
     """
     names = names or [f"case_{i}" for i in range(len(cases))]
     if len(names) != len(cases):
@@ -126,24 +126,16 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
     cache: dict = {}
     setups: list = []
     failed: dict[int, str] = {}
-    nq = None
     for i, c in enumerate(cases):
         try:
-            s = prepare(manifest, table, basis, c, cache)
+            setups.append(prepare(vehicle, table, basis, c, cache))
         except NumericalError as exc:  # this case alone: flagged, the batch goes on
             failed[i] = f"{SETUP_FAILED}: {exc}"
             log.warning("case %s: %s", names[i], failed[i])
             setups.append(None)
-            continue
-        nq = s.P.nq
-        setups.append((s.P, s.C, s.x0, float(c.Ts_s), int(s.n_steps), int(c.substeps),
-                       np.asarray(s.bounds, float)))
     t_setup = time.perf_counter() - t0
-    props = [p["name"] for p in manifest.data["vehicle"]["propellers"]]
-    if nq is None:
-        nq = basis.sizes["mode"]
-    modes = [str(m) for m in basis["mode"].values][:nq]
-    cols = columns(props, modes)
+    modes = [str(m) for m in basis["mode"].values]
+    cols = columns(vehicle.propeller_names, modes)
     if not cases:
         return pd.DataFrame(columns=["case", *cols])
     threads = max(1, min(int(threads or cores()), len(cases)))
@@ -152,40 +144,40 @@ def run_batch(manifest, table, basis, cases: list[CaseOptions], names: list[str]
     last = np.zeros(len(cases), int)
     xf: list = [None] * len(cases)
 
-    def run(i: int) -> None:
+    def one(i: int) -> None:
         if setups[i] is None:
             return
         out[i], status[i], last[i], xf[i] = _run_case(setups[i])
 
-    first = next((i for i, su in enumerate(setups) if su is not None), None)
     t1 = time.perf_counter()
+    first = next((s for s in setups if s is not None), None)
     if first is not None:  # the loop compiled (or loaded from the cache) here, once
-        P, C, x0, Ts, _, n_sub, bounds = setups[first]
-        _run_case((P, C, x0, Ts, 1, n_sub, bounds))
-    _run_parallel(run, len(cases), threads)
+        import dataclasses
+
+        r = first.resolved
+        run(dataclasses.replace(first, resolved=dataclasses.replace(r, n_steps=1)), 0)
+    _run_parallel(one, len(cases), threads)
     t_run = time.perf_counter() - t1
     df = pd.DataFrame(out, columns=cols)
     df.pop("status_code")
     df.pop("last_index")
     Ts = np.array([c.Ts_s for c in cases], float)
-    reasons, stat = [], []
+    bad = np.array([i in failed for i in range(len(cases))])
+    stat, reasons = [], []
     for i, c in enumerate(cases):
-        if i in failed:
+        if bad[i]:
             stat.append(SETUP_FAILED)
             reasons.append(failed[i])
         else:
             stat.append(STATUS[int(status[i])])
             reasons.append(stop_reason(int(status[i]), (last[i] + 1) * Ts[i], xf[i], c))
-    ok = np.array([i not in failed and status[i] == OK for i in range(len(cases))])
-    sim_s = np.where([i in failed for i in range(len(cases))], 0.0, np.maximum(last, 0) * Ts)
-    stopped = np.where(ok, np.nan, np.where([i in failed for i in range(len(cases))], 0.0,
-                                            (last + 1) * Ts))
+    ok = ~bad & (status == OK)
     df.insert(0, "case", names)
-    df.insert(1, "controller", [c.controller for c in cases])
+    df.insert(1, "controller", [str(c.controller) for c in cases])
     df.insert(2, "status", stat)
     df.insert(3, "completed", ok)
-    df.insert(4, "simulated_s", sim_s)
-    df.insert(5, "stopped_at_s", stopped)
+    df.insert(4, "simulated_s", np.where(bad, 0.0, np.maximum(last, 0) * Ts))
+    df.insert(5, "stopped_at_s", np.where(ok, np.nan, np.where(bad, 0.0, (last + 1) * Ts)))
     df.insert(6, "stop_reason", reasons)
     df.attrs.update({"setup_s": t_setup, "run_s": t_run})
     return df

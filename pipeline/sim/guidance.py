@@ -27,7 +27,7 @@ Virtual vehicle (horizontal plane; altitude held at the track's):
   +-r_dot_max), |r| <= r_max; p_dot = u [cos psi, sin psi].
 
 The limits come from the plant: a_max is ``authority`` times the surge
-acceleration of all six propellers at f_max, r_dot_max the same fraction of
+acceleration of all the propellers at f_max, r_dot_max the same fraction of
 the yaw acceleration their differential thrust gives. Integrated once before
 the run with ``scipy.integrate.solve_ivp`` and sampled at Ts (the guidance
 does not depend on the vehicle's state, so it is open-loop in the controller's
@@ -37,32 +37,15 @@ sense: a command generator).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..options import GuidanceOptions
+from ..vehicle import N_RIGID
+
 G_COLUMNS = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "psi", "r", "r_dot")
 """Columns of the sampled guidance reference (inertial, m, m/s, m/s^2, rad, rad/s, rad/s^2)."""
-
-
-@dataclass(frozen=True)
-class GuidanceOptions:
-    """Line-of-sight guidance of the virtual vehicle (config.yaml ``cases.<c>.guidance``)."""
-
-    type: str = "none"
-    """none: the paper's reference; line_of_sight: the virtual vehicle above"""
-    lookahead_m: float = 40.0
-    along_track_gain_1_s: float = 0.05
-    speed_gain_1_s: float = 0.2
-    speed_margin_m_s: float = 1.0
-    heading_bandwidth_rad_s: float = 0.15
-    yaw_rate_max_rad_s: float = 0.05
-    authority: float = 0.3
-    """fraction of the propellers' surge / yaw acceleration the guidance may ask for"""
-    heading_gate_deg: float = 20.0
-    """turn, then go: the speed demand fades to zero as the heading error reaches this
-    (an airship has no side force at low speed; it must point where it goes)"""
 
 
 def _wrap(a: float) -> float:
@@ -70,14 +53,16 @@ def _wrap(a: float) -> float:
 
 
 def limits(M: np.ndarray, B0: np.ndarray, f_max: float, authority: float) -> tuple[float, float]:
-    """(a_max m/s^2, r_dot_max rad/s^2) from the mass matrix and the undeformed allocation.
+    """(a_max m/s^2, r_dot_max rad/s^2) from the mass matrix and the undeformed allocation
+    B0 (6 + nq, 2 n_prop).
 
-    Surge: all six propellers forward at f_max over the surge mass (with added
-    mass); yaw: the largest yaw moment of the x-thrusts (|B0[N, i]| f_max summed)
-    over the yaw inertia.
+    Surge: every propeller forward at f_max over the surge mass (with added mass); yaw:
+    the largest yaw moment of the x-thrusts (|B0[N, i]| f_max summed) over the yaw
+    inertia.
     """
-    a = 6.0 * f_max / M[0, 0]
-    yaw = float(np.sum(np.abs(B0[5, :6]))) * f_max / M[5, 5]
+    n_prop = B0.shape[1] // 2
+    a = n_prop * f_max / M[0, 0]
+    yaw = float(np.sum(np.abs(B0[N_RIGID - 1, :n_prop]))) * f_max / M[N_RIGID - 1, N_RIGID - 1]
     return authority * a, authority * yaw
 
 

@@ -38,7 +38,7 @@ import math
 import numba
 import numpy as np
 
-from .work import JIT, inline, kernel
+from .jit import JIT, inline, kernel
 
 EPS = 2.220446049250313e-16
 """Machine epsilon of float64."""

@@ -1,53 +1,65 @@
-"""The sampled-data loop (compiled): controller and observer at Ts, plant by RK4 between.
+"""The sampled-data loop (compiled): the one place the plant is integrated (MODEL.md §4).
 
-The one place the plant is integrated, for one case (:func:`run_loop`, every
-history kept) and for a batch (``drive(..., record=0)``, metrics accumulated at
-every sample, no histories): both are :func:`drive`, one compiled loop whose
-samples run in :func:`loop_kernel` (compiled without numba's reference
-counting; the controller, the observer and the RK4 step (its right-hand side
-inlined once) are calls, the check is inlined, all writing into one
-preallocated workspace, pipeline.sim.work), so a batch case follows the
-single-case trajectory bit for bit. Classical fixed-step RK4 with ``n_sub``
-steps per sample under the zero-order-held thrust; its accuracy is checked against a tight-tolerance
-``scipy.integrate.solve_ivp`` solution of the same loop in the tests. A run
-that produces a non-finite state, leaves the stated physical bounds, or
+One sample k (t = k Ts) of :func:`run_samples`, in order:
+
+1. control step (pipeline.sim.control): measure, reference, law, allocation, limits;
+2. check: a numerical failure of the controller stops the case at k - 1;
+3. record (histories, when kept) and metrics update (pipeline.sim.run_metrics);
+4. observer step (pipeline.sim.observer) with the modelled forces at (t, x), which
+   the first RK4 stage reuses;
+5. plant step: ``n_sub`` classical RK4 steps under the zero-order-held thrust
+   (pipeline.sim.plant), then the check of the new state.
+
+:func:`drive` runs it for one case, every history kept (``record`` 1, the single
+case) or none (the batch): the same compiled function either way, so a batch case is
+the single case, bit for bit. Its result is a :data:`Run`.
+
+A run that produces a non-finite state, leaves the stated physical bounds, or
 pitches to within 1 deg of +-90 deg (where the Euler-angle control law is
-undefined) stops at that sample and reports why (``STATUS``). So does a
-numerical failure inside a sample (issue 14): a non-finite observer estimate,
-control demand or thrust command, or an allocation whose pseudo-inverse did
-not converge. The loop never raises (numpy's error model, divisions guarded,
-pipeline.sim.work): a failing case ends as a flagged stop at its last good
-sample, and a job or a batch of many cases goes on.
-
-Metrics of :func:`drive` (``FIXED``, then per mount RMS and max |d_i|
-(6 each), per mode RMS and max |q| (nq each)), with the definitions of
-:func:`pipeline.metrics.case_metrics` (same samples, the last good one
-included, nothing after a stop): RMS/final/max position error against the
-track (X_ref, also under guidance), RMS/final yaw error, final and max
-|pitch|, altitude change, saturation fractions, thrust effort, mount
-displacements and modal amplitudes, status and last sample. The RMS over the
-last 100 s uses a ring buffer of the squared position error (the run's end
-is known only when it stops).
+undefined) stops at that sample and reports why (``STATUS``). So does a numerical
+failure inside a sample (issue 14): a non-finite observer estimate, control demand
+or thrust command, or an allocation whose pseudo-inverse did not converge. The loop
+never raises (numpy's error model, divisions guarded, pipeline.sim.jit): a failing
+case ends as a flagged stop at its last good sample, and a job or a batch goes on.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
 
-from .control import (
-    ALLOC_DONE,
-    control_into,
-    faults_into,
-    finish_allocation,
-    observer_init,
-    observer_update_into,
+from ..vehicle import N_RIGID
+from .control import control_step_into
+from .forces import aerodynamic_into, generalized_forces_into, thrust_into
+from .jit import JIT, inline, kernel
+from .observer import observer_init, observer_step_into
+from .parts import (
+    MODELLED,
+    MODES,
+    PAPER_THRUST,
+    QUAT,
+    RATE,
+    VEL,
+    alloc_scratch,
+    control_scratch,
+    observer_scratch,
+    plant_scratch,
 )
-from .plant import _modal_sum, aero_into, model_forces_into, rk4_into
+from .plant import rk4_step_into
 from .rigid import quat_to_R_into
-from .work import JIT, inline, kernel, workspace
+from .run_metrics import (
+    A_LAST,
+    A_STATUS,
+    metrics_final,
+    metrics_start,
+    metrics_update,
+    n_accumulators,
+    n_metrics,
+    ring_size,
+)
 
 # status codes: why a run stopped (OK: it ran to the end)
 (OK, NONFINITE, BOUNDS, GIMBAL, ALLOCATION, NONFINITE_D, NONFINITE_FC, NONFINITE_T,
@@ -66,38 +78,20 @@ NUMERICAL = (ALLOCATION, NONFINITE_D, NONFINITE_FC, NONFINITE_T, NONFINITE_TV, O
 """The statuses of a numerical failure inside the loop (as opposed to a run that left
 its physical bounds): the case stops there, flagged, and nothing raises."""
 
-FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_error_last100s_m",
-         "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
-         "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad", "altitude_change_m",
-         "max_altitude_change_m", "saturation_fraction", "saturation_fraction_per_propeller",
-         "thrust_effort_N", "rms_disp_mean_m", "final_disp_mean_m", "max_disp_m")
-NF = len(FIXED)
-LAST_S = 100.0
+History = namedtuple("History", ["X", "X_meas", "X_ref", "T_cmd", "T_applied", "saturated",
+                                 "F_c", "D", "fault", "servo_elastic_correction",
+                                 "applied_wrench", "mount_slope", "air"])
+"""The histories of a recorded run, one row per sample (n_steps + 1; the rows after a stop
+left zero): plant state x (nx); measured channels, reference X_c (6 + nq); commanded and
+applied T_xz (2 n_prop); saturation flags (n_prop); F_c, D, the theoretical fault
+(actual thrust wrench minus B T_sat with the B allocated with), the servo-elastic
+correction (thrust wrench without deformation minus with), the applied thrust wrench
+(6 + nq); the lateral mount slopes (n_prop); (V, alpha, beta, x_cp) of the air."""
 
-
-@inline
-def check(P, C, x, t, bounds):
-    """Status of the state x at time t: OK, or why the run stops (module docstring)."""
-    for i in range(x.size):
-        if not math.isfinite(x[i]):
-            return NONFINITE
-    p0 = C.p0
-    v_ref = C.v_ref
-    d0 = x[0] - (p0[0] + v_ref[0] * t)
-    d1 = x[1] - (p0[1] + v_ref[1] * t)
-    d2 = x[2] - (p0[2] + v_ref[2] * t)
-    vmag = math.sqrt(x[7] ** 2 + x[8] ** 2 + x[9] ** 2)
-    wmag = math.sqrt(x[10] ** 2 + x[11] ** 2 + x[12] ** 2)
-    qmax = 0.0
-    for j in range(P.nq):
-        qmax = max(qmax, abs(x[13 + j]))
-    if (math.sqrt(d0 ** 2 + d1 ** 2 + d2 ** 2) > bounds[0] or vmag > bounds[1]
-            or wmag > bounds[2] or qmax > bounds[3]):
-        return BOUNDS
-    s2 = 2 * (x[3] * x[5] - x[6] * x[4])
-    if abs(s2) > math.sin(math.radians(89.0)):
-        return GIMBAL
-    return OK
+Run = namedtuple("Run", ["history", "metrics", "status", "last", "x"])
+"""What :func:`drive` returns: the History (one row each when not recorded), the metrics
+array (pipeline.sim.run_metrics), the status code, the last good sample, the state the
+run stopped in (the rejected one after a stop)."""
 
 
 @inline
@@ -120,237 +114,172 @@ def _all_finite2(a):
 
 
 @inline
-def control_failure(W):
+def control_failure(cs, als):
     """OK, or why the sample's controller output cannot be applied: the allocation
-    reported a failure (W.st[0] < 0), or D, F_c, T_xz or the applied thrust is not
+    reported a failure (als.status[0] < 0), or D, F_c, T_xz or the applied thrust is not
     finite (checked in that order: the first non-finite one names the cause)."""
-    if W.st[0] < 0:
+    if als.status[0] < 0:
         return ALLOCATION
-    if not _all_finite(W.D):
+    if not _all_finite(cs.D):
         return NONFINITE_D
-    if not _all_finite(W.Fc):
+    if not _all_finite(cs.Fc):
         return NONFINITE_FC
-    if not _all_finite(W.Tcmd):
+    if not _all_finite(cs.Tcmd):
         return NONFINITE_T
-    if not _all_finite2(W.Tv):
+    if not _all_finite2(cs.Tv):
         return NONFINITE_TV
     return OK
 
 
-# metric accumulators (the array ``acc`` of loop_kernel), then s_d (6), m_d (6), s_q (nq), m_q (nq)
-(A_SPOS, A_MPOS, A_SYAW, A_MTH, A_MZ, A_NSATANY, A_NSAT, A_SF, A_POS, A_YAW, A_TH, A_DM, A_ZL,
- A_Z0, A_STATUS, A_LAST) = range(16)
-NA = 16
+@inline
+def check(reference, x, t, bounds, nq):
+    """Status of the state x at time t: OK, or why the run stops (module docstring).
+    bounds: |p - track| (m), |v| (m/s), |omega| (rad/s), |q| (modal units)."""
+    if not _all_finite(x):
+        return NONFINITE
+    p0 = reference.p0
+    v = reference.v
+    d0 = x[0] - (p0[0] + v[0] * t)
+    d1 = x[1] - (p0[1] + v[1] * t)
+    d2 = x[2] - (p0[2] + v[2] * t)
+    vmag = math.sqrt(x[VEL] ** 2 + x[VEL + 1] ** 2 + x[VEL + 2] ** 2)
+    wmag = math.sqrt(x[RATE] ** 2 + x[RATE + 1] ** 2 + x[RATE + 2] ** 2)
+    qmax = 0.0
+    for j in range(nq):
+        qmax = max(qmax, abs(x[MODES + j]))
+    if (math.sqrt(d0 ** 2 + d1 ** 2 + d2 ** 2) > bounds[0] or vmag > bounds[1]
+            or wmag > bounds[2] or qmax > bounds[3]):
+        return BOUNDS
+    s2 = 2 * (x[QUAT] * x[QUAT + 2] - x[QUAT + 3] * x[QUAT + 1])
+    if abs(s2) > math.sin(math.radians(89.0)):
+        return GIMBAL
+    return OK
+
+
+@inline
+def record_into(H, k, plant, x, cs, ps, zq, t):
+    """Sample k into the histories: state, controller outputs, and the diagnostics computed
+    here from the plant's truth (the theoretical fault, the servo-elastic correction, the
+    applied wrench, the mount slopes, the air data). Uses ps.wt, ps.Qt, ps.eps, ps.F
+    (free between samples); zq (nq) zeros: the undeformed modal coordinates."""
+    nq = zq.size
+    n = N_RIGID + nq
+    n_prop = cs.Tv.shape[0]
+    for i in range(x.size):
+        H.X[k, i] = x[i]
+    for i in range(2 * n_prop):
+        H.T_cmd[k, i] = cs.Tcmd[i]
+    for i in range(n_prop):
+        H.T_applied[k, i] = cs.Tv[i, 0]
+        H.T_applied[k, n_prop + i] = cs.Tv[i, 1]
+        H.saturated[k, i] = cs.sat[i]
+    for r in range(n):
+        H.F_c[k, r] = cs.Fc[r]
+        H.D[k, r] = cs.D[r]
+        H.X_ref[k, r] = cs.Xc[r]
+        H.X_meas[k, r] = cs.X[r]
+    act = H.applied_wrench[k]
+    thrust_into(plant.mounts, plant.mounts.model, x, MODES, cs.Tv, nq, ps.wt, ps.Qt, ps.eps)
+    for a in range(N_RIGID):
+        act[a] = ps.wt[a]
+    for j in range(nq):
+        act[N_RIGID + j] = ps.Qt[j]
+    for i in range(n_prop):
+        H.mount_slope[k, i] = ps.eps[i]
+    # undeformed (q = 0), the paper's model: the wrench the thrust would give a rigid hull
+    thrust_into(plant.mounts, PAPER_THRUST, zq, 0, cs.Tv, nq, ps.wt, ps.Qt, ps.eps)
+    B = cs.B
+    for r in range(n):
+        u = ps.wt[r] if r < N_RIGID else ps.Qt[r - N_RIGID]
+        acc = 0.0
+        for i in range(n_prop):
+            acc += B[r, i] * cs.Tv[i, 0] + B[r, n_prop + i] * cs.Tv[i, 1]
+        H.fault[k, r] = act[r] - acc
+        H.servo_elastic_correction[k, r] = u - act[r]
+    quat_to_R_into(x, QUAT, ps.R)
+    V, alpha, beta, xcp = aerodynamic_into(plant.aero, plant.wind, x, ps.R, t, nq, ps, ps.F)
+    H.air[k, 0], H.air[k, 1], H.air[k, 2], H.air[k, 3] = V, alpha, beta, xcp
 
 
 @kernel
-def loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k0, resume):
-    """Samples k0, k0 + 1, ... of the loop, in place in x, xi, W, the histories H (when
-    ``record``) and the metric accumulators acc, ring; compiled without reference counts.
-
-    Returns (k, code): code -1 when the run has ended (status and last sample in acc);
-    otherwise the controller of sample k left an allocation to do (ALLOC_*): the caller
-    does it (:func:`pipeline.sim.control.finish_allocation`) and calls again with
-    k0 = k, resume = 1, and the sample goes on from there.
-    """
-    nq = P.nq
-    X, Xref, Xm, Tcmd, Tsat, sat, Fc, Dh, Ftf, Fse, Wap, eps, air = H
-    Wx, Wtv, Wsat = W.X, W.Tv, W.sat
-    phi_m = P.phi_m
-    p0 = C.p0
-    v_ref = C.v_ref
-    nx = x.size
-    n = 6 + nq
-    Wr = ring.size
-    z0 = acc[A_Z0]
-    k = k0
-    while k < N:
+def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc, ring, ps,
+                cs, als, os, zq):
+    """Samples 0 .. N - 1 of the loop (module docstring), in place in x, xi, the histories
+    H (when ``record``) and the metric accumulators acc, ring; ``shared`` 1: the
+    controller's model is the plant, so the modelled forces at the sample serve both the
+    observer and the first RK4 stage."""
+    nq = plant.structure.K.shape[0]
+    n = N_RIGID + nq
+    phi = plant.mounts.phi
+    h = Ts / n_sub
+    for k in range(N):
         t = k * Ts
-        if resume == 0:
-            W.st[0] = 0.0
-            code = control_into(P, C, t, x, xi, W)
-            if code != ALLOC_DONE:
-                return k, code
-        resume = 0
-        status = control_failure(W)
+        als.status[0] = 0.0
+        control_step_into(ctrl, t, x, xi, cs, als)
+        status = control_failure(cs, als)
         if status != OK:  # the thrust of sample k cannot be applied: the run ends at k - 1
             acc[A_STATUS] = status
             acc[A_LAST] = k - 1  # -1 at k = 0: no sample was completed
             if k == 0 and record == 1:  # the Dataset keeps the initial state as its sample
-                for i in range(nx):
-                    X[0, i] = x[i]
+                for i in range(x.size):
+                    H.X[0, i] = x[i]
                 for r in range(n):
-                    Xref[0, r] = W.Xc[r]
-                    Xm[0, r] = Wx[r]
+                    H.X_ref[0, r] = cs.Xc[r]
+                    H.X_meas[0, r] = cs.X[r]
             break
         if record == 1:
-            for i in range(nx):
-                X[k, i] = x[i]
-            for i in range(12):
-                Tcmd[k, i] = W.Tcmd[i]
-            for i in range(6):
-                Tsat[k, i] = Wtv[i, 0]
-                Tsat[k, 6 + i] = Wtv[i, 1]
-                sat[k, i] = Wsat[i]
-            for r in range(n):
-                Fc[k, r] = W.Fc[r]
-                Dh[k, r] = W.D[r]
-                Xref[k, r] = W.Xc[r]
-                Xm[k, r] = Wx[r]
-            faults_into(P, x, W.B, Wtv, W, Ftf[k], Fse[k], Wap[k], eps[k])
-            quat_to_R_into(x, 3, W.R)
-            V, alpha, beta, xcp = aero_into(P, x[7], x[8], x[9], W.R, t, W.c6, W.wa, W.Qa)
-            air[k, 0], air[k, 1], air[k, 2], air[k, 3] = V, alpha, beta, xcp
-        # the track (X_ref of the Dataset, also when a guidance command is tracked)
-        e0 = (p0[0] + v_ref[0] * t) - Wx[0]
-        e1 = (p0[1] + v_ref[1] * t) - Wx[1]
-        e2 = (p0[2] + v_ref[2] * t) - Wx[2]
-        p2 = e0 * e0 + e1 * e1 + e2 * e2
-        pos = math.sqrt(p2)
-        acc[A_POS] = pos
-        acc[A_SPOS] += p2
-        acc[A_MPOS] = max(acc[A_MPOS], pos)
-        ring[k % Wr] = p2
-        yaw = (C.psi_ref - Wx[5] + math.pi) % (2 * math.pi) - math.pi
-        acc[A_YAW] = yaw
-        acc[A_SYAW] += yaw * yaw
-        acc[A_TH] = Wx[4]
-        acc[A_MTH] = max(acc[A_MTH], abs(Wx[4]))
-        zl = x[2]
-        acc[A_ZL] = zl
-        acc[A_MZ] = max(acc[A_MZ], abs(zl - z0))
-        any_sat = 0.0
-        dm = 0.0
-        for i in range(6):
-            acc[A_NSAT] += Wsat[i]
-            if Wsat[i] != 0.0:
-                any_sat = 1.0
-            acc[A_SF] += math.hypot(Wtv[i, 0], Wtv[i, 1])
-            d2 = 0.0
-            for a in range(3):
-                s = _modal_sum(phi_m, i, a, x, 13, nq)
-                d2 += s * s
-            acc[NA + i] += d2
-            acc[NA + 6 + i] = max(acc[NA + 6 + i], math.sqrt(d2))
-            dm += math.sqrt(d2)
-        acc[A_DM] = dm
-        acc[A_NSATANY] += any_sat
-        for j in range(nq):
-            acc[NA + 12 + j] += x[13 + j] * x[13 + j]
-            acc[NA + 12 + nq + j] = max(acc[NA + 12 + nq + j], abs(x[13 + j]))
-        acc[A_LAST] = k
+            record_into(H, k, plant, x, cs, ps, zq, t)
+        metrics_update(acc, ring, k, t, ctrl.reference, cs.X, x, cs.Tv, cs.sat, phi, nq)
         if k == N - 1:
             break
-        # the observer's update, then the plant under the held thrust by n_sub RK4 steps;
-        # the model forces at (t, x) serve both the observer and the first RK4 stage
-        model_forces_into(P, t, x, 1, W.Fo, W)
-        observer_update_into(P, C, x, xi, Ts, W)
+        Fo = os.Fo
+        generalized_forces_into(plant, t, x, cs.Tv, MODELLED, Fo, ps)
+        if shared == 1:
+            observer_step_into(ctrl.observer, ctrl.model.inertia.M, x, xi, Ts, Fo, cs.B,
+                               cs.Tv, os)
+        else:  # the observer's model forces are the controller's model's
+            generalized_forces_into(ctrl.model, t, x, cs.Tv, MODELLED, os.Fm, cs.ps)
+            observer_step_into(ctrl.observer, ctrl.model.inertia.M, x, xi, Ts, os.Fm, cs.B,
+                               cs.Tv, os)
         if not _all_finite(xi):
             acc[A_STATUS] = OBSERVER
             break
-        h = Ts / n_sub
         for j in range(n_sub):
-            rk4_into(P, t + j * h, x, Wtv, h, W, 1 if j == 0 else 0)
-        status = check(P, C, x, t + Ts, bounds)
+            rk4_step_into(plant, t + j * h, x, cs.Tv, h, ps, Fo, 1 if j == 0 else 0)
+        status = check(ctrl.reference, x, t + Ts, bounds, nq)
         if status != OK:
             acc[A_STATUS] = status
             break
-        k += 1
-    return k, -1
 
 
 @numba.njit(**JIT, nogil=True)
-def drive(P, C, x0, Ts, n_steps, n_sub, bounds, record):
-    """Simulate n_steps samples from x0; ``record`` 1 keeps every history, 0 none.
-
-    Parameters
-    ----------
-    bounds : (4,) float
-        Limits on |p - reference| (m), |v| (m/s), |omega| (rad/s), |q| (modal units).
-
-    Returns
-    -------
-    histories (X, Xref, Xm, Tcmd, Tsat, sat, Fc, Dh, Ftf, Fse, Wap, eps, air; length
-    n_steps + 1 in time when recording, else 1; rows after a stop left zero), the
-    metrics (module docstring), status, last good index and the final state.
-    """
-    nq = P.nq
-    n = 6 + nq
+def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
+    """Simulate n_steps samples from x0; ``record`` 1 keeps every history, 0 none;
+    ``shared`` 1 when the controller's model is the plant (module docstring). Returns a
+    :data:`Run`. Releases the GIL: the batch runs cases on threads."""
+    nq = plant.structure.K.shape[0]
+    n_prop = plant.mounts.r.shape[0]
+    n = N_RIGID + nq
     nx = x0.size
     N = n_steps + 1
     Hn = N if record == 1 else 1
-    H = (np.zeros((Hn, nx)), np.zeros((Hn, n)), np.zeros((Hn, n)), np.zeros((Hn, 12)),
-         np.zeros((Hn, 12)), np.zeros((Hn, 6)), np.zeros((Hn, n)), np.zeros((Hn, n)),
-         np.zeros((Hn, n)), np.zeros((Hn, n)), np.zeros((Hn, n)), np.zeros((Hn, 6)),
-         np.zeros((Hn, 4)))
-    W = workspace(nq)
+    H = History(np.zeros((Hn, nx)), np.zeros((Hn, n)), np.zeros((Hn, n)),
+                np.zeros((Hn, 2 * n_prop)), np.zeros((Hn, 2 * n_prop)), np.zeros((Hn, n_prop)),
+                np.zeros((Hn, n)), np.zeros((Hn, n)), np.zeros((Hn, n)), np.zeros((Hn, n)),
+                np.zeros((Hn, n)), np.zeros((Hn, n_prop)), np.zeros((Hn, 4)))
     x = x0.copy()
-    xi = observer_init(P, C, x0)  # started so that D(0) = 0
-    acc = np.zeros(NA + 12 + 2 * nq)
-    acc[A_Z0] = x0[2]
-    acc[A_ZL] = x0[2]
-    ring = np.zeros(int(LAST_S / Ts) + 3)
-    k, resume = 0, 0
-    while True:
-        k, code = loop_kernel(P, C, Ts, N, n_sub, bounds, record, W, x, xi, H, acc, ring, k,
-                              resume)
-        if code < 0:
-            break
-        finish_allocation(C, W, code)
-        resume = 1
-    status = int(acc[A_STATUS])
-    last = int(acc[A_LAST])
-    Wr = ring.size
-    out = np.zeros(NF + 12 + 2 * nq)
-    cnt = max(last + 1.0, 1.0)
-    t_last = last * Ts
-    s_late = 0.0
-    n_late = 0
-    for k in range(max(0, last - Wr + 1), last + 1):
-        if k * Ts >= t_last - LAST_S:
-            s_late += ring[k % Wr]
-            n_late += 1
-    n_late = max(n_late, 1)  # none when the case failed at its first sample
-    out[0] = status
-    out[1] = last
-    out[2] = math.sqrt(acc[A_SPOS] / cnt)
-    out[3] = math.sqrt(s_late / n_late)
-    out[4] = acc[A_POS]
-    out[5] = acc[A_MPOS]
-    out[6] = math.sqrt(acc[A_SYAW] / cnt)
-    out[7] = acc[A_YAW]
-    out[8] = acc[A_TH]
-    out[9] = acc[A_MTH]
-    out[10] = -(acc[A_ZL] - acc[A_Z0])
-    out[11] = acc[A_MZ]
-    out[12] = acc[A_NSATANY] / cnt
-    out[13] = acc[A_NSAT] / (6 * cnt)
-    out[14] = acc[A_SF] / cnt
-    tot = 0.0
-    for i in range(6):
-        tot += acc[NA + i]
-    out[15] = math.sqrt(tot / (6 * cnt))
-    out[16] = acc[A_DM] / 6
-    mx = 0.0
-    for i in range(6):
-        out[NF + i] = math.sqrt(acc[NA + i] / cnt)
-        out[NF + 6 + i] = acc[NA + 6 + i]
-        mx = max(mx, acc[NA + 6 + i])
-    out[17] = mx
-    for j in range(nq):
-        out[NF + 12 + j] = math.sqrt(acc[NA + 12 + j] / cnt)
-        out[NF + 12 + nq + j] = acc[NA + 12 + nq + j]
-    return (*H, out, status, last, x)
-
-
-def run_loop(P, C, x0, Ts, n_steps, n_sub, bounds):
-    """Simulate n_steps samples from x0, every history kept (see :func:`drive`).
-
-    Returns
-    -------
-    tuple of arrays (length n_steps + 1 in time; rows after a stop are left zero)
-    and (status, last_good_index, final state).
-    """
-    r = drive(P, C, x0, Ts, n_steps, n_sub, bounds, 1)
-    return (*r[:13], *r[14:])
+    xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)  # D(0) = 0
+    acc = np.zeros(n_accumulators(n_prop, nq))
+    metrics_start(acc, x0[2])
+    ring = np.zeros(ring_size(Ts))
+    ps = plant_scratch(nq, n_prop)
+    cs = control_scratch(nq, n_prop)
+    als = alloc_scratch(nq, n_prop)
+    os = observer_scratch(nq)
+    zq = np.zeros(nq)
+    run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc, ring, ps,
+                cs, als, os, zq)
+    out = np.zeros(n_metrics(n_prop, nq))
+    metrics_final(acc, ring, Ts, n_prop, nq, out)
+    return Run(H, out, int(acc[A_STATUS]), int(acc[A_LAST]), x)
 

@@ -12,7 +12,7 @@ import math
 import numba
 import numpy as np
 
-from .work import JIT, kernel
+from .jit import JIT, kernel
 
 
 @kernel

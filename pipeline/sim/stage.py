@@ -9,29 +9,33 @@ from pathlib import Path
 import xarray as xr
 
 from ..io import machine_record, provenance, write_netcdf
-from ..manifest import load_manifest
+from ..options import CaseOptions
 from ..provenance import input_record, require
-from .simulate import CaseOptions, simulate
+from ..vehicle import VEHICLE_FILE, load_vehicle
+from .simulate import simulate
 
 log = logging.getLogger(__name__)
 
 
-def run_case(dataset_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
+def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
              out: str | Path) -> Path:
-    """Simulate the case ``name`` (its config dict) and write its NetCDF artifact."""
+    """Simulate the case ``name`` (its config dict, validated here) and write its NetCDF
+    artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
     fit_dir = Path(fit_dir)
-    manifest = load_manifest(dataset_dir)
-    opts = CaseOptions.from_dict(case)
+    opts = CaseOptions.from_dict(case, where=f"cases.{name}")
+    vpath = Path(ingest_dir) / VEHICLE_FILE
     paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
+    require([vpath], "run ingest first")
     require(paths, "run fit-aero and fit-modal first")
+    vehicle = load_vehicle(vpath)
     with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
         table, basis = t.load(), b.load()
     log.info("case %s: %s", name, case)
-    ds = simulate(manifest, table, basis, opts, name=name)
+    ds = simulate(vehicle, table, basis, opts, name=name)
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
-    meta = provenance("sim", **input_record({p.name: p for p in [*paths, manifest.path]},
+    meta = provenance("sim", **input_record({p.name: p for p in [*paths, vpath]},
                                             Path(out).parent),
-                      case=name, options=case, dataset=up.get("dataset", manifest.name),
+                      case=name, options=case, dataset=up.get("dataset", vehicle.name),
                       dataset_sha256=up.get("dataset_sha256"), machine=machine_record())
     p = write_netcdf(ds, out, meta)
     log.info("case %s: %s, %.1f s simulated in %.2f s wall", name, ds.attrs["status"],

@@ -20,14 +20,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from ..errors import ConfigError
-
-KEYS = {
-    "none": set(),
-    "steady": {"speed_m_s", "from_deg"},
-    "gust": {"amplitude_m_s", "length_m", "start_s", "azimuth_deg", "elevation_deg"},
-    "turbulence": {"sigma_m_s", "length_m", "seed"},
-}
+from ..options import WindOptions, WindType
 
 
 def _unit(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
@@ -35,37 +28,27 @@ def _unit(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
     return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
 
 
-def wind_series(spec: dict, duration_s: float, dt: float, airspeed_m_s: float,
+def wind_series(w: WindOptions, duration_s: float, dt: float, airspeed_m_s: float,
                 heading_rad: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sample the wind of ``spec`` on [0, duration] every dt: (t (n,), w (n, 3))."""
-    spec = dict(spec or {"type": "none"})
-    kind = spec.pop("type", "none")
-    if kind not in KEYS:
-        raise ConfigError(f"unknown wind type {kind!r}; expected one of {sorted(KEYS)}",
-                          "config.yaml", column="wind.type")
-    unknown = set(spec) - KEYS[kind]
-    if unknown:
-        raise ConfigError(f"unknown wind option(s) {sorted(unknown)} for type {kind}; "
-                          f"expected {sorted(KEYS[kind])}", "config.yaml", column="wind")
-    if kind == "none":
+    """Sample the wind ``w`` on [0, duration] every dt: (t (n,), w (n, 3)), inertial, m/s."""
+    if w.type == WindType.NONE:
         return np.zeros(0), np.zeros((0, 3))
     t = np.arange(0.0, duration_s + dt / 2, dt)
-    if kind == "steady":
-        frm = np.deg2rad(spec.get("from_deg", 0.0))
-        w = -spec.get("speed_m_s", 0.0) * np.array([np.cos(frm), np.sin(frm), 0.0])
-        return t, np.tile(w, (t.size, 1))
+    if w.type == WindType.STEADY:
+        frm = np.deg2rad(w.from_deg)
+        v = -w.speed_m_s * np.array([np.cos(frm), np.sin(frm), 0.0])
+        return t, np.tile(v, (t.size, 1))
     V = max(airspeed_m_s, 0.5)
-    if kind == "gust":
-        A = spec.get("amplitude_m_s", 2.0)
-        L = spec.get("length_m", 50.0)
-        t0 = spec.get("start_s", 50.0)
-        u = _unit(spec.get("azimuth_deg", 90.0), spec.get("elevation_deg", 0.0))
-        tau = (t - t0) * V / L
+    if w.type == WindType.GUST:
+        A = w.amplitude_m_s
+        L = w.gust_length_m
+        u = _unit(w.azimuth_deg, w.elevation_deg)
+        tau = (t - w.start_s) * V / L
         mag = np.where((tau >= 0) & (tau <= 1), 0.5 * A * (1 - np.cos(2 * np.pi * tau)), 0.0)
         return t, mag[:, None] * u[None, :]
-    sig = np.broadcast_to(np.asarray(spec.get("sigma_m_s", 0.5), float), (3,))
-    L = np.broadcast_to(np.asarray(spec.get("length_m", 200.0), float), (3,))
-    rng = np.random.default_rng(int(spec.get("seed", 0)))
+    sig = np.broadcast_to(np.asarray(w.sigma_m_s, float), (3,))
+    L = np.broadcast_to(np.asarray(w.turbulence_length_m, float), (3,))
+    rng = np.random.default_rng(int(w.seed))
     comps = []
     for k in range(3):
         tau = L[k] / V
@@ -82,6 +65,6 @@ def wind_series(spec: dict, duration_s: float, dt: float, airspeed_m_s: float,
         comps.append(signal.lfilter(np.ravel(b), np.ravel(a), white))
     along = np.array([np.cos(heading_rad), np.sin(heading_rad), 0.0])
     lateral = np.array([-np.sin(heading_rad), np.cos(heading_rad), 0.0])
-    w = (comps[0][:, None] * along + comps[1][:, None] * lateral
+    v = (comps[0][:, None] * along + comps[1][:, None] * lateral
          + comps[2][:, None] * np.array([0.0, 0.0, 1.0]))
-    return t, w
+    return t, v

@@ -1,7 +1,7 @@
 rule sim:
     """One simulation case (config.yaml cases.<case>): plant, controller, observer."""
     input:
-        manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
     output:
@@ -10,13 +10,12 @@ rule sim:
         f"{LOGS}/{{dataset}}/sim/{{case}}.log",
     params:
         code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
         options=lambda wc: case_options(wc.dataset, wc.case),
     resources:
         mem_mb=2000,
         runtime=20,
     shell:
-        '"{PY}" -m pipeline --log {log:q} sim --dataset-dir {params.raw:q} '
+        '"{PY}" -m pipeline --log {log:q} sim --ingest-dir {PROCESSED}/{wildcards.dataset}/ingest '
         "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --case {wildcards.case} "
         "--options {params.options:q} --out {output:q}"
 

@@ -44,7 +44,7 @@ def _chunk_work(wc):
 rule sweep_chunk:
     """One chunk of a sweep's cases, integrated together (compiled, parallel over cases)."""
     input:
-        manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
     output:
@@ -53,7 +53,6 @@ rule sweep_chunk:
         f"{LOGS}/{{dataset}}/sweeps/{{sweep}}/chunk_{{chunk}}.log",
     params:
         code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
         spec=lambda wc: sweep_json(wc.dataset, wc.sweep),
     threads: 2
     resources:
@@ -62,7 +61,8 @@ rule sweep_chunk:
         mem_mb=lambda wc: 1500 + 2 * int(sweep_spec(wc.dataset, wc.sweep).get("chunk_size", 50)),
         runtime=lambda wc: 10 + math.ceil(_chunk_work(wc) * 1e-4 / 60 * 5),
     shell:
-        '"{PY}" -m pipeline --log {log:q} sweep-chunk --dataset-dir {params.raw:q} '
+        '"{PY}" -m pipeline --log {log:q} sweep-chunk '
+        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
         "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --spec {params.spec:q} "
         "--chunk {wildcards.chunk} --threads {threads} --out {output:q}"
 
@@ -78,12 +78,11 @@ rule sweep_gather:
         f"{LOGS}/{{dataset}}/sweeps/{{sweep}}/gather.log",
     params:
         code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
         spec=lambda wc: sweep_json(wc.dataset, wc.sweep),
     resources:
         mem_mb=2000,
         runtime=10,
     shell:
-        '"{PY}" -m pipeline --log {log:q} sweep-gather --dataset-dir {params.raw:q} '
+        '"{PY}" -m pipeline --log {log:q} sweep-gather '
         "--spec {params.spec:q} --chunks {input.chunks:q} "
         "--out-dir {PROCESSED}/{wildcards.dataset}/sweeps/{wildcards.sweep}"

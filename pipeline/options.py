@@ -1,0 +1,460 @@
+"""Every option of a simulation case, in one module: types, defaults, validation, resolution.
+
+A case option travels from ``config.yaml`` to the compiled kernel through one
+step each way:
+
+1. ``CaseOptions.from_dict(d)``: the dict (a ``cases.<name>`` entry, or the JSON a
+   rule passes to ``python -m pipeline sim --options``) is validated once against
+   the case schema of ``workflow/schemas/config.schema.yaml`` (unknown keys, types,
+   ranges) and becomes frozen dataclasses whose fields are enums and tuples. The
+   defaults live here, in the dataclasses, and nowhere else (the schema declares
+   none for case options; tests/test_options.py checks that they agree).
+2. :func:`resolve`: the options of a case with the model's size become a
+   :class:`ResolvedCase`: explicit gain vectors over the 6 + nq channels, every
+   switch a boolean (elastic gains, deformed allocation, observer), the allocator,
+   the observer type, the thrust model, the feedforward terms.
+3. The enums' ``code`` (their position in the declaration) is the integer the
+   compiled kernels switch on (``pipeline.sim.parts`` reads them from here), so
+   there is one numbering.
+
+Units are in the field names; frames as in MODEL.md §2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+
+N_RIGID = 6
+"""Rigid-body channels x y z phi theta psi (the first six of every gain vector)."""
+
+
+class _Coded(StrEnum):
+    @property
+    def code(self) -> int:
+        """The integer the compiled kernels use: the member's position in the class."""
+        return list(type(self)).index(self)
+
+
+class Controller(_Coded):
+    """Control law of a case (MODEL.md §4, §7)."""
+
+    OPEN_LOOP = "open_loop"
+    TTC = "ttc"
+    SEC = "sec"
+    SEC_PITCH = "sec_pitch"
+    LQR = "lqr"
+
+
+class Allocation(_Coded):
+    """Thrust allocation (MODEL.md §4): the paper's pseudo-inverse then clipping, rigid
+    rows first with the modes in their null space, or least squares inside the limits."""
+
+    PINV = "pinv"
+    PRIORITIZED = "prioritized"
+    CONSTRAINED = "constrained"
+
+
+class Feedforward(_Coded):
+    """What the controller's model F_com holds (MODEL.md §4): all modelled forces
+    (``paper``), or all but the structural and pendulum restoring terms."""
+
+    PAPER = "paper"
+    KEEP_RESTORING = "keep_restoring"
+
+
+class ObserverType(_Coded):
+    """The disturbance observer: the paper's first-order one (Eq. 19-23) or a
+    third-order extended-state observer on the generalised momentum."""
+
+    PAPER = "paper"
+    ESO = "eso"
+
+
+class ThrustModel(_Coded):
+    """How a mount's deformation turns the thrust (MODEL.md §3): ``paper`` (x scaled by
+    cos eps, y dropped, Eq. 5-7) or ``full`` (the small rotation of both slopes)."""
+
+    PAPER = "paper"
+    FULL = "full"
+
+
+class Initial(_Coded):
+    ON_TRACK = "on_track"
+    REST = "rest"
+
+
+class OnDivergence(_Coded):
+    TRUNCATE = "truncate"
+    FAIL = "fail"
+
+
+class GuidanceType(_Coded):
+    NONE = "none"
+    LINE_OF_SIGHT = "line_of_sight"
+
+
+class WindType(_Coded):
+    NONE = "none"
+    STEADY = "steady"
+    GUST = "gust"
+    TURBULENCE = "turbulence"
+
+
+class LawKind(_Coded):
+    """What the compiled controller runs (derived from the controller, not an option)."""
+
+    OPEN_LOOP = "open_loop"
+    COMPUTED_TORQUE = "computed_torque"
+    LQR = "lqr"
+
+
+class ObserverKind(_Coded):
+    """The observer the compiled loop runs (none, or an ObserverType)."""
+
+    NONE = "none"
+    PAPER = "paper"
+    ESO = "eso"
+
+
+GAINS: dict[Controller, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    Controller.TTC: ((0.2, 0.1, 6, 10, 0, 2, 0, 0, 0, 0), (4, 2, 1, 4, 0, 20, 0, 0, 0, 0)),
+    Controller.SEC: ((0.2, 0.1, 6, 10, 0, 2, 0, 0, 70, 0), (4, 2, 1, 4, 0, 20, 0, 0, 5, 0)),
+    Controller.SEC_PITCH: ((0.2, 0.1, 6, 10, 4, 2, 0, 0, 70, 0),
+                           (4, 2, 1, 4, 5, 20, 0, 0, 5, 0)),
+}
+"""The paper's gains (MODEL.md §4) over the channels [x y z phi theta psi q1y q2y q1z q2z]:
+K_P (1/s^2), K_D (1/s). The open loop and the LQR borrow TTC's and SEC-with-pitch's when
+a PD law is asked of them (the LQR's state feedback is designed, pipeline.sim.lqr)."""
+PRESET = {Controller.OPEN_LOOP: Controller.TTC, Controller.LQR: Controller.SEC_PITCH}
+SEC_FAMILY = (Controller.SEC, Controller.SEC_PITCH, Controller.LQR)
+"""Controllers whose defaults are the paper's SEC ingredients: elastic gains, deformed
+allocation, observer."""
+
+WIND_KEYS: dict[WindType, tuple[str, ...]] = {
+    WindType.NONE: (),
+    WindType.STEADY: ("speed_m_s", "from_deg"),
+    WindType.GUST: ("amplitude_m_s", "length_m", "start_s", "azimuth_deg", "elevation_deg"),
+    WindType.TURBULENCE: ("sigma_m_s", "length_m", "seed"),
+}
+"""The keys each wind type takes (pipeline.sim.wind)."""
+
+
+@dataclass(frozen=True)
+class WindOptions:
+    """Wind of a case (pipeline.sim.wind): none; steady (``speed_m_s`` from ``from_deg``,
+    meteorological); a (1 - cos) gust (``amplitude_m_s``, ``length_m``, ``start_s``,
+    direction ``azimuth_deg``/``elevation_deg``, positive down); Dryden turbulence
+    (``sigma_m_s``, scale ``length_m``, ``seed``). Only the type's keys may be given."""
+
+    type: WindType = WindType.NONE
+    speed_m_s: float = 0.0
+    from_deg: float = 0.0
+    amplitude_m_s: float = 2.0
+    length_m: float | None = None
+    """gust length (default 50 m) or turbulence scale length (default 200 m)"""
+    start_s: float = 50.0
+    azimuth_deg: float = 90.0
+    elevation_deg: float = 0.0
+    sigma_m_s: float | tuple[float, float, float] = 0.5
+    seed: int = 0
+
+    @property
+    def gust_length_m(self) -> float:
+        return 50.0 if self.length_m is None else self.length_m
+
+    @property
+    def turbulence_length_m(self) -> float:
+        return 200.0 if self.length_m is None else self.length_m
+
+    @classmethod
+    def from_dict(cls, d: dict | None, where: str = "cases.wind") -> WindOptions:
+        d = dict(d or {"type": "none"})
+        kind = _enum(WindType, d.pop("type", "none"), f"{where}.type")
+        unknown = sorted(set(d) - set(WIND_KEYS[kind]))
+        if unknown:
+            raise ConfigError(f"unknown wind option(s) {unknown} for type {kind}; expected "
+                              f"{sorted(WIND_KEYS[kind])}", "config.yaml", column=where)
+        if "sigma_m_s" in d and isinstance(d["sigma_m_s"], list):
+            d["sigma_m_s"] = tuple(float(v) for v in d["sigma_m_s"])
+        return cls(type=kind, **d)
+
+    def to_dict(self) -> dict:
+        """The options as config.yaml writes them (the type's keys only)."""
+        out: dict[str, Any] = {"type": str(self.type)}
+        for k in WIND_KEYS[self.type]:
+            v = getattr(self, k)
+            if v is not None:
+                out[k] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+@dataclass(frozen=True)
+class LQRWeights:
+    """Largest acceptable excursions (Bryson's rule), pipeline.sim.lqr; units in the names."""
+
+    position_m: float = 1.0
+    angle_rad: float = 0.05
+    modal: float = 0.2
+    """m kg^1/2"""
+    velocity_m_s: float = 0.5
+    rate_rad_s: float = 0.05
+    modal_rate: float = 1.0
+    """m kg^1/2 / s"""
+    thrust_N: float = 150.0
+    clip: float = 3.0
+    """errors beyond clip x the excursions above are scaled back before the gain (inf: off)"""
+    schedule_m_s: tuple[float, ...] = ()
+    """design speeds of a gain schedule (m/s); empty: one design at the reference speed,
+    or, with guidance, DEFAULT_SCHEDULE_M_S plus the reference speed"""
+
+
+DEFAULT_SCHEDULE_M_S = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+"""Gain-schedule speeds with guidance: from near hover (0.5 m/s; at 0 the lateral channel
+loses its aerodynamic side force and the design its rank) to above the catch-up speed."""
+
+
+@dataclass(frozen=True)
+class GuidanceOptions:
+    """Line-of-sight guidance of a virtual vehicle onto the track (pipeline.sim.guidance)."""
+
+    type: GuidanceType = GuidanceType.NONE
+    lookahead_m: float = 40.0
+    along_track_gain_1_s: float = 0.05
+    speed_gain_1_s: float = 0.2
+    speed_margin_m_s: float = 1.0
+    heading_bandwidth_rad_s: float = 0.15
+    yaw_rate_max_rad_s: float = 0.05
+    authority: float = 0.3
+    """fraction of the propellers' surge / yaw acceleration the guidance may ask for"""
+    heading_gate_deg: float = 20.0
+    """turn, then go: the speed demand fades to zero as the heading error reaches this"""
+
+
+@dataclass(frozen=True)
+class CaseOptions:
+    """A simulation case (config.yaml ``cases.<name>``): every option and its default.
+
+    The descriptions and ranges are in the schema (workflow/schemas/config.schema.yaml);
+    ``None`` means "the controller's default" (elastic gains, deformed allocation and
+    observer on for sec, sec_pitch and lqr; the preset gains; the basis's damping).
+    """
+
+    controller: Controller = Controller.SEC
+    elastic_gains: bool | None = None
+    deformed_allocation: bool | None = None
+    observer: bool | None = None
+    observer_gain: float = 1.0
+    observer_type: ObserverType = ObserverType.PAPER
+    observer_bandwidth_rad_s: float = 80.0
+    feedforward: Feedforward = Feedforward.PAPER
+    allocation: Allocation = Allocation.PINV
+    KP: tuple[float, ...] | None = None
+    KD: tuple[float, ...] | None = None
+    initial: Initial = Initial.ON_TRACK
+    initial_speed_m_s: float | None = None
+    duration_s: float = 300.0
+    Ts_s: float = 0.01
+    substeps: int = 1
+    thrust_model: ThrustModel = ThrustModel.PAPER
+    heaviness_N: float = 0.0
+    zeta: float | None = None
+    wind: WindOptions = field(default_factory=WindOptions)
+    reference_start_m: tuple[float, float, float] = (5.0, 7.0, 0.0)
+    reference_velocity_m_s: tuple[float, float, float] = (3.0, 4.0, 0.0)
+    bounds: tuple[float, float, float, float] = (2000.0, 100.0, 10.0, 1e4)
+    on_divergence: OnDivergence = OnDivergence.TRUNCATE
+    lqr: LQRWeights = field(default_factory=LQRWeights)
+    guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "cases") -> CaseOptions:
+        """Validate a case dict against the schema, then build the options.
+
+        ``where`` names the case in messages (``cases.sec``, or the CLI's ``--options``).
+        """
+        validate_case(d, where)
+        d = dict(d)
+        enums = {"controller": Controller, "observer_type": ObserverType,
+                 "feedforward": Feedforward, "allocation": Allocation, "initial": Initial,
+                 "thrust_model": ThrustModel, "on_divergence": OnDivergence}
+        for k, e in enums.items():
+            if k in d:
+                d[k] = _enum(e, d[k], f"{where}.{k}")
+        if "wind" in d:
+            d["wind"] = WindOptions.from_dict(d["wind"], f"{where}.wind")
+        if "lqr" in d:
+            lq = {k: tuple(v) if isinstance(v, list) else v for k, v in d["lqr"].items()}
+            d["lqr"] = LQRWeights(**lq)
+        if "guidance" in d:
+            g = dict(d["guidance"])
+            if "type" in g:
+                g["type"] = _enum(GuidanceType, g["type"], f"{where}.guidance.type")
+            d["guidance"] = GuidanceOptions(**g)
+        for k in ("KP", "KD", "reference_start_m", "reference_velocity_m_s", "bounds"):
+            if k in d and d[k] is not None:
+                d[k] = tuple(float(v) for v in d[k])
+        return cls(**d)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able values (enums as their strings), as in config.yaml."""
+        out = asdict(self)
+        out["wind"] = self.wind.to_dict()
+        return _plain(out)
+
+    def replace(self, **changes) -> CaseOptions:
+        return replace(self, **changes)
+
+
+def _plain(v):
+    if isinstance(v, StrEnum):
+        return str(v)
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def _enum(e, value, where: str):
+    try:
+        return e(value)
+    except ValueError:
+        raise ConfigError(f"{value!r} is not one of {[str(m) for m in e]}", "config.yaml",
+                          column=where) from None
+
+
+def case_schema() -> dict:
+    """The JSON schema of one case (``cases.<name>`` of config.schema.yaml)."""
+    from .config import schema
+
+    return schema()["properties"]["cases"]["additionalProperties"]
+
+
+def validate_case(d: Any, where: str = "cases") -> None:
+    """ConfigError naming the key when ``d`` is not a valid case (the schema's rules)."""
+    import jsonschema
+
+    _check_finite(d, where)
+    v = jsonschema.Draft202012Validator(case_schema())
+    errs = sorted(v.iter_errors(d), key=lambda e: list(map(str, e.absolute_path)))
+    if errs:
+        e = errs[0]
+        key = ".".join([where, *map(str, e.absolute_path)])
+        raise ConfigError(f"{key}: {e.message}", "config.yaml", column=key,
+                          hint="see workflow/schemas/config.schema.yaml for the case options")
+
+
+def _check_finite(v: Any, where: str) -> None:
+    """ConfigError naming the key of the first NaN or infinite number in v (a JSON schema's
+    ranges let them through)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ConfigError(f"{where}: {v} is not a finite number", "config.yaml", column=where)
+    if isinstance(v, dict):
+        for k, x in v.items():
+            _check_finite(x, f"{where}.{k}")
+    elif isinstance(v, (list, tuple)):
+        for i, x in enumerate(v):
+            _check_finite(x, f"{where}[{i}]")
+
+
+@dataclass(frozen=True)
+class ResolvedCase:
+    """A case with every default decided for a model with ``nq`` modal coordinates: what
+    the plant and the controller are built from (pipeline.sim.build)."""
+
+    options: CaseOptions
+    nq: int
+    law: LawKind
+    KP: tuple[float, ...]
+    """K_P over the 6 + nq channels (1/s^2); the modal entries zero without elastic gains"""
+    KD: tuple[float, ...]
+    elastic_gains: bool
+    deformed_allocation: bool
+    observer: ObserverKind
+    feedforward: Feedforward
+    allocation: Allocation
+    thrust_model: ThrustModel
+    reference_velocity_m_s: tuple[float, float, float]
+    """the track's velocity; for the open loop at ``initial_speed_m_s`` the speed scaled"""
+    speed_m_s: float
+    """the initial and trim airspeed"""
+    psi_ref_rad: float
+    n_steps: int
+    guided: bool
+
+    @property
+    def sec(self) -> bool:
+        return self.options.controller in SEC_FAMILY
+
+
+def gain_vector(values, nq: int, name: str) -> tuple[float, ...]:
+    """Channel gains (6 + nq,): given as 6 + nq values, or as the paper's 10 over its basis
+    [x y z phi theta psi q1y q2y q1z q2z] when the basis has those four coordinates."""
+    v = tuple(float(x) for x in values)
+    if len(v) == N_RIGID + nq:
+        return v
+    raise ConfigError(f"{name} has {len(v)} values; the modal basis has {nq} coordinates, so "
+                      f"{N_RIGID + nq} are expected (x y z phi theta psi, then one per "
+                      "coordinate)", "config.yaml", column=name)
+
+
+def law_is_open_loop(c: Controller) -> bool:
+    return c == Controller.OPEN_LOOP
+
+
+def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
+    """Decide every default of ``case`` for a model with ``nq`` modal coordinates."""
+    c = case.controller
+    sec = c in SEC_FAMILY
+    preset = PRESET.get(c, c)
+    kp0, kd0 = GAINS[preset]
+    elastic = sec if case.elastic_gains is None else case.elastic_gains
+    if nq != len(kp0) - N_RIGID:
+        # the paper's presets are over its basis [q1y q2y q1z q2z]; on another basis only
+        # their rigid part means anything: it is kept when the modal gains are off anyway,
+        # and otherwise the case must give its own (below, with the count expected)
+        if not elastic or law_is_open_loop(c):
+            kp0, kd0 = kp0[:N_RIGID] + (0.0,) * nq, kd0[:N_RIGID] + (0.0,) * nq
+        elif case.KP is None or case.KD is None:
+            raise ConfigError(f"controller {c}: the paper's elastic gains are over its four "
+                              f"coordinates [q1y q2y q1z q2z]; this modal basis has {nq}: give "
+                              f"KP and KD with {N_RIGID + nq} values each (or elastic_gains: "
+                              "false)", "config.yaml", column="cases.KP")
+    kp = list(gain_vector(case.KP if case.KP is not None else kp0, nq, "K_P"))
+    kd = list(gain_vector(case.KD if case.KD is not None else kd0, nq, "K_D"))
+    if not elastic:
+        kp[N_RIGID:] = [0.0] * nq
+        kd[N_RIGID:] = [0.0] * nq
+    deformed = sec if case.deformed_allocation is None else case.deformed_allocation
+    observer = sec if case.observer is None else case.observer
+    v_ref = np.asarray(case.reference_velocity_m_s, float)
+    psi_ref = math.atan2(v_ref[1], v_ref[0])
+    speed = float(np.linalg.norm(v_ref))
+    if c == Controller.OPEN_LOOP and case.initial_speed_m_s is not None:
+        speed = float(case.initial_speed_m_s)
+        v_ref = speed * np.array([math.cos(psi_ref), math.sin(psi_ref), 0.0])
+    guided = case.guidance.type != GuidanceType.NONE
+    if guided and c == Controller.OPEN_LOOP:
+        raise ConfigError("guidance needs a closed-loop controller (open_loop has none)",
+                          "config.yaml", column="cases.guidance")
+    law = {Controller.OPEN_LOOP: LawKind.OPEN_LOOP, Controller.LQR: LawKind.LQR}.get(
+        c, LawKind.COMPUTED_TORQUE)
+    obs = ObserverKind.NONE if not observer else ObserverKind(str(case.observer_type))
+    return ResolvedCase(
+        options=case, nq=nq, law=law, KP=tuple(kp), KD=tuple(kd), elastic_gains=elastic,
+        deformed_allocation=deformed, observer=obs, feedforward=case.feedforward,
+        allocation=case.allocation, thrust_model=case.thrust_model,
+        reference_velocity_m_s=tuple(float(x) for x in v_ref), speed_m_s=speed,
+        psi_ref_rad=psi_ref, n_steps=int(round(case.duration_s / case.Ts_s)), guided=guided)
+
+
+def option_fields(cls) -> list[str]:
+    """The field names of an options dataclass (for the schema agreement test)."""
+    return [f.name for f in fields(cls)]

@@ -1,0 +1,204 @@
+"""The plant and the controller of a case, from the vehicle and the fit artifacts.
+
+Inputs: the :class:`pipeline.vehicle.Vehicle` (ingest/vehicle.json: mass,
+inertia, added mass, propellers, limits, atmosphere, aerodynamic reference), the
+aerodynamic table (fit/aero_table.nc), the reduced modal basis
+(fit/modal_basis.nc) and the case resolved once (pipeline.options.resolve).
+Outputs: the named parts of pipeline.sim.parts the compiled loop takes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from ..errors import ConfigError, InputError
+from ..fit.aero_table import AeroInterpolant, FastAero
+from ..options import ResolvedCase, ThrustModel
+from ..vehicle import N_RIGID, Vehicle
+from . import parts as p
+from .allocation import allocation_matrix
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """Physics switches of the plant (defaults: the full model; the tests switch terms off).
+
+    heaviness_N: weight minus buoyancy (N; buoyancy = weight by default, MODEL.md §1);
+    thrust_model; aero, added_mass, elastic, damping: terms on or off;
+    added_mass_coriolis: include the added mass's Coriolis terms (the energy test);
+    zeta: structural damping ratio override (None: the modal basis's);
+    fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
+    """
+
+    heaviness_N: float = 0.0
+    thrust_model: ThrustModel = ThrustModel.PAPER
+    aero: bool = True
+    added_mass: bool = True
+    elastic: bool = True
+    damping: bool = True
+    added_mass_coriolis: bool = False
+    fault: tuple[float, ...] | None = None
+    fault_omega_rad_s: float = 0.0
+    zeta: float | None = None
+
+
+def _c(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
+
+
+def mount_shapes(vehicle: Vehicle, basis: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """(phi, slope) at the propellers (n_prop, 3, nq), in the vehicle's propeller order,
+    from the basis's point shapes (``phi_alloc``: the shapes of its allocation_shapes
+    option; ``slope_axis``). InputError naming the artifact when a propeller is missing."""
+    pts = list(map(str, basis["point"].values))
+    missing = [n for n in vehicle.propeller_names if n not in pts]
+    if missing:
+        raise InputError(f"propeller(s) {missing} of the vehicle have no shapes in the modal "
+                         f"basis (points {pts})", basis.encoding.get("source", "modal_basis.nc"),
+                         hint="rerun fit-modal: the basis was fitted for another vehicle")
+    idx = [pts.index(n) for n in vehicle.propeller_names]
+    phi = basis["phi_alloc"].transpose("point", "axis", "mode").values[idx]
+    slope = basis["slope_axis"].transpose("point", "axis", "mode").values[idx]
+    return _c(phi), _c(slope)
+
+
+DEFAULT_PLANT = PlantOptions()
+
+
+def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
+                opts: PlantOptions = DEFAULT_PLANT, wind_t: np.ndarray | None = None,
+                wind_v: np.ndarray | None = None) -> tuple[p.Plant, FastAero]:
+    """The Plant of a case, and the fast aerodynamic look-up it uses."""
+    nq = basis.sizes["mode"] if opts.elastic else 0
+    n = N_RIGID + nq
+    g = vehicle.atmosphere.gravity_m_s2
+    m = vehicle.mass_kg
+    W = m * g
+    Bf = W - float(opts.heaviness_N)
+    Ma = vehicle.added_mass_matrix() if opts.added_mass else np.zeros((N_RIGID, N_RIGID))
+    M = np.zeros((n, n))
+    M[:N_RIGID, :N_RIGID] = vehicle.rigid_mass_matrix() + Ma
+    n_prop = vehicle.n_propellers
+    if nq:
+        Mre = basis["M_re"].transpose("dof", "mode").values.astype(float)
+        Mee = basis["generalized_mass"].values.astype(float)
+        M[:N_RIGID, N_RIGID:] = Mre
+        M[N_RIGID:, :N_RIGID] = Mre.T
+        M[N_RIGID:, N_RIGID:] = Mee
+        K = basis["stiffness"].values.astype(float)
+        Cm = basis["damping"].values.astype(float)
+        if opts.zeta is not None:
+            w = basis["omega_rad_s"].values
+            Cm = np.diag(2 * opts.zeta * w * np.diag(Mee))
+        if not opts.damping:
+            Cm = np.zeros_like(Cm)
+        grav = basis["gravity_factor"].transpose("axis", "mode").values.astype(float)
+        buoy = basis["buoyancy_factor"].transpose("axis", "mode").values.astype(float)
+        phi, slope = mount_shapes(vehicle, basis)
+        st_x = basis["station_x"].values.astype(float)
+        phi_st = basis["phi_station"].transpose("station", "axis", "mode").values.astype(float)
+    else:
+        Mre = np.zeros((N_RIGID, 0))
+        K = Cm = np.zeros((0, 0))
+        grav = buoy = np.zeros((3, 0))
+        phi = slope = np.zeros((n_prop, 3, 0))
+        st_x = np.linspace(-vehicle.length_m / 2, vehicle.length_m / 2, 11)
+        phi_st = np.zeros((11, 3, 0))
+    eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+    if not eig.min() > 0:
+        path, line = vehicle.where("vehicle.inertia_kg_m2")
+        raise ConfigError(
+            f"the system mass matrix is not positive definite (smallest eigenvalue "
+            f"{eig.min():.3g}): the rigid-elastic coupling from the participation factors "
+            "exceeds what the vehicle's rigid inertia can carry (the modal mass model and "
+            "the inertia of the manifest disagree)", path, line, "vehicle.inertia_kg_m2",
+            hint="check vehicle.inertia_kg_m2 against the modal model, or keep added mass on")
+    method = table.attrs.get("method", "cubic")
+    fast = FastAero.from_interpolant(AeroInterpolant(table, method=method))
+    if wind_t is None:
+        wind_t, wind_v = np.zeros(0), np.zeros((0, 3))
+    atm = vehicle.atmosphere
+    ref = vehicle.aero_reference
+    plant = p.Plant(
+        inertia=p.Inertia(M=_c(M), Minv=_c(np.linalg.inv(M)), m=float(m),
+                          rG=_c(vehicle.cg_m), I0=_c(vehicle.inertia_matrix()), Mre=_c(Mre),
+                          Ma_cor=_c(Ma) if opts.added_mass_coriolis
+                          else np.zeros((N_RIGID, N_RIGID))),
+        gravity=p.Gravity(W=float(W), B=float(Bf), g=float(g), grav_f=_c(grav),
+                          buoy_f=_c(buoy)),
+        structure=p.Structure(K=_c(K), C=_c(Cm)),
+        aero=p.Aero(on=1 if opts.aero else 0, rho=float(atm.density_kg_m3),
+                    S=float(ref.area_m2), l=float(ref.length_m), V=fast.V, alpha=fast.alpha,
+                    beta=fast.beta, table=fast.values, st_x=_c(st_x), phi_st=_c(phi_st)),
+        mounts=p.Mounts(r=_c(vehicle.propeller_positions()), phi=phi, slope=slope,
+                        model=int(opts.thrust_model.code)),
+        wind=p.Wind(t=_c(wind_t), v=_c(np.asarray(wind_v).reshape(-1, 3))),
+        fault=p.Fault(F=np.zeros(n) if opts.fault is None else _c(opts.fault),
+                      w=float(opts.fault_omega_rad_s)),
+    )
+    return plant, fast
+
+
+def allocation_weights(B0: np.ndarray) -> np.ndarray:
+    """Row weights 1 / |row| of B0 (zero rows weigh 1): B's mixed units made commensurate."""
+    norms = np.linalg.norm(B0, axis=1)
+    return np.where(norms > 1e-12 * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+
+
+def limits_part(vehicle: Vehicle) -> p.Limits:
+    lim = vehicle.thrust_limits
+    return p.Limits(f_min=float(lim.f_min_N), f_max=float(lim.f_max_N),
+                    mu_min=float(lim.mu_min_rad), mu_max=float(lim.mu_max_rad),
+                    full_circle=1 if lim.full_circle else 0)
+
+
+def trim_thrust(plant: p.Plant, fast: FastAero, V: float) -> np.ndarray:
+    """Open-loop thrust (n_prop, 2): equal forward thrust on every propeller balancing the
+    drag at V (m/s)."""
+    c = fast(V, 0.0, 0.0)
+    drag = -0.5 * plant.aero.rho * V * V * plant.aero.S * c[0]
+    n_prop = plant.mounts.r.shape[0]
+    T = np.zeros((n_prop, 2))
+    T[:, 0] = max(drag, 0.0) / n_prop
+    return T
+
+
+def build_controller(plant: p.Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: np.ndarray,
+                     lqr: list | None = None, guidance: np.ndarray | None = None,
+                     qp_iter: int = 300, qp_tol: float = 1e-7,
+                     model: p.Plant | None = None) -> p.Controller:
+    """The Controller of a resolved case. ``model``: the controller's model of the plant
+    (default the plant itself); ``lqr``: the gain schedule's designs in ascending speed
+    (pipeline.sim.lqr.design_schedule); ``guidance``: the sampled command (N, 12)."""
+    model = plant if model is None else model
+    o = rc.options
+    nq = model.structure.K.shape[0]
+    n = N_RIGID + nq
+    n_prop = model.mounts.r.shape[0]
+    B0 = allocation_matrix(model.mounts, np.zeros(nq), 0)
+    w = float(o.observer_bandwidth_rad_s)
+    law = p.Law(
+        kind=rc.law.code, KP=_c(rc.KP), KD=_c(rc.KD),
+        feedforward=int(p.FEEDFORWARD_TERMS[rc.feedforward]), trim_T=_c(trim_T),
+        K=np.zeros((1, 2 * n_prop, 2 * n)) if not lqr else _c(np.stack([d.K for d in lqr])),
+        z_trim=np.zeros((1, 2 * n)) if not lqr else _c(np.stack([d.z_trim for d in lqr])),
+        T_trim=np.zeros((1, 2 * n_prop)) if not lqr else _c(np.stack([d.T_trim for d in lqr])),
+        e_clip=np.full(2 * n, np.inf) if not lqr else _c(lqr[0].e_clip),
+        speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float))
+    return p.Controller(
+        model=model,
+        reference=p.Reference(p0=_c(o.reference_start_m), v=_c(rc.reference_velocity_m_s),
+                              psi=float(rc.psi_ref_rad), guided=int(guidance is not None),
+                              G=np.zeros((1, 12)) if guidance is None else _c(guidance),
+                              g_Ts=float(o.Ts_s)),
+        law=law,
+        allocator=p.Allocator(kind=rc.allocation.code, deformed=int(rc.deformed_allocation),
+                              B0_pinv=_c(np.linalg.pinv(B0)), W=_c(allocation_weights(B0)),
+                              qp_iter=int(qp_iter), qp_tol=float(qp_tol)),
+        observer=p.Observer(kind=rc.observer.code, Lam=float(o.observer_gain) * np.eye(n),
+                            L=np.array([3 * w, 3 * w * w, w**3])),
+        limits=limits_part(vehicle),
+    )

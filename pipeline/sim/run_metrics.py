@@ -1,0 +1,164 @@
+"""The metrics of a run, defined once: accumulated at every sample inside the loop.
+
+The single case (pipeline.sim.simulate, which stores them in its Dataset) and the
+batch (pipeline.sim.batch, which keeps nothing else) read the same numbers, computed
+by the same compiled code at the same samples (the last good one included, nothing
+after a stop); pipeline.metrics.case_metrics adds what needs the histories.
+
+Per sample k (t = k Ts) with the position error against the track p0 + v t (also
+when a guidance command is tracked) and the yaw error against the track's heading:
+RMS, final and largest position error; the RMS over the last 100 s (a ring buffer
+of the squared error: the run's end is known only when it stops); RMS and final yaw
+error; final and largest |pitch|; the altitude change (up positive) and its largest
+magnitude; the fraction of samples with any propeller at a limit and the mean
+fraction of propellers at a limit; the mean total applied thrust; the mount
+displacements |d_i| (RMS over mounts and time, final mean over mounts, largest);
+per mount the RMS and largest |d_i|; per modal coordinate the RMS and largest |q|.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .forces import modal_sum
+from .jit import inline
+from .parts import MODES
+
+FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_error_last100s_m",
+         "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
+         "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad", "altitude_change_m",
+         "max_altitude_change_m", "saturation_fraction", "saturation_fraction_per_propeller",
+         "thrust_effort_N", "rms_disp_mean_m", "final_disp_mean_m", "max_disp_m")
+"""The run-wide metrics, in the order of the metrics array (then per mount and mode)."""
+NF = len(FIXED)
+LAST_S = 100.0
+"""The window of ``rms_position_error_last100s_m`` (s)."""
+
+# accumulators (the array ``acc``), then per mount s_d, m_d (n_prop each), per mode s_q, m_q
+(A_SPOS, A_MPOS, A_SYAW, A_MTH, A_MZ, A_NSATANY, A_NSAT, A_SF, A_POS, A_YAW, A_TH, A_DM, A_ZL,
+ A_Z0, A_STATUS, A_LAST) = range(16)
+NA = 16
+
+
+def names(propellers: list[str], modes: list[str]) -> list[str]:
+    """Names of the metrics array's entries."""
+    return [*FIXED, *[f"rms_disp_{p}_m" for p in propellers],
+            *[f"max_disp_{p}_m" for p in propellers], *[f"rms_{m}" for m in modes],
+            *[f"max_abs_{m}" for m in modes]]
+
+
+@inline
+def n_metrics(n_prop, nq):
+    return NF + 2 * n_prop + 2 * nq
+
+
+@inline
+def n_accumulators(n_prop, nq):
+    return NA + 2 * n_prop + 2 * nq
+
+
+@inline
+def ring_size(Ts):
+    return int(LAST_S / Ts) + 3
+
+
+@inline
+def metrics_start(acc, z0):
+    acc[A_Z0] = z0
+    acc[A_ZL] = z0
+
+
+@inline
+def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq):
+    """Add sample k (time t; measured channels X, plant state x, applied thrust Tv and its
+    flags sat) to the accumulators; phi (n_prop, 3, nq): the plant's mount shapes."""
+    p0 = reference.p0
+    v = reference.v
+    e0 = (p0[0] + v[0] * t) - X[0]
+    e1 = (p0[1] + v[1] * t) - X[1]
+    e2 = (p0[2] + v[2] * t) - X[2]
+    p2 = e0 * e0 + e1 * e1 + e2 * e2
+    pos = math.sqrt(p2)
+    acc[A_POS] = pos
+    acc[A_SPOS] += p2
+    acc[A_MPOS] = max(acc[A_MPOS], pos)
+    ring[k % ring.size] = p2
+    yaw = (reference.psi - X[5] + math.pi) % (2 * math.pi) - math.pi
+    acc[A_YAW] = yaw
+    acc[A_SYAW] += yaw * yaw
+    acc[A_TH] = X[4]
+    acc[A_MTH] = max(acc[A_MTH], abs(X[4]))
+    zl = x[2]
+    acc[A_ZL] = zl
+    acc[A_MZ] = max(acc[A_MZ], abs(zl - acc[A_Z0]))
+    n_prop = Tv.shape[0]
+    any_sat = 0.0
+    dm = 0.0
+    for i in range(n_prop):
+        acc[A_NSAT] += sat[i]
+        if sat[i] != 0.0:
+            any_sat = 1.0
+        acc[A_SF] += math.hypot(Tv[i, 0], Tv[i, 1])
+        d2 = 0.0
+        for a in range(3):
+            s = modal_sum(phi, i, a, x, MODES, nq)
+            d2 += s * s
+        acc[NA + i] += d2
+        acc[NA + n_prop + i] = max(acc[NA + n_prop + i], math.sqrt(d2))
+        dm += math.sqrt(d2)
+    acc[A_DM] = dm
+    acc[A_NSATANY] += any_sat
+    o = NA + 2 * n_prop
+    for j in range(nq):
+        qj = x[MODES + j]
+        acc[o + j] += qj * qj
+        acc[o + nq + j] = max(acc[o + nq + j], abs(qj))
+    acc[A_LAST] = k
+
+
+@inline
+def metrics_final(acc, ring, Ts, n_prop, nq, out):
+    """The metrics array (FIXED, then per mount RMS and largest |d_i|, per mode RMS and
+    largest |q|) from the accumulators, into out."""
+    status = acc[A_STATUS]
+    last = int(acc[A_LAST])
+    cnt = max(last + 1.0, 1.0)  # a case that failed at its first sample completed none
+    Wr = ring.size
+    t_last = last * Ts
+    s_late = 0.0
+    n_late = 0
+    for k in range(max(0, last - Wr + 1), last + 1):
+        if k * Ts >= t_last - LAST_S:
+            s_late += ring[k % Wr]
+            n_late += 1
+    n_late = max(n_late, 1)
+    np_ = max(n_prop, 1)
+    out[0] = status
+    out[1] = last
+    out[2] = math.sqrt(acc[A_SPOS] / cnt)
+    out[3] = math.sqrt(s_late / n_late)
+    out[4] = acc[A_POS]
+    out[5] = acc[A_MPOS]
+    out[6] = math.sqrt(acc[A_SYAW] / cnt)
+    out[7] = acc[A_YAW]
+    out[8] = acc[A_TH]
+    out[9] = acc[A_MTH]
+    out[10] = -(acc[A_ZL] - acc[A_Z0])
+    out[11] = acc[A_MZ]
+    out[12] = acc[A_NSATANY] / cnt
+    out[13] = acc[A_NSAT] / (np_ * cnt)
+    out[14] = acc[A_SF] / cnt
+    tot = 0.0
+    mx = 0.0
+    for i in range(n_prop):
+        tot += acc[NA + i]
+        out[NF + i] = math.sqrt(acc[NA + i] / cnt)
+        out[NF + n_prop + i] = acc[NA + n_prop + i]
+        mx = max(mx, acc[NA + n_prop + i])
+    out[15] = math.sqrt(tot / (np_ * cnt))
+    out[16] = acc[A_DM] / np_
+    out[17] = mx
+    o = NA + 2 * n_prop
+    for j in range(nq):
+        out[NF + 2 * n_prop + j] = math.sqrt(acc[o + j] / cnt)
+        out[NF + 2 * n_prop + nq + j] = acc[o + nq + j]
