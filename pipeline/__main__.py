@@ -36,6 +36,18 @@ def _cmd_generate_reference(a: argparse.Namespace) -> None:
     log.info("reference dataset written to %s in %.1f s", a.out_dir, time.perf_counter() - t0)
 
 
+def _dataset_name(a: argparse.Namespace) -> str:
+    """The dataset a fit runs on: its raw folder's name (--dataset-dir), else the name
+    ingest recorded in its artifacts, else the name of the folder above --ingest-dir."""
+    if getattr(a, "dataset_dir", None) is not None:
+        return Path(a.dataset_dir).name
+    from .io import read_parquet_meta
+
+    cond = Path(a.ingest_dir) / "conditions.parquet"
+    name = read_parquet_meta(cond).get("dataset") if cond.is_file() else None
+    return name or Path(a.ingest_dir).resolve().parent.name
+
+
 def _options(a: argparse.Namespace) -> dict:
     """Stage options: --options JSON (what the rules pass) or config.yaml's section."""
     import json
@@ -45,7 +57,7 @@ def _options(a: argparse.Namespace) -> dict:
     if a.options is not None:
         return json.loads(a.options)
     cfg = load_config(a.config)
-    return dataset_config(cfg, Path(a.dataset_dir).name).get("fit", {})
+    return dataset_config(cfg, _dataset_name(a)).get("fit", {})
 
 
 def _cmd_fit_aero(a: argparse.Namespace) -> None:
@@ -64,8 +76,7 @@ def _cmd_fit_modal(a: argparse.Namespace) -> None:
     from .fit.stage import run_modal
 
     opts = _options(a)
-    p = run_modal(a.dataset_dir, a.ingest_dir, a.out_dir,
-                  modal_basis_options(opts.get("modal_basis")))
+    p = run_modal(a.ingest_dir, a.out_dir, modal_basis_options(opts.get("modal_basis")))
     log.info("wrote %s", p)
 
 
@@ -180,9 +191,10 @@ def build_parser() -> argparse.ArgumentParser:
             ("fit-aero", _cmd_fit_aero, "steady coefficients, aerodynamic table, fit quality"),
             ("fit-modal", _cmd_fit_modal, "reduced modal basis and allocation matrices")):
         s = sub.add_parser(name, help=hlp)
-        s.add_argument("--dataset-dir", required=True, type=Path, help="data/raw/<dataset>/")
+        if name == "fit-aero":
+            s.add_argument("--dataset-dir", required=True, type=Path, help="data/raw/<dataset>/")
         s.add_argument("--ingest-dir", required=True, type=Path,
-                       help="data/processed/<dataset>/ingest/")
+                       help="data/processed/<dataset>/ingest/ (tables and vehicle.json)")
         s.add_argument("--out-dir", required=True, type=Path,
                        help="data/processed/<dataset>/fit/")
         if name == "fit-aero":

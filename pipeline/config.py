@@ -63,8 +63,8 @@ def aero_options(d: dict | None) -> AeroOptions:
 
 
 def modal_basis_options(d: dict | None):
-    """fit.modal_basis as a ModalBasisOptions (pipeline.fit.modal_basis)."""
-    from .fit.modal_basis import ModalBasisOptions
+    """fit.modal_basis as a ModalBasisOptions (pipeline.fit.modal.options)."""
+    from .fit.modal.options import ModalBasisOptions
 
     return _from_dict(ModalBasisOptions, d)
 

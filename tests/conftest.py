@@ -141,7 +141,7 @@ def reference_processed(tmp_path_factory) -> Path:
     clone does not have.
     """
     from pipeline.config import AeroOptions, SteadyOptions
-    from pipeline.fit.modal_basis import ModalBasisOptions
+    from pipeline.fit.modal import ModalBasisOptions
     from pipeline.fit.stage import run_aero, run_modal
     from pipeline.ingest.stage import run as run_ingest
 
@@ -151,7 +151,7 @@ def reference_processed(tmp_path_factory) -> Path:
         run_ingest(ref, root / "ingest")
         run_aero(ref, root / "ingest", root / "fit", root / "figures", SteadyOptions(),
                  AeroOptions())
-        run_modal(ref, root / "ingest", root / "fit", ModalBasisOptions())
+        run_modal(root / "ingest", root / "fit", ModalBasisOptions())
     return root
 
 
@@ -174,7 +174,7 @@ def _process(name: str, root: Path) -> Path:
         run_ingest(raw, root / "ingest")
         run_aero(raw, root / "ingest", root / "fit", root / "figures",
                  steady_options(fit.get("steady")), aero_options(fit.get("aero")))
-        run_modal(raw, root / "ingest", root / "fit", modal_basis_options(fit.get("modal_basis")))
+        run_modal(root / "ingest", root / "fit", modal_basis_options(fit.get("modal_basis")))
     return root
 
 

@@ -1,4 +1,4 @@
-"""Reduced modal basis (pipeline.fit.modal_basis) on the shipped reference dataset.
+"""Reduced modal basis (pipeline.fit.modal) on the shipped reference dataset.
 
 Truth comes from the reference generator (`pipeline.reference.structure.build_model`):
 `axis_shape` (axis displacement and centreline slope), `section_rotation` and
@@ -11,7 +11,6 @@ of the two one-sided slopes, which is what the fit reports.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import warnings
 from pathlib import Path
@@ -22,15 +21,11 @@ import pytest
 import xarray as xr
 
 from pipeline.errors import InputError
-from pipeline.fit.modal_basis import (
-    ModalBasisOptions,
-    ModalBasisWarning,
-    build_modal_basis,
-    wrench_matrix,
-)
+from pipeline.fit.modal import ModalBasisOptions, ModalBasisWarning, build_modal_basis
+from pipeline.fit.modal.wrench import wrench_matrix
 from pipeline.ingest.stage import run as run_ingest
-from pipeline.manifest import load_manifest
 from pipeline.reference.structure import build_model
+from pipeline.vehicle import Propeller, load_vehicle
 
 REPO = Path(__file__).resolve().parents[1]
 RAW = REPO / "data" / "raw" / "reference"
@@ -43,27 +38,41 @@ def truth():
 
 
 @pytest.fixture(scope="module")
-def tables(tmp_path_factory: pytest.TempPathFactory, truth) -> tuple[pd.DataFrame, pd.DataFrame]:
+def ingest_paths(tmp_path_factory: pytest.TempPathFactory, truth) -> dict[str, Path]:
     # `truth` is built first on purpose: on a 2-core machine the generator's LAPACK calls
     # (OpenBLAS threads) ran 20x slower right after the ingest stage than before it
-    out = tmp_path_factory.mktemp("ingest")
-    paths = run_ingest(RAW, out)
-    return pd.read_parquet(paths["mode_shapes"]), pd.read_parquet(paths["modes"])
+    return run_ingest(RAW, tmp_path_factory.mktemp("ingest"))
 
 
 @pytest.fixture(scope="module")
-def manifest():
-    return load_manifest(RAW)
+def tables(ingest_paths) -> tuple[pd.DataFrame, pd.DataFrame]:
+    return pd.read_parquet(ingest_paths["mode_shapes"]), pd.read_parquet(ingest_paths["modes"])
 
 
 @pytest.fixture(scope="module")
-def paper(tables, manifest) -> xr.Dataset:
-    return build_modal_basis(*tables, manifest, ModalBasisOptions())
+def vehicle(ingest_paths):
+    return load_vehicle(ingest_paths["vehicle"])
 
 
 @pytest.fixture(scope="module")
-def paper_arm(tables, manifest) -> xr.Dataset:
-    return build_modal_basis(*tables, manifest, ModalBasisOptions(allocation_shapes="arm"))
+def paper(tables, vehicle) -> xr.Dataset:
+    return build_modal_basis(*tables, vehicle, ModalBasisOptions())
+
+
+@pytest.fixture(scope="module")
+def paper_arm(tables, vehicle) -> xr.Dataset:
+    return build_modal_basis(*tables, vehicle, ModalBasisOptions(allocation_shapes="arm"))
+
+
+def assert_names_manifest_line(err: InputError, needle: str, after: str) -> None:
+    """The error names the reference manifest and the line of the first ``needle`` after
+    the first ``after`` (found here in the file's text, not through the package)."""
+    lines = (RAW / "manifest.yaml").read_text().splitlines()
+    start = next(i for i, t in enumerate(lines) if after in t)
+    want = next(i for i, t in enumerate(lines) if i > start and needle in t) + 1
+    assert Path(err.path) == RAW / "manifest.yaml", str(err)
+    assert err.line == want, str(err)
+    assert f"manifest.yaml, line {want}" in str(err)
 
 
 def _truth_axis(truth, mode: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,8 +93,8 @@ def _scales(truth, mode: int) -> tuple[float, float]:
 # --- generalised mass and participation ---------------------------------------------------
 
 
-def test_full_shapes_nodal_generalised_mass_is_identity(tables, manifest):
-    ds = build_modal_basis(*tables, manifest,
+def test_full_shapes_nodal_generalised_mass_is_identity(tables, vehicle):
+    ds = build_modal_basis(*tables, vehicle,
                            ModalBasisOptions(selection="modes", modes=ALL_MODES))
     m = ds["generalized_mass_nodal"].values
     # achieved on the shipped mesh: max |diag - 1| = 0.41 % (torsion), off-diagonal 3.4e-4
@@ -146,8 +155,8 @@ def test_paper_mount_and_monitor_values_match_truth(paper, truth):
         assert np.all(err_s <= 2 * est_s + 2e-3 * smax), (name, err_s / smax, est_s / smax)
 
 
-def test_section_and_arm_shapes_match_rigid_attachment(tables, manifest, truth):
-    ds = build_modal_basis(*tables, manifest, ModalBasisOptions(selection="auto"))
+def test_section_and_arm_shapes_match_rigid_attachment(tables, vehicle, truth):
+    ds = build_modal_basis(*tables, vehicle, ModalBasisOptions(selection="auto"))
     pos = ds["point_position"].values
     pts = truth.point_shapes(pos)
     for j, name in enumerate(ds["mode"].values):
@@ -173,7 +182,7 @@ def test_section_and_arm_shapes_match_rigid_attachment(tables, manifest, truth):
     assert np.abs(ds["section_area"].values - area).max() < 1e-3 * area.max()
 
 
-def test_unstructured_mesh(manifest, truth):
+def test_unstructured_mesh(vehicle, truth):
     """Random surface nodes, shuffled numbering, 5 digits: no ring structure to lean on."""
     hull = truth.hull
     rng = np.random.default_rng(7)
@@ -202,7 +211,7 @@ def test_unstructured_mesh(manifest, truth):
         modes[c] = truth.participation[[m - 1 for m in beam], k]
     with warnings.catch_warnings():
         warnings.simplefilter("error", ModalBasisWarning)
-        ds = build_modal_basis(shapes, modes, manifest,
+        ds = build_modal_basis(shapes, modes, vehicle,
                                ModalBasisOptions(selection="modes", modes=beam))
     m = ds["generalized_mass_nodal"].values
     assert np.abs(np.diag(m) - 1.0).max() < 0.01  # achieved 0.1 %
@@ -221,8 +230,8 @@ def test_unstructured_mesh(manifest, truth):
 # --- allocation ----------------------------------------------------------------------------
 
 
-def test_P_is_the_cross_product(paper, manifest):
-    r = np.array([p["position_m"] for p in manifest.data["vehicle"]["propellers"]], float)
+def test_P_is_the_cross_product(paper, vehicle):
+    r = vehicle.propeller_positions()
     rng = np.random.default_rng(3)
     P = paper["P"].values
     assert list(paper["thrust"].values) == [f"T{i}{a}" for a in "xz" for i in range(1, 7)]
@@ -295,7 +304,7 @@ def test_arm_shapes_make_lateral_modes_controllable(paper, paper_arm, truth):
 # --- gravity, buoyancy, trim -----------------------------------------------------------------
 
 
-def test_gravity_buoyancy_and_trim_offset(paper, truth, manifest):
+def test_gravity_buoyancy_and_trim_offset(paper, truth, vehicle):
     grav, buoy = paper["gravity_factor"], paper["buoyancy_factor"]
     # gravity factor = translational participation of the kept component
     np.testing.assert_allclose(grav.sel(axis="z", mode="q1z"), 28.22, rtol=1e-4)
@@ -311,8 +320,8 @@ def test_gravity_buoyancy_and_trim_offset(paper, truth, manifest):
         want = np.trapezoid(area * truth.axis_shape(mode - 1, xs)[0][:, k], xs) / vol
         assert buoy.sel(mode=name).values[k] == pytest.approx(want, rel=2e-3)  # achieved 1.5e-4
     # q_j = (g gravity_z - m g buoyancy_z) / K_jj; lateral offsets vanish
-    g = manifest.data["atmosphere"]["gravity_m_s2"]
-    m = manifest.data["vehicle"]["mass_kg"]
+    g = vehicle.atmosphere.gravity_m_s2
+    m = vehicle.mass_kg
     want = (g * grav.sel(axis="z") - m * g * buoy.sel(axis="z")) / np.diag(
         paper["stiffness"].values)
     np.testing.assert_allclose(paper["q_trim"].values, want.values, rtol=1e-12)
@@ -324,10 +333,10 @@ def test_gravity_buoyancy_and_trim_offset(paper, truth, manifest):
 # --- selection, classification, errors, output ---------------------------------------------
 
 
-def test_auto_classification_agrees_with_reference_labels(tables, manifest):
+def test_auto_classification_agrees_with_reference_labels(tables, vehicle):
     with warnings.catch_warnings():
         warnings.simplefilter("error", ModalBasisWarning)
-        ds = build_modal_basis(*tables, manifest, ModalBasisOptions(selection="auto"))
+        ds = build_modal_basis(*tables, vehicle, ModalBasisOptions(selection="auto"))
     assert np.all(ds["class_agrees"].values == 1)
     assert ds.attrs["classification_disagreements"] == ""
     assert list(ds["mode"].values) == ["q1y", "q2y", "q1z", "q2z"]
@@ -341,21 +350,42 @@ def test_auto_classification_agrees_with_reference_labels(tables, manifest):
     bad = modes.copy()
     bad.loc[bad["mode"] == 1, "direction"] = "z"
     with pytest.warns(ModalBasisWarning, match="mode 1"):
-        ds2 = build_modal_basis(shapes, bad, manifest, ModalBasisOptions(selection="auto"))
+        ds2 = build_modal_basis(shapes, bad, vehicle, ModalBasisOptions(selection="auto"))
     assert int(ds2["class_agrees"].sel(exported_mode=1)) == 0
     assert list(ds2["source_mode"].values) == [1, 4, 2, 5]
 
 
-def test_missing_mode_and_point_outside_mesh_raise(tables, manifest):
+def test_missing_mode_and_point_outside_mesh_raise(tables, vehicle):
     with pytest.raises(InputError, match=r"mode 9 .*\[1, 2, 3, 4, 5, 6, 7, 8, 25, 26\]"):
-        build_modal_basis(*tables, manifest, ModalBasisOptions(selection="modes", modes=(9,)))
+        build_modal_basis(*tables, vehicle, ModalBasisOptions(selection="modes", modes=(9,)))
     with pytest.raises(InputError, match="order 4"):
-        build_modal_basis(*tables, manifest, ModalBasisOptions(orders=(1, 4)))
-    data = copy.deepcopy(manifest.data)
-    data["vehicle"]["propellers"][0]["position_m"] = [30.0, 8.0, 0.0]
-    moved = dataclasses.replace(manifest, data=data)
-    with pytest.raises(InputError, match=r"'T1'.*x = 30.*\[-26.25, 23.75\]"):
+        build_modal_basis(*tables, vehicle, ModalBasisOptions(orders=(1, 4)))
+    props = list(vehicle.propellers)
+    props[0] = Propeller("T1", (30.0, 8.0, 0.0))
+    moved = dataclasses.replace(vehicle, propellers=tuple(props))
+    with pytest.raises(InputError, match=r"'T1'.*x = 30.*\[-26.25, 23.75\]") as e:
         build_modal_basis(*tables, moved, ModalBasisOptions())
+    # the message names the manifest line of that propeller (through Vehicle.where)
+    assert_names_manifest_line(e.value, "- name: T1", after="propellers:")
+
+
+def test_mass_model_errors_name_the_manifest(tables, vehicle):
+    """A concentrated mass off the mesh names its manifest line; no mass model names the key."""
+    mm = vehicle.mass_model
+    masses = list(mm.concentrated_masses)
+    k = next(i for i, c in enumerate(masses) if c.name == "fin_top")
+    masses[k] = dataclasses.replace(masses[k], attach_x_m=-40.0)
+    moved = dataclasses.replace(vehicle, mass_model=dataclasses.replace(
+        mm, concentrated_masses=tuple(masses)))
+    with pytest.raises(InputError, match=r"concentrated mass 'fin_top'.*x = -40") as e:
+        build_modal_basis(*tables, moved, ModalBasisOptions())
+    assert_names_manifest_line(e.value, "- name: fin_top", after="concentrated_masses:")
+    assert e.value.column == f"structure.mass_model.concentrated_masses[{k}]"
+    for empty in (None, type(mm)()):
+        with pytest.raises(InputError, match=r"structure\.mass_model is missing") as e:
+            build_modal_basis(*tables, dataclasses.replace(vehicle, mass_model=empty))
+        assert Path(e.value.path) == RAW / "manifest.yaml"
+        assert e.value.column == "structure.mass_model"
 
 
 def test_netcdf_roundtrip(paper, tmp_path):

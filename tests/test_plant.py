@@ -8,7 +8,7 @@ import xarray as xr
 from scipy.integrate import solve_ivp
 
 from pipeline.config import AeroOptions, SteadyOptions
-from pipeline.fit.modal_basis import ModalBasisOptions
+from pipeline.fit.modal import ModalBasisOptions
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.manifest import load_manifest
@@ -27,7 +27,7 @@ def artifacts(tmp_path_factory):
     root = tmp_path_factory.mktemp("ref")
     run_ingest(REF, root / "ingest")
     run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(), AeroOptions())
-    run_modal(REF, root / "ingest", root / "fit", ModalBasisOptions())
+    run_modal(root / "ingest", root / "fit", ModalBasisOptions())
     m = load_manifest(REF)
     table = xr.open_dataset(root / "fit" / "aero_table.nc").load()
     basis = xr.open_dataset(root / "fit" / "modal_basis.nc").load()

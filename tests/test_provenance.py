@@ -62,7 +62,7 @@ def run_dir(tmp_path_factory) -> Path:
     run_ingest(raw, proc / "ingest")
     run_aero(raw, proc / "ingest", proc / "fit", proc / "figures",
              SteadyOptions(tolerance=0.02), AeroOptions(method="linear", cv_methods=("linear",)))
-    run_modal(raw, proc / "ingest", proc / "fit", modal_basis_options(None))
+    run_modal(proc / "ingest", proc / "fit", modal_basis_options(None))
 
     import pipeline.sim.stage as sim_stage
 
@@ -227,7 +227,7 @@ def test_missing_input_artifacts_are_input_errors(tmp_path):
         run_aero(REF, empty, tmp_path / "fit", tmp_path / "fig", SteadyOptions(), AeroOptions())
     assert e.value.path == str(empty / "coefficient_histories.parquet")
     with pytest.raises(InputError, match="run the ingest") as e:
-        run_modal(REF, empty, tmp_path / "fit", modal_basis_options(None))
+        run_modal(empty, tmp_path / "fit", modal_basis_options(None))
     assert e.value.path == str(empty / "mode_shapes.parquet")
     with pytest.raises(InputError, match="run fit-aero and fit-modal") as e:
         run_case(REF, empty, "sec", {"controller": "sec"}, tmp_path / "sim" / "sec.nc")

@@ -16,7 +16,7 @@ import pytest
 import xarray as xr
 
 from pipeline.config import AeroOptions, SteadyOptions
-from pipeline.fit.modal_basis import ModalBasisOptions
+from pipeline.fit.modal import ModalBasisOptions
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.manifest import load_manifest
@@ -41,7 +41,7 @@ def artifacts(tmp_path_factory):
         run_ingest(REF, root / "ingest")
         run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(),
                  AeroOptions())
-        run_modal(REF, root / "ingest", root / "fit", ModalBasisOptions())
+        run_modal(root / "ingest", root / "fit", ModalBasisOptions())
         fit = root / "fit"
     m = load_manifest(REF)
     with xr.open_dataset(fit / "aero_table.nc") as t, xr.open_dataset(fit / "modal_basis.nc") as b:

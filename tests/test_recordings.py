@@ -24,7 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.config import AeroOptions, SteadyOptions, load_config
 from pipeline.errors import ConfigError, InputError
-from pipeline.fit.modal_basis import ModalBasisOptions
+from pipeline.fit.modal import ModalBasisOptions
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.io import write_netcdf
@@ -49,7 +49,7 @@ def recording(tmp_path_factory):
     sim_nc = root / "sim" / "sec.nc"
     if not sim_nc.exists():
         run_ingest(REF, root / "ingest")
-        run_modal(REF, root / "ingest", root / "fit", ModalBasisOptions())
+        run_modal(root / "ingest", root / "fit", ModalBasisOptions())
         run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(),
                  AeroOptions(cv_methods=("linear",)))
         m = load_manifest(REF)

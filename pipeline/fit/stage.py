@@ -10,7 +10,8 @@
 - ``fit/aero_fit_quality.parquet``: cross-validation errors per method and
   coefficient, and the figure ``figures/aero_fit_quality.png``.
 
-The modal basis is ``run_modal`` (``fit/modal_basis.nc``).
+The modal basis is ``run_modal`` (``fit/modal_basis.nc``, :mod:`pipeline.fit.modal`;
+it reads only ingest's artifacts, the vehicle from ``ingest/vehicle.json``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from ..errors import InputError
 from ..io import provenance, read_parquet_meta, write_netcdf, write_parquet
 from ..manifest import load_manifest
 from ..provenance import input_record, require
+from ..vehicle import VEHICLE_FILE, load_vehicle
 from .aero_table import AeroInterpolant, FastAero, build_table
 from .cross_validation import cross_validate
 from .steady import MIN_SAMPLES, steady_table
@@ -101,21 +103,24 @@ def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pat
     return out
 
 
-def run_modal(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Path,
-              options) -> Path:
-    """The reduced modal basis and allocation matrices, ``fit/modal_basis.nc``."""
-    from .modal_basis import build_modal_basis
+def run_modal(ingest_dir: str | Path, out_dir: str | Path, options) -> Path:
+    """The reduced modal basis and allocation matrices, ``fit/modal_basis.nc``.
+
+    Reads ``ingest/mode_shapes.parquet``, ``ingest/modes.parquet`` and
+    ``ingest/vehicle.json``; ``options`` is a :class:`pipeline.fit.modal.ModalBasisOptions`.
+    """
+    from .modal import build_modal_basis
 
     ingest_dir, out_dir = Path(ingest_dir), Path(out_dir)
-    manifest = load_manifest(dataset_dir)
-    paths = [ingest_dir / "mode_shapes.parquet", ingest_dir / "modes.parquet"]
+    paths = [ingest_dir / "mode_shapes.parquet", ingest_dir / "modes.parquet",
+             ingest_dir / VEHICLE_FILE]
     require(paths, "run the ingest stage first")
-    shapes, modes = (pd.read_parquet(p) for p in paths)
-    ds = build_modal_basis(shapes, modes, manifest, options)
+    vehicle = load_vehicle(paths[2])
+    shapes, modes = (pd.read_parquet(p) for p in paths[:2])
+    ds = build_modal_basis(shapes, modes, vehicle, options)
     up = read_parquet_meta(paths[0])
-    meta = provenance("fit", **input_record({p.name: p for p in [*paths, manifest.path]},
-                                            out_dir),
-                      dataset=up.get("dataset", manifest.name),
+    meta = provenance("fit", **input_record({p.name: p for p in paths}, out_dir),
+                      dataset=up.get("dataset", vehicle.name),
                       dataset_sha256=up.get("dataset_sha256"),
                       options={"modal_basis": {k: list(v) if isinstance(v, tuple) else v
                                                for k, v in options.__dict__.items()}})

@@ -254,7 +254,7 @@ def coordinate_shapes(basis: xr.Dataset, shapes: pd.DataFrame, source: str
     nodal shape of Mechanical mode ``source_mode[j]``, keeping the components in
     ``component[j]`` (y/z for the paper's split, xyz for full shapes).
     """
-    from ..fit.modal_basis import nodal_shapes
+    from ..fit.modal.shapes import nodal_shapes
 
     ns = nodal_shapes(shapes, source)
     src = [int(v) for v in basis["source_mode"].values]

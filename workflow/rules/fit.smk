@@ -30,7 +30,7 @@ rule fit_aero:
 rule fit_modal:
     """Reduced modal basis: shapes at mounts and stations, generalised matrices, allocation."""
     input:
-        manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         shapes=f"{PROCESSED}/{{dataset}}/ingest/mode_shapes.parquet",
         modes=f"{PROCESSED}/{{dataset}}/ingest/modes.parquet",
     output:
@@ -39,12 +39,11 @@ rule fit_modal:
         f"{LOGS}/{{dataset}}/fit_modal.log",
     params:
         code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
         options=lambda wc: fit_options(wc.dataset, "modal_basis"),
     resources:
         mem_mb=2000,
         runtime=10,
     shell:
-        '"{PY}" -m pipeline --log {log:q} fit-modal --dataset-dir {params.raw:q} '
+        '"{PY}" -m pipeline --log {log:q} fit-modal '
         "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
         "--out-dir {PROCESSED}/{wildcards.dataset}/fit --options {params.options:q}"

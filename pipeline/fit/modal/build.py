@@ -1,0 +1,124 @@
+"""Assembly of the reduced modal basis (fit stage; MODEL.md §2-§4, §8).
+
+:func:`build_modal_basis` turns ingest's nodal mode shapes and modes table, and
+the :class:`pipeline.vehicle.Vehicle`, into ``fit/modal_basis.nc``, in named steps:
+
+1. the tables as arrays (:mod:`.shapes`, :mod:`.selection`);
+2. the local regression along the hull axis, with the supported spans and the
+   slope jumps at the concentrated masses (:mod:`.axis_fit`);
+3. the propeller mounts and monitor points, checked to lie on the mesh (:mod:`.points`);
+4. the vehicle's mass model on the mesh (:mod:`.mass`);
+5. the classification of every exported mode from its shape (:mod:`.classify`);
+6. the selected coordinates and their nodal fields (:mod:`.selection`, :mod:`.shapes`);
+7. the shapes at the points and along the axis (:mod:`.points`);
+8. generalised matrices, gravity and buoyancy factors, trim (:mod:`.matrices`);
+9. the allocation matrix B0 and its rank analysis (:mod:`.wrench`);
+10. the dataset (:mod:`.dataset`).
+
+Frames and units: body frame (x forward, y starboard, z down, origin at the
+centre of volume), SI. Mode shapes are mass-normalised, kg^-1/2 (metres of
+displacement per unit modal coordinate, the coordinate in kg^1/2 m). The hull
+axis is the body x axis (y = z = 0). See ``docs/modal_basis.md``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ...vehicle import Vehicle
+from .axis_fit import AxisFit, supported_spans
+from .classify import classify_modes, label_agreement
+from .dataset import basis_dataset
+from .mass import MassModel, attach_station, resolve_mass_model, vehicle_mass_model
+from .matrices import gravity_buoyancy, modal_matrices
+from .options import ModalBasisOptions, ModalBasisWarning
+from .points import check_points, point_shapes, station_shapes, vehicle_points
+from .selection import modes_table, select_coordinates
+from .shapes import NodalShapes, coordinate_fields, nodal_shapes
+from .wrench import allocation_rank
+
+SHAPES_SOURCE = "mode_shapes table"
+MODES_SOURCE = "modes table"
+
+
+def _hull_axis_fit(ns: NodalShapes, vehicle: Vehicle, window_nodes: int
+                   ) -> tuple[AxisFit, list[tuple[float, float]]]:
+    """The axis fit of the mesh and its supported spans (edges placed from the shapes).
+
+    Slope jumps are allowed at the attachment stations of the concentrated masses.
+    """
+    hinges = [attach_station(c) for c in vehicle_mass_model(vehicle).concentrated_masses]
+    spans = supported_spans(ns.xyz, ns.u)
+    fit = AxisFit(ns.xyz, hinges, window_nodes, spans)
+    fit.locate_span_edges(ns.u)
+    return fit, spans
+
+
+def _mass_model(vehicle: Vehicle, fit: AxisFit, ns: NodalShapes, n_slices: int) -> MassModel:
+    """The mass model on the mesh; warns when nodes get no envelope area."""
+    mm = resolve_mass_model(vehicle, fit, ns.xyz, n_slices)
+    if mm.n_inside:
+        warnings.warn(f"{mm.n_inside} nodes are not on the convex hull of the mesh and get no "
+                      "envelope area: the envelope mass is approximate (non-convex surface)",
+                      ModalBasisWarning, stacklevel=3)
+    return mm
+
+
+def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicle,
+                      options: ModalBasisOptions | None = None) -> xr.Dataset:
+    """Reduced modal basis, modal matrices and allocation matrices (MODEL.md §2-§4).
+
+    Parameters
+    ----------
+    shapes : DataFrame
+        Ingest's ``mode_shapes`` table: node, mode, x, y, z (m), ux, uy, uz
+        (kg^-1/2), body frame (x forward, y starboard, z down), mass-normalised.
+    modes : DataFrame
+        Ingest's ``modes`` table: mode, label, kind, order, direction,
+        frequency_hz, omega_rad_s, gamma_x..gamma_rz (participation factors,
+        kg^0.5 and kg^0.5 m about the body origin).
+    vehicle : Vehicle
+        The vehicle (``ingest/vehicle.json``): ``propellers``, ``monitors``,
+        ``mass_model``, ``mass_kg``, ``volume_m3`` (reported only),
+        ``atmosphere.gravity_m_s2``; error messages name the manifest line of the
+        quantity concerned (:meth:`pipeline.vehicle.Vehicle.where`).
+    options : ModalBasisOptions, optional
+        Defaults to the paper's basis with axis shapes.
+
+    Returns
+    -------
+    xarray.Dataset
+        See :func:`pipeline.fit.modal.dataset.basis_dataset` and ``docs/modal_basis.md``.
+
+    Raises
+    ------
+    InputError
+        Bad tables, a requested mode that does not exist, a point outside the
+        mesh, a missing mass model.
+    """
+    options = options or ModalBasisOptions()
+    ns = nodal_shapes(shapes, SHAPES_SOURCE)
+    t = modes_table(modes, ns, MODES_SOURCE)
+    fit, spans = _hull_axis_fit(ns, vehicle, options.window_nodes)
+    points = vehicle_points(vehicle)
+    check_points(fit, points, vehicle)
+    mm = _mass_model(vehicle, fit, ns, options.n_slices)
+    classes = classify_modes(fit, mm, ns, t["frequency_hz"].to_numpy(float))
+    agree = label_agreement(t, ns, classes)
+    coords = select_coordinates(options, t, ns, classes, MODES_SOURCE)
+    fields = coordinate_fields(coords, ns)
+    ps = point_shapes(fit, fields, points.positions, [c.component for c in coords])
+    st = station_shapes(fit, fields, options.n_stations)
+    mat = modal_matrices(fit, mm, ns, fields, coords, t, options.zeta)
+    gb = gravity_buoyancy(fit, mm, fields, mat, vehicle)
+    prop = points.propellers
+    ar = allocation_rank(points.positions[prop],
+                         ps.for_allocation(options.allocation_shapes)[prop],
+                         np.abs(fields).max(axis=(1, 2)), [c.name for c in coords],
+                         options.rank_rtol, options.zero_row_rtol)
+    return basis_dataset(options, vehicle, ns, t, fit, spans, mm, classes, agree, coords,
+                         points, ps, st, mat, gb, ar)

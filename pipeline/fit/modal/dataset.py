@@ -1,0 +1,246 @@
+"""The layout of ``fit/modal_basis.nc``: dimensions, variables, units, attributes.
+
+:func:`basis_dataset` assembles what the steps of
+:func:`pipeline.fit.modal.build.build_modal_basis` computed into one
+:class:`xarray.Dataset`, every variable with ``units`` and ``long_name``
+(MODEL.md §2-§4: the coordinates, shapes at the mounts, monitors and stations,
+the generalised matrices, the gravity and buoyancy factors, the allocation
+matrices and their rank, the classification of every exported mode). The
+simulation, the figures, the recordings and the comparison read this file; its
+format is documented in ``docs/modal_basis.md`` §7.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from ...vehicle import Vehicle
+from .axis_fit import POINT_METHOD, AxisFit
+from .classify import ENERGY_PARTS, ModeClass
+from .mass import MassModel
+from .matrices import DOFS, GravityBuoyancy, ModalMatrices
+from .options import ModalBasisOptions
+from .points import Points, PointShapes, StationShapes
+from .selection import Coordinate
+from .shapes import AXES, NodalShapes
+from .wrench import WRENCH, AllocationRank
+
+PQA = ("point", "axis", "mode")
+SQA = ("station", "axis", "mode")
+MM2 = ("mode", "mode_b")
+Q_UNITS = "kg-1/2"
+
+
+def _var(data: np.ndarray, dims: tuple[str, ...], units: str, long_name: str,
+         **attrs: object) -> xr.Variable:
+    return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name, **attrs})
+
+
+def _coordinate_variables(coords: list[Coordinate], t: pd.DataFrame, mat: ModalMatrices,
+                          zeta: float) -> dict[str, xr.Variable]:
+    comp, omega, nq = [c.component for c in coords], mat.omega, len(coords)
+    return {
+        "source_mode": _var(np.array([c.source_mode for c in coords], np.int64), ("mode",),
+                            "1", "Mechanical mode number of the coordinate"),
+        "component": _var(np.array(comp, dtype=str), ("mode",), "1",
+                          "shape components kept (y/z: paper's split, xyz: full shape)"),
+        "label": _var(np.array([str(t.loc[c.source_mode, "label"]) for c in coords]),
+                      ("mode",), "1", "manifest label of the source mode"),
+        "frequency_hz": _var(omega / (2 * np.pi), ("mode",), "Hz", "natural frequency"),
+        "omega_rad_s": _var(omega, ("mode",), "rad/s", "natural circular frequency"),
+        "zeta": _var(np.full(nq, zeta), ("mode",), "1", "structural damping ratio"),
+    }
+
+
+def _point_variables(points: Points, ps: PointShapes, alloc: np.ndarray,
+                     allocation_shapes: str) -> dict[str, xr.Variable]:
+    kinds, pos = points.kinds, points.positions
+    phi, phi_e, slope, slope_e, jump = ps.phi, ps.phi_err, ps.slope, ps.slope_err, ps.jump
+    rot, rot_e, phi_arm, arm_e = ps.rotation, ps.rotation_err, ps.phi_arm, ps.phi_arm_err
+    phi_sec = ps.phi_section
+    return {
+        "point_kind": _var(np.array(kinds, dtype=str), ("point",), "1",
+                           "propeller (mount) or monitor point"),
+        "point_position": _var(pos, ("point", "axis"), "m", "point position, body frame"),
+        "phi_axis": _var(phi, PQA, Q_UNITS, "hull-axis displacement at the point's x per unit "
+                         "modal coordinate (Phi_bar)"),
+        "phi_axis_err": _var(phi_e, PQA, Q_UNITS, "error estimate of phi_axis"),
+        "slope_axis": _var(slope, PQA, "m-1 kg-1/2", "d/dx of the hull-axis displacement at "
+                           "the point's x (mean of both sides at a slope jump)"),
+        "slope_axis_err": _var(slope_e, PQA, "m-1 kg-1/2", "error estimate of slope_axis"),
+        "slope_jump": _var(jump, PQA, "m-1 kg-1/2", "jump of the axis slope at the point "
+                           "(fore minus aft; non-zero at a concentrated mass)"),
+        "section_rotation": _var(rot, PQA, "rad kg-1/2", "rotation of the hull section at the "
+                                 "point's x fitted from the nodes [theta_x, theta_y, theta_z]"),
+        "section_rotation_err": _var(rot_e, PQA, "rad kg-1/2",
+                                     "error estimate of section_rotation"),
+        "phi_arm": _var(phi_arm, PQA, Q_UNITS, "rigid-outrigger displacement of the point: axis "
+                        "translation + (torsion, -slope_z, slope_y) x (point - axis point)"),
+        "phi_arm_err": _var(arm_e, PQA, Q_UNITS, "error estimate of phi_arm"),
+        "phi_section": _var(phi_sec, PQA, Q_UNITS, "rigid-section displacement of the point: "
+                            "axis translation + section_rotation x (point - axis point)"),
+        "phi_alloc": _var(alloc, PQA, Q_UNITS, "shapes used for the modal rows of B0 "
+                          f"(allocation_shapes = {allocation_shapes})"),
+    }
+
+
+def _station_variables(st: StationShapes) -> dict[str, xr.Variable]:
+    st_x, st_area, st_phi, st_slope = st.x, st.area, st.phi, st.slope
+    return {
+        "station_x": _var(st_x, ("station",), "m", "hull-axis station, body x"),
+        "section_area": _var(st_area, ("station",), "m2",
+                             "hull cross-section area pi r^2 from the node radii"),
+        "phi_station": _var(st_phi, SQA, Q_UNITS, "hull-axis displacement at the station"),
+        "slope_station": _var(st_slope, SQA, "m-1 kg-1/2", "d/dx of the hull-axis displacement"),
+    }
+
+
+def _matrix_variables(mat: ModalMatrices, gb: GravityBuoyancy, phi: np.ndarray
+                      ) -> dict[str, xr.Variable]:
+    m_ee, m_used, m_nodal, K, C = mat.m_ee, mat.m_used, mat.m_nodal, mat.K, mat.C
+    mre, mre_src, mre_nodal, rigid_nodal = mat.mre, mat.mre_src, mat.mre_nodal, mat.rigid_nodal
+    grav, buoy, q_trim = gb.gravity_factor, gb.buoyancy_factor, gb.q_trim
+    return {
+        "generalized_mass": _var(m_ee, MM2, "1", "generalised mass M_ee used by the model",
+                                 source=m_used),
+        "generalized_mass_nodal": _var(m_nodal, MM2, "1", "Phi^T M Phi recomputed from the "
+                                       "nodal shapes and the manifest's mass model"),
+        "stiffness": _var(K, MM2, "s-2", "generalised stiffness K = omega^2 M_ee"),
+        "damping": _var(C, MM2, "s-1", "generalised damping C = 2 zeta omega M_ee"),
+        "M_re": _var(mre, ("dof", "mode"), "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+                     "rigid-elastic inertial coupling (participation factors about the body "
+                     "origin)", source=mre_src),
+        "M_re_nodal": _var(mre_nodal, ("dof", "mode"), "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+                           "rigid-elastic coupling recomputed from the nodal shapes and the "
+                           "mass model (cross-check)"),
+        "rigid_mass_nodal": _var(rigid_nodal, ("dof", "dof_b"), "kg, kg m, kg m2",
+                                 "rigid-body mass matrix of the nodal mass model about the "
+                                 "body origin (cross-check)"),
+        "gravity_factor": _var(grav, ("axis", "mode"), "kg1/2",
+                               "mass-weighted shape sum: Q_G = g_body . gravity_factor"),
+        "buoyancy_factor": _var(buoy, ("axis", "mode"), Q_UNITS,
+                                "volume-weighted mean axis shape (1/Vol) int A phi_axis dx: "
+                                "Q_B = -B e_body . buoyancy_factor"),
+        "q_trim": _var(q_trim, ("mode",), "kg1/2 m", "steady elastic offset of a trimmed level "
+                       "vehicle (B = m g): (g gravity_z - m g buoyancy_z) / K_jj"),
+        "trim_offset": _var(np.einsum("pcq,q->pc", phi, q_trim), ("point", "axis"), "m",
+                            "hull-axis displacement at the points under q_trim"),
+    }
+
+
+def _allocation_variables(ar: AllocationRank) -> dict[str, xr.Variable]:
+    P, B0, s, null = ar.P, ar.B0, ar.singular_values, ar.left_null
+    row_norm, scale, unc = ar.row_norm, ar.row_scale, ar.uncontrollable
+    return {
+        "P": _var(P, ("wrench", "thrust"), "1 (forces), m (moments)",
+                  "body wrench [Fx Fy Fz L M N] of T_xz"),
+        "B0": _var(B0, ("row", "thrust"), "1 (forces), m (moments), kg-1/2 (modal rows)",
+                   "undeformed allocation matrix [P; modal rows]"),
+        "B_singular_values": _var(s, ("sv",), "mixed (rows of B0)", "singular values of B0"),
+        "B_left_null": _var(null, ("row", "null_dir"), "1",
+                            "orthonormal basis of the directions of [wrench; Q] no T_xz reaches"),
+        "row_norm": _var(row_norm, ("row",), "mixed (rows of B0)", "norm of each row of B0"),
+        "row_scale": _var(scale, ("row",), "mixed (rows of B0)",
+                          "scale the row norm is compared with for `uncontrollable`"),
+        "uncontrollable": _var(unc.astype(np.int8), ("row",), "1",
+                               "1: row of B0 identically zero (no control authority)"),
+    }
+
+
+def _classification_variables(t: pd.DataFrame, classes: list[ModeClass], agree: list[bool]
+                              ) -> dict[str, xr.Variable]:
+    freq = t["frequency_hz"].to_numpy(float)
+    return {
+        "exported_label": _var(np.array([str(x) for x in t["label"]]), ("exported_mode",), "1",
+                               "manifest label"),
+        "exported_frequency_hz": _var(freq, ("exported_mode",), "Hz", "natural frequency"),
+        "manifest_kind": _var(np.array([str(x) for x in t["kind"]]), ("exported_mode",), "1",
+                              "kind given by the manifest"),
+        "manifest_direction": _var(np.array([str(x) for x in t["direction"]]),
+                                   ("exported_mode",), "1", "direction given by the manifest"),
+        "manifest_order": _var(t["order"].to_numpy(np.int64), ("exported_mode",), "1",
+                               "order given by the manifest"),
+        "class_kind": _var(np.array([c.kind for c in classes]), ("exported_mode",), "1",
+                           "kind classified from the shape"),
+        "class_direction": _var(np.array([c.direction for c in classes]), ("exported_mode",),
+                                "1", "direction classified from the shape"),
+        "class_order": _var(np.array([c.order for c in classes], np.int64), ("exported_mode",),
+                            "1", "order from the shape (rank by frequency; harmonic for "
+                            "breathing)"),
+        "class_harmonic": _var(np.array([c.harmonic for c in classes], np.int64),
+                               ("exported_mode",), "1",
+                               "dominant circumferential harmonic of the non-rigid residual"),
+        "class_share": _var(np.array([c.shares for c in classes]), ("exported_mode",
+                            "energy_part"), "1", "area-weighted energy share of each part"),
+        "class_agrees": _var(np.array(agree, np.int8), ("exported_mode",), "1",
+                             "1: classification equals the manifest's kind, direction, order"),
+    }
+
+
+def basis_dataset(options: ModalBasisOptions, vehicle: Vehicle, ns: NodalShapes,
+                  t: pd.DataFrame, fit: AxisFit, spans: list[tuple[float, float]],
+                  mm: MassModel, classes: list[ModeClass], agree: list[bool],
+                  coords: list[Coordinate], points: Points, ps: PointShapes,
+                  st: StationShapes, mat: ModalMatrices, gb: GravityBuoyancy,
+                  ar: AllocationRank) -> xr.Dataset:
+    """The dataset ``fit/modal_basis.nc`` of the computed parts (see the module docstring).
+
+    Dimensions ``mode``/``mode_b`` (coordinates), ``point`` (propellers then
+    monitors), ``axis`` (x, y, z), ``station``, ``dof`` / ``dof_b`` (x, y, z, rx,
+    ry, rz), ``wrench`` (Fx..N), ``row`` (wrench then coordinates), ``thrust``
+    (T1x..Tpx, T1z..Tpz), ``sv``, ``null_dir``, ``exported_mode``, ``energy_part``.
+    """
+    cnames = [c.name for c in coords]
+    pnames = [points.names[i] for i in points.propellers]
+    thrust = [f"{n}x" for n in pnames] + [f"{n}z" for n in pnames]
+    coords_xr = {
+        "mode": ("mode", cnames), "mode_b": ("mode_b", cnames), "point": ("point", points.names),
+        "axis": ("axis", list(AXES)), "station": ("station", np.arange(options.n_stations)),
+        "dof": ("dof", list(DOFS)), "dof_b": ("dof_b", list(DOFS)),
+        "wrench": ("wrench", list(WRENCH)), "row": ("row", list(ar.rows)),
+        "thrust": ("thrust", thrust), "sv": ("sv", np.arange(len(ar.singular_values))),
+        "null_dir": ("null_dir", np.arange(ar.left_null.shape[1])),
+        "exported_mode": ("exported_mode", ns.modes.astype(np.int64)),
+        "energy_part": ("energy_part", list(ENERGY_PARTS)),
+    }
+    alloc = ps.for_allocation(options.allocation_shapes)
+    v = {**_coordinate_variables(coords, t, mat, options.zeta),
+         **_point_variables(points, ps, alloc, options.allocation_shapes),
+         **_station_variables(st), **_matrix_variables(mat, gb, ps.phi),
+         **_allocation_variables(ar), **_classification_variables(t, classes, agree)}
+    disagree = [int(m) for m, a in zip(ns.modes, agree) if not a]
+    areal = vehicle.mass_model.envelope_areal_density_kg_m2 if vehicle.mass_model else 0.0
+    attrs = {
+        "title": "reduced modal basis and allocation matrices (MODEL.md §2-§4)",
+        "selection": options.selection,
+        "allocation_shapes": options.allocation_shapes,
+        "coordinate_names": ",".join(cnames),
+        "B_rank": ar.rank,
+        "B_rank_rtol": options.rank_rtol,
+        "B_rank_row_scaled": ar.rank_row_scaled,
+        "uncontrollable_channels": ",".join(ar.uncontrollable_rows),
+        "uncontrollable_rtol": options.zero_row_rtol,
+        "mount_points": ",".join(pnames),
+        "point_method": POINT_METHOD,
+        "window_nodes": options.window_nodes,
+        "generalized_mass_used": mat.m_used,
+        "M_re_source": mat.mre_src,
+        "P_cross_product_max_abs_diff": ar.P_check,
+        "n_nodes": int(ns.node.size),
+        "mesh_x_range_m": f"{fit.x_min:.6g},{fit.x_max:.6g}",
+        "hull_volume_mesh_m3": gb.volume,
+        "vehicle_volume_m3": float(vehicle.volume_m3),
+        "envelope_area_mesh_m2": float(mm.envelope_mass.sum() / max(float(areal), 1e-300)),
+        "nodal_mass_kg": float(mat.rigid_nodal[0, 0]),
+        "nodes_off_convex_hull": mm.n_inside,
+        "supported_spans_m": ";".join(f"{a:.6g},{b:.6g}" for a, b in spans),
+        "support_edges_m": ";".join(f"{a:.6g},{b:.6g}" for a, b in fit.span_edges),
+        "hinge_stations_m": ",".join(f"{x:.6g}" for x in fit.hinges),
+        "classification_disagreements": ",".join(map(str, disagree)),
+        "trim": "level, B = m g, g_body = e_body = [0, 0, 1] (g, m from the manifest)",
+        "zeta": options.zeta,
+        "manifest": str(vehicle.source.get("path", "")),
+    }
+    return xr.Dataset(v, coords=coords_xr, attrs=attrs)
