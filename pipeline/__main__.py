@@ -65,8 +65,8 @@ def _cmd_fit_aero(a: argparse.Namespace) -> None:
     from .fit.stage import run_aero
 
     opts = _options(a)
-    out = run_aero(a.dataset_dir, a.ingest_dir, a.out_dir, a.figures_dir,
-                   steady_options(opts.get("steady")), aero_options(opts.get("aero")))
+    out = run_aero(a.ingest_dir, a.out_dir, steady_options(opts.get("steady")),
+                   aero_options(opts.get("aero")), dataset_dir=a.dataset_dir)
     for name, p in out.items():
         log.info("wrote %s (%s)", p, name)
 
@@ -191,15 +191,14 @@ def build_parser() -> argparse.ArgumentParser:
             ("fit-aero", _cmd_fit_aero, "steady coefficients, aerodynamic table, fit quality"),
             ("fit-modal", _cmd_fit_modal, "reduced modal basis and allocation matrices")):
         s = sub.add_parser(name, help=hlp)
-        if name == "fit-aero":
-            s.add_argument("--dataset-dir", required=True, type=Path, help="data/raw/<dataset>/")
         s.add_argument("--ingest-dir", required=True, type=Path,
                        help="data/processed/<dataset>/ingest/ (tables and vehicle.json)")
         s.add_argument("--out-dir", required=True, type=Path,
                        help="data/processed/<dataset>/fit/")
         if name == "fit-aero":
-            s.add_argument("--figures-dir", required=True, type=Path,
-                           help="data/processed/<dataset>/figures/")
+            s.add_argument("--dataset-dir", type=Path,
+                           help="data/raw/<dataset>/, only to name a raw Fluent report in a "
+                                "message (default: where ingest read it)")
         s.add_argument("--options", help="the fit section of the configuration, as JSON")
         s.add_argument("--config", type=Path, default=Path("config.yaml"),
                        help="configuration file, when --options is not given")

@@ -149,8 +149,7 @@ def reference_processed(tmp_path_factory) -> Path:
     root = tmp_path_factory.getbasetemp() / "reference_processed"
     if not (root / "fit" / "modal_basis.nc").is_file():
         run_ingest(ref, root / "ingest")
-        run_aero(ref, root / "ingest", root / "fit", root / "figures", SteadyOptions(),
-                 AeroOptions())
+        run_aero(root / "ingest", root / "fit", SteadyOptions(), AeroOptions(), dataset_dir=ref)
         run_modal(root / "ingest", root / "fit", ModalBasisOptions())
     return root
 
@@ -172,8 +171,8 @@ def _process(name: str, root: Path) -> Path:
     fit = dataset_config(load_config(REPO / "config.yaml"), name).get("fit", {})
     if not (root / "fit" / "modal_basis.nc").is_file():
         run_ingest(raw, root / "ingest")
-        run_aero(raw, root / "ingest", root / "fit", root / "figures",
-                 steady_options(fit.get("steady")), aero_options(fit.get("aero")))
+        run_aero(root / "ingest", root / "fit", steady_options(fit.get("steady")),
+                 aero_options(fit.get("aero")), dataset_dir=raw)
         run_modal(root / "ingest", root / "fit", modal_basis_options(fit.get("modal_basis")))
     return root
 

@@ -569,11 +569,11 @@ def run_stage(case: Case, root: Path, work: Path) -> tuple[InputError, list[Path
             run_ingest(root, ingest_out)
         return e.value, [ingest_out]
     run_ingest(root, ingest_out)
-    fit_out, fig_out = work / "processed" / "fit", work / "processed" / "figures"
+    fit_out = work / "processed" / "fit"
     with pytest.raises(PipelineError) as e:
-        run_aero(root, ingest_out, fit_out, fig_out, SteadyOptions(non_converged="stop"),
-                 AeroOptions())
-    return e.value, [fit_out, fig_out]
+        run_aero(ingest_out, fit_out, SteadyOptions(non_converged="stop"), AeroOptions(),
+                 dataset_dir=root)
+    return e.value, [fit_out]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])

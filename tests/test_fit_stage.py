@@ -1,6 +1,15 @@
-"""Fit stage on the reference dataset against the generator's truth, and its bad inputs."""
+"""Fit stage on the reference dataset against the generator's truth, and its bad inputs.
+
+The fit reads only ingest's artifacts (the tables and ``ingest/vehicle.json``): a run
+with the dataset folder gone works and gives the same artifacts.
+"""
 
 from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -9,8 +18,10 @@ import xarray as xr
 
 from pipeline.config import AeroOptions, SteadyOptions
 from pipeline.errors import InputError
-from pipeline.fit.stage import run_aero
+from pipeline.fit.modal import ModalBasisOptions
+from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
+from pipeline.provenance import read_record
 from pipeline.reference import aero
 from pipeline.reference.structure import build_model
 
@@ -20,17 +31,14 @@ REF = REPO / "data" / "raw" / "reference"
 
 
 @pytest.fixture(scope="module")
-def ref_ingest(tmp_path_factory):
-    out = tmp_path_factory.mktemp("ref") / "ingest"
-    run_ingest(REF, out)
-    return out
+def ref_ingest(reference_processed):
+    return reference_processed / "ingest"
 
 
 @pytest.fixture(scope="module")
-def ref_fit(ref_ingest):
-    out = ref_ingest.parent / "fit"
-    run_aero(REF, ref_ingest, out, ref_ingest.parent / "figures", SteadyOptions(), AeroOptions())
-    return out
+def ref_fit(reference_processed):
+    """run_aero(SteadyOptions(), AeroOptions()) of the session fixture."""
+    return reference_processed / "fit"
 
 
 def test_steady_values_match_the_generator_truth(ref_fit, ref_ingest):
@@ -57,9 +65,76 @@ def test_table_attributes_and_fit_quality(ref_fit):
     assert t["cy"].attrs["units"] == "1" and t["alpha"].attrs["units"] == "rad"
     assert t.attrs["fast_path_tabulation_error"] < 1e-3
     np.testing.assert_allclose(t.attrs["reference_area_m2"], 5219.0 ** (2 / 3))
+    # the vehicle's reference quantities (ingest/vehicle.json): S_ref = Vol^2/3, l_ref = Vol^1/3
+    np.testing.assert_allclose(t.attrs["reference_length_m"], 5219.0 ** (1 / 3), rtol=1e-3)
     q = pd.read_parquet(ref_fit / "aero_fit_quality.parquet")
     assert set(q["method"]) == {"linear", "cubic", "pchip", "rbf"}
-    assert (ref_fit.parent / "figures" / "aero_fit_quality.png").stat().st_size > 10_000
+    # the fit draws no figure (the figures stage draws aero_fit_quality.png)
+    assert not (ref_fit.parent / "figures").exists()
+
+
+def test_pointwise_errors_are_the_quality_table_in_detail(ref_fit):
+    """fit/aero_fit_points.parquet holds every left-out point; its RMS and max per method,
+    axis and coefficient are the rows of aero_fit_quality.parquet."""
+    q = pd.read_parquet(ref_fit / "aero_fit_quality.parquet")
+    pts = pd.read_parquet(ref_fit / "aero_fit_points.parquet")
+    assert {"method", "left_out", "V", "alpha", "beta", "cx", "cn"} <= set(pts.columns)
+    assert set(pts["method"]) == set(q["method"])
+    for r in q[q["left_out"] != "all"].itertuples():
+        e = pts.loc[(pts["method"] == r.method) & (pts["left_out"] == r.left_out),
+                    r.coefficient].abs()
+        assert len(e) == r.n_points
+        assert np.sqrt((e**2).mean()) == pytest.approx(r.rms_error, rel=1e-12)
+        assert e.max() == pytest.approx(r.max_error, rel=1e-12)
+    # the rbf points are FSI conditions; a grid method's left-out points are FSI points too
+    cond = pd.read_parquet(ref_fit.parent / "ingest" / "conditions.parquet")
+    fsi = set(zip(cond["V"].round(9), cond["alpha"].round(9), cond["beta"].round(9)))
+    assert set(zip(pts["V"].round(9), pts["alpha"].round(9), pts["beta"].round(9))) <= fsi
+
+
+def test_fit_runs_on_ingest_artifacts_alone(reference_processed, tmp_path):
+    """Ingest a copy of the reference, delete the dataset (manifest and all), then fit: the
+    aero table and the modal basis equal the session's, and no fit artifact records a
+    manifest among its inputs."""
+    raw = shutil.copytree(REF, tmp_path / "raw" / "reference")
+    ingest = tmp_path / "processed" / "reference" / "ingest"
+    run_ingest(raw, ingest)
+    shutil.rmtree(tmp_path / "raw")
+    fit = ingest.parent / "fit"
+    out = run_aero(ingest, fit, SteadyOptions(), AeroOptions(cv_methods=("linear",)))
+    out["basis"] = run_modal(ingest, fit, ModalBasisOptions())
+    with xr.open_dataset(out["table"]) as a, \
+            xr.open_dataset(reference_processed / "fit" / "aero_table.nc") as b:
+        for ds in (a, b):
+            ds.attrs.pop("pipeline_provenance")
+        xr.testing.assert_identical(a.load(), b.load())
+    with xr.open_dataset(out["basis"]) as a, \
+            xr.open_dataset(reference_processed / "fit" / "modal_basis.nc") as b:
+        for ds in (a, b):
+            ds.attrs.pop("pipeline_provenance")
+            ds.attrs.pop("manifest")  # where the manifest was when ingest ran
+        xr.testing.assert_identical(a.load(), b.load())
+    for p in out.values():
+        rec = read_record(p)
+        assert "vehicle.json" in rec["inputs"] and "manifest.yaml" not in rec["inputs"], p
+        assert rec["dataset"] == "reference"
+
+
+def test_cli_fit_takes_the_options_of_the_dataset_ingest_recorded(skyship_b_processed,
+                                                                 tmp_path):
+    """``fit-aero`` with neither --dataset-dir nor --options, on a copy of skyship_b's ingest
+    folder in a folder of another name: config.yaml's overrides of skyship_b apply (rbf)."""
+    ingest = shutil.copytree(skyship_b_processed / "ingest", tmp_path / "elsewhere" / "ingest")
+    r = subprocess.run([sys.executable, "-m", "pipeline", "fit-aero", "--ingest-dir",
+                        str(ingest), "--out-dir", str(tmp_path / "fit")], capture_output=True,
+                       text=True, timeout=300, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    rec = read_record(tmp_path / "fit" / "aero_table.nc")
+    assert rec["options"]["aero"]["method"] == "rbf" and rec["dataset"] == "skyship_b"
+    with xr.open_dataset(tmp_path / "fit" / "aero_table.nc") as a, \
+            xr.open_dataset(skyship_b_processed / "fit" / "aero_table.nc") as b:
+        assert a.attrs["method"] == "rbf"
+        np.testing.assert_array_equal(a["cx"].values, b["cx"].values)
 
 
 def _growing(tmp_path):
@@ -74,8 +149,15 @@ def _growing(tmp_path):
 
 def test_non_converged_stops_with_the_condition_and_file(tmp_path):
     root = _growing(tmp_path)
+    stop = SteadyOptions(non_converged="stop")
     with pytest.raises(InputError, match=r"not converged.*c1") as e:
-        run_aero(root, tmp_path / "ingest", tmp_path / "fit", tmp_path / "fig",
-                 SteadyOptions(non_converged="stop"), AeroOptions(method="linear"))
+        run_aero(tmp_path / "ingest", tmp_path / "fit", stop, AeroOptions(method="linear"),
+                 dataset_dir=root)
     assert "c1.out" in str(e.value)
+    assert e.value.path == str(root / "fluent" / "c1.out")
+    assert not (tmp_path / "fit").exists()
+    # without the dataset folder the message names the report where ingest read it
+    with pytest.raises(InputError, match=r"not converged.*c1") as e:
+        run_aero(tmp_path / "ingest", tmp_path / "fit", stop, AeroOptions(method="linear"))
+    assert Path(e.value.path).resolve() == (root / "fluent" / "c1.out").resolve()
     assert not (tmp_path / "fit").exists()

@@ -26,7 +26,7 @@ REF = REPO / "data" / "raw" / "reference"
 def artifacts(tmp_path_factory):
     root = tmp_path_factory.mktemp("ref")
     run_ingest(REF, root / "ingest")
-    run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(), AeroOptions())
+    run_aero(root / "ingest", root / "fit", SteadyOptions(), AeroOptions(), dataset_dir=REF)
     run_modal(root / "ingest", root / "fit", ModalBasisOptions())
     m = load_manifest(REF)
     table = xr.open_dataset(root / "fit" / "aero_table.nc").load()

@@ -60,8 +60,8 @@ def run_dir(tmp_path_factory) -> Path:
     (raw / "manifest.yaml").write_text(yaml.safe_dump(man, sort_keys=False))
     proc = root / "data" / "processed" / "small"
     run_ingest(raw, proc / "ingest")
-    run_aero(raw, proc / "ingest", proc / "fit", proc / "figures",
-             SteadyOptions(tolerance=0.02), AeroOptions(method="linear", cv_methods=("linear",)))
+    run_aero(proc / "ingest", proc / "fit", SteadyOptions(tolerance=0.02),
+             AeroOptions(method="linear", cv_methods=("linear",)), dataset_dir=raw)
     run_modal(proc / "ingest", proc / "fit", modal_basis_options(None))
 
     import pipeline.sim.stage as sim_stage
@@ -108,7 +108,7 @@ def test_every_artifact_records_the_four_items_and_the_code(run_dir):
     names = {p.name for p in arts}
     assert {"conditions.parquet", "coefficient_histories.parquet", "mode_shapes.parquet",
             "steady_coefficients.parquet", "aero_table.nc", "aero_fit_quality.parquet",
-            "modal_basis.nc", "sec.nc"} <= names
+            "aero_fit_points.parquet", "modal_basis.nc", "sec.nc"} <= names
     for p in arts:
         rec = read_record(p)
         assert set(REQUIRED) <= set(rec), (p, sorted(rec))
@@ -126,7 +126,9 @@ def test_every_artifact_records_the_four_items_and_the_code(run_dir):
     assert fit["options"]["aero"]["method"] == "linear"
     assert fit["options"]["steady"]["tolerance"] == 0.02
     assert set(fit["inputs"]) == {"coefficient_histories.parquet", "conditions.parquet",
-                                  "manifest.yaml"}
+                                  "vehicle.json"}
+    basis = read_record(run_dir / "data/processed/small/fit/modal_basis.nc")
+    assert set(basis["inputs"]) == {"mode_shapes.parquet", "modes.parquet", "vehicle.json"}
     sim = read_record(run_dir / "data/processed/small/sim/sec.nc")
     assert sim["options"] == {"controller": "sec", "duration_s": 0.5} and sim["case"] == "sec"
     assert set(sim["inputs"]) == {"aero_table.nc", "modal_basis.nc", "manifest.yaml"}
@@ -224,7 +226,7 @@ def test_missing_input_artifacts_are_input_errors(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(InputError, match=r"input artifact not found.*run the ingest") as e:
-        run_aero(REF, empty, tmp_path / "fit", tmp_path / "fig", SteadyOptions(), AeroOptions())
+        run_aero(empty, tmp_path / "fit", SteadyOptions(), AeroOptions(), dataset_dir=REF)
     assert e.value.path == str(empty / "coefficient_histories.parquet")
     with pytest.raises(InputError, match="run the ingest") as e:
         run_modal(empty, tmp_path / "fit", modal_basis_options(None))

@@ -39,8 +39,7 @@ def artifacts(tmp_path_factory):
     if not ((fit / "aero_table.nc").is_file() and (fit / "modal_basis.nc").is_file()):
         root = tmp_path_factory.mktemp("ref")
         run_ingest(REF, root / "ingest")
-        run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(),
-                 AeroOptions())
+        run_aero(root / "ingest", root / "fit", SteadyOptions(), AeroOptions(), dataset_dir=REF)
         run_modal(root / "ingest", root / "fit", ModalBasisOptions())
         fit = root / "fit"
     m = load_manifest(REF)

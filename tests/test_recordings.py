@@ -50,8 +50,8 @@ def recording(tmp_path_factory):
     if not sim_nc.exists():
         run_ingest(REF, root / "ingest")
         run_modal(root / "ingest", root / "fit", ModalBasisOptions())
-        run_aero(REF, root / "ingest", root / "fit", root / "fig", SteadyOptions(),
-                 AeroOptions(cv_methods=("linear",)))
+        run_aero(root / "ingest", root / "fit", SteadyOptions(),
+                 AeroOptions(cv_methods=("linear",)), dataset_dir=REF)
         m = load_manifest(REF)
         with xr.open_dataset(root / "fit" / "aero_table.nc") as t, \
                 xr.open_dataset(root / "fit" / "modal_basis.nc") as b:

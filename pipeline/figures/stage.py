@@ -1,4 +1,9 @@
-"""The figures stage: every PNG under ``data/processed/<dataset>/figures/``."""
+"""The figures stage: every PNG under ``data/processed/<dataset>/figures/``.
+
+Every figure is drawn from the artifacts of the earlier stages (ingest tables,
+fit artifacts, simulated cases); the fit draws none itself. ``FIGURES`` lists
+them with the cases each shows; the rule ``figures`` declares one output per entry.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ import xarray as xr
 
 from ..manifest import load_manifest
 from . import results
+from .fit import aero_fit_quality
 
 log = logging.getLogger(__name__)
 
@@ -20,6 +26,7 @@ FIGURES = {
     "fsi_convergence.png": (),
     "monitor_deformation.png": (),
     "aero_table.png": (),
+    "aero_fit_quality.png": (),
     "mode_shapes.png": (),
     "open_loop.png": ("open_loop_low", "open_loop_high"),
     "tracking.png": ("ttc", "sec"),
@@ -46,6 +53,8 @@ def run_figures(dataset_dir, ingest_dir, fit_dir, sim_dir, out_dir) -> list[Path
     hist = pd.read_parquet(ingest_dir / "coefficient_histories.parquet")
     mon = pd.read_parquet(ingest_dir / "monitor_histories.parquet")
     steady = pd.read_parquet(fit_dir / "steady_coefficients.parquet")
+    quality = pd.read_parquet(fit_dir / "aero_fit_quality.parquet")
+    cv_points = pd.read_parquet(fit_dir / "aero_fit_points.parquet")
     shapes = pd.read_parquet(ingest_dir / "mode_shapes.parquet")
     modes = pd.read_parquet(ingest_dir / "modes.parquet")
     with xr.open_dataset(fit_dir / "aero_table.nc") as t, \
@@ -63,6 +72,8 @@ def run_figures(dataset_dir, ingest_dir, fit_dir, sim_dir, out_dir) -> list[Path
                if sel else _placeholder(out_dir / "monitor_deformation.png",
                                         "no monitor histories in this dataset"))
     out.append(results.aero_table(table, out_dir / "aero_table.png"))
+    out.append(aero_fit_quality(quality, cv_points, str(table.attrs["method"]),
+                                out_dir / "aero_fit_quality.png"))
     out.append(results.mode_shapes(shapes, modes, basis, out_dir / "mode_shapes.png"))
     f_max = float(manifest.data["vehicle"]["thrust_limits"]["f_max_N"])
     cache: dict[str, xr.Dataset] = {}

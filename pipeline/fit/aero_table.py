@@ -28,6 +28,7 @@ import xarray as xr
 from scipy.interpolate import RBFInterpolator, RegularGridInterpolator
 
 from ..errors import InputError
+from ..vehicle import AeroReference
 
 COEFFICIENTS = ("cx", "cy", "cz", "cl", "cm", "cn")
 ODD_IN_BETA = {"cy", "cl", "cn"}
@@ -45,7 +46,7 @@ MIN_POINTS = {"linear": 2, "cubic": 4, "pchip": 4}
 
 
 def build_table(steady: pd.DataFrame, symmetry: bool = True,
-                reference: dict | None = None) -> xr.Dataset:
+                reference: AeroReference | None = None) -> xr.Dataset:
     """Aerodynamic table from the steady coefficients.
 
     Parameters
@@ -55,8 +56,9 @@ def build_table(steady: pd.DataFrame, symmetry: bool = True,
         value), only the converged conditions that are to be used.
     symmetry : bool
         Fill the mirrored sideslip -beta of every beta != 0 condition.
-    reference : dict, optional
-        ``{"area_m2", "length_m", "moment_center_m"}`` for the attributes.
+    reference : AeroReference, optional
+        The vehicle's reference area, length and moment centre (``Vehicle.aero_reference``)
+        for the attributes.
 
     Returns
     -------
@@ -97,11 +99,11 @@ def build_table(steady: pd.DataFrame, symmetry: bool = True,
                      "symmetry_filled": int(bool(symmetry)),
                      "conventions": "body axes x forward, y starboard, z down; moments "
                                     "about the moment reference point"})
-    if reference:
-        ds.attrs.update({"reference_area_m2": float(reference["area_m2"]),
-                         "reference_length_m": float(reference["length_m"]),
-                         "moment_reference_point_m": np.asarray(
-                             reference.get("moment_center_m", [0.0, 0.0, 0.0]), float)})
+    if reference is not None:
+        ds.attrs.update({"reference_area_m2": float(reference.area_m2),
+                         "reference_length_m": float(reference.length_m),
+                         "moment_reference_point_m": np.asarray(reference.moment_center_m,
+                                                                float)})
     return ds
 
 

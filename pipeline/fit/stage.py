@@ -1,22 +1,27 @@
 """The fit stage: steady coefficients, aerodynamic table, fit quality (paper §2.3).
 
-``run_aero`` reads the ingest tables and writes
+Both entry points read only ingest's artifacts: the tables and the vehicle
+(``ingest/vehicle.json``, :class:`pipeline.vehicle.Vehicle`), never the dataset's
+manifest. ``run_aero`` writes
 
 - ``fit/steady_coefficients.parquet``: steady value, estimator, period,
   averaging window, convergence flag and residual per condition and coefficient;
 - ``fit/aero_table.nc``: the table over (V, alpha, beta), mirrored sideslip
-  filled from symmetry (configurable), the interpolation method and
-  out-of-envelope policy the simulation will use in its attributes;
+  filled from symmetry (configurable), the reference quantities of the
+  vehicle, the interpolation method and out-of-envelope policy the simulation
+  will use in its attributes;
 - ``fit/aero_fit_quality.parquet``: cross-validation errors per method and
-  coefficient, and the figure ``figures/aero_fit_quality.png``.
+  coefficient; ``fit/aero_fit_points.parquet``: the signed error at every
+  left-out point (the figures stage draws ``figures/aero_fit_quality.png`` from
+  these two).
 
-The modal basis is ``run_modal`` (``fit/modal_basis.nc``, :mod:`pipeline.fit.modal`;
-it reads only ingest's artifacts, the vehicle from ``ingest/vehicle.json``).
+The modal basis is ``run_modal`` (``fit/modal_basis.nc``, :mod:`pipeline.fit.modal`).
 """
 
 from __future__ import annotations
 
 import logging
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -24,7 +29,6 @@ import pandas as pd
 from ..config import AeroOptions, SteadyOptions
 from ..errors import InputError
 from ..io import provenance, read_parquet_meta, write_netcdf, write_parquet
-from ..manifest import load_manifest
 from ..provenance import input_record, require
 from ..vehicle import VEHICLE_FILE, load_vehicle
 from .aero_table import AeroInterpolant, FastAero, build_table
@@ -33,24 +37,58 @@ from .steady import MIN_SAMPLES, steady_table
 
 log = logging.getLogger(__name__)
 
+INGEST_HINT = "run the ingest stage first"
 
-def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Path,
-             figures_dir: str | Path, steady: SteadyOptions, aero: AeroOptions) -> dict:
-    """Steady coefficients, the aerodynamic table and its cross-validation."""
-    ingest_dir, out_dir, figures_dir = Path(ingest_dir), Path(out_dir), Path(figures_dir)
-    manifest = load_manifest(dataset_dir)
+
+def _raw_file(rel: str, ingest_dir: Path, record: dict, dataset_dir: Path | None) -> Path:
+    """A raw file of the dataset, for a message: ``dataset_dir / rel`` when the dataset
+    folder is given, else where ingest read it (its provenance record), else ``rel``."""
+    if dataset_dir is not None:
+        return Path(dataset_dir) / rel
+    where = (record.get("input_paths") or {}).get(rel)
+    return Path(os.path.normpath(ingest_dir / where)) if where else Path(rel)
+
+
+def run_aero(ingest_dir: str | Path, out_dir: str | Path, steady: SteadyOptions,
+             aero: AeroOptions, *, dataset_dir: str | Path | None = None) -> dict[str, Path]:
+    """Steady coefficients, the aerodynamic table and its cross-validation.
+
+    Parameters
+    ----------
+    ingest_dir : path
+        ``data/processed/<dataset>/ingest/`` (histories, conditions, vehicle.json).
+    out_dir : path
+        ``data/processed/<dataset>/fit/``.
+    steady, aero : SteadyOptions, AeroOptions
+    dataset_dir : path, optional
+        ``data/raw/<dataset>/``, only to name the raw Fluent report in a message;
+        without it the message names the file where ingest read it.
+
+    Returns
+    -------
+    dict
+        ``steady``, ``table``, ``quality``, ``points``: the artifacts written.
+    """
+    ingest_dir, out_dir = Path(ingest_dir), Path(out_dir)
     hist_path = ingest_dir / "coefficient_histories.parquet"
     cond_path = ingest_dir / "conditions.parquet"
-    require([hist_path, cond_path], "run the ingest stage first")
+    veh_path = ingest_dir / VEHICLE_FILE
+    require([hist_path, cond_path, veh_path], INGEST_HINT)
+    vehicle = load_vehicle(veh_path)
     hist = pd.read_parquet(hist_path)
     conds = pd.read_parquet(cond_path).set_index("condition")
+    up = read_parquet_meta(hist_path)
+
+    def raw(rel: str) -> Path:
+        return _raw_file(rel, ingest_dir, up, None if dataset_dir is None else Path(dataset_dir))
+
     short = conds[conds["n_rows"] < MIN_SAMPLES]
     if len(short):
         r = short.iloc[0]
         raise InputError(f"condition {short.index[0]!r}: {int(r['n_rows'])} report rows (steps "
                          f"{int(r['first_step'])} to {int(r['last_step'])}) are too short to "
                          f"average over a period; at least {MIN_SAMPLES} are needed",
-                         manifest.root / r["file"],
+                         raw(r["file"]),
                          hint="run the FSI longer or remove the condition from the manifest")
     st = steady_table(hist, method=steady.method, tolerance=steady.tolerance,
                       min_periods=steady.min_periods)
@@ -63,40 +101,34 @@ def run_aero(dataset_dir: str | Path, ingest_dir: str | Path, out_dir: str | Pat
         if steady.non_converged == "stop":
             r = bad.iloc[0]
             raise InputError(f"{len(bad)} history(ies) not converged: {listing}",
-                             manifest.root / r["file"],
-                             column=manifest.data["aero"]["coefficients"].get(
-                                 r["coefficient"], {}).get("column", r["coefficient"]),
+                             raw(r["file"]), column=r["coefficient"],
                              hint="run the FSI longer, or set fit.steady.non_converged: "
                                   "exclude")
         log.warning("%d non-converged histories excluded: %s", len(bad), listing)
     used = st[~st["condition"].isin(bad["condition"])]
     if used.empty:
-        raise InputError("no converged condition left to build a table from",
-                         ingest_dir / "coefficient_histories.parquet")
+        raise InputError("no converged condition left to build a table from", hist_path)
     if used["value"].isna().any():
         r = used[used["value"].isna()].iloc[0]
-        raise InputError(f"steady value of {r.coefficient} is NaN", manifest.root / r["file"])
-    table = build_table(used, symmetry=aero.symmetry, reference=manifest.data["aero"]["reference"])
+        raise InputError(f"steady value of {r.coefficient} is NaN", raw(r["file"]))
+    table = build_table(used, symmetry=aero.symmetry, reference=vehicle.aero_reference)
     table.attrs.update({"method": aero.method, "out_of_envelope": aero.out_of_envelope,
                         "excluded_conditions": ",".join(sorted(set(bad["condition"])))})
     interp = AeroInterpolant(table, method=aero.method, out_of_envelope=aero.out_of_envelope)
     fast = FastAero.from_interpolant(interp)
     table.attrs["fast_path_tabulation_error"] = fast.tabulation_error
     quality, points = cross_validate(table, tuple(aero.cv_methods))
-    up = read_parquet_meta(hist_path)
     meta = provenance("fit", **input_record({p.name: p for p in (hist_path, cond_path,
-                                                                  manifest.path)}, out_dir),
-                      dataset=up.get("dataset", manifest.name),
+                                                                  veh_path)}, out_dir),
+                      dataset=up.get("dataset", vehicle.name),
                       dataset_sha256=up.get("dataset_sha256"),
                       options={"steady": steady.__dict__, "aero": aero.__dict__})
     out = {
         "steady": write_parquet(st, out_dir / "steady_coefficients.parquet", meta),
         "table": write_netcdf(table, out_dir / "aero_table.nc", meta),
         "quality": write_parquet(quality, out_dir / "aero_fit_quality.parquet", meta),
+        "points": write_parquet(points, out_dir / "aero_fit_points.parquet", meta),
     }
-    from ..figures.fit import aero_fit_quality
-    out["figure"] = aero_fit_quality(quality, points, aero.method,
-                                     figures_dir / "aero_fit_quality.png")
     log.info("steady: %d values (%s), %d not converged; table %s, %d from symmetry",
              len(st), st["estimator"].value_counts().to_dict(), len(bad), dict(table.sizes),
              table.attrs["n_symmetry"])
@@ -114,7 +146,7 @@ def run_modal(ingest_dir: str | Path, out_dir: str | Path, options) -> Path:
     ingest_dir, out_dir = Path(ingest_dir), Path(out_dir)
     paths = [ingest_dir / "mode_shapes.parquet", ingest_dir / "modes.parquet",
              ingest_dir / VEHICLE_FILE]
-    require(paths, "run the ingest stage first")
+    require(paths, INGEST_HINT)
     vehicle = load_vehicle(paths[2])
     shapes, modes = (pd.read_parquet(p) for p in paths[:2])
     ds = build_modal_basis(shapes, modes, vehicle, options)

@@ -68,7 +68,7 @@ def all_targets():
         out.append(f"{PROCESSED}/{ds}/ingest/vehicle.json")
         out += [f"{PROCESSED}/{ds}/fit/{f}" for f in (
             "steady_coefficients.parquet", "aero_table.nc", "aero_fit_quality.parquet",
-            "modal_basis.nc")]
+            "aero_fit_points.parquet", "modal_basis.nc")]
         out += [f"{PROCESSED}/{ds}/metrics/{f}" for f in (
             "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet")]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]

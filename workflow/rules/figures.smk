@@ -1,10 +1,13 @@
 rule figures:
-    """PNG figures: FSI histories and monitors, tables, mode shapes, the paper's Figs. 10-19."""
+    """PNG figures: FSI histories and monitors, tables and their fit quality, mode shapes, the
+    paper's Figs. 10-19."""
     input:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
         ingest=[f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in INGEST_TABLES],
         steady=f"{PROCESSED}/{{dataset}}/fit/steady_coefficients.parquet",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
+        quality=f"{PROCESSED}/{{dataset}}/fit/aero_fit_quality.parquet",
+        cv_points=f"{PROCESSED}/{{dataset}}/fit/aero_fit_points.parquet",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
         sims=lambda wc: [f"{PROCESSED}/{wc.dataset}/sim/{c}.nc" for c in case_names(wc.dataset)],
     output:

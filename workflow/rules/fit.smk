@@ -1,16 +1,15 @@
 rule fit_aero:
-    """Steady coefficients from the FSI histories, the aerodynamic table, its cross-validation."""
+    """Steady coefficients from the FSI histories, the aerodynamic table, its cross-validation.
+    The raw folder is a parameter, not an input: it only names a Fluent report in a message."""
     input:
-        manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         histories=f"{PROCESSED}/{{dataset}}/ingest/coefficient_histories.parquet",
         conditions=f"{PROCESSED}/{{dataset}}/ingest/conditions.parquet",
     output:
         steady=f"{PROCESSED}/{{dataset}}/fit/steady_coefficients.parquet",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         quality=f"{PROCESSED}/{{dataset}}/fit/aero_fit_quality.parquet",
-        figure=report(f"{PROCESSED}/{{dataset}}/figures/aero_fit_quality.png",
-                      caption="../report/figures/aero_fit_quality.rst", category="Figures",
-                      subcategory="{dataset}"),
+        points=f"{PROCESSED}/{{dataset}}/fit/aero_fit_points.parquet",
     log:
         f"{LOGS}/{{dataset}}/fit_aero.log",
     params:
@@ -21,10 +20,10 @@ rule fit_aero:
         mem_mb=2000,
         runtime=10,
     shell:
-        '"{PY}" -m pipeline --log {log:q} fit-aero --dataset-dir {params.raw:q} '
+        '"{PY}" -m pipeline --log {log:q} fit-aero '
         "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
         "--out-dir {PROCESSED}/{wildcards.dataset}/fit "
-        "--figures-dir {PROCESSED}/{wildcards.dataset}/figures --options {params.options:q}"
+        "--dataset-dir {params.raw:q} --options {params.options:q}"
 
 
 rule fit_modal:
