@@ -36,10 +36,10 @@ def main() -> None:
     ap.add_argument("--mesh-rate", type=float, default=RecordingOptions.mesh_rate_hz)
     a = ap.parse_args()
     proc = Path("data/processed") / a.dataset
-    raw = Path("data/raw") / a.dataset
     sim = proc / "sim" / f"{a.case}.nc"
     opts = RecordingOptions(max_vertices=a.max_vertices, mesh_rate_hz=a.mesh_rate)
-    args = (sim, proc / "fit" / "modal_basis.nc", proc / "ingest" / "mode_shapes.parquet", raw)
+    args = (sim, proc / "fit" / "modal_basis.nc", proc / "ingest" / "mode_shapes.parquet",
+            proc / "ingest")
     walls, cpus = [], []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / f"{a.case}.rrd"

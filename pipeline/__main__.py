@@ -37,8 +37,9 @@ def _cmd_generate_reference(a: argparse.Namespace) -> None:
 
 
 def _dataset_name(a: argparse.Namespace) -> str:
-    """The dataset a fit runs on: its raw folder's name (--dataset-dir), else the name
-    ingest recorded in its artifacts, else the name of the folder above --ingest-dir."""
+    """The dataset a stage runs on (to pick config.yaml's options for it): its raw folder's
+    name (--dataset-dir), else the name ingest recorded in its artifacts, else the name of
+    the folder above --ingest-dir."""
     if getattr(a, "dataset_dir", None) is not None:
         return Path(a.dataset_dir).name
     from .io import read_parquet_meta
@@ -109,7 +110,7 @@ def _cmd_metrics(a: argparse.Namespace) -> None:
 def _cmd_figures(a: argparse.Namespace) -> None:
     from .figures.stage import run_figures
 
-    for p in run_figures(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim_dir, a.out_dir):
+    for p in run_figures(a.ingest_dir, a.fit_dir, a.sim_dir, a.out_dir):
         log.info("wrote %s", p)
 
 
@@ -128,9 +129,8 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
     if a.options is not None:
         opts = json.loads(a.options)
     else:
-        opts = dataset_config(load_config(a.config), Path(a.dataset_dir).name).get(
-            "recordings", {})
-    run_recording(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
+        opts = dataset_config(load_config(a.config), _dataset_name(a)).get("recordings", {})
+    run_recording(a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
 
 
 def _cmd_compare(a: argparse.Namespace) -> None:
@@ -221,8 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_metrics)
 
     s = sub.add_parser("figures", help="PNG figures of the FSI data, the fit and the cases")
-    s.add_argument("--dataset-dir", required=True, type=Path)
-    s.add_argument("--ingest-dir", required=True, type=Path)
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (tables and vehicle.json)")
     s.add_argument("--fit-dir", required=True, type=Path)
     s.add_argument("--sim-dir", required=True, type=Path)
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/figures/")
@@ -236,15 +236,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_report_tables)
 
     s = sub.add_parser("recordings", help="Rerun recording (.rrd) of one simulated case")
-    s.add_argument("--dataset-dir", required=True, type=Path)
     s.add_argument("--ingest-dir", required=True, type=Path,
-                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet)")
+                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet, vehicle.json)")
     s.add_argument("--fit-dir", required=True, type=Path,
                    help="data/processed/<dataset>/fit/ (modal_basis.nc)")
     s.add_argument("--sim", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
     s.add_argument("--out", required=True, type=Path,
                    help="data/processed/<dataset>/recordings/<case>.rrd")
-    s.add_argument("--options", help="the recordings section of the configuration, as JSON")
+    s.add_argument("--options", help="the recordings section of the configuration, as JSON "
+                   "(without it, config.yaml's for the dataset ingest recorded)")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.set_defaults(func=_cmd_recordings)
 

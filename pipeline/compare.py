@@ -1,7 +1,7 @@
 """Cross-dataset comparison: the datasets of one run side by side.
 
 One row per dataset in ``compare/datasets.parquet`` (units in the column
-names): the vehicle (manifest), the FSI conditions (count, levels, whether
+names): the vehicle (``ingest/vehicle.json``), the FSI conditions (count, levels, whether
 they form a full grid, restarted files, files in the older format, record
 length), the structural mesh and the
 modes of the reduced basis, the fit (interpolant, steady estimators, leave-one-
@@ -36,6 +36,7 @@ from .errors import InputError, PipelineError
 from .ingest.fluent import parse_report
 from .io import atomic_path, provenance, read_parquet_meta, tree_sha256, write_parquet
 from .manifest import load_manifest
+from .vehicle import load_vehicle
 
 log = logging.getLogger(__name__)
 
@@ -125,21 +126,22 @@ def _fit(a: DatasetArtifacts) -> tuple[dict, pd.DataFrame]:
                               "cv_rms_rel_pct": 100 * per_coef.to_numpy(float)})
 
 
-def _vehicle(a: DatasetArtifacts) -> tuple[dict, dict]:
-    m = load_manifest(a.raw_dir)
-    v = m.data["vehicle"]
-    props = np.asarray([p["position_m"] for p in v["propellers"]], float)
-    out = {"length_m": float(v["length_m"]), "max_diameter_m": float(v["max_diameter_m"]),
-           "volume_m3": float(v["volume_m3"]), "mass_kg": float(v["mass_kg"]),
-           "cg_z_m": float(v["cg_m"][2]), "Iyy_kg_m2": float(v["inertia_kg_m2"]["Iyy"]),
-           "n_propellers": len(props),
-           "propeller_x_span_m": float(np.ptp(props[:, 0])),
-           "f_max_N": float(v["thrust_limits"]["f_max_N"]),
-           "buoyancy_over_weight": float(m.data["atmosphere"]["density_kg_m3"]
-                                         * v["volume_m3"] / v["mass_kg"]),
-           "altitude_m": float(m.data["atmosphere"]["altitude_m"]),
-           "time_step_s": float(m.data["aero"].get("time_step_s", np.nan))}
-    return out, {"manifest": m.path}
+def _vehicle(a: DatasetArtifacts) -> dict:
+    """The vehicle's row entries, from ``ingest/vehicle.json``; the FSI coupling time step
+    (not a vehicle quantity, and in no ingest artifact) from the manifest."""
+    v = load_vehicle(a.path("ingest/vehicle.json"))
+    props = v.propeller_positions()
+    atm = v.atmosphere
+    return {"length_m": float(v.length_m), "max_diameter_m": float(v.max_diameter_m),
+            "volume_m3": float(v.volume_m3), "mass_kg": float(v.mass_kg),
+            "cg_z_m": float(v.cg_m[2]), "Iyy_kg_m2": float(v.inertia_kg_m2[1][1]),
+            "n_propellers": len(props),
+            "propeller_x_span_m": float(np.ptp(props[:, 0])),
+            "f_max_N": float(v.thrust_limits.f_max_N),
+            "buoyancy_over_weight": float(atm.density_kg_m3 * v.volume_m3 / v.mass_kg),
+            "altitude_m": np.nan if atm.altitude_m is None else float(atm.altitude_m),
+            "time_step_s": float(load_manifest(a.raw_dir).data["aero"].get("time_step_s",
+                                                                          np.nan))}
 
 
 def _metrics(a: DatasetArtifacts) -> tuple[pd.DataFrame, dict]:
@@ -155,7 +157,7 @@ def compare_datasets(datasets: list[DatasetArtifacts]) -> tuple[pd.DataFrame, di
     rows, series, metrics = [], {}, {}
     for a in datasets:
         row = {"dataset": a.name}
-        veh, _ = _vehicle(a)
+        veh = _vehicle(a)
         cond, cdf = _conditions(a)
         struct, freq = _structure(a)
         fit, cv = _fit(a)
@@ -246,7 +248,8 @@ def run_compare(datasets: list[DatasetArtifacts], out_dir: str | Path) -> list[P
     files, dsh = {}, {}
     for a in datasets:
         for rel in ("metrics/metrics.parquet", "metrics/claims.parquet",
-                    "fit/aero_table.nc", "fit/modal_basis.nc", "ingest/conditions.parquet"):
+                    "fit/aero_table.nc", "fit/modal_basis.nc", "ingest/conditions.parquet",
+                    "ingest/vehicle.json"):
             files[f"{a.name}/{rel}"] = a.processed_dir / rel
         dsh[a.name] = read_parquet_meta(a.path("ingest/conditions.parquet")).get(
             "dataset_sha256", "")

@@ -18,6 +18,7 @@ import pandas as pd
 from . import SOURCE_HASH, __version__
 from .io import atomic_path, read_parquet_meta
 from .manifest import load_manifest
+from .vehicle import load_vehicle
 
 log = logging.getLogger(__name__)
 
@@ -79,14 +80,15 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
         _write(out[key], _page(title, f"<p>{intro}</p>"
                                + _table(pd.read_parquet(metrics_dir / f"{key}.parquet"))))
 
-    manifest = load_manifest(dataset_dir)
+    manifest = load_manifest(dataset_dir)  # shown whole below: the dataset's raw index
+    vehicle = load_vehicle(ingest_dir)
     meta = read_parquet_meta(Path(ingest_dir) / "conditions.parquet")
     files = pd.DataFrame(sorted((meta.get("inputs") or {}).items()),
                          columns=["raw file", "sha256"])
     facts = pd.DataFrame([
         ("dataset", name),
         ("dataset content hash (sha256)", meta.get("dataset_sha256", "")),
-        ("description", str(manifest.data.get("description", ""))),
+        ("description", vehicle.description),
         ("manifest", str(dataset_dir / "manifest.yaml")),
         ("package version", __version__),
         ("code (source hash)", SOURCE_HASH),

@@ -14,10 +14,6 @@ from pipeline.figures.stage import FIGURES, run_figures
 from pipeline.io import write_netcdf
 from pipeline.sim.simulate import CaseOptions, simulate
 
-from conftest import REPO
-
-REF = REPO / "data" / "raw" / "reference"
-
 
 @pytest.fixture(scope="module")
 def sim_dir(artifacts, tmp_path_factory):  # noqa: F811
@@ -31,7 +27,7 @@ def sim_dir(artifacts, tmp_path_factory):  # noqa: F811
 
 def test_every_figure_is_drawn(sim_dir, reference_processed, tmp_path):
     ingest, fit = reference_processed / "ingest", reference_processed / "fit"
-    out = run_figures(REF, ingest, fit, sim_dir, tmp_path / "figures")
+    out = run_figures(ingest, fit, sim_dir, tmp_path / "figures")
     assert sorted(p.name for p in out) == sorted(FIGURES)
     assert "aero_fit_quality.png" in FIGURES  # drawn here, no longer by the fit stage
     # ... from the fit artifacts, outlining the method the table says the simulation uses
@@ -50,7 +46,7 @@ def test_every_figure_is_drawn(sim_dir, reference_processed, tmp_path):
     # with no simulated case at all, the case figures are placeholders saying so
     empty = tmp_path / "nosim"
     empty.mkdir()
-    out2 = {p.name: p for p in run_figures(REF, ingest, fit, empty, tmp_path / "figs2")}
+    out2 = {p.name: p for p in run_figures(ingest, fit, empty, tmp_path / "figs2")}
     full = {p.name: p.stat().st_size for p in out}
     assert out2["tracking.png"].stat().st_size < full["tracking.png"] / 3
     assert out2["aero_table.png"].stat().st_size > full["tracking.png"] / 10

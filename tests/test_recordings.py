@@ -11,6 +11,7 @@ as the thrust and point along the vectoring angle.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -31,6 +32,7 @@ from pipeline.io import write_netcdf
 from pipeline.manifest import load_manifest
 from pipeline.recordings import RecordingOptions, write_recording
 from pipeline.sim.simulate import CaseOptions, simulate
+from pipeline.vehicle import Propeller, load_vehicle
 
 from conftest import REPO
 
@@ -62,7 +64,8 @@ def recording(tmp_path_factory):
     opts = RecordingOptions(max_vertices=300)
     out = root / "recordings" / "sec.rrd"
     summary = write_recording(sim_nc, root / "fit" / "modal_basis.nc",
-                              root / "ingest" / "mode_shapes.parquet", REF, out, opts)
+                              root / "ingest" / "mode_shapes.parquet", root / "ingest", out,
+                              opts)
     with xr.open_dataset(sim_nc) as s, xr.open_dataset(root / "fit" / "modal_basis.nc") as b:
         sim, basis = s.load(), b.load()
     return {"root": root, "sim_nc": sim_nc, "summary": summary, "sim": sim, "basis": basis,
@@ -266,7 +269,7 @@ def test_exaggeration_scales_only_the_drawing(recording, tmp_path):
     root, s = recording["root"], recording["summary"]
     out = tmp_path / "x5.rrd"
     write_recording(recording["sim_nc"], root / "fit" / "modal_basis.nc",
-                    root / "ingest" / "mode_shapes.parquet", REF, out,
+                    root / "ingest" / "mode_shapes.parquet", root / "ingest", out,
                     RecordingOptions(max_vertices=300, exaggeration=5.0))
     ch5 = read_chunks(out)
     h20, h5 = timed(recording["chunks"], "/world/body/hull"), timed(ch5, "/world/body/hull")
@@ -282,6 +285,43 @@ def test_exaggeration_scales_only_the_drawing(recording, tmp_path):
     assert s.exaggeration == 20.0
 
 
+def test_mounts_limits_and_name_come_from_the_vehicle(recording, tmp_path):
+    """write_recording takes the typed Vehicle: another name, moved mounts and other thrust
+    limits change the recording accordingly."""
+    root = recording["root"]
+    v = load_vehicle(root / "ingest")
+    shift = np.array([0.0, 0.0, 0.5])
+    other = dataclasses.replace(
+        v, name="other",
+        propellers=tuple(Propeller(p.name, tuple(np.add(p.position_m, shift)))
+                         for p in v.propellers),
+        thrust_limits=dataclasses.replace(v.thrust_limits, f_max_N=350.0,
+                                          mu_min_rad=-math.pi / 2))
+    out = tmp_path / "other.rrd"
+    write_recording(recording["sim_nc"], root / "fit" / "modal_basis.nc",
+                    root / "ingest" / "mode_shapes.parquet", other, out,
+                    RecordingOptions(max_vertices=50, mesh_rate_hz=1.0))
+    ch = read_chunks(out)
+    from rerun.chunk import RrdReader
+
+    (entry,) = RrdReader(out).recordings()
+    assert entry.recording_id == "other/sec"
+    info = json.loads(str(static(ch, "/__properties/pipeline", "info")[0]))
+    assert info["dataset"] == "other"
+    lim = timed(ch, "/timeseries/thrust/f/limit_max")["Scalars:scalars"]
+    assert [vals(lim, i)[0] for i in range(2)] == [350.0, 350.0]
+    lim = timed(ch, "/timeseries/thrust/mu/limit_min")["Scalars:scalars"]
+    assert [vals(lim, i)[0] for i in range(2)] == [-90.0, -90.0]
+    # thrust arrows start at the (moved) mounts plus the drawn deformation
+    ar = timed(ch, "/world/body/thrust")
+    sim = recording["sim"]
+    k = ar.num_rows - 1
+    idx = np.searchsorted(sim["time"].values, seconds(ar["sim_time"])[k] - 1e-9)
+    d = sim["mount_displacement"].values[idx]
+    want = v.propeller_positions() + shift + RecordingOptions().exaggeration * d
+    np.testing.assert_allclose(vec3(ar["Arrows3D:origins"], k), want, atol=1e-4)
+
+
 def test_bad_inputs_fail_clearly_and_write_nothing(recording, tmp_path):
     root = recording["root"]
     bad = tmp_path / "bad.nc"
@@ -289,12 +329,12 @@ def test_bad_inputs_fail_clearly_and_write_nothing(recording, tmp_path):
     out = tmp_path / "out" / "bad.rrd"
     with pytest.raises(InputError, match=r"bad\.nc.*missing variable\(s\) \['q'\]"):
         write_recording(bad, root / "fit" / "modal_basis.nc",
-                        root / "ingest" / "mode_shapes.parquet", REF, out)
+                        root / "ingest" / "mode_shapes.parquet", root / "ingest", out)
     other = recording["sim"].assign_coords(mode=["a", "b", "c", "d"])
     other.to_netcdf(bad2 := tmp_path / "other.nc", engine="h5netcdf")
     with pytest.raises(InputError, match=r"modal coordinates \['a', 'b', 'c', 'd'\]"):
         write_recording(bad2, root / "fit" / "modal_basis.nc",
-                        root / "ingest" / "mode_shapes.parquet", REF, out)
+                        root / "ingest" / "mode_shapes.parquet", root / "ingest", out)
     assert not out.exists() and not any((tmp_path / "out").glob("*"))
     with pytest.raises(ConfigError, match="exaggeration"):
         RecordingOptions(exaggeration=0.0)
@@ -307,7 +347,7 @@ def test_cli_and_config(recording, tmp_path):
 
     root = recording["root"]
     out = tmp_path / "cli.rrd"
-    args = ["recordings", "--dataset-dir", str(REF), "--ingest-dir", str(root / "ingest"),
+    args = ["recordings", "--ingest-dir", str(root / "ingest"),
             "--fit-dir", str(root / "fit"), "--sim", str(recording["sim_nc"]),
             "--options", json.dumps({"max_vertices": 50, "mesh_rate_hz": 1.0}),
             "--out", str(out)]

@@ -124,6 +124,10 @@ def test_comparison_has_a_row_per_dataset(processed, tmp_path):
             shutil.copytree(processed / sub, d / sub)
         _fake_metrics(d / "metrics", cases, off)
         dirs[name] = d
+    # the vehicle columns come from ingest/vehicle.json (not the manifest): change one copy
+    veh = json.loads((dirs["two"] / "ingest/vehicle.json").read_text())
+    veh["vehicle"]["thrust_limits"]["f_max_N"] = 123.0
+    (dirs["two"] / "ingest/vehicle.json").write_text(json.dumps(veh))
     out = run_compare([DatasetArtifacts(n, RAW, d) for n, d in dirs.items()], tmp_path / "cmp")
     t = pd.read_parquet(out[0])
     assert list(t["dataset"]) == ["one", "two"]
@@ -133,6 +137,8 @@ def test_comparison_has_a_row_per_dataset(processed, tmp_path):
     assert list(t["n_claims_hold"]) == [1, 2]
     man = load_manifest(RAW).data["vehicle"]
     assert (t["volume_m3"] == man["volume_m3"]).all() and (t["n_propellers"] == 6).all()
+    assert list(t["f_max_N"]) == [man["thrust_limits"]["f_max_N"], 123.0]
+    assert (t["altitude_m"] == load_manifest(RAW).data["atmosphere"]["altitude_m"]).all()
     assert not t["full_grid"].any() and (t["aero_method"] == "rbf").all()
     assert (t["n_restarted_files"] > 0).all() and (t["n_legacy_format_files"] > 0).all()
     assert (t["f_q1z_Hz"] > 0).all()

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..manifest import load_manifest
+from ..vehicle import load_vehicle
 from . import results
 from .fit import aero_fit_quality
 
@@ -47,9 +47,12 @@ def _placeholder(target: Path, text: str) -> Path:
     return results._save(fig, target)
 
 
-def run_figures(dataset_dir, ingest_dir, fit_dir, sim_dir, out_dir) -> list[Path]:
+def run_figures(ingest_dir, fit_dir, sim_dir, out_dir) -> list[Path]:
+    """Draw every figure of ``FIGURES`` into ``out_dir`` from the ingest tables and vehicle
+    (``ingest/vehicle.json``), the fit artifacts and the simulated cases in ``sim_dir``
+    (a case figure whose cases are all missing is a placeholder that says so)."""
     ingest_dir, fit_dir, sim_dir, out_dir = map(Path, (ingest_dir, fit_dir, sim_dir, out_dir))
-    manifest = load_manifest(dataset_dir)
+    vehicle = load_vehicle(ingest_dir)
     hist = pd.read_parquet(ingest_dir / "coefficient_histories.parquet")
     mon = pd.read_parquet(ingest_dir / "monitor_histories.parquet")
     steady = pd.read_parquet(fit_dir / "steady_coefficients.parquet")
@@ -75,7 +78,7 @@ def run_figures(dataset_dir, ingest_dir, fit_dir, sim_dir, out_dir) -> list[Path
     out.append(aero_fit_quality(quality, cv_points, str(table.attrs["method"]),
                                 out_dir / "aero_fit_quality.png"))
     out.append(results.mode_shapes(shapes, modes, basis, out_dir / "mode_shapes.png"))
-    f_max = float(manifest.data["vehicle"]["thrust_limits"]["f_max_N"])
+    f_max = float(vehicle.thrust_limits.f_max_N)
     cache: dict[str, xr.Dataset] = {}
 
     def cases(names):

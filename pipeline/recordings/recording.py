@@ -2,7 +2,7 @@
 
 :func:`write_recording` turns a simulation artifact (``sim/<case>.nc``), the
 modal basis (``fit/modal_basis.nc``), ingest's nodal mode shapes
-(``ingest/mode_shapes.parquet``) and the dataset manifest into a file that
+(``ingest/mode_shapes.parquet``) and the vehicle (``ingest/vehicle.json``) into a file that
 ``rerun <file>`` opens in a ready layout. What is in it (entity paths, units,
 exaggeration, colours) is documented in ``docs/recordings.md``.
 
@@ -46,7 +46,7 @@ from scipy.spatial import ConvexHull, QhullError
 from .. import __version__
 from ..errors import ConfigError, InputError
 from ..io import atomic_path, file_sha256
-from ..manifest import Manifest, load_manifest
+from ..vehicle import Vehicle, load_vehicle
 
 log = logging.getLogger(__name__)
 
@@ -285,7 +285,7 @@ def _mount_indices(basis: xr.Dataset, names: list[str], source: Path) -> list[in
 
 
 def write_recording(sim_nc: str | Path, basis_nc: str | Path,
-                    mode_shapes_parquet: str | Path, manifest: Manifest | str | Path,
+                    mode_shapes_parquet: str | Path, vehicle: Vehicle | str | Path,
                     out_rrd: str | Path, options: RecordingOptions | None = None
                     ) -> RecordingSummary:
     """Write the Rerun recording of one simulated case.
@@ -298,8 +298,8 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
         ``fit/modal_basis.nc`` (which modes the sim's q are, shapes at the mounts).
     mode_shapes_parquet : path
         ``ingest/mode_shapes.parquet`` (surface nodes and nodal shapes).
-    manifest : Manifest or dataset folder
-        The dataset (propeller mounts, thrust limits).
+    vehicle : Vehicle, or ``ingest/vehicle.json`` or the folder that holds it
+        The vehicle (name, propeller mounts, thrust limits).
     out_rrd : path
         Target ``.rrd``, written atomically.
     options : RecordingOptions, optional
@@ -312,8 +312,8 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     opts = options or RecordingOptions()
     sim_nc, basis_nc, shapes_pq, out_rrd = map(Path, (sim_nc, basis_nc, mode_shapes_parquet,
                                                       out_rrd))
-    if not isinstance(manifest, Manifest):
-        manifest = load_manifest(manifest)
+    if not isinstance(vehicle, Vehicle):
+        vehicle = load_vehicle(vehicle)
     for p in (sim_nc, basis_nc, shapes_pq):
         if not p.is_file():
             raise InputError("file not found", p)
@@ -343,10 +343,11 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
         raise InputError(f"the simulation's modal coordinates {sim_modes} differ from the "
                          f"basis's {basis_modes}; expected the basis the case was run with",
                          sim_nc)
-    props = manifest.data["vehicle"]["propellers"]
-    pnames = [p["name"] for p in props]
-    r_m = np.array([p["position_m"] for p in props], float)
-    lim = manifest.data["vehicle"]["thrust_limits"]
+    pnames = vehicle.propeller_names
+    r_m = vehicle.propeller_positions()
+    tl = vehicle.thrust_limits
+    lim = {"f_min_N": tl.f_min_N, "f_max_N": tl.f_max_N,
+           "mu_min_deg": math.degrees(tl.mu_min_rad), "mu_max_deg": math.degrees(tl.mu_max_rad)}
     X = sim["X"].transpose("time", "channel").values[sl].astype(float)
     Xr = sim["X_ref"].transpose("time", "channel").values[sl].astype(float)
     f = sim["f"].transpose("time", "propeller").values[sl].astype(float)
@@ -396,11 +397,11 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     arms = np.stack([root, r_m], axis=1).astype(np.float32)  # (p, 2, 3)
 
     # ---- stream
-    rid = f"{manifest.name}/{case}"
+    rid = f"{vehicle.name}/{case}"
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid, send_properties=False)
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
-    info = {"case": case, "dataset": manifest.name, "controller": sim.attrs.get("controller"),
+    info = {"case": case, "dataset": vehicle.name, "controller": sim.attrs.get("controller"),
             "status": sim.attrs.get("status"), "thrust_model": model,
             "exaggeration": opts.exaggeration, "mesh_rate_hz": 1.0 / (stride * dt),
             "mesh_vertices": int(v0.shape[0]), "mesh_triangles": int(tri.shape[0]),

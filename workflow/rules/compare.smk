@@ -4,14 +4,16 @@ if "compare" in config["datasets"]:
     raise ValueError("config.yaml datasets: 'compare' is reserved for the cross-dataset "
                      "comparison (data/processed/compare/); rename the dataset folder")
 
-COMPARE_INPUTS = ["ingest/conditions.parquet", "ingest/modes.parquet",
+COMPARE_INPUTS = ["ingest/vehicle.json", "ingest/conditions.parquet", "ingest/modes.parquet",
                   "ingest/mode_shapes.parquet", "fit/steady_coefficients.parquet",
                   "fit/aero_table.nc", "fit/aero_fit_quality.parquet", "fit/modal_basis.nc",
                   "metrics/metrics.parquet", "metrics/claims.parquet"]
 
 
 rule compare:
-    """One row per dataset: vehicle, conditions, modes, fit quality, common-case metrics, claims."""
+    """One row per dataset: vehicle, conditions, modes, fit quality, common-case metrics, claims.
+    The vehicle comes from vehicle.json; the manifests for the FSI time step and the raw
+    monitor files' format."""
     input:
         manifests=[f"{RAW}/{ds}/manifest.yaml" for ds in config["datasets"]],
         artifacts=[f"{PROCESSED}/{ds}/{f}" for ds in config["datasets"] for f in COMPARE_INPUTS],

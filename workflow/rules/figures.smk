@@ -2,7 +2,7 @@ rule figures:
     """PNG figures: FSI histories and monitors, tables and their fit quality, mode shapes, the
     paper's Figs. 10-19."""
     input:
-        manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         ingest=[f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in INGEST_TABLES],
         steady=f"{PROCESSED}/{{dataset}}/fit/steady_coefficients.parquet",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
@@ -18,12 +18,11 @@ rule figures:
         f"{LOGS}/{{dataset}}/figures.log",
     params:
         code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
     resources:
         mem_mb=4000,
         runtime=10,
     shell:
-        '"{PY}" -m pipeline --log {log:q} figures --dataset-dir {params.raw:q} '
+        '"{PY}" -m pipeline --log {log:q} figures '
         "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
         "--fit-dir {PROCESSED}/{wildcards.dataset}/fit "
         "--sim-dir {PROCESSED}/{wildcards.dataset}/sim "
@@ -31,9 +30,11 @@ rule figures:
 
 
 rule report_tables:
-    """HTML tables for `snakemake --report`: metrics, claims, comparison, provenance."""
+    """HTML tables for `snakemake --report`: metrics, claims, comparison, provenance (the
+    manifest is shown whole there; the vehicle's description comes from vehicle.json)."""
     input:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         conditions=f"{PROCESSED}/{{dataset}}/ingest/conditions.parquet",
         metrics=f"{PROCESSED}/{{dataset}}/metrics/metrics.parquet",
         claims=f"{PROCESSED}/{{dataset}}/metrics/claims.parquet",
