@@ -49,6 +49,17 @@ class Coordinate:
 
 
 def modes_table(modes: pd.DataFrame, ns: NodalShapes, source: str) -> pd.DataFrame:
+    """Ingest's modes table indexed by mode, in the order of ``ns.modes``.
+
+    Participation columns that are absent become NaN (M_re then falls back to the
+    nodal recomputation).
+
+    Raises
+    ------
+    InputError
+        Missing columns, a mode listed twice, a mode with shapes but no row, an
+        omega_rad_s that is not finite and positive.
+    """
     missing = [c for c in MODE_COLUMNS if c not in modes.columns]
     if missing:
         raise InputError(f"missing column(s) {missing}; expected {list(MODE_COLUMNS)} and "
