@@ -36,6 +36,19 @@ def _cmd_generate_reference(a: argparse.Namespace) -> None:
     log.info("reference dataset written to %s in %.1f s", a.out_dir, time.perf_counter() - t0)
 
 
+def _dataset_name(a: argparse.Namespace) -> str:
+    """The dataset a stage runs on (to pick config.yaml's options for it): its raw folder's
+    name (--dataset-dir), else the name ingest recorded in its artifacts, else the name of
+    the folder above --ingest-dir."""
+    if getattr(a, "dataset_dir", None) is not None:
+        return Path(a.dataset_dir).name
+    from .io import read_parquet_meta
+
+    cond = Path(a.ingest_dir) / "conditions.parquet"
+    name = read_parquet_meta(cond).get("dataset") if cond.is_file() else None
+    return name or Path(a.ingest_dir).resolve().parent.name
+
+
 def _options(a: argparse.Namespace) -> dict:
     """Stage options: --options JSON (what the rules pass) or config.yaml's section."""
     import json
@@ -45,7 +58,7 @@ def _options(a: argparse.Namespace) -> dict:
     if a.options is not None:
         return json.loads(a.options)
     cfg = load_config(a.config)
-    return dataset_config(cfg, Path(a.dataset_dir).name).get("fit", {})
+    return dataset_config(cfg, _dataset_name(a)).get("fit", {})
 
 
 def _cmd_fit_aero(a: argparse.Namespace) -> None:
@@ -53,8 +66,8 @@ def _cmd_fit_aero(a: argparse.Namespace) -> None:
     from .fit.stage import run_aero
 
     opts = _options(a)
-    out = run_aero(a.dataset_dir, a.ingest_dir, a.out_dir, a.figures_dir,
-                   steady_options(opts.get("steady")), aero_options(opts.get("aero")))
+    out = run_aero(a.ingest_dir, a.out_dir, steady_options(opts.get("steady")),
+                   aero_options(opts.get("aero")), dataset_dir=a.dataset_dir)
     for name, p in out.items():
         log.info("wrote %s (%s)", p, name)
 
@@ -64,8 +77,7 @@ def _cmd_fit_modal(a: argparse.Namespace) -> None:
     from .fit.stage import run_modal
 
     opts = _options(a)
-    p = run_modal(a.dataset_dir, a.ingest_dir, a.out_dir,
-                  modal_basis_options(opts.get("modal_basis")))
+    p = run_modal(a.ingest_dir, a.out_dir, modal_basis_options(opts.get("modal_basis")))
     log.info("wrote %s", p)
 
 
@@ -105,7 +117,7 @@ def _cmd_metrics(a: argparse.Namespace) -> None:
 def _cmd_figures(a: argparse.Namespace) -> None:
     from .figures.stage import run_figures
 
-    for p in run_figures(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim_dir, a.out_dir):
+    for p in run_figures(a.ingest_dir, a.fit_dir, a.sim_dir, a.out_dir):
         log.info("wrote %s", p)
 
 
@@ -124,9 +136,8 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
     if a.options is not None:
         opts = json.loads(a.options)
     else:
-        opts = dataset_config(load_config(a.config), Path(a.dataset_dir).name).get(
-            "recordings", {})
-    run_recording(a.dataset_dir, a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
+        opts = dataset_config(load_config(a.config), _dataset_name(a)).get("recordings", {})
+    run_recording(a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
 
 
 def _cmd_compare(a: argparse.Namespace) -> None:
@@ -187,14 +198,14 @@ def build_parser() -> argparse.ArgumentParser:
             ("fit-aero", _cmd_fit_aero, "steady coefficients, aerodynamic table, fit quality"),
             ("fit-modal", _cmd_fit_modal, "reduced modal basis and allocation matrices")):
         s = sub.add_parser(name, help=hlp)
-        s.add_argument("--dataset-dir", required=True, type=Path, help="data/raw/<dataset>/")
         s.add_argument("--ingest-dir", required=True, type=Path,
-                       help="data/processed/<dataset>/ingest/")
+                       help="data/processed/<dataset>/ingest/ (tables and vehicle.json)")
         s.add_argument("--out-dir", required=True, type=Path,
                        help="data/processed/<dataset>/fit/")
         if name == "fit-aero":
-            s.add_argument("--figures-dir", required=True, type=Path,
-                           help="data/processed/<dataset>/figures/")
+            s.add_argument("--dataset-dir", type=Path,
+                           help="data/raw/<dataset>/, only to name a raw Fluent report in a "
+                                "message (default: where ingest read it)")
         s.add_argument("--options", help="the fit section of the configuration, as JSON")
         s.add_argument("--config", type=Path, default=Path("config.yaml"),
                        help="configuration file, when --options is not given")
@@ -220,8 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_metrics)
 
     s = sub.add_parser("figures", help="PNG figures of the FSI data, the fit and the cases")
-    s.add_argument("--dataset-dir", required=True, type=Path)
-    s.add_argument("--ingest-dir", required=True, type=Path)
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (tables and vehicle.json)")
     s.add_argument("--fit-dir", required=True, type=Path)
     s.add_argument("--sim-dir", required=True, type=Path)
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/figures/")
@@ -235,15 +246,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_report_tables)
 
     s = sub.add_parser("recordings", help="Rerun recording (.rrd) of one simulated case")
-    s.add_argument("--dataset-dir", required=True, type=Path)
     s.add_argument("--ingest-dir", required=True, type=Path,
-                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet)")
+                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet, vehicle.json)")
     s.add_argument("--fit-dir", required=True, type=Path,
                    help="data/processed/<dataset>/fit/ (modal_basis.nc)")
     s.add_argument("--sim", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
     s.add_argument("--out", required=True, type=Path,
                    help="data/processed/<dataset>/recordings/<case>.rrd")
-    s.add_argument("--options", help="the recordings section of the configuration, as JSON")
+    s.add_argument("--options", help="the recordings section of the configuration, as JSON "
+                   "(without it, config.yaml's for the dataset ingest recorded)")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.set_defaults(func=_cmd_recordings)
 
