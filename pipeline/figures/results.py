@@ -209,7 +209,8 @@ def elastic(cases: dict[str, xr.Dataset], target: Path, title: str) -> Path:
 def thrust(cases: dict[str, xr.Dataset], target: Path, f_max: float) -> Path:
     """Paper Figs. 15-16: propeller thrust and vectoring angle, commanded and applied."""
     props = list(map(str, next(iter(cases.values()))["propeller"].values))
-    fig, axes = plt.subplots(2 * len(cases), 6, figsize=(20, 3.2 * 2 * len(cases)),
+    fig, axes = plt.subplots(2 * len(cases), len(props),
+                             figsize=(3.4 * len(props), 3.2 * 2 * len(cases)),
                              constrained_layout=True, squeeze=False, sharex=True)
     for r, (name, ds) in enumerate(cases.items()):
         for j, p in enumerate(props):

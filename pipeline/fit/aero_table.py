@@ -234,7 +234,7 @@ def trilinear6(vax, aax, bax, table, V, alpha, beta, out):
     i, fi, ci = _locate(vax, V)
     j, fj, cj = _locate(aax, alpha)
     k, fk, ck = _locate(bax, beta)
-    for c in range(6):
+    for c in range(table.shape[3]):  # the six coefficients cx cy cz cl cm cn
         c00 = table[i, j, k, c] * (1 - fi) + table[i + 1, j, k, c] * fi
         c01 = table[i, j, k + 1, c] * (1 - fi) + table[i + 1, j, k + 1, c] * fi
         c10 = table[i, j + 1, k, c] * (1 - fi) + table[i + 1, j + 1, k, c] * fi

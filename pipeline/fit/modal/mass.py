@@ -21,8 +21,8 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from ...errors import InputError
+from ...vehicle import N_RIGID, PointMass, Vehicle
 from ...vehicle import MassModel as VehicleMassModel
-from ...vehicle import PointMass, Vehicle
 from .axis_fit import AxisFit, check_station, rotations
 
 MASS_MODEL_KEY = "structure.mass_model"
@@ -223,7 +223,7 @@ def nodal_gram(fit: AxisFit, mm: MassModel, fields: np.ndarray) -> np.ndarray:
 
 def rigid_fields(xyz: np.ndarray) -> np.ndarray:
     """(6, n, 3) unit rigid motions about the body origin (X, Y, Z, ROTX, ROTY, ROTZ)."""
-    out = np.zeros((6, xyz.shape[0], 3))
+    out = np.zeros((N_RIGID, xyz.shape[0], 3))
     for k in range(3):
         out[k, :, k] = 1.0
         e = np.zeros(3)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ...vehicle import Vehicle
+from ...vehicle import N_RIGID, Vehicle
 from .axis_fit import AxisFit
 from .mass import MassModel, mass_carriers, nodal_gram, rigid_fields
 from .options import ModalBasisWarning
@@ -111,11 +111,11 @@ def modal_matrices(fit: AxisFit, mm: MassModel, ns: NodalShapes, fields: np.ndar
     K = np.diag(omega**2 * np.diag(m_ee))
     C = np.diag(2.0 * zeta * omega * np.diag(m_ee))
     gam = t[list(GAMMA_COLUMNS)].to_numpy(float)
-    mre = np.zeros((6, nq))
+    mre = np.zeros((N_RIGID, nq))
     mre_src = "participation factors (modes table)"
     for j, c in enumerate(coords):
         g = gam[c.index]
-        rows_ = range(6) if c.component == "xyz" else SPLIT_DOFS[c.component]
+        rows_ = range(N_RIGID) if c.component == "xyz" else SPLIT_DOFS[c.component]
         for r_ in rows_:
             mre[r_, j] = g[r_]
     if not np.isfinite(mre).all():

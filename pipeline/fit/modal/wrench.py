@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...vehicle import N_RIGID
+
 WRENCH = ("Fx", "Fy", "Fz", "L", "M", "N")
 
 
@@ -42,7 +44,7 @@ def wrench_matrix_cross(positions: np.ndarray) -> np.ndarray:
     """P by explicit cross products, column by column (the check of B0's first rows)."""
     r = np.asarray(positions, dtype=float)
     n = len(r)
-    P = np.zeros((6, 2 * n))
+    P = np.zeros((N_RIGID, 2 * n))
     for i in range(n):
         for col, t in ((i, np.array([1.0, 0.0, 0.0])), (n + i, np.array([0.0, 0.0, 1.0]))):
             P[:3, col] = t
@@ -152,7 +154,7 @@ def allocation_rank(mounts: np.ndarray, phi_mounts: np.ndarray, u_max: np.ndarra
         P disagrees with the explicit cross products (a programming error).
     """
     B0 = allocation_matrix_of(mounts, phi_mounts)
-    P = B0[:6]
+    P = B0[:N_RIGID]
     P_check = float(np.max(np.abs(P - wrench_matrix_cross(mounts))))
     if P_check > 1e-12 * max(1.0, float(np.abs(P).max())):
         raise RuntimeError(f"the allocation matrix disagrees with the cross product by "
@@ -160,7 +162,7 @@ def allocation_rank(mounts: np.ndarray, phi_mounts: np.ndarray, u_max: np.ndarra
     s = np.linalg.svd(B0, compute_uv=False)
     rank = int(np.sum(s > rank_rtol * s[0])) if s.size and s[0] > 0 else 0
     row_norm = np.linalg.norm(B0, axis=1)
-    scale = np.concatenate([np.full(6, np.linalg.norm(P, axis=1).max()),
+    scale = np.concatenate([np.full(N_RIGID, np.linalg.norm(P, axis=1).max()),
                             np.sqrt(len(mounts)) * u_max])
     unc = row_norm <= zero_row_rtol * np.maximum(scale, 1e-300)
     null = left_null_space(B0, unc, rank)

@@ -1,0 +1,84 @@
+"""Any number of propellers (issue 15 §2): the count comes from the vehicle, never a literal.
+
+Generated vehicles: the reference dataset with its six propellers replaced by 3 (the
+ZLT-NT layout: two lateral and one aft on the axis), 4 and 8, through the whole chain
+(ingest of the edited manifest, the modal basis fitted for those mounts, the reference
+aerodynamic table) and every case of config.yaml for a few seconds of simulated time:
+no exception, no numerical failure, every array sized by the count. A count the
+manifest cannot describe (none) is refused at ingest naming the key.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import REPO, _load
+from pipeline.config import dataset_config, load_config, modal_basis_options
+from pipeline.errors import InputError
+from pipeline.fit.stage import run_modal
+from pipeline.ingest.stage import run as run_ingest
+from pipeline.options import CaseOptions
+from pipeline.sim.loop import NUMERICAL, STATUS
+from pipeline.sim.simulate import SETUP_FAILED, simulate
+
+CFG = load_config(REPO / "config.yaml")
+LAYOUTS = {
+    3: [[12.0, 8.0, 0.0], [12.0, -8.0, 0.0], [-20.0, 0.0, 0.0]],
+    4: [[15.0, 8.0, 0.0], [-12.0, 8.0, 0.0], [15.0, -8.0, 0.0], [-12.0, -8.0, 0.0]],
+    8: [[x, y, 0.0] for y in (8.0, -8.0) for x in (17.0, 6.0, -6.0, -17.0)],
+}
+FAILED = {STATUS[s] for s in NUMERICAL} | {SETUP_FAILED}
+
+
+def _dataset(tmp_path, positions) -> tuple:
+    raw = tmp_path / "raw"
+    shutil.copytree(REPO / "data" / "raw" / "reference", raw)
+    man = yaml.safe_load((raw / "manifest.yaml").read_text())
+    man["vehicle"]["propellers"] = [{"name": f"P{i + 1}", "position_m": p}
+                                    for i, p in enumerate(positions)]
+    (raw / "manifest.yaml").write_text(yaml.safe_dump(man, sort_keys=False))
+    return raw, man
+
+
+@pytest.fixture(scope="module", params=sorted(LAYOUTS), ids=lambda n: f"{n}_propellers")
+def vehicle_data(request, tmp_path_factory, reference_processed):
+    tmp = tmp_path_factory.mktemp(f"props{request.param}")
+    raw, _ = _dataset(tmp, LAYOUTS[request.param])
+    root = tmp / "processed"
+    run_ingest(raw, root / "ingest")
+    opts = dataset_config(CFG, "reference").get("fit", {}).get("modal_basis")
+    run_modal(root / "ingest", root / "fit", modal_basis_options(opts))
+    shutil.copy(reference_processed / "fit" / "aero_table.nc", root / "fit" / "aero_table.nc")
+    return request.param, _load(root, "generated")
+
+
+def test_the_vehicle_and_basis_have_the_count(vehicle_data):
+    n, (vehicle, _, basis) = vehicle_data
+    assert vehicle.n_propellers == n
+    assert basis.sizes["thrust"] == 2 * n
+    assert [str(p) for p in basis["point"].values[:n]] == vehicle.propeller_names
+
+
+@pytest.mark.parametrize("case", sorted(CFG["cases"]))
+def test_every_controller_runs(vehicle_data, case):
+    n, (vehicle, table, basis) = vehicle_data
+    opts = CaseOptions.from_dict({**CFG["cases"][case], "duration_s": 3.0})
+    ds = simulate(vehicle, table, basis, opts, name=case)
+    assert ds.attrs["status"] not in FAILED, ds.attrs["stop_reason"]
+    assert ds.sizes["propeller"] == n and ds["f"].shape[1] == n
+    for name, v in ds.data_vars.items():
+        assert np.isfinite(v.values).all(), name
+    # the limits hold whatever the count (the applied thrust never exceeds f_max)
+    assert float(ds["f"].max()) <= vehicle.thrust_limits.f_max_N * (1 + 1e-9)
+
+
+def test_no_propeller_is_refused_naming_the_key(tmp_path):
+    raw, man = _dataset(tmp_path, [])
+    with pytest.raises(InputError) as e:
+        run_ingest(raw, tmp_path / "out")
+    assert "vehicle.propellers" in str(e.value)
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
