@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import REPO, _load
 from pipeline.config import dataset_config, load_config, modal_basis_options
 from pipeline.errors import InputError
 from pipeline.fit.stage import run_modal
@@ -24,6 +23,8 @@ from pipeline.ingest.stage import run as run_ingest
 from pipeline.options import CaseOptions
 from pipeline.sim.loop import NUMERICAL, STATUS
 from pipeline.sim.simulate import SETUP_FAILED, simulate
+
+from conftest import REPO, _load
 
 CFG = load_config(REPO / "config.yaml")
 LAYOUTS = {
@@ -77,7 +78,7 @@ def test_every_controller_runs(vehicle_data, case):
 
 
 def test_no_propeller_is_refused_naming_the_key(tmp_path):
-    raw, man = _dataset(tmp_path, [])
+    raw, _ = _dataset(tmp_path, [])
     with pytest.raises(InputError) as e:
         run_ingest(raw, tmp_path / "out")
     assert "vehicle.propellers" in str(e.value)
