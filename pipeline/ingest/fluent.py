@@ -20,6 +20,16 @@ Columns are found by name, never by position. The step column is
 be separated by spaces, tabs or commas, and end in LF or CRLF. A restart that
 rewinds the step counter is accepted: the rows written after the restart
 replace the earlier ones from the step the restart went back to.
+
+The flow time must agree: a restart rewinds it with the step (to within half a
+time step of what the earlier rows had at that step), and the kept rows' flow
+time increases with the step. A step counter that goes back while the flow time
+runs on (a counter reset, or two runs pasted together) and a flow time that
+goes backwards are errors naming the line.
+
+The title and the quoted column lines are decoded leniently (UTF-8, else the
+Windows code page, see ``text.py``): Fluent on Windows writes a ``°`` in a
+report title as one Windows-1252 byte. The data lines must be plain numbers.
 """
 
 from __future__ import annotations
@@ -32,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .text import parse_float, read_text
+from .text import parse_float, read_export
 
 STEP_NAMES = ("time step", "iteration", "iter", "timestep", "step")
 TIME_NAMES = ("flow-time", "flow time", "flow_time", "time")
@@ -65,6 +75,9 @@ class ReportFile:
         Lines at which a restart rewound the step counter.
     legacy : bool
         True for the older two-line monitor format.
+    header_encoding : str
+        How the title and column lines were decoded: ``utf-8`` (or ASCII),
+        ``cp1252`` or ``latin-1``.
     """
 
     path: Path
@@ -76,6 +89,7 @@ class ReportFile:
     time_column: str | None
     restarts: list[int] = field(default_factory=list)
     legacy: bool = False
+    header_encoding: str = "utf-8"
 
     def column(self, name: str,
                hint: str = "fix the column name in the manifest's aero.coefficients"
@@ -129,19 +143,20 @@ def parse_report(path: str | Path) -> ReportFile:
     Raises
     ------
     InputError
-        Empty, binary or non-UTF-8 file; no header; a row with the wrong number
-        of fields; a non-numeric, NaN or infinite cell; step numbers out of
-        order that are not a restart; no data rows.
+        Empty, binary or UTF-16 file; a data line that is not UTF-8; no header;
+        a row with the wrong number of fields; a non-numeric, NaN or infinite
+        cell; step numbers out of order that are not a restart; a flow time
+        that does not increase with the step or a restart that does not rewind
+        it; no data rows.
     """
     path = Path(path)
-    lines = read_text(path, WHAT)
+    text = read_export(path, WHAT, _header_length)
+    lines = text.lines
     header_end = None
     columns: list[str] | None = None
     legacy = False
     title = ""
-    # the header is the run of non-numeric lines before the first numeric row
-    first_data = next((i for i, ln in enumerate(lines) if _is_numeric_row(ln)), None)
-    head = lines[: len(lines) if first_data is None else first_data]
+    head = lines[: text.n_header]
     for i, ln in enumerate(head):
         s = ln.strip()
         if s.startswith("("):
@@ -174,11 +189,18 @@ def parse_report(path: str | Path) -> ReportFile:
     order_col = step_col or time_col
     restarts: list[int] = []
     if order_col is not None:
+        t_idx = None if time_col is None or time_col == order_col else columns.index(time_col)
         values, src_lines, restarts = _resolve_restarts(values, src_lines,
-                                                        columns.index(order_col), path)
+                                                        columns.index(order_col), path,
+                                                        columns, t_idx)
     return ReportFile(path=path, title=title, columns=columns, values=values, lines=src_lines,
                       step_column=step_col, time_column=time_col, restarts=restarts,
-                      legacy=legacy)
+                      legacy=legacy, header_encoding=text.header_encoding)
+
+
+def _header_length(lines: list[str]) -> int:
+    """The header is the run of non-numeric lines before the first numeric row."""
+    return next((i for i, ln in enumerate(lines) if _is_numeric_row(ln)), len(lines))
 
 
 def _data_block(lines: list[str], start: int, columns: list[str],
@@ -193,12 +215,15 @@ def _data_block(lines: list[str], start: int, columns: list[str],
     if not body:
         raise InputError("no data rows after the header", path, start + 1)
     src = np.fromiter((i for i, _ in body), dtype=np.int64, count=len(body))
-    try:  # ragged rows or a bad token raise ValueError
-        values = np.array([_SPLIT.split(s.strip()) for _, s in body], dtype=float)
-        if values.ndim == 2 and values.shape[1] == ncol and np.isfinite(values).all():
-            return values, src
-    except ValueError:
-        pass
+    # numpy's conversion is Python's float(), which also takes '1_000' and non-ASCII
+    # digits: the fast path is for plain ASCII rows only, the scan below is strict
+    if all(s.isascii() and "_" not in s for _, s in body):
+        try:  # ragged rows or a bad token raise ValueError
+            values = np.array([_SPLIT.split(s.strip()) for _, s in body], dtype=float)
+            if values.ndim == 2 and values.shape[1] == ncol and np.isfinite(values).all():
+                return values, src
+        except ValueError:
+            pass
     rows = []
     for line, s in body:
         toks = [t for t in _SPLIT.split(s.strip()) if t]
@@ -210,23 +235,74 @@ def _data_block(lines: list[str], start: int, columns: list[str],
     return np.asarray(rows, dtype=float), src
 
 
-def _resolve_restarts(values: np.ndarray, src: np.ndarray, k: int,
-                      path: Path) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Keep rows in increasing order of column k, letting a restart overwrite earlier rows."""
+def _resolve_restarts(values: np.ndarray, src: np.ndarray, k: int, path: Path,
+                      columns: list[str], t: int | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Keep rows in increasing order of column k, letting a restart overwrite earlier rows.
+
+    With a time column ``t`` (besides the step column ``k``): a restart must rewind the
+    flow time with the step, and the kept rows' flow time must increase.
+    """
     key = values[:, k]
     back = np.flatnonzero(np.diff(key) <= 0) + 1
-    if back.size == 0:
-        return values, src, []
-    bounds = np.concatenate([[0], back, [len(key)]])
-    for a, b in itertools.pairwise(bounds):
-        if b - a < MIN_RESTART_ROWS and b != len(key):
-            bad = b if b < len(key) else a
-            raise InputError(f"step {key[bad]:g} follows step {key[bad - 1]:g}: rows out of "
-                             "order (a restart must continue for at least "
-                             f"{MIN_RESTART_ROWS} rows)", path, int(src[bad]),
-                             hint="sort the rows or remove the stray ones")
     keep = np.ones(len(key), dtype=bool)
-    for a in back:
-        earlier = np.arange(a)
-        keep[earlier[key[:a] >= key[a]]] = False
-    return values[keep], src[keep], [int(src[a]) for a in back]
+    if back.size:
+        bounds = np.concatenate([[0], back, [len(key)]])
+        for a, b in itertools.pairwise(bounds):
+            if b - a < MIN_RESTART_ROWS and b != len(key):
+                bad = b if b < len(key) else a
+                raise InputError(f"step {key[bad]:g} follows step {key[bad - 1]:g}: rows out of "
+                                 "order (a restart must continue for at least "
+                                 f"{MIN_RESTART_ROWS} rows)", path, int(src[bad]),
+                                 hint="sort the rows or remove the stray ones")
+        for a in back:
+            if t is not None:
+                _check_restart_time(values, src, keep, int(a), k, t, path, columns)
+            earlier = np.arange(a)
+            keep[earlier[key[:a] >= key[a]]] = False
+    restarts = [int(src[a]) for a in back]
+    values, src = values[keep], src[keep]
+    if t is not None:
+        dtime = np.diff(values[:, t])
+        if (dtime <= 0).any():
+            i = int(np.flatnonzero(dtime <= 0)[0]) + 1
+            hint = ("rows from two runs, or an edited file? re-export the report file from the "
+                    "run")
+            if dtime[i - 1] == 0 and columns[k].strip().lower() in ("iteration", "iter"):
+                hint = ("a report written every iteration? write the report file every time "
+                        "step (one row per time step)")
+            raise InputError(f"{columns[t]} {values[i, t]:.9g} at step {values[i, k]:g} is not "
+                             f"after {values[i - 1, t]:.9g} at step {values[i - 1, k]:g} (line "
+                             f"{src[i - 1]}); expected the flow time to increase with the step",
+                             path, int(src[i]), columns[t], hint=hint)
+    return values, src, restarts
+
+
+def _check_restart_time(values: np.ndarray, src: np.ndarray, keep: np.ndarray, a: int, k: int,
+                        t: int, path: Path, columns: list[str]) -> None:
+    """A restart at row ``a`` resumes the run at an earlier step: its flow time must be the
+    one the earlier rows had at that step (to within half a time step: adaptive time
+    stepping may take another step after a restart), or lie between its neighbours'."""
+    prior = np.flatnonzero(keep[:a])
+    s, ps, pt = values[a, k], values[prior, k], values[prior, t]
+    ta = values[a, t]
+    fwd = (np.diff(ps) > 0) & (np.diff(pt) > 0)
+    step_dt = float(np.median(np.diff(pt)[fwd] / np.diff(ps)[fwd])) if fwd.any() else 0.0
+    same = np.flatnonzero(ps == s)
+    lo, hi = np.flatnonzero(ps < s), np.flatnonzero(ps > s)
+    bad = None
+    if same.size:
+        j = prior[same[-1]]
+        if abs(ta - values[j, t]) > 0.5 * step_dt + 2e-6 * abs(ta):
+            bad = (f"the restart at line {src[a]} resumes step {s:g} at {columns[t]} {ta:.9g}, "
+                   f"but line {src[j]} has step {s:g} at {values[j, t]:.9g}")
+    elif (lo.size and ta <= pt[lo[-1]]) or (hi.size and ta >= pt[hi[0]]):
+        bad = (f"the step counter goes back to {s:g} at line {src[a]} (from {values[a - 1, k]:g}),"
+               f" but {columns[t]} {ta:.9g} does not lie between the earlier rows' "
+               f"{pt[lo[-1]] if lo.size else -np.inf:.9g} and "
+               f"{pt[hi[0]] if hi.size else np.inf:.9g}")
+    if bad:
+        raise InputError(f"{bad}: not a restart (which rewinds the step and the flow time "
+                         "together); expected one run's rows", path, int(src[a]), columns[t],
+                         hint="a step counter reset, or two runs pasted together? keep one "
+                              "run's rows, or re-export the report file")

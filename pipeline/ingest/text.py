@@ -1,19 +1,87 @@
-"""Shared text-file helpers for the ANSYS export parsers."""
+"""Shared text-file helpers for the ANSYS export parsers.
+
+Encodings. ANSYS on Windows writes the free text of an export (a Fluent report's
+title, its quoted column lines, a Mechanical header) in the machine's code page,
+usually Windows-1252: a ``°`` or an en dash in a report title is one byte that
+is not UTF-8. The header lines are therefore decoded leniently (UTF-8, else
+Windows-1252, else Latin-1, which decodes any byte; the encoding used is kept
+for provenance), the data lines strictly: numbers only, in ASCII, and a data
+line that is not UTF-8 text is an error naming the line.
+
+Lines are split at ``\\n`` only (a trailing ``\\r`` is dropped), so the line
+numbers in messages are those an editor shows; ``str.splitlines`` would also
+split at form feeds and other control characters.
+"""
 
 from __future__ import annotations
 
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
 
+HEADER_ENCODINGS = ("utf-8", "cp1252", "latin-1")
+"""Tried in this order for header lines; Latin-1 decodes any byte sequence."""
+
+# a number as ANSYS writes one: 20241, -3.1e+001, 0.e+000, 1., .5, 5.00000e-03
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+# what C runtimes print for non-finite values (nan, -inf, 1.#QNAN, -1.#IND, ...)
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity|1\.#(?:qnan|snan|ind|inf)\d*)(?:\([a-z]*\))?",
+                         re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class ExportText:
+    """A text export split into lines, with how its header was decoded.
+
+    Attributes
+    ----------
+    lines : list of str
+        Every line (header and data), without line terminators.
+    n_header : int
+        Number of header lines at the top (decoded leniently).
+    header_encoding : str
+        ``"utf-8"`` (also plain ASCII), ``"cp1252"`` or ``"latin-1"``.
+    """
+
+    lines: list[str]
+    n_header: int
+    header_encoding: str
+
 
 def read_text(path: Path, what: str) -> list[str]:
-    """Lines of a checked text export (see `read_checked`)."""
-    return read_checked(path, what).splitlines()
+    """Lines of a checked text export with a one-line header (see `read_export`)."""
+    return read_export(path, what, lambda lines: 1).lines
 
 
 def read_checked(path: Path, what: str) -> str:
-    """Read a text export as lines, refusing empty, binary and non-UTF-8 files.
+    """The text of a checked export with a one-line header, lines joined by ``\\n``."""
+    return "\n".join(read_export(path, what, lambda lines: 1).lines) + "\n"
+
+
+def _split(text: str) -> list[str]:
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
+
+
+def decode_header(raw: bytes) -> tuple[str, str]:
+    """Header bytes as text: UTF-8 (a byte-order mark dropped), else Windows-1252, else
+    Latin-1; returns the text and the encoding used."""
+    for enc in HEADER_ENCODINGS:
+        try:
+            return raw.decode("utf-8-sig" if enc == "utf-8" else enc), enc
+        except UnicodeDecodeError:
+            continue
+    raise AssertionError("latin-1 decodes every byte")  # pragma: no cover
+
+
+def read_export(path: Path, what: str,
+                header_end: Callable[[list[str]], int]) -> ExportText:
+    """Read a text export, refusing empty, binary, UTF-16 and truncated files.
 
     Parameters
     ----------
@@ -21,11 +89,21 @@ def read_checked(path: Path, what: str) -> str:
         File to read.
     what : str
         What the file should be, for the messages ("Fluent report file").
+    header_end : callable
+        Given the file's lines (decoded byte for byte as Latin-1, so ASCII text is
+        exact), returns how many lines at the top are header (free text).
 
     Returns
     -------
-    str
-        The text (CRLF and LF both accepted).
+    ExportText
+        The lines (CRLF and LF both accepted); the header decoded leniently, the
+        data lines as strict UTF-8.
+
+    Raises
+    ------
+    InputError
+        Missing, empty, binary, UTF-16 or truncated file; a data line that is not
+        UTF-8 text (naming the line and the byte).
     """
     try:
         raw = path.read_bytes()
@@ -43,19 +121,29 @@ def read_checked(path: Path, what: str) -> str:
         line = raw[: raw.index(b"\x00")].count(b"\n") + 1
         raise InputError(f"binary content (NUL byte); expected a {what} as text", path, line,
                          hint="export it as text, not as a binary or UTF-16 file")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise InputError(f"not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); "
-                         f"expected a {what}", path, line,
-                         hint="re-export the file as UTF-8 or ASCII") from None
     if not raw.endswith(b"\n"):
         raise InputError("the last line has no line break: the file looks truncated (an export "
                          "that was cut off or is still being written)", path,
                          raw.count(b"\n") + 1,
                          hint="re-export the file; if it is complete, end it with a line break")
-    return text
+    if raw.isascii():  # the common case: one decode, nothing to choose
+        lines = _split(raw.decode("ascii"))
+        return ExportText(lines, min(header_end(lines), len(lines)), "utf-8")
+    n = min(header_end(_split(raw.decode("latin-1"))), raw.count(b"\n"))
+    cut = 0
+    for _ in range(n):
+        cut = raw.index(b"\n", cut) + 1
+    head, enc = decode_header(raw[:cut])
+    try:
+        body = raw[cut:].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        k = cut + exc.start
+        raise InputError(f"not UTF-8 text (byte {k}: {raw[k:k + 1]!r}) in a data line; "
+                         f"expected a {what} whose data lines hold numbers only", path,
+                         raw[:k].count(b"\n") + 1,
+                         hint="re-export the file; the title and column lines may be in the "
+                              "Windows code page, the data lines must be plain numbers") from None
+    return ExportText(_split(head) + _split(body), n, enc)
 
 
 def utf16_note(raw: bytes) -> str | None:
@@ -74,13 +162,22 @@ def utf16_note(raw: bytes) -> str | None:
 
 
 def parse_float(tok: str, path: Path, line: int, column: str) -> float:
-    """One finite float from a numeric cell, or an InputError naming the cell."""
-    try:
+    """One finite float from a numeric cell, or an InputError naming the cell.
+
+    Strict: ASCII digits with an optional sign, point and exponent, as ANSYS
+    writes them (``-3.1e+001``, ``0.e+000``, ``1.``). Python's ``float`` would
+    also take ``1_000``, non-ASCII digits and surrounding blanks; none of them
+    is an export's number.
+    """
+    if _NUMBER.fullmatch(tok):
         v = float(tok)
-    except ValueError:
-        raise InputError(f"non-numeric value {tok!r}; expected a number", path, line,
-                         column) from None
-    if v != v or v in (float("inf"), float("-inf")):
-        raise InputError(f"value {tok!r} is not finite; expected a finite number", path, line,
-                         column)
-    return v
+        if v - v == 0.0:  # finite (1e400 overflows to inf)
+            return v
+    elif not _NON_FINITE.fullmatch(tok):
+        hint = None
+        if "," in tok and _NUMBER.fullmatch(tok.replace(",", ".", 1)):
+            hint = "a decimal comma? export with '.' as the decimal separator"
+        raise InputError(f"non-numeric value {tok!r}; expected a number", path, line, column,
+                         hint=hint)
+    raise InputError(f"value {tok!r} is not finite; expected a finite number", path, line,
+                     column)
