@@ -124,3 +124,123 @@ def test_participation(tmp_path):
     p.write_bytes(b"Mode\tX\tY\tZ\r\n1\t0\t1\t2\r\n")
     with pytest.raises(InputError, match="missing columns"):
         parse_participation(p)
+
+
+# -- the result type of a deformation export (issue 16 §1) ------------------------------------
+
+def _hdr(result: str) -> str:
+    return f"Node Number\tX Location (m)\tY Location (m)\tZ Location (m)\t{result}"
+
+
+@pytest.mark.parametrize("result,what", [
+    ("Total Deformation (m)", "is a Total Deformation"),
+    ("Total Deformation 2 (mm)", "is a Total Deformation"),
+    ("Directional Velocity (m/s)", "is a velocity result"),
+    ("Total Velocity (m/s)", "is a velocity result"),
+    ("Directional Acceleration (m/s\u00b2)", "is an acceleration result"),
+    ("Equivalent (von-Mises) Stress (Pa)", "is a stress result"),
+    ("Normal Stress (MPa)", "is a stress result"),
+    ("Equivalent Elastic Strain (m/m)", "is a strain result"),
+    ("Mode 3 (m)", "no Directional Deformation column"),
+])
+def test_other_results_than_a_directional_deformation_are_refused(tmp_path, result, what):
+    """A Total Deformation (the magnitude) parsed silently before: fit-modal then built a
+    different basis. Every result type other than a directional deformation is refused at
+    line 1, naming the column and what was expected."""
+    p = _write(tmp_path / "m.txt", _rows(), hdr=_hdr(result))
+    with pytest.raises(InputError, match=what) as e:
+        parse_deformation(p, "z", "structure.modes[0].files.z")
+    assert e.value.line == 1 and e.value.column == result and e.value.path == str(p)
+    assert "expected a Directional Deformation along Z (the manifest's structure.modes[0]" \
+           ".files.z)" in str(e.value)
+
+
+@pytest.mark.parametrize("result,axis", [
+    ("Directional Deformation X Axis (m)", "x"),
+    ("Directional Deformation - Y Axis (m)", "y"),
+    ("UZ (m)", "z"),
+    ("Directional Deformation (m)", None),
+    ("Directional Deformation 2 (m)", None),
+    ("Prestressed Directional Deformation (m)", None),
+    ("Directional Deformation (Global Coordinate System) (m)", None),
+])
+def test_directional_deformations_are_read_with_their_axis(tmp_path, result, axis):
+    p = _write(tmp_path / "m.txt", _rows(), hdr=_hdr(result))
+    d = parse_deformation(p, axis or "y")
+    assert d.axis == axis
+    np.testing.assert_allclose(d.value, 2.8549e-2 * np.arange(1, 6), rtol=1e-4)
+
+
+def test_an_export_of_another_axis_is_refused(tmp_path):
+    p = _write(tmp_path / "mode_01_y.txt", _rows(), hdr=_hdr("Directional Deformation X Axis (m)"))
+    with pytest.raises(InputError, match="is the X component, but the manifest gives this file "
+                                         "as the Y component") as e:
+        parse_deformation(p, "y")
+    assert e.value.line == 1 and e.value.column == "Directional Deformation X Axis (m)"
+    assert parse_deformation(p).axis == "x"  # without a manifest key: read, axis kept
+
+
+@pytest.mark.parametrize("result", [
+    "Directional Deformation (Cylindrical Coordinate System) (m)",
+    "Directional Deformation (Coordinate System 2) (m)",
+    "Directional Deformation Local CS (m)",
+])
+def test_a_result_in_another_coordinate_system_is_refused(tmp_path, result):
+    p = _write(tmp_path / "m.txt", _rows(), hdr=_hdr(result))
+    with pytest.raises(InputError, match="names the coordinate system") as e:
+        parse_deformation(p, "x")
+    assert e.value.line == 1 and e.value.column == result
+    assert "structure.to_body" in str(e.value)
+
+
+def test_two_result_columns_are_refused(tmp_path):
+    hdr = _hdr("Directional Deformation (m)") + "\tTotal Deformation (m)"
+    p = _write(tmp_path / "m.txt", [r + ["1.0"] for r in _rows()], hdr=hdr)
+    with pytest.raises(InputError, match="2 result columns") as e:
+        parse_deformation(p)
+    assert e.value.line == 1 and e.value.column == "Total Deformation (m)"
+
+
+# -- encodings (issue 16 §5) ------------------------------------------------------------------
+
+@pytest.mark.parametrize("enc", ["latin-1", "cp1252"])
+def test_a_code_page_header_reads_like_utf8(tmp_path, enc):
+    """Mechanical on Windows writes the header in the code page: 'µm' as the byte 0xb5."""
+    hdr = HDR.format(u="\u00b5m")
+    a = parse_deformation(_write(tmp_path / "a.txt", _rows(), hdr=hdr))
+    p = tmp_path / "b.txt"
+    p.write_bytes(("\r\n".join([hdr, *["\t".join(r) for r in _rows()]]) + "\r\n").encode(enc))
+    b = parse_deformation(p)
+    assert b.header_encoding == "cp1252" and a.header_encoding == "utf-8"  # 0xb5 is µ in both
+    np.testing.assert_array_equal(a.value, b.value)
+    np.testing.assert_allclose(b.value, 2.8549e-8 * np.arange(1, 6), rtol=1e-4)  # um -> m
+    assert b.source_units == a.source_units
+
+
+def test_a_code_page_byte_in_a_data_line_is_refused(tmp_path):
+    p = _write(tmp_path / "m.txt", _rows())
+    lines = p.read_bytes().split(b"\r\n")
+    lines[3] = lines[3] + b"\xb0"
+    p.write_bytes(b"\r\n".join(lines))
+    with pytest.raises(InputError, match=r"not UTF-8 text .* in a data line") as e:
+        parse_deformation(p)
+    assert e.value.line == 4
+
+
+def test_a_decimal_comma_is_named(tmp_path):
+    rows = _rows()
+    rows[2][4] = rows[2][4].replace(".", ",")
+    with pytest.raises(InputError, match="non-numeric value '8,5647e-002'") as e:
+        parse_deformation(_write(tmp_path / "m.txt", rows))
+    assert e.value.line == 4 and "decimal comma" in e.value.hint
+
+
+def test_frequency_table_header_in_the_code_page(tmp_path):
+    p = tmp_path / "f.txt"
+    p.write_bytes("Mode\tFrequency [Hz]\tDescription \u2013 \u00b0\r\n1\t1.25\tx\r\n"
+                  .encode("cp1252"))
+    assert parse_frequencies(p)["frequency_hz"].tolist() == [1.25]
+    p.write_bytes(b"Mode\tFrequency [Hz]\r\n1\t1.2\xb05\r\n")
+    with pytest.raises(InputError, match="in a data line") as e:
+        parse_frequencies(p)
+    assert e.value.line == 2

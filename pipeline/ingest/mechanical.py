@@ -6,7 +6,13 @@
       Node Number	X Location (m)	Y Location (m)	Z Location (m)	Directional Deformation (m)
       65881	2.8549e-002	3.4454e-002	4.9027e-002	1.2161e-005
 
-  The direction is only in the file name; the manifest says which it is.
+  The direction is only in the file name; the manifest says which it is. The
+  result column must be a Directional Deformation: a Total Deformation (the
+  magnitude), another result type (velocity, acceleration, stress, strain,
+  ...), a header that names another axis than the manifest's, or one that
+  names a coordinate system other than the global one, is refused (line 1,
+  the column). The header line is decoded leniently (UTF-8, else the Windows
+  code page: a Latin-1 ``µm`` is read as ``µm``), the data lines strictly.
 - The frequency table, ``Mode	Frequency [Hz]``, also as Mechanical's Tabular
   Data copy with a leading unnamed index column, ``1.`` mode numbers and a
   trailing tab.
@@ -27,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from .text import parse_float, read_checked, read_text
+from .text import parse_float, read_export, read_text
 
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6, "µm": 1e-6, "μm": 1e-6,
                 "in": 0.0254, "ft": 0.3048}
@@ -76,6 +82,11 @@ class DeformationExport:
         The result column's name, e.g. "Directional Deformation".
     source_units : dict
         Units as written in the header, by column.
+    axis : str or None
+        The axis the header names ("x", "y", "z"), None when it names none (the
+        usual case: the direction is only in the file name and the manifest).
+    header_encoding : str
+        How the header line was decoded: ``utf-8`` (or ASCII), ``cp1252``, ``latin-1``.
     """
 
     path: Path
@@ -84,21 +95,108 @@ class DeformationExport:
     value: np.ndarray
     quantity: str
     source_units: dict
+    axis: str | None = None
+    header_encoding: str = "utf-8"
 
 
-def parse_deformation(path: str | Path) -> DeformationExport:
-    """Parse a Mechanical "Export Text File" of a deformation result.
+# result types of a Mechanical text export that are not a displacement
+_OTHER_RESULT = re.compile(
+    r"\b(?:velocity|acceleration|stress|strain|force|reaction|pressure|temperature|heat|flux|"
+    r"energy|error|moment|thickness|damage|safety|life|gradient|rotation|frequency|mass)\b")
+_PRESTRESS = re.compile(r"\bpre[- ]?stress(?:ed)?\b")  # "prestressed modal": a deformation
+_MAGNITUDE = re.compile(r"\b(?:total|magnitude|vector sum|usum|resultant)\b")
+_DISPLACEMENT = re.compile(r"deformation|displacement|^u[xyz]$|^d[xyz]$")
+# an axis named in the result column: 'X Axis', 'UX', '(Y)', 'Directional Deformation Z'
+_AXIS = re.compile(r"(?:^|[\s_\-(,])(?:u|d)?([xyz])(?:[\s_\-]?(?:axis|direction|component|dir))?"
+                   r"(?=$|[\s_\-),])")
+# a coordinate system named in the result column (Mechanical's default is the global one)
+_CSYS = re.compile(r"coordinate system(?: \d+)?|\bcsys\b(?: ?\d+)?|\bcs ?\d+|cylindrical|"
+                   r"spherical|\blocal\b|\brotated\b|solution coordinates?|nodal coordinates?")
+
+
+def check_result_column(name: str, path: Path, direction: str | None = None,
+                        key: str | None = None) -> str | None:
+    """Refuse a result column that is not a Directional Deformation along ``direction``.
+
+    Parameters
+    ----------
+    name : str
+        The result column's header as written (``"Directional Deformation (m)"``).
+    path : Path
+        The export, for the message.
+    direction : {"x", "y", "z"}, optional
+        The component the manifest expects (its ``files`` key).
+    key : str, optional
+        The manifest key that names the file (``structure.modes[0].files.y``).
+
+    Returns
+    -------
+    str or None
+        The axis the header names, if any.
+    """
+    base = split_unit(name)[0]
+    low = _PRESTRESS.sub("", base.lower())
+    want = ("a Directional Deformation" + (f" along {direction.upper()}" if direction else "")
+            + (f" (the manifest's {key})" if key else ""))
+    how = ("in Mechanical: Solution > Deformation > Directional, Orientation "
+           f"{(direction or 'X').upper()} Axis, Coordinate System Global; solve, then "
+           "right-click > Export > Export Text File")
+    other = _OTHER_RESULT.search(low)
+    if other:
+        article = "an" if other.group(0)[0] in "aeiou" else "a"
+        raise InputError(f"the result column {name!r} is {article} {other.group(0)} result, not a "
+                         f"displacement; expected {want}", path, 1, name, hint=how)
+    if _MAGNITUDE.search(low):
+        raise InputError(f"the result column {name!r} is a Total Deformation: the magnitude of "
+                         "the displacement (>= 0, no direction), not one component; expected "
+                         f"{want}", path, 1, name, hint=how)
+    if not _DISPLACEMENT.search(low):
+        raise InputError(f"no Directional Deformation column: the result column is {name!r}; "
+                         f"expected {want}", path, 1, name, hint=how)
+    cs = _CSYS.search(low)
+    if cs and "global" not in low:
+        raise InputError(f"the result column {name!r} names the coordinate system "
+                         f"{cs.group(0)!r}; expected {want} in the global coordinate system "
+                         "(the model frame that structure.to_body maps to the body frame)",
+                         path, 1, name, hint=how)
+    axes = {m.group(1) for m in _AXIS.finditer(low)}
+    if len(axes) > 1:
+        raise InputError(f"the result column {name!r} names several axes {sorted(axes)}; "
+                         f"expected {want}", path, 1, name, hint=how)
+    axis = axes.pop() if axes else None
+    if axis and direction and axis != direction:
+        raise InputError(f"the result column {name!r} is the {axis.upper()} component, but the "
+                         f"manifest gives this file as the {direction.upper()} component"
+                         + (f" ({key})" if key else "") + f"; expected {want}", path, 1, name,
+                         hint="correct the manifest's files entry, or export the "
+                              f"{direction.upper()} component")
+    return axis
+
+
+def parse_deformation(path: str | Path, direction: str | None = None,
+                      key: str | None = None) -> DeformationExport:
+    """Parse a Mechanical "Export Text File" of a directional deformation result.
+
+    Parameters
+    ----------
+    path : str or Path
+    direction : {"x", "y", "z"}, optional
+        The component the manifest expects; a header naming another axis is refused.
+    key : str, optional
+        The manifest key naming the file, for the messages.
 
     Raises
     ------
     InputError
-        Missing or renamed column, unknown unit, non-numeric or non-finite
-        cell, short row, duplicate node number, empty or binary file.
+        Missing or renamed column, a result that is not a directional
+        deformation (total deformation, velocity, stress, ...) or is along
+        another axis or in another coordinate system, unknown unit, non-numeric
+        or non-finite cell, short row, duplicate node number, empty or binary file.
     """
     path = Path(path)
-    text = read_checked(path, "Mechanical text export")
-    nl = text.find("\n")
-    header = text[:nl].rstrip("\r")
+    ex = read_export(path, "Mechanical text export", lambda lines: 1)
+    header = ex.lines[0]
+    body = "\n".join(ex.lines[1:]) + "\n"
     sep = _delimiter(header, path)
     names = _cells(header, sep)
     parsed = [split_unit(h) for h in names]
@@ -114,7 +212,17 @@ def parse_deformation(path: str | Path) -> DeformationExport:
     i_node = find(lambda n: n in ("node number", "node", "node id"), "Node Number")
     i_xyz = [find(lambda n, a=a: n in (f"{a} location", f"{a}"), f"{a.upper()} Location")
              for a in "xyz"]
-    i_val = find(lambda n: "deformation" in n or "displacement" in n, "Deformation")
+    others = [i for i in range(len(names)) if i not in (i_node, *i_xyz)]
+    if not others:
+        raise InputError(f"no result column; header has {names}; expected a Directional "
+                         "Deformation column", path, 1, "Directional Deformation",
+                         hint="export the result with Mechanical's 'Export Text File'")
+    if len(others) > 1:
+        raise InputError(f"{len(others)} result columns {[names[i] for i in others]}; expected "
+                         "one Directional Deformation column (one export per mode and "
+                         "direction)", path, 1, names[others[1]])
+    i_val = others[0]
+    axis = check_result_column(names[i_val], path, direction, key)
     units = {}
     for i in [*i_xyz, i_val]:
         u = parsed[i][1]
@@ -124,14 +232,14 @@ def parse_deformation(path: str | Path) -> DeformationExport:
         units[names[i]] = u
     ncol = len(names)
     try:
-        df = pd.read_csv(io.StringIO(text[nl + 1:]), sep=sep, header=None,
+        df = pd.read_csv(io.StringIO(body), sep=sep, header=None,
                          engine="c", dtype=np.float64, na_filter=True,
                          usecols=range(ncol), skip_blank_lines=True)
         arr = df.to_numpy()
         if arr.shape[1] != ncol or not np.isfinite(arr).all():
             raise ValueError
     except (ValueError, pd.errors.ParserError):
-        arr = _slow_scan(text.splitlines(), sep, names, path)
+        arr = _slow_scan(ex.lines, sep, names, path)
     if arr.shape[0] == 0:
         raise InputError("no data rows after the header", path, 2)
     node_f = arr[:, i_node]
@@ -151,7 +259,8 @@ def parse_deformation(path: str | Path) -> DeformationExport:
     xyz = arr[:, i_xyz] * np.asarray(f)
     value = arr[:, i_val] * LENGTH_UNITS[units[names[i_val]].lower().replace("μ", "µ")]
     return DeformationExport(path=path, node=node, xyz=xyz, value=value,
-                             quantity=parsed[i_val][0], source_units=units)
+                             quantity=parsed[i_val][0], source_units=units, axis=axis,
+                             header_encoding=ex.header_encoding)
 
 
 def _slow_scan(lines: list[str], sep: str, names: list[str], path: Path) -> np.ndarray:
