@@ -58,7 +58,7 @@ def make_tiny(root: Path, n_modes: int = 2) -> Path:
         write_fluent(root / "fluent" / f"{cid}.out", list(COEFS), rows, title=f"{cid}-rfile")
         mrows = [[k, 0.01 * (1 - math.exp(-k / 10)), 0.02, 0.005, k * 0.02] for k in range(121)]
         write_fluent(root / "monitors" / f"{cid}.out", ["disp-nose", "disp-tail", "disp-maxdiam"],
-                     mrows)
+                     mrows, title=f"{cid}-disp-rfile")
         conds.append({"id": cid, "V_m_s": V, "alpha_deg": a, "beta_deg": b,
                       "file": f"fluent/{cid}.out", "monitor_file": f"monitors/{cid}.out"})
     nodes = np.array([101, 102, 105, 110, 111, 200, 201, 202, 300, 301, 302, 999])

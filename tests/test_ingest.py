@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -71,12 +72,17 @@ def test_frame_rotation(tiny):
 
 
 def test_coefficient_column_mapping_and_scale(tiny):
+    """Another team's column name and sign convention (cfz-up = -cz), by configuration."""
     base = ingest(tiny).coefficient_histories
+    for f in (tiny / "fluent").glob("*.out"):
+        f.write_text(f.read_text().replace('"cz"', '"cfz-up"'))
     _edit_manifest(tiny, lambda m: m["aero"]["coefficients"].__setitem__(
-        "cz", {"column": "cx", "scale": -1.0}))
+        "cz", {"column": "cfz-up", "scale": -1.0}))
     got = ingest(tiny).coefficient_histories
     np.testing.assert_allclose(got[got.coefficient == "cz"].value.to_numpy(),
-                               -base[base.coefficient == "cx"].value.to_numpy())
+                               -base[base.coefficient == "cz"].value.to_numpy())
+    np.testing.assert_array_equal(got[got.coefficient == "cx"].value.to_numpy(),
+                                  base[base.coefficient == "cx"].value.to_numpy())
 
 
 def _drop_line(path, k):
@@ -206,3 +212,132 @@ def test_two_propellers_with_one_name_are_refused(tiny, tmp_path):
         run(tiny, tmp_path / "out")
     assert e.value.column == "vehicle.propellers"
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+
+
+# -- the time step (issue 16 §4) --------------------------------------------------------------
+
+def _scale_times(path, factor):
+    """Multiply the flow-time column (the last) of a report file."""
+    ls = path.read_text().splitlines(keepends=True)
+    out = []
+    for ln in ls:
+        if ln[:1].isdigit():
+            c = ln.split()
+            c[-1] = repr(float(c[-1]) * factor)
+            ln = " ".join(c) + "\n"
+        out.append(ln)
+    path.write_text("".join(out))
+
+
+def test_a_time_step_other_than_the_manifest_s_is_refused(tiny, tmp_path):
+    """The file's rows are 0.01 s apart, the manifest says 0.02 s."""
+    _scale_times(tiny / "fluent" / "c1.out", 0.5)
+    with pytest.raises(InputError, match=r"advances by 0.01 s from step 0 \(line 4\) to step "
+                                         r"1, 0.02 s at aero.time_step_s = 0.02 s") as e:
+        run(tiny, tmp_path / "out")
+    assert e.value.path.endswith("c1.out") and e.value.line == 5
+    assert e.value.column == "flow-time"
+    lines = (tiny / "manifest.yaml").read_text().splitlines()
+    k = next(i for i, ln in enumerate(lines, 1) if "time_step_s" in ln)
+    assert f"manifest.yaml line {k}" in str(e.value)
+    # without aero.time_step_s (adaptive time stepping) the file is taken as it is
+    _edit_manifest(tiny, lambda m: m["aero"].pop("time_step_s"))
+    h = ingest(tiny).coefficient_histories
+    t = h[(h.condition == "c1") & (h.coefficient == "cx")].time.to_numpy()
+    np.testing.assert_allclose(np.diff(t), 0.01)
+
+
+def _legacy(path, times, src):
+    """Write the tiny monitor file ``src`` in the older two-line format (time only)."""
+    rows = [ln.split() for ln in src.splitlines() if ln[:1].isdigit()]
+    body = "".join(f"{t:.5e}\t" + "\t".join(f"{float(v):.5e}" for v in r[1:-1]) + "\n"
+                   for r, t in zip(rows, times))
+    path.write_text('"c0 deformation convergence"\n"Flow Time" "disp-nose" "disp-tail" '
+                    '"disp-maxdiam"\n' + body)
+
+
+def test_time_only_monitor_files_on_and_off_the_grid(tiny):
+    base = ingest(tiny).monitor_histories
+    src = (tiny / "monitors" / "c0.out").read_text()
+    _legacy(tiny / "monitors" / "c0.out", 0.02 * np.arange(121), src)
+    got = ingest(tiny).monitor_histories
+    sel = (got.condition == "c0") & (got.point == "nose")
+    np.testing.assert_array_equal(got[sel].step.to_numpy(), np.arange(121))
+    np.testing.assert_allclose(got[sel].displacement.to_numpy(),
+                               base[(base.condition == "c0") & (base.point == "nose")]
+                               .displacement.to_numpy(), rtol=1e-5)
+    _legacy(tiny / "monitors" / "c0.out", 0.01 * np.arange(121), src)  # two rows a step
+    with pytest.raises(InputError, match=r"0\.500 time steps after the first row") as e:
+        ingest(tiny)
+    assert e.value.line == 4 and e.value.column == "Flow Time"
+
+
+# -- what a manifest maps to what (issue 16 §2) -----------------------------------------------
+
+def test_a_coefficient_mapped_to_the_time_column_is_refused(tiny):
+    _edit_manifest(tiny, lambda m: m["aero"]["coefficients"].__setitem__(
+        "cn", {"column": "flow-time"}))
+    with pytest.raises(InputError, match=r"is the step or time column of c0\.out") as e:
+        ingest(tiny)
+    assert e.value.column == "aero.coefficients.cn.column"
+
+
+def test_frequencies_and_participation_may_be_one_table(tiny):
+    """The participation table has a frequency column: one file may serve as both."""
+    base = ingest(tiny).modes
+    _edit_manifest(tiny, lambda m: m["structure"].__setitem__(
+        "frequencies_file", "mechanical/participation.txt"))
+    got = ingest(tiny).modes
+    pd.testing.assert_frame_equal(got, base)
+
+
+def test_one_report_file_may_hold_a_condition_s_coefficients_and_monitors(tiny):
+    """Fluent can write several report definitions into one file: file and monitor_file of
+    one condition may then be that file (another condition's file may not)."""
+    base = ingest(tiny)
+    rep = (tiny / "fluent" / "c0.out").read_text().splitlines()
+    mon = (tiny / "monitors" / "c0.out").read_text().splitlines()
+    head = ('"c0-rfile"\n"Time Step" "cx etc.."\n("Time Step" "cx" "cy" "cz" "cl" "cm" "cn" '
+            '"disp-nose" "disp-tail" "disp-maxdiam" "flow-time")\n')
+    body = "".join(" ".join(a.split()[:-1] + b.split()[1:]) + "\n"
+                   for a, b in zip(rep[3:], mon[3:]))
+    (tiny / "fluent" / "c0.out").write_text(head + body)
+    _edit_manifest(tiny, lambda m: m["aero"]["conditions"][0].__setitem__(
+        "monitor_file", "fluent/c0.out"))
+    got = ingest(tiny)
+    for t in ("coefficient_histories", "monitor_histories"):
+        pd.testing.assert_frame_equal(getattr(got, t), getattr(base, t))
+    _edit_manifest(tiny, lambda m: m["aero"]["conditions"][1].__setitem__(
+        "monitor_file", "fluent/c0.out"))
+    with pytest.raises(InputError, match="two flight conditions \\('c0' and 'c1'\\)") as e:
+        ingest(tiny)
+    assert e.value.column == "aero.conditions[1].monitor_file"
+
+
+def test_an_all_zero_export_may_stand_for_several_components(tiny):
+    """A symmetric model gives exactly zero components; one zero export may serve them all
+    (the reference dataset ships identical all-zero exports), a non-zero one may not."""
+    base = ingest(tiny)
+    z = (tiny / "mechanical" / "mode_01_x.txt").read_bytes()  # amplitude 0: all zero
+    assert all(ln.split(b"\t")[-1].strip() == b"0.e+000" for ln in z.splitlines()[1:])
+    (tiny / "mechanical" / "zero_x.txt").write_bytes(z)
+    _edit_manifest(tiny, lambda m: m["structure"]["modes"][1]["files"].__setitem__(
+        "x", "mechanical/zero_x.txt"))
+    pd.testing.assert_frame_equal(ingest(tiny).mode_shapes, base.mode_shapes)
+    _edit_manifest(tiny, lambda m: m["structure"]["modes"][1]["files"].__setitem__(
+        "y", "mechanical/mode_01_y.txt"))
+    with pytest.raises(InputError, match=re.escape(
+            "structure.modes[1].files.y = 'mechanical/mode_01_y.txt' is the same file as "
+            "structure.modes[0].files.y")) as e:
+        ingest(tiny)
+    assert e.value.path.endswith("manifest.yaml") and e.value.line is not None
+
+
+def test_conditions_keep_the_report_title_and_its_encoding(tiny):
+    p = tiny / "fluent" / "c1.out"
+    p.write_bytes(p.read_bytes().replace(b'"c1-rfile"', "\"c1 \u03b1=5\u00b0\"".encode("cp1252",
+                                                                                         "replace")))
+    c = ingest(tiny).conditions.set_index("condition")
+    assert c.loc["c1", "header_encoding"] == "cp1252"
+    assert c.loc["c1", "title"] == "c1 ?=5\u00b0"  # cp1252 has no alpha: written as '?'
+    assert c.loc["c0", "title"] == "c0-rfile" and c.loc["c0", "header_encoding"] == "utf-8"

@@ -3,7 +3,8 @@
 Outputs (``data/processed/<dataset>/ingest/``):
 
 - ``conditions.parquet``: one row per FSI flight condition (id, V, alpha, beta,
-  source file, its hash, rows kept, restarts).
+  source file, its hash, rows kept, restarts, the report's title and how its
+  header was decoded: ``utf-8``, ``cp1252`` or ``latin-1``).
 - ``coefficient_histories.parquet``: long table (condition, V, alpha, beta,
   step, time, coefficient, value).
 - ``monitor_histories.parquet``: long table (condition, V, alpha, beta, step,
@@ -19,11 +20,17 @@ Outputs (``data/processed/<dataset>/ingest/``):
 Angles in rad, speeds in m/s, time in s, lengths in m. Every table records the
 source units, the hashes of the raw files and the dataset hash in its Parquet
 schema metadata. All inputs are parsed and checked before anything is written,
-so bad input leaves no artifact.
+so bad input leaves no artifact. Beyond the parsers' checks: each report row's
+time step agrees with ``aero.time_step_s`` when the manifest gives it, no
+manifest column is a report's step or time column, every mode-shape export
+is the component its ``files`` key says (by the header's axis and the file
+name's ``_x``/``_y``/``_z``), and two components share one export only when it
+is zero at every node.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +39,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..io import file_sha256, provenance, tree_sha256, write_parquet
-from ..manifest import Manifest, load_manifest
+from ..manifest import Manifest, _dotted, load_manifest
 from ..vehicle import VEHICLE_FILE, Vehicle, vehicle_from_manifest, write_vehicle
 from .fluent import ReportFile, parse_report
 from .mechanical import (
@@ -66,16 +73,51 @@ class IngestResult:
         return {t: getattr(self, t) for t in TABLES}
 
 
-def _steps_and_times(rep: ReportFile, dt: float | None, path: Path) -> tuple[np.ndarray, ...]:
+DT_RTOL = 1e-3
+"""Relative tolerance of a report row's time step against ``aero.time_step_s``."""
+TIME_RTOL = 2e-6
+"""Slack relative to the flow time itself: Fluent may hold the flow time in single
+precision (``20.24100076293945`` for 20.241) and older monitor files print 6 digits."""
+GRID_RTOL = 1e-5
+"""Slack relative to the flow time when a time-only file (the older monitor format,
+``%.5e``: 6 significant digits) is put on the time-step grid."""
+
+
+def _steps_and_times(rep: ReportFile, dt: float | None, path: Path,
+                     dt_where: str = "aero.time_step_s") -> tuple[np.ndarray, ...]:
+    """Step numbers and flow times (s) of a report's kept rows.
+
+    A missing column is derived from the other with ``aero.time_step_s``. When both
+    are there and the manifest gives the time step, each row's time step must agree
+    with it (to ``DT_RTOL``); a time-only file must lie on the time-step grid, one row
+    per step. ``dt_where`` names the manifest entry for the messages.
+    """
     steps, times = rep.steps, rep.times
     if steps is None and times is None:
         raise InputError("neither a step column ('Time Step'/'Iteration') nor a time column "
                          "('flow-time'); expected at least one", path, 3 if not rep.legacy else 2)
+    tcol = rep.time_column
     if steps is None:
         if dt is None:
             raise InputError("no step column and no aero.time_step_s in the manifest to derive "
                              "steps from the flow time", path, 2)
-        steps = np.round(times / dt)
+        rel = times - times[0]
+        k = np.round(rel / dt)
+        off = np.abs(rel - k * dt) > 0.01 * dt + GRID_RTOL * np.abs(times)
+        if off.any():
+            i = int(np.flatnonzero(off)[0])
+            raise InputError(f"{tcol} {times[i]:.9g} is {rel[i] / dt:.3f} time steps after the "
+                             f"first row's {times[0]:.9g}; expected whole time steps of "
+                             f"{dt_where}", path, int(rep.lines[i]), tcol,
+                             hint="correct aero.time_step_s, or export the step column too")
+        same = np.flatnonzero(np.diff(k) <= 0)
+        if same.size:
+            i = int(same[0]) + 1
+            raise InputError(f"{tcol} {times[i]:.9g} and {times[i - 1]:.9g} (line "
+                             f"{rep.lines[i - 1]}) fall on one time step of {dt_where}; "
+                             "expected one row per time step", path, int(rep.lines[i]), tcol,
+                             hint="correct aero.time_step_s: the file's time step is smaller")
+        steps = np.round(times[0] / dt) + k
     if times is None:
         if dt is None:
             raise InputError("no flow-time column and no aero.time_step_s in the manifest",
@@ -88,7 +130,33 @@ def _steps_and_times(rep: ReportFile, dt: float | None, path: Path) -> tuple[np.
         k = int(big[0])
         raise InputError(f"step {steps[k]:g} is not a whole step number (below 2^53)", path,
                          int(rep.lines[k]), rep.step_column or rep.time_column)
+    if rep.steps is not None and rep.times is not None and dt is not None:
+        ds, dtime = np.diff(steps), np.diff(times)
+        slack = DT_RTOL * ds * dt + TIME_RTOL * np.maximum(np.abs(times[1:]),
+                                                            np.abs(times[:-1]))
+        bad = np.flatnonzero(np.abs(dtime - ds * dt) > slack)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise InputError(f"{tcol} advances by {dtime[i - 1]:.9g} s from step "
+                             f"{steps[i - 1]:g} (line {rep.lines[i - 1]}) to step {steps[i]:g}, "
+                             f"{ds[i - 1] * dt:.9g} s at {dt_where} (within "
+                             f"{DT_RTOL:.1%}); expected the manifest's time step", path,
+                             int(rep.lines[i]), tcol,
+                             hint="correct aero.time_step_s, or leave it out if the run used "
+                                  "adaptive time stepping")
     return steps.astype(np.int64), times
+
+
+def _not_the_clock(rep: ReportFile, wanted: list[tuple[tuple, str]], m: Manifest) -> None:
+    """Refuse a manifest column that is the report's step or time column (a coefficient
+    mapped to ``flow-time`` would pass every other check)."""
+    clock = {rep.step_column, rep.time_column} - {None}
+    for key, col in wanted:
+        if col in clock:
+            raise InputError(f"{_dotted(key)} = {col!r} is the step or time column of "
+                             f"{rep.path.name}; expected a report definition's column", m.path,
+                             m.line(key), _dotted(key),
+                             hint=f"columns there: {rep.columns}")
 
 
 def _long_table(parts: list[dict], cat_cols: dict[str, list[str]]) -> pd.DataFrame:
@@ -112,10 +180,15 @@ def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFram
     point_names = [p["name"] for p in monitors]
     cond_rows, hist, mon = [], [], []
     hashes: dict[str, str] = {}
+    dt_where = ("aero.time_step_s" if dt is None else
+                f"aero.time_step_s = {dt:g} s ({m.path.name} line "
+                f"{m.line(('aero', 'time_step_s'))})")
     for i, c in enumerate(aero["conditions"]):
         path = m.resolve(c["file"], ("aero", "conditions", i, "file"))
         rep = parse_report(path)
-        steps, times = _steps_and_times(rep, dt, path)
+        steps, times = _steps_and_times(rep, dt, path, dt_where)
+        _not_the_clock(rep, [(("aero", "coefficients", n, "column"), coefs[n]["column"])
+                             for n in COEFFICIENTS], m)
         alpha, beta = np.deg2rad(c["alpha_deg"]), np.deg2rad(c["beta_deg"])
         hashes[c["file"]] = file_sha256(path)
         n = steps.size
@@ -133,12 +206,15 @@ def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFram
                "file": c["file"], "sha256": hashes[c["file"]], "n_rows": n,
                "first_step": int(steps[0]), "last_step": int(steps[-1]),
                "restarts": len(rep.restarts), "legacy_format": rep.legacy,
-               "monitor_file": c.get("monitor_file", "")}
+               "monitor_file": c.get("monitor_file", ""), "title": rep.title,
+               "header_encoding": rep.header_encoding}
         cond_rows.append(row)
         if "monitor_file" in c:
             mpath = m.resolve(c["monitor_file"], ("aero", "conditions", i, "monitor_file"))
             mrep = parse_report(mpath)
-            msteps, mtimes = _steps_and_times(mrep, dt, mpath)
+            msteps, mtimes = _steps_and_times(mrep, dt, mpath, dt_where)
+            _not_the_clock(mrep, [(("monitors", j, "column"), p["column"])
+                                  for j, p in enumerate(monitors)], m)
             hashes[c["monitor_file"]] = file_sha256(mpath)
             if not monitors:
                 raise InputError("condition has a monitor_file but the manifest lists no "
@@ -208,6 +284,7 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
         node = xyz = None
         ref_file = None
         shape_list = []
+        seen: dict[str, tuple[tuple, str]] = {}  # content hash -> (manifest key, file)
         for i, e in enumerate(entries):
             comp = {}
             if not np.allclose(R, np.eye(3)) and set(e["files"]) != {"x", "y", "z"}:
@@ -215,10 +292,26 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                                  "directions x, y, z must be exported", m.path,
                                  m.line(("structure", "modes", i, "files")))
             for d, rel in e["files"].items():
-                path = m.resolve(rel, ("structure", "modes", i, "files", d))
-                ex = parse_deformation(path)
-                hashes[rel] = file_sha256(path)
+                key = ("structure", "modes", i, "files", d)
+                path = m.resolve(rel, key)
+                _file_name_axis(rel, d, key, m)
+                ex = parse_deformation(path, d, _dotted(key))
+                hashes[rel] = h = file_sha256(path)
                 src_units[rel] = ex.source_units
+                if ex.header_encoding != "utf-8":
+                    src_units.setdefault("header_encodings", {})[rel] = ex.header_encoding
+                if h in seen and np.any(ex.value != 0):
+                    # one export for two components is only harmless when it is all zero
+                    k0, rel0 = seen[h]
+                    how = "is the same file as" if rel0 == rel else "has the same content as"
+                    raise InputError(f"{_dotted(key)} = {rel!r} {how} {_dotted(k0)} = {rel0!r} "
+                                     f"(line {m.line(k0)}, SHA-256 {h[:12]}...): two mode-shape "
+                                     "components would be one export; expected an export per "
+                                     "mode and direction", m.path, m.line(key), _dotted(key),
+                                     hint="correct the copy-paste slip in one of the two "
+                                          "entries; identical exports are accepted only when "
+                                          "the deformation is zero at every node")
+                seen.setdefault(h, (key, rel))
                 if node is None:
                     order = np.argsort(ex.node, kind="stable")
                     node, xyz, ref_file = ex.node[order], ex.xyz[order], path
@@ -285,6 +378,21 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                                                "gamma_ry", "gamma_rz")):
         modes_df[name] = gam[c]
     return shapes_df, modes_df, hashes, src_units
+
+
+_NAME_AXIS = re.compile(r"(?:^|[_\-\s.])(?:u|d)?([xyz])$", re.IGNORECASE)
+
+
+def _file_name_axis(rel: str, d: str, key: tuple, m: Manifest) -> None:
+    """Refuse ``files.y: mode_01_x.txt``: a file whose name ends in another axis (``_x``,
+    ``-ux``, ``_dz``) than the manifest key it is given under (a copy-paste slip)."""
+    hit = _NAME_AXIS.search(Path(rel.replace("\\", "/")).stem)
+    if hit and hit.group(1).lower() != d:
+        raise InputError(f"{_dotted(key)} = {rel!r}: the file is named as the "
+                         f"{hit.group(1).upper()} component but given as {d.upper()}; expected "
+                         f"the {d.upper()} export under files.{d}", m.path, m.line(key),
+                         _dotted(key), hint=f"correct the entry; if the file does hold the "
+                                            f"{d.upper()} component, rename it")
 
 
 def _align(nodes: np.ndarray, ref: np.ndarray, path: Path, ref_path: Path) -> np.ndarray:
