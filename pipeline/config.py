@@ -18,7 +18,7 @@ from typing import Any
 import jsonschema
 import yaml
 
-from .errors import ConfigError
+from .errors import ConfigError, InputError
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,7 @@ class AeroOptions:
 
 def _from_dict(cls, d: dict | None):
     d = dict(d or {})
+    check_finite(d, f"{cls.__name__} (--options or config.yaml)")
     names = {f.name for f in fields(cls)}
     unknown = set(d) - names
     if unknown:
@@ -99,7 +100,65 @@ def load_config(path: str | Path = "config.yaml") -> dict:
     return cfg
 
 
+def check_finite(cfg: Any, sources: str | Path | list | tuple = "config.yaml") -> None:
+    """Refuse a NaN or infinite number anywhere in a configuration.
+
+    YAML reads ``.nan``, ``.inf``, ``-.inf`` and ``1.0e+400`` as numbers, and a JSON
+    schema's ranges let NaN through (every comparison with NaN is false), so neither
+    ``validate_config`` nor ``snakemake.utils.validate`` would stop them.
+
+    Parameters
+    ----------
+    cfg : object
+        The loaded configuration (Snakemake's ``config``, or ``load_config``'s).
+    sources : path or list of paths
+        The YAML file(s) it was read from, the last one winning (Snakemake's
+        ``workflow.configfiles``): the message names the one that holds the value,
+        and its line.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the line and the key.
+    """
+    from .manifest import (
+        NON_FINITE_HINT,
+        _dotted,
+        load_yaml_with_lines,
+        non_finite,
+        non_finite_message,
+    )
+
+    hit = non_finite(cfg)
+    if hit is None:
+        return
+    key, value, what = hit
+    files = [sources] if isinstance(sources, (str, Path)) else list(sources)
+    where, line, token = (files[-1] if files else "config.yaml"), None, None
+    for f in reversed(files):  # the last file that sets the key is the one that counts
+        scalars: dict = {}
+        try:
+            doc, lines = load_yaml_with_lines(Path(f), scalars)
+        except (InputError, OSError):
+            continue
+        if non_finite(_get(doc, key)) is not None:
+            where, line, token = f, lines.get(key), scalars.get(key)
+            break
+    raise ConfigError(non_finite_message(key, value, what, token), where, line, _dotted(key),
+                      hint=NON_FINITE_HINT)
+
+
+def _get(doc: Any, key: tuple) -> Any:
+    for k in key:
+        try:
+            doc = doc[k]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return doc
+
+
 def validate_config(cfg: Any, path: str | Path = "config.yaml") -> None:
+    check_finite(cfg, path)
     v = jsonschema.Draft202012Validator(schema())
     errs = sorted(v.iter_errors(cfg), key=lambda e: list(map(str, e.absolute_path)))
     if errs:

@@ -3,13 +3,25 @@
 A dataset is a folder with a ``manifest.yaml`` (docs/dataset_format.md). The
 manifest is loaded with ``yaml.safe_load`` semantics, validated against
 ``pipeline/schemas/manifest.schema.yaml`` and then checked for what a schema
-cannot say: every referenced file exists and lies inside the folder, no
-condition or mode is listed twice. Errors name the manifest, the line and the
-key.
+cannot say: every number is finite (YAML reads ``.nan``, ``.inf`` and
+``1.0e+400`` as numbers a JSON schema's ranges let through), every referenced
+file exists and lies inside the folder, no condition or mode is listed twice,
+and no two entries map to one thing: two conditions to one report file (or
+to two copies of one, by SHA-256), a monitor file to another condition's
+report, two coefficients or two monitors to one column. Errors name the
+manifest, the line and the key (both keys and lines for a shared file).
+
+Legitimately shared: ``frequencies_file`` and ``participation_file`` may be one
+table (the participation table has a frequency column); one condition's
+``file`` and ``monitor_file`` may be one report file holding both report
+definitions; mode-shape exports may share a file only when it is zero at every
+node (checked at ingest, which parses them).
 """
 
 from __future__ import annotations
 
+import hashlib
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path, PurePosixPath
@@ -23,8 +35,16 @@ from .errors import InputError
 MANIFEST_NAME = "manifest.yaml"
 
 
-def load_yaml_with_lines(path: Path) -> tuple[Any, dict[tuple, int]]:
+def load_yaml_with_lines(path: Path, scalars: dict | None = None
+                         ) -> tuple[Any, dict[tuple, int]]:
     """Load YAML safely and map each key path to its 1-based line number.
+
+    Parameters
+    ----------
+    path : Path
+    scalars : dict, optional
+        Filled with the source text of each scalar value, by key path (``.NaN``,
+        ``1.0e+400``), for messages.
 
     Returns
     -------
@@ -76,6 +96,8 @@ def load_yaml_with_lines(path: Path) -> tuple[Any, dict[tuple, int]]:
             return
         visited.add(id(n))
         lines[key] = n.start_mark.line + 1
+        if scalars is not None and isinstance(n, yaml.ScalarNode):
+            scalars[key] = n.value
         if isinstance(n, yaml.MappingNode):
             first: dict[str, int] = {}
             for k, v in n.value:
@@ -95,6 +117,56 @@ def load_yaml_with_lines(path: Path) -> tuple[Any, dict[tuple, int]]:
 
     walk(node, ())
     return data, lines
+
+
+def non_finite(obj: Any, key: tuple = ()) -> tuple[tuple, Any, str] | None:
+    """The first number in a loaded YAML/JSON document that is not finite.
+
+    NaN and infinities (YAML's ``.nan``, ``.inf``, ``-.inf``, and ``1.0e+400``,
+    which overflows), and integers too large for a double (``float()`` of them
+    overflows). Mapping keys are checked too. Booleans are not numbers.
+
+    Returns
+    -------
+    (key path, value, what) or None
+        ``what`` is "NaN", "infinite" or "too large for a floating-point number".
+    """
+    if isinstance(obj, bool):
+        return None
+    if isinstance(obj, float):
+        if math.isnan(obj):
+            return key, obj, "NaN"
+        if math.isinf(obj):
+            return key, obj, "infinite"
+        return None
+    if isinstance(obj, int):
+        try:
+            float(obj)
+        except OverflowError:
+            return key, obj, "too large for a floating-point number"
+        return None
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            hit = non_finite(k, key + (k,)) or non_finite(v, key + (k,))
+            if hit:
+                return hit
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            hit = non_finite(v, key + (i,))
+            if hit:
+                return hit
+    return None
+
+
+NON_FINITE_HINT = ("write a finite number: YAML reads .nan, .inf, -.inf and numbers beyond "
+                   "1.8e308 such as 1.0e+400 as NaN or infinity, which schema ranges let through")
+
+
+def non_finite_message(key: tuple, value: Any, what: str, token: str | None) -> str:
+    shown = token if token is not None else repr(value)
+    if len(shown) > 40:
+        shown = shown[:20] + "..." + shown[-8:]
+    return f"{_dotted(key)}: {shown} is not a finite number ({what}); expected a finite number"
 
 
 def _schema() -> dict:
@@ -198,9 +270,19 @@ def load_manifest(root: str | Path) -> Manifest:
     if not root.is_dir():
         raise InputError("dataset folder not found", root,
                          hint="data/raw/<dataset>/ must exist and hold manifest.yaml")
-    data, lines = load_yaml_with_lines(path)
+    scalars: dict[tuple, str] = {}
+    data, lines = load_yaml_with_lines(path, scalars)
     if not isinstance(data, dict):
         raise InputError("the manifest must be a YAML mapping", path, 1)
+    try:
+        bad = non_finite(data)
+    except RecursionError:
+        raise InputError("a YAML alias refers to itself (a recursive structure); expected "
+                         "plain nested values", path, 1) from None
+    if bad:  # before the schema, whose ranges NaN passes (every comparison is False)
+        key, value, what = bad
+        raise InputError(non_finite_message(key, value, what, scalars.get(key)), path,
+                         _line_for(lines, key), _dotted(key), hint=NON_FINITE_HINT)
     validator = jsonschema.Draft202012Validator(_schema())
     try:
         errors = sorted(validator.iter_errors(data),
@@ -230,6 +312,7 @@ def load_manifest(root: str | Path) -> Manifest:
         raise InputError("structure.modes needs structure.frequencies_file", path,
                          m.line(("structure",)), "structure.frequencies_file")
     m.raw_files()  # every referenced file exists, inside the folder
+    _check_files_distinct(m)
     return m
 
 
@@ -255,3 +338,127 @@ def _check_unique(m: Manifest) -> None:
             raise InputError(f"mode {md['mode']} is listed twice", m.path,
                              m.line(("structure", "modes", i)), "structure.modes")
         seen_mode[md["mode"]] = i
+    coefs = m.data["aero"]["coefficients"]
+    by_col: dict[str, str] = {}
+    for name, spec in coefs.items():
+        col = spec["column"]
+        if col in by_col:
+            key = ("aero", "coefficients", name, "column")
+            first = ("aero", "coefficients", by_col[col], "column")
+            raise InputError(f"{_dotted(key)} = {col!r} is also {_dotted(first)} (line "
+                             f"{m.line(first)}): two coefficients would be one column; "
+                             "expected each coefficient's own column", m.path, m.line(key),
+                             _dotted(key), hint="correct the copy-paste slip; a sign flip "
+                                                "is a scale of -1 on the coefficient's own "
+                                                "column")
+        by_col[col] = name
+    _check_distinct_field(m, ("monitors",), m.data.get("monitors", []) or [], "name",
+                          "two monitor points would share one history")
+    _check_distinct_field(m, ("monitors",), m.data.get("monitors", []) or [], "column",
+                          "two monitor points would read one column")
+    mm = m.data["structure"].get("mass_model", {}) or {}
+    _check_distinct_field(m, ("structure", "mass_model", "concentrated_masses"),
+                          mm.get("concentrated_masses", []) or [], "name",
+                          "the mass model names each mass once")
+
+
+def _check_distinct_field(m: Manifest, where: tuple, items: list, field_name: str,
+                          why: str) -> None:
+    seen: dict[Any, int] = {}
+    for i, it in enumerate(items):
+        v = it[field_name]
+        if v in seen:
+            key, first = where + (i, field_name), where + (seen[v], field_name)
+            raise InputError(f"{_dotted(key)} = {v!r} is also {_dotted(first)} (line "
+                             f"{m.line(first)}): {why}; expected distinct values", m.path,
+                             m.line(key), _dotted(key))
+        seen[v] = i
+
+
+@dataclass(frozen=True)
+class FileRef:
+    """One file reference of a manifest: its key, the path as written, what it is, and the
+    condition (``report``, ``monitor``) or (mode, direction) it belongs to."""
+
+    key: tuple
+    rel: str
+    kind: str
+    owner: Any = None
+
+
+def file_refs(m: Manifest) -> list[FileRef]:
+    """Every data-file reference of the manifest, in manifest order."""
+    refs = []
+    for i, c in enumerate(m.data["aero"]["conditions"]):
+        refs.append(FileRef(("aero", "conditions", i, "file"), c["file"], "report", i))
+        if "monitor_file" in c:
+            refs.append(FileRef(("aero", "conditions", i, "monitor_file"), c["monitor_file"],
+                                "monitor", i))
+    st = m.data["structure"]
+    for k in ("frequencies_file", "participation_file", "rst_file"):
+        if k in st:
+            refs.append(FileRef(("structure", k), st[k], k))
+    for i, md in enumerate(st.get("modes", [])):
+        for d, f in md["files"].items():
+            refs.append(FileRef(("structure", "modes", i, "files", d), f, "mode", (i, d)))
+    return refs
+
+
+_WHAT = {"report": "a condition's report file", "monitor": "a condition's monitor file",
+         "frequencies_file": "the frequency table", "participation_file":
+         "the participation-factor table", "rst_file": "the MAPDL result file",
+         "mode": "a mode-shape export"}
+
+
+def _may_share(a: FileRef, b: FileRef) -> bool:
+    """Whether two references may name one file (or two identical files)."""
+    kinds = {a.kind, b.kind}
+    if kinds <= {"frequencies_file", "participation_file"}:
+        return True  # one table: Mode, Frequency [Hz], X ... ROTZ
+    if kinds == {"report", "monitor"} and a.owner == b.owner:
+        return True  # one report file holding both report definitions of the condition
+    return a.kind == b.kind == "mode"  # all-zero components; ingest checks the content
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 20):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _check_files_distinct(m: Manifest) -> None:
+    """Refuse two manifest entries that name one file, or two files with one content
+    (SHA-256), unless they may share it (`_may_share`)."""
+    conds = m.data["aero"]["conditions"]
+    by_path: dict[Path, FileRef] = {}
+    by_hash: dict[str, FileRef] = {}
+    own = m.path.resolve()
+    for r in file_refs(m):
+        p = m.resolve(r.rel, r.key)
+        if p == own:
+            raise InputError(f"{_dotted(r.key)} = {r.rel!r} is the manifest itself; expected "
+                             f"{_WHAT[r.kind]}", m.path, m.line(r.key), _dotted(r.key))
+        h = _sha256(p)
+        for other, how in ((by_path.get(p), "is the same file as"),
+                           (by_hash.get(h), "has the same content as")):
+            if other is None or _may_share(other, r):
+                continue
+            if how.startswith("has") and other.rel == r.rel:
+                continue
+            if {other.kind, r.kind} <= {"report", "monitor"}:
+                why = (f"two flight conditions ({conds[other.owner]['id']!r} and "
+                       f"{conds[r.owner]['id']!r}) would get one history")
+            elif other.kind == r.kind:
+                why = f"two entries would read one {_WHAT[r.kind].split(' ', 1)[1]}"
+            else:
+                why = f"one file would be read as {_WHAT[other.kind]} and as {_WHAT[r.kind]}"
+            sha = f"; SHA-256 {h[:12]}..." if how.startswith("has") else ""
+            raise InputError(f"{_dotted(r.key)} = {r.rel!r} {how} {_dotted(other.key)} = "
+                             f"{other.rel!r} (line {m.line(other.key)}{sha}): {why}; expected "
+                             "a separate export for each", m.path, m.line(r.key),
+                             _dotted(r.key),
+                             hint="correct the copy-paste slip in one of the two entries")
+        by_path.setdefault(p, r)
+        by_hash.setdefault(h, r)

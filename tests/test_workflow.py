@@ -56,6 +56,24 @@ def test_bad_config_stops_with_key(workdir, cfg, key):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("text,key", [
+    ("datasets: [tiny]\nfit:\n  steady: {tolerance: .nan}\n", "fit.steady.tolerance"),
+    ("datasets: [tiny]\nrecordings: {exaggeration: 1.0e+400}\n", "recordings.exaggeration"),
+])
+def test_non_finite_config_stops_before_any_rule(workdir, text, key):
+    """snakemake.utils.validate lets NaN through every range: common.smk refuses it, naming
+    the file, the line and the key, and nothing runs (issue 16 §3)."""
+    (workdir / "config.yaml").write_text(text)
+    r = _snakemake(workdir, "--configfile", str(workdir / "config.yaml"))
+    out = r.stderr + r.stdout
+    assert r.returncode != 0
+    line = 3 if "steady" in text else 2
+    assert f"config.yaml, line {line}, column '{key}'" in out, out[-2000:]
+    assert "is not a finite number" in out
+    assert not (workdir / "data" / "processed").exists()
+
+
+@pytest.mark.slow
 def test_bad_dataset_fails_without_artifact(workdir):
     (workdir / "data/raw/tiny/fluent/c1.out").write_text("oops\n")
     r = _snakemake(workdir, *INGEST, "--configfile", str(workdir / "config.yaml"))

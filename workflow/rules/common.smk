@@ -4,11 +4,15 @@ import sys
 from pathlib import Path
 
 from pipeline import SOURCE_HASH
-from pipeline.config import dataset_config
+from pipeline.config import check_finite, dataset_config
 from pipeline.figures.stage import FIGURES
 from pipeline.report import TABLES as REPORT_TABLES
 
 FIGURE_FILES = list(FIGURES)
+
+# snakemake.utils.validate lets NaN through every range (and YAML reads .nan, .inf and
+# 1.0e+400 as numbers): refuse non-finite values before any rule sees them
+check_finite(config, [str(f) for f in workflow.configfiles] or ["config.yaml"])
 
 PY = sys.executable
 RAW = config["raw_root"]
