@@ -24,7 +24,17 @@ Decisions recorded here (docs/errors.md):
   order; a backward jump is only accepted as a restart that continues for at
   least 5 rows), never silently sorted;
 - a Fluent history written with tabs or commas instead of spaces is accepted
-  (Fluent writes either), with identical values (tested).
+  (Fluent writes either), with identical values (tested);
+- titles and headers in the Windows code page (cp1252, Latin-1) are accepted
+  and give the clean tables (tested); data lines must be UTF-8 and their cells
+  ASCII numbers (issue 16 §5);
+- files legitimately shared (issue 16 §2): frequencies_file = participation_file,
+  one condition's file = its monitor_file, all-zero mode exports for several
+  components (tests/test_ingest.py); everything else that maps two entries to
+  one file, or to two files with one SHA-256, is refused naming both entries.
+
+Cases with ``stage="config"`` load a variant of the repository's config.yaml
+(``pipeline.config.load_config``, what the CLI does).
 
 ``python scripts/error_catalogue.py`` runs the corpus and writes the table of
 cases and messages in docs/errors.md.
@@ -227,13 +237,6 @@ def _utf16(rel):
     return lambda root: put(root / rel, (root / rel).read_bytes().decode().encode("utf-16"))
 
 
-def _mech_latin1(root):
-    p = root / "mechanical" / "mode_01_x.txt"
-    text = p.read_bytes().decode()
-    put(p, text.replace("Directional Deformation (m)", "Directional Deformation (µm)", 1)
-        .encode("latin-1"))
-
-
 def _mech_spaces(root):
     p = root / "mechanical" / "mode_01_z.txt"
     put(p, p.read_bytes().replace(b"\t", b" "))
@@ -355,6 +358,169 @@ def _growing(root):
     put(p, "".join(out))
 
 
+
+# -- issue 16: result types, shared files, non-finite numbers, flow time, encodings ----------
+
+def _mech_header(rel, new, absolute=False):
+    """Rename the result column of a Mechanical export (``absolute``: and make the values
+    non-negative, as a Total Deformation's are)."""
+    def f(root):
+        p = root / rel
+        ls = lines_of(p)
+        ls[0] = ls[0].replace("Directional Deformation (m)", new)
+        if absolute:
+            for k in range(1, len(ls)):
+                ls[k] = ls[k].replace("\t-", "\t")
+        put(p, "".join(ls).encode("utf-8"))
+        return {"column": new}
+    return f
+
+
+def _swap_files(root):
+    return {"line": edit_manifest(root, "files: {x: mechanical/mode_01_x.txt, y: mechanical/"
+                                  "mode_01_y.txt", "files: {x: mechanical/mode_01_y.txt, y: "
+                                  "mechanical/mode_01_x.txt")}
+
+
+def _first(root, needle):
+    """The message must name the other entry's line too."""
+    return {} if needle is None else {"where": rf"\(line {manifest_line(root, needle)}[,;)]"}
+
+
+def _same_file(key_text, old, new, column, first=None):
+    """Point one manifest entry at another entry's file (a copy-paste slip)."""
+    return lambda root: {**_first(root, first), "column": column,
+                         "line": edit_manifest(root, f"{key_text}: {old}", f"{key_text}: {new}")}
+
+
+def _copy_content(src, dst, line_needle, column, first=None):
+    """Give ``dst`` the bytes of ``src`` (two names, one SHA-256)."""
+    def f(root):
+        put(root / dst, (root / src).read_bytes())
+        return {"line": manifest_line(root, line_needle), "column": column,
+                **_first(root, first)}
+    return f
+
+
+def _mode_shares_file(root):
+    return {"line": edit_manifest(root, "y: mechanical/mode_04_y.txt", "y: mechanical/"
+                                  "mode_01_y.txt"),
+            **_first(root, "y: mechanical/mode_01_y.txt")}
+
+
+def _participation_is_mode(root):
+    k = edit_manifest(root, "participation_file: mechanical/participation.txt",
+                      "participation_file: mechanical/mode_02_z.txt")
+    return {"line": manifest_line(root, "z: mechanical/mode_02_z.txt"),
+            "where": rf"structure.participation_file = 'mechanical/mode_02_z.txt' \(line {k}\)"}
+
+
+def _edit_first(old, new, column, first):
+    return lambda root: {**_first(root, first), "column": column,
+                         "line": edit_manifest(root, old, new)}
+
+
+def _set_cell_all(rel, col, fn):
+    """Apply ``fn(row_index, cells, columns)`` to every data row of a Fluent file."""
+    def f(root):
+        p = root / rel
+        ls = lines_of(p)
+        k = first_data(ls)
+        cols = fluent_columns(ls)
+        out = ls[:k]
+        for i, ln in enumerate(ls[k:]):
+            cells = ln.split()
+            fn(i, cells, cols)
+            out.append(" ".join(cells) + "\n")
+        put(p, "".join(out))
+        return {"line": k + 1, "k": k}
+    return f
+
+
+def _time_backwards(root):
+    p = root / F0
+    ls = lines_of(p)
+    k = first_data(ls)
+    cols = fluent_columns(ls)
+    t38 = ls[k + 38].split()[cols.index("flow-time")]
+    return {"line": fluent_cell(p, 40, "flow-time", t38)}
+
+
+def _counter_reset(root):
+    def fn(i, cells, cols):
+        if i >= 60:
+            cells[0] = str(i - 60)
+    return {"line": _set_cell_all(F0, "Time Step", fn)(root)["k"] + 60 + 1}
+
+
+def _insert_rows(root, after, rows_from, rows_to, dt_shift):
+    p = root / F0
+    ls = lines_of(p)
+    k = first_data(ls)
+    cols = fluent_columns(ls)
+    extra = []
+    for j in range(rows_from, rows_to + 1):
+        cells = ls[k + j].split()
+        cells[cols.index("flow-time")] = repr(float(cells[cols.index("flow-time")]) + dt_shift)
+        extra.append(" ".join(cells) + "\n")
+    put(p, "".join(ls[: k + after + 1] + extra + ls[k + after + 1:]))
+    return {"line": k + after + 2}
+
+
+def _half_time(root):
+    def fn(i, cells, cols):
+        j = cols.index("flow-time")
+        cells[j] = repr(float(cells[j]) * 0.5)
+    return {"line": _set_cell_all(F0, "flow-time", fn)(root)["line"] + 1}
+
+
+def _legacy_monitor(root):
+    """The monitor file in the older two-line format (time only), rows 0.01 s apart."""
+    p = root / M0
+    ls = lines_of(p)
+    k = first_data(ls)
+    cols = fluent_columns(ls)
+    names = [c for c in cols if c not in ("Time Step", "flow-time")]
+    body = ["\t".join([f"{0.01 * i:.5e}"] + [f"{float(ln.split()[cols.index(c)]):.5e}"
+                                              for c in names]) + "\n"
+            for i, ln in enumerate(ls[k:])]
+    put(p, '"deformation convergence"\n"Flow Time" ' + " ".join(f'"{c}"' for c in names)
+        + "\n" + "".join(body))
+    return {"line": 4}
+
+
+def _data_byte(rel, row, raw):
+    """Append raw bytes to data row ``row`` (0-based) of a file (a code-page character)."""
+    def f(root):
+        p = root / rel
+        ls = p.read_bytes().split(b"\n")
+        k = (first_data(lines_of(p)) if rel.endswith(".out") else 1) + row
+        ls[k] = ls[k].rstrip(b"\r") + raw + (b"\r" if ls[k].endswith(b"\r") else b"")
+        put(p, b"\n".join(ls))
+        return {"line": k + 1}
+    return f
+
+
+def _config(old, new):
+    """config.yaml of the repository with one edit, in the variant's folder."""
+    def f(root):
+        text = (REPO / "config.yaml").read_text()
+        assert old in text
+        k = next(i for i, ln in enumerate(text.splitlines(), 1) if old in ln)
+        put(root / "config.yaml", text.replace(old, new, 1))
+        return {"line": k}
+    return f
+
+
+def _manifest_huge_integer(root):
+    return {"line": edit_manifest(root, "  mass_kg: 2682.0", "  mass_kg: 1" + "0" * 400)}
+
+
+def _edit(old, new, column=None):
+    return lambda root: {"line": edit_manifest(root, old, new),
+                         **({"column": column} if column else {})}
+
+
 MODE = "mechanical/mode_01_x.txt"
 DEF = "Directional Deformation (m)"
 CASES = [
@@ -432,7 +598,6 @@ CASES = [
     Case("mech-wrong-unit", "deformation in (yd)", lambda r: put(r / MODE, (r / MODE).read_bytes(
     ).replace(b"Deformation (m)", b"Deformation (yd)", 1)), MODE, "unknown or missing length "
          "unit 'yd'", 1, "Directional Deformation (yd)"),
-    Case("mech-latin1", "header with µ saved as Latin-1", _mech_latin1, MODE, "not UTF-8", 1),
     Case("mech-empty", "empty export", lambda r: put(r / MODE, b""), MODE, "empty file", 1),
     Case("mech-utf16", "saved as UTF-16", _utf16("mechanical/mode_05_z.txt"),
          "mechanical/mode_05_z.txt", "UTF-16", 1),
@@ -497,6 +662,163 @@ CASES = [
          "not UTF-8"),
     Case("manifest-empty", "empty manifest", lambda r: put(r / "manifest.yaml", b""),
          "manifest.yaml", "must be a YAML mapping", 1),
+    # issue 16 §1: the result type of a Mechanical export
+    Case("mech-total-deformation", "a Total Deformation export (the magnitude) for files.x",
+         _mech_header(MODE, "Total Deformation (m)", absolute=True), MODE,
+         r"is a Total Deformation.*expected a Directional Deformation along X \(the manifest's "
+         r"structure.modes\[0\].files.x\)", 1),
+    Case("mech-velocity", "a Directional Velocity export", _mech_header(
+        "mechanical/mode_01_y.txt", "Directional Velocity (m/s)"), "mechanical/mode_01_y.txt",
+         "is a velocity result, not a displacement", 1),
+    Case("mech-acceleration", "a Directional Acceleration export", _mech_header(
+        "mechanical/mode_02_z.txt", "Directional Acceleration (m/s²)"),
+         "mechanical/mode_02_z.txt", "is an acceleration result", 1),
+    Case("mech-stress", "an Equivalent Stress export", _mech_header(
+        MODE, "Equivalent (von-Mises) Stress (Pa)"), MODE, "is a stress result", 1),
+    Case("mech-strain", "an Equivalent Elastic Strain export", _mech_header(
+        MODE, "Equivalent Elastic Strain (m/m)"), MODE, "is a strain result", 1),
+    Case("mech-wrong-axis", "header names the X axis, manifest gives the file as files.y",
+         _mech_header("mechanical/mode_01_y.txt", "Directional Deformation X Axis (m)"),
+         "mechanical/mode_01_y.txt", "is the X component, but the manifest gives this file as "
+         r"the Y component \(structure.modes\[0\].files.y\)", 1),
+    Case("mech-local-coordinate-system", "header names a cylindrical coordinate system",
+         _mech_header(MODE, "Directional Deformation (Cylindrical Coordinate System) (m)"),
+         MODE, "names the coordinate system 'cylindrical'.*global coordinate system", 1),
+    Case("manifest-mode-files-swapped", "files.x and files.y of mode 1 swapped", _swap_files,
+         "manifest.yaml", "named as the Y component but given as X",
+         column="structure.modes[0].files.x"),
+    Case("mech-decimal-comma", "a decimal comma in the deformation column", _mech_cell(
+        MODE, 700, DEF, "1,2345e-002"), MODE, "non-numeric value '1,2345e-002'.*decimal comma",
+         column=DEF),
+    # issue 16 §2: two entries, one file
+    Case("manifest-same-report-file", "two conditions point to one report file", _same_file(
+        "file", "fluent/v05_a-20_b+10.out", F0, "aero.conditions[1].file", f"file: {F0}"),
+         "manifest.yaml", r"is the same file as aero.conditions\[0\].file = "
+         r"'fluent/v05_a-20_b\+00.out' \(line \d+\): two flight conditions \('v05_a-20_b\+00' "
+         r"and 'v05_a-20_b\+10'\) would get one history"),
+    Case("manifest-copied-report-file", "one condition's report file is a copy of another's "
+         "(same SHA-256)", _copy_content(F0, "fluent/v05_a-20_b+10.out",
+                                          "file: fluent/v05_a-20_b+10.out",
+                                          "aero.conditions[1].file", f"file: {F0}"),
+         "manifest.yaml",
+         r"has the same content as aero.conditions\[0\].file .*SHA-256 [0-9a-f]{12}"),
+    Case("manifest-same-monitor-file", "two conditions point to one monitor file", _same_file(
+        "monitor_file", "monitors/v05_a-20_b+10.out", M0, "aero.conditions[1].monitor_file",
+        f"monitor_file: {M0}"),
+         "manifest.yaml", r"same file as aero.conditions\[0\].monitor_file.*two flight "
+         "conditions"),
+    Case("manifest-monitor-is-other-report", "a condition's monitor file is another "
+         "condition's report file", _same_file("monitor_file", "monitors/v05_a-20_b+10.out", F0,
+                                               "aero.conditions[1].monitor_file",
+                                               f"file: {F0}"),
+         "manifest.yaml", r"same file as aero.conditions\[0\].file.*two flight conditions"),
+    Case("manifest-mode-shared-file", "mode 4's files.y is mode 1's export", _mode_shares_file,
+         "manifest.yaml", r"structure.modes\[3\].files.y = 'mechanical/mode_01_y.txt' is the "
+         r"same file as structure.modes\[0\].files.y = 'mechanical/mode_01_y.txt' \(line \d+, "
+         r"SHA-256 [0-9a-f]{12}\.\.\.\): two mode-shape components would be one export",
+         column="structure.modes[3].files.y"),
+    Case("manifest-mode-copied-file", "mode 4's y export is a copy of mode 1's (same SHA-256)",
+         _copy_content("mechanical/mode_01_y.txt", "mechanical/mode_04_y.txt",
+                       "y: mechanical/mode_04_y.txt", "structure.modes[3].files.y",
+                       "y: mechanical/mode_01_y.txt"),
+         "manifest.yaml", r"has the same content as structure.modes\[0\].files.y"),
+    Case("mech-two-directions-one-export", "mode 2's x export is a copy of its z export",
+         _copy_content("mechanical/mode_02_z.txt", "mechanical/mode_02_x.txt",
+                       "x: mechanical/mode_02_x.txt", "structure.modes[1].files.z",
+                       "x: mechanical/mode_02_x.txt"),
+         "manifest.yaml", r"files.z = 'mechanical/mode_02_z.txt' has the same content as "
+         r"structure.modes\[1\].files.x"),
+    Case("manifest-mode-file-is-report", "a mode-shape entry names a Fluent report file",
+         _same_file("files", "{x: mechanical/mode_01_x.txt", f"{{x: {F0}",
+                    "structure.modes[0].files.x", f"file: {F0}"), "manifest.yaml",
+         "read as a condition's report file and as a mode-shape export"),
+    Case("manifest-participation-is-mode-export", "participation_file names a mode export "
+         "(the later entry is named, with the earlier one's line)", _participation_is_mode,
+         "manifest.yaml", "read as the participation-factor table and as a mode-shape export",
+         column="structure.modes[1].files.z"),
+    Case("manifest-file-is-manifest", "a report file entry names the manifest", _same_file(
+        "file", F0, "manifest.yaml", "aero.conditions[0].file"), "manifest.yaml",
+         "is the manifest itself"),
+    Case("manifest-two-coefficients-one-column", "cy mapped to column cx", _edit_first(
+        "cy: {column: cy", "cy: {column: cx", "aero.coefficients.cy.column", "cx: {column: cx"),
+         "manifest.yaml", r"aero.coefficients.cy.column = 'cx' is also "
+         r"aero.coefficients.cx.column"),
+    Case("manifest-coefficient-is-time", "cn mapped to the flow-time column", _edit(
+        "cn: {column: cn", "cn: {column: flow-time", "aero.coefficients.cn.column"),
+         "manifest.yaml", "is the step or time column of v05_a-20_b\\+00.out"),
+    Case("manifest-two-monitors-one-column", "two monitors read column disp-nose", _edit_first(
+        "  column: disp-tail", "  column: disp-nose", "monitors[1].column",
+        "  column: disp-nose"), "manifest.yaml",
+         r"monitors\[1\].column = 'disp-nose' is also monitors\[0\].column"),
+    Case("manifest-monitor-name-twice", "two monitors named nose", _edit_first(
+        "- name: tail", "- name: nose", "monitors[1].name", "- name: nose"), "manifest.yaml",
+         "would share one history"),
+    # issue 16 §3: non-finite numbers in the manifest and the configuration
+    Case("manifest-nan-scale", "cx scale: .nan (every cx would be NaN)", _edit(
+        "cx: {column: cx, scale: 1.0}", "cx: {column: cx, scale: .nan}",
+        "aero.coefficients.cx.scale"), "manifest.yaml", r"\.nan is not a finite number \(NaN\)"),
+    Case("manifest-nan-alpha", "alpha_deg: .NaN", _edit(
+        "alpha_deg: -20.0", "alpha_deg: .NaN", "aero.conditions[0].alpha_deg"), "manifest.yaml",
+         r"\.NaN is not a finite number"),
+    Case("manifest-inf-mass", "vehicle.mass_kg: .inf", _edit(
+        "  mass_kg: 2682.0", "  mass_kg: .inf", "vehicle.mass_kg"), "manifest.yaml",
+         r"\.inf is not a finite number \(infinite\)"),
+    Case("manifest-nan-point-mass", "gondola mass_kg: .nan", _edit(
+        "mass_kg: 848.406", "mass_kg: .nan",
+        "structure.mass_model.concentrated_masses[0].mass_kg"), "manifest.yaml",
+         "not a finite number"),
+    Case("manifest-overflow-number", "volume_m3: 1.0e+400 (YAML reads inf)", _edit(
+        "  volume_m3: 5219.0", "  volume_m3: 1.0e+400", "vehicle.volume_m3"), "manifest.yaml",
+         r"1\.0e\+400 is not a finite number \(infinite\)"),
+    Case("manifest-minus-inf-in-vector", "cg_m: [0.0, 0.0, -.inf]", _edit(
+        "cg_m: [0.0, 0.0, 1.898]", "cg_m: [0.0, 0.0, -.inf]", "vehicle.cg_m[2]"),
+         "manifest.yaml", r"-\.inf is not a finite number"),
+    Case("manifest-nan-free-form", "generator.seed: .nan (free-form section)", _edit(
+        "  seed: 20260313", "  seed: .nan", "generator.seed"), "manifest.yaml",
+         "not a finite number"),
+    Case("manifest-huge-integer", "mass_kg: 1 followed by 400 zeros (float() overflows)",
+         _manifest_huge_integer, "manifest.yaml", "too large for a floating-point number",
+         column="vehicle.mass_kg"),
+    Case("manifest-quoted-nan", 'V_m_s: "nan" (a string)', _edit(
+        "V_m_s: 5.0", 'V_m_s: "nan"', "aero.conditions[0].V_m_s"), "manifest.yaml",
+         "'nan' is not of type 'number'"),
+    Case("config-nan", "fit.steady.tolerance: .nan in config.yaml", _config(
+        "tolerance: 0.01", "tolerance: .nan"), "config.yaml", r"\.nan is not a finite number",
+         column="fit.steady.tolerance", stage="config"),
+    Case("config-overflow", "recordings.exaggeration: 1.0e+400 in config.yaml", _config(
+        "exaggeration: 20.0", "exaggeration: 1.0e+400"), "config.yaml",
+         r"1\.0e\+400 is not a finite number \(infinite\)", column="recordings.exaggeration",
+         stage="config"),
+    Case("config-minus-inf-case", "a case's initial_speed_m_s: -.inf", _config(
+        "initial_speed_m_s: 5.0", "initial_speed_m_s: -.inf"), "config.yaml",
+         "not a finite number", column="cases.open_loop_low.initial_speed_m_s", stage="config"),
+    # issue 16 §4: the flow time
+    Case("fluent-time-backwards", "flow-time goes back at one row while the step increases",
+         _time_backwards, F0, r"flow-time 0.76 at step 40 is not after 0.78 at step 39",
+         column="flow-time"),
+    Case("fluent-step-counter-reset", "the step counter restarts at 0 mid-file, the time runs "
+         "on", _counter_reset, F0, r"resumes step 0 at flow-time 1.2.*not a restart",
+         column="flow-time"),
+    Case("fluent-duplicate-step-other-time", "step 70 written twice, the second 0.3 s later",
+         lambda r: _insert_rows(r, 70, 70, 70, 0.3), F0, r"resumes step 70 at flow-time 1.7, "
+         r"but line \d+ has step 70 at 1.4", column="flow-time"),
+    Case("fluent-restart-from-another-run", "a 'restart' block whose times are 1 s off",
+         lambda r: _insert_rows(r, 90, 85, 90, 1.0), F0, "resumes step 85.*not a restart",
+         column="flow-time"),
+    Case("fluent-time-step-mismatch", "rows 0.01 s apart, aero.time_step_s 0.02", _half_time,
+         F0, r"advances by 0.01 s from step 0 .*0.02 s at aero.time_step_s = 0.02 s "
+         r"\(manifest.yaml line \d+\)", column="flow-time"),
+    Case("monitor-legacy-off-grid", "an older-format monitor file 0.01 s apart", _legacy_monitor,
+         M0, "0.500 time steps after the first row", column="Flow Time"),
+    Case("fluent-value-overflow", "1e400 in column cx (overflows to inf)", _fluent_cell(
+        F0, 50, "cx", "1e400"), F0, "'1e400' is not finite", column="cx"),
+    # issue 16 §5: encodings (a code page in the header is accepted; in the data it is not)
+    Case("fluent-latin1-data-line", "a Windows-1252 '°' in a data line", _data_byte(
+        F0, 12, b"\xb0"), F0, r"not UTF-8 text \(byte \d+: b'\\xb0'\) in a data line"),
+    Case("fluent-unicode-digit", "an Arabic-Indic digit in column cl", _fluent_cell(
+        F0, 14, "cl", "\u0663"), F0, "non-numeric value", column="cl"),
+    Case("mech-latin1-data-line", "a Latin-1 'µ' in a data line", _data_byte(
+        MODE, 40, b"\xb5"), MODE, "in a data line"),
     # the fit stage (ingest accepts these)
     Case("fit-history-too-short", "10 report rows only", _too_short, F0, "too short to average",
          stage="fit"),
@@ -515,7 +837,8 @@ def trimmed(case: Case) -> bool:
     the reference with its manifest cut to the first KEEP_CONDITIONS conditions: the
     same files, 1 s less of parsing per case. (The fit cases keep every condition: the
     convergence test scales each coefficient by its range over the conditions.)"""
-    return case.file.startswith("mechanical/") or case.id == "freq-missing-mode"
+    return (case.file.startswith("mechanical/") or case.id == "freq-missing-mode"
+            or case.id.startswith(("manifest-mode-", "mech-")))
 
 
 def _trim_manifest(p: Path, keep: int) -> None:
@@ -564,6 +887,12 @@ def run_stage(case: Case, root: Path, work: Path) -> tuple[InputError, list[Path
     from pipeline.ingest.stage import run as run_ingest
 
     ingest_out = work / "processed" / "ingest"
+    if case.stage == "config":
+        from pipeline.config import load_config
+
+        with pytest.raises(PipelineError) as e:
+            load_config(root / "config.yaml")
+        return e.value, [ingest_out]
     if case.stage == "ingest":
         with pytest.raises(PipelineError) as e:
             run_ingest(root, ingest_out)
@@ -660,6 +989,42 @@ def test_fluent_tabs_or_commas_parse_equal(base, tmp_path, sep):
     a, b = parse_report(src), parse_report(p)
     np.testing.assert_array_equal(a.values, b.values)
     assert a.columns == b.columns
+
+
+def test_code_page_headers_ingest_like_utf8(bases, tmp_path):
+    """Issue 16 §5: ANSYS on Windows writes titles and headers in the code page. A
+    Windows-1252 en dash and degree sign in a Fluent title and in a Mechanical header give
+    the clean tables (the title is kept, with its encoding); a Latin-1 'µm' header is read
+    as micrometres."""
+    from pipeline.ingest.stage import ingest
+
+    root = tmp_path / "reference"
+    shutil.copytree(bases[True], root, copy_function=os.link)
+    clean = ingest(root)
+    title = "v05 \u2013 V 5 m/s, alpha -20\u00b0, beta 0\u00b0"
+    p = root / F0
+    put(p, p.read_bytes().replace(b'"v05_a-20_b+00-rfile"', f'"{title}"'.encode("cp1252")))
+    p = root / MODE
+    put(p, p.read_bytes().replace(b"Directional Deformation (m)",
+                                  "Directional Deformation \u2013 mode 1 (m)".encode("cp1252")))
+    p = root / "mechanical" / "mode_01_y.txt"
+    put(p, p.read_bytes().replace(b"Deformation (m)", "Deformation (\u00b5m)".encode("latin-1")))
+    got = ingest(root)
+    for t in ("coefficient_histories", "monitor_histories", "modes"):
+        assert getattr(got, t).equals(getattr(clean, t)), t
+    c = got.conditions.set_index("condition")
+    assert c.loc["v05_a-20_b+00", "title"] == title
+    assert c.loc["v05_a-20_b+00", "header_encoding"] == "cp1252"
+    cols = [k for k in clean.conditions if k not in ("title", "header_encoding", "sha256")]
+    assert got.conditions[cols].equals(clean.conditions[cols])
+    a, b = clean.mode_shapes, got.mode_shapes
+    np.testing.assert_array_equal(b[["node", "mode", "x", "y", "z", "ux", "uz"]].to_numpy(),
+                                  a[["node", "mode", "x", "y", "z", "ux", "uz"]].to_numpy())
+    one = (a["mode"] == 1).to_numpy()
+    np.testing.assert_allclose(b["uy"].to_numpy()[one], 1e-6 * a["uy"].to_numpy()[one])
+    np.testing.assert_array_equal(b["uy"].to_numpy()[~one], a["uy"].to_numpy()[~one])
+    assert got.units["source"]["header_encodings"] == {MODE: "cp1252",
+                                                       "mechanical/mode_01_y.txt": "cp1252"}
 
 
 def test_docs_list_every_case():
