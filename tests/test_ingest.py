@@ -68,7 +68,67 @@ def test_frame_rotation(tiny):
     np.testing.assert_allclose(rot.mode_shapes.x, 1.0 - base.mode_shapes.x)
     np.testing.assert_allclose(rot.mode_shapes.uz, -base.mode_shapes.uz)
     np.testing.assert_allclose(rot.modes.gamma_z, -base.modes.gamma_z)
-    np.testing.assert_allclose(rot.modes.gamma_ry, base.modes.gamma_ry)
+    # rotational factors about the body origin: R Gamma_r + o x (R Gamma_t), o = (1, 0, 0)
+    np.testing.assert_allclose(rot.modes.gamma_ry, base.modes.gamma_ry + base.modes.gamma_z)
+    np.testing.assert_allclose(rot.modes.gamma_rz, -base.modes.gamma_rz + base.modes.gamma_y)
+
+
+def _rewrite_export(path, fn):
+    """Apply ``fn(node, xyz, value) -> (xyz, value)`` to a tiny Mechanical export."""
+    from conftest import mech_num
+
+    ls = path.read_bytes().decode().split("\r\n")
+    out = [ls[0]]
+    for ln in ls[1:]:
+        if ln:
+            c = ln.split("\t")
+            xyz, v = fn(int(c[0]), np.array([float(x) for x in c[1:4]]), float(c[4]))
+            out.append("\t".join([c[0], *map(mech_num, xyz), mech_num(v)]))
+    path.write_bytes(("\r\n".join(out) + "\r\n").encode())
+
+
+def test_one_structure_in_two_model_frames_gives_one_body_frame(tiny):
+    """The tiny structure exported from a model whose frame is the body frame turned by pi
+    about y and moved by o, with MAPDL's participation factors about that model's origin
+    (Gamma_r,model = R^T (Gamma_r - o x Gamma_t)): ingest with to_body = (R, o) gives the
+    body-frame tables of the original, the rotational factors included."""
+    base = ingest(tiny)
+    R = np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+    o = np.array([2.0, 0.5, -1.0])
+    comps = {}
+    for f in sorted((tiny / "mechanical").glob("mode_*_?.txt")):
+        j, d = int(f.stem.split("_")[1]), f.stem[-1]
+        vals = {}
+        _rewrite_export(f, lambda n, xyz, v, vals=vals: (xyz, vals.setdefault(n, v)))
+        comps[(j, d)] = vals
+    for j, d in comps:
+        k = "xyz".index(d)
+
+        def fn(n, xyz, v, j=j, k=k):
+            u = np.array([comps[(j, a)][n] for a in "xyz"])
+            return R.T @ (xyz - o), (R.T @ u)[k]  # model coordinates and components
+        _rewrite_export(tiny / "mechanical" / f"mode_{j:02d}_{'xyz'[k]}.txt", fn)
+    p = tiny / "mechanical" / "participation.txt"
+    ls = p.read_bytes().decode().split("\r\n")
+    rows = [ls[0]]
+    for ln in ls[1:]:
+        if ln:
+            c = ln.split("\t")
+            g = np.array([float(x) for x in c[2:]])
+            gt, gr = R.T @ g[:3], R.T @ (g[3:] - np.cross(o, g[:3]))
+            rows.append("\t".join(c[:2] + [repr(float(x)) for x in (*gt, *gr)]))
+    p.write_bytes(("\r\n".join(rows) + "\r\n").encode())
+    _edit_manifest(tiny, lambda m: m["structure"].__setitem__(
+        "to_body", {"rotation": R.tolist(), "origin_m": o.tolist()}))
+    got = ingest(tiny)
+    cols = ["gamma_x", "gamma_y", "gamma_z", "gamma_rx", "gamma_ry", "gamma_rz"]
+    np.testing.assert_allclose(got.modes[cols].to_numpy(), base.modes[cols].to_numpy(),
+                               atol=1e-12)
+    np.testing.assert_allclose(got.mode_shapes[["x", "y", "z"]].to_numpy(),
+                               base.mode_shapes[["x", "y", "z"]].to_numpy(), atol=2e-4)
+    np.testing.assert_allclose(got.mode_shapes[["ux", "uy", "uz"]].to_numpy(),
+                               base.mode_shapes[["ux", "uy", "uz"]].to_numpy(), rtol=1e-4,
+                               atol=1e-9)
 
 
 def test_coefficient_column_mapping_and_scale(tiny):

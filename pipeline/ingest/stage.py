@@ -355,8 +355,12 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                 raise InputError(f"mode {e['mode']} is not in {ppath.name}", m.path,
                                  m.line(("structure", "modes", i)), "structure.modes")
             row = pdf.loc[e["mode"]]
+            # Gamma_t = sum m phi, Gamma_r = sum m x cross phi: about the model's origin
+            # (MAPDL's), in model axes. In the body frame (x_b = R x + o, phi_b = R phi):
+            # Gamma_t,b = R Gamma_t, Gamma_r,b = R Gamma_r + o cross (R Gamma_t)
             t = R @ np.array([row["X"], row["Y"], row["Z"]]) * np.sqrt(Ms)
-            r = R @ np.array([row["ROTX"], row["ROTY"], row["ROTZ"]]) * np.sqrt(Ms) * Ls
+            r = (R @ np.array([row["ROTX"], row["ROTY"], row["ROTZ"]]) * np.sqrt(Ms) * Ls
+                 + np.cross(origin, t))
             for c, v in zip(PARTICIPATION_COLUMNS, [*t, *r]):
                 gam[c][i] = v
     n, k = node.size, len(entries)
