@@ -401,3 +401,35 @@ def test_conditions_keep_the_report_title_and_its_encoding(tiny):
     assert c.loc["c1", "header_encoding"] == "cp1252"
     assert c.loc["c1", "title"] == "c1 ?=5\u00b0"  # cp1252 has no alpha: written as '?'
     assert c.loc["c0", "title"] == "c0-rfile" and c.loc["c0", "header_encoding"] == "utf-8"
+
+
+def test_moments_about_another_point_are_moved_to_the_body_origin(tiny):
+    """Fluent's moment coefficients about c = moment_center_m: C_M,c = C_M,o - c x C_F / l.
+    Written that way, with the manifest naming c, ingest gives the moments about the body
+    origin (the frame every later stage uses)."""
+    base = ingest(tiny).coefficient_histories
+    c, l_ref = np.array([-3.0, 0.5, 1.2]), 17.35
+    for f in sorted((tiny / "fluent").glob("*.out")):
+        ls = f.read_text().splitlines(keepends=True)
+        cols = ls[2].strip("()\n").replace('"', "").split(" ")
+        cols = ["Time Step", *[x for x in cols if x not in ("Time", "Step")]]
+        out = ls[:3]
+        for ln in ls[3:]:
+            v = np.array([float(x) for x in ln.split()])
+            force = v[[cols.index(k) for k in ("cx", "cy", "cz")]]
+            mom = np.cross(c, force) / l_ref
+            for k, name in enumerate(("cl", "cm", "cn")):
+                v[cols.index(name)] -= mom[k]
+            out.append(" ".join([str(int(v[0]))] + [repr(float(x)) for x in v[1:]]) + "\n")
+        f.write_text("".join(out))
+    _edit_manifest(tiny, lambda m: m["aero"]["reference"].__setitem__("moment_center_m",
+                                                                     c.tolist()))
+    got = ingest(tiny).coefficient_histories
+    np.testing.assert_allclose(got.value.to_numpy(), base.value.to_numpy(), rtol=1e-12,
+                               atol=1e-15)
+    # not vacuous: the files' own moments are not the body-origin ones
+    from pipeline.ingest.fluent import parse_report
+
+    raw_cm = parse_report(tiny / "fluent" / "c0.out").column("cm")
+    want = base[(base.condition == "c0") & (base.coefficient == "cm")].value.to_numpy()
+    assert np.abs(raw_cm - want).min() > 1e-3

@@ -6,7 +6,9 @@ Outputs (``data/processed/<dataset>/ingest/``):
   source file, its hash, rows kept, restarts, the report's title and how its
   header was decoded: ``utf-8``, ``cp1252`` or ``latin-1``).
 - ``coefficient_histories.parquet``: long table (condition, V, alpha, beta,
-  step, time, coefficient, value).
+  step, time, coefficient, value); each column's ``scale`` applied, and the
+  moment coefficients transferred from ``aero.reference.moment_center_m`` (the
+  point Fluent took them about, body frame) to the body origin.
 - ``monitor_histories.parquet``: long table (condition, V, alpha, beta, step,
   time, point, displacement).
 - ``mode_shapes.parquet``: (node, mode, x, y, z, ux, uy, uz), body frame, SI;
@@ -180,6 +182,9 @@ def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFram
     point_names = [p["name"] for p in monitors]
     cond_rows, hist, mon = [], [], []
     hashes: dict[str, str] = {}
+    ref = aero["reference"]
+    moment_center = np.asarray(ref.get("moment_center_m", (0.0, 0.0, 0.0)), float)[:, None]
+    l_ref = float(ref["length_m"])
     dt_where = ("aero.time_step_s" if dt is None else
                 f"aero.time_step_s = {dt:g} s ({m.path.name} line "
                 f"{m.line(('aero', 'time_step_s'))})")
@@ -195,6 +200,9 @@ def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFram
         k = len(COEFFICIENTS)
         vals = [rep.column(coefs[name]["column"]) * float(coefs[name].get("scale", 1.0))
                 for name in COEFFICIENTS]
+        if moment_center.any():  # moments about the body origin: C_M,o = C_M,c + c x C_F / l
+            vals[3:] = list(np.asarray(vals[3:]) + np.cross(moment_center, np.asarray(
+                vals[:3]), axis=0) / l_ref)
         hist.append({"condition": np.full(n * k, i, dtype=np.int32),
                      "V": np.full(n * k, float(c["V_m_s"])), "alpha": np.full(n * k, alpha),
                      "beta": np.full(n * k, beta), "step": np.tile(steps, k),
