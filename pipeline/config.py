@@ -105,7 +105,9 @@ def check_finite(cfg: Any, sources: str | Path | list | tuple = "config.yaml") -
 
     YAML reads ``.nan``, ``.inf``, ``-.inf`` and ``1.0e+400`` as numbers, and a JSON
     schema's ranges let NaN through (every comparison with NaN is false), so neither
-    ``validate_config`` nor ``snakemake.utils.validate`` would stop them.
+    ``validate_config`` nor ``snakemake.utils.validate`` would stop them. A string
+    value that ``float()`` reads as NaN or infinite (``"nan"``) is refused too: a
+    sweep's value lists are untyped, and ``float("nan")`` is NaN.
 
     Parameters
     ----------
@@ -129,7 +131,7 @@ def check_finite(cfg: Any, sources: str | Path | list | tuple = "config.yaml") -
         non_finite_message,
     )
 
-    hit = non_finite(cfg)
+    hit = non_finite(cfg, strings=True)
     if hit is None:
         return
     key, value, what = hit
@@ -141,7 +143,7 @@ def check_finite(cfg: Any, sources: str | Path | list | tuple = "config.yaml") -
             doc, lines = load_yaml_with_lines(Path(f), scalars)
         except (InputError, OSError):
             continue
-        if non_finite(_get(doc, key)) is not None:
+        if non_finite(_get(doc, key), strings=True) is not None:
             where, line, token = f, lines.get(key), scalars.get(key)
             break
     raise ConfigError(non_finite_message(key, value, what, token), where, line, _dotted(key),

@@ -119,19 +119,33 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None
     return data, lines
 
 
-def non_finite(obj: Any, key: tuple = ()) -> tuple[tuple, Any, str] | None:
+def non_finite(obj: Any, key: tuple = (), strings: bool = False
+               ) -> tuple[tuple, Any, str] | None:
     """The first number in a loaded YAML/JSON document that is not finite.
 
     NaN and infinities (YAML's ``.nan``, ``.inf``, ``-.inf``, and ``1.0e+400``,
     which overflows), and integers too large for a double (``float()`` of them
-    overflows). Mapping keys are checked too. Booleans are not numbers.
+    overflows). Mapping keys are checked too. Booleans are not numbers. With
+    ``strings``, also a string value that ``float()`` reads as NaN or infinite
+    (``"nan"``, ``"inf"``, ``"1e400"``): where a value is not typed (a sweep's list
+    of values) a quoted number reaches ``float()``.
 
     Returns
     -------
     (key path, value, what) or None
-        ``what`` is "NaN", "infinite" or "too large for a floating-point number".
+        ``what`` is "NaN", "infinite", "too large for a floating-point number" or
+        "a string that reads as NaN or infinity".
     """
     if isinstance(obj, bool):
+        return None
+    if isinstance(obj, str):
+        if strings:
+            try:
+                v = float(obj)
+            except ValueError:
+                return None
+            if not math.isfinite(v):
+                return key, obj, "a string that reads as NaN or infinity"
         return None
     if isinstance(obj, float):
         if math.isnan(obj):
@@ -147,12 +161,12 @@ def non_finite(obj: Any, key: tuple = ()) -> tuple[tuple, Any, str] | None:
         return None
     if isinstance(obj, dict):
         for k, v in obj.items():
-            hit = non_finite(k, key + (k,)) or non_finite(v, key + (k,))
+            hit = non_finite(k, key + (k,)) or non_finite(v, key + (k,), strings)
             if hit:
                 return hit
     elif isinstance(obj, (list, tuple)):
         for i, v in enumerate(obj):
-            hit = non_finite(v, key + (i,))
+            hit = non_finite(v, key + (i,), strings)
             if hit:
                 return hit
     return None
@@ -163,7 +177,7 @@ NON_FINITE_HINT = ("write a finite number: YAML reads .nan, .inf, -.inf and numb
 
 
 def non_finite_message(key: tuple, value: Any, what: str, token: str | None) -> str:
-    shown = token if token is not None else repr(value)
+    shown = repr(value) if isinstance(value, str) or token is None else token
     if len(shown) > 40:
         shown = shown[:20] + "..." + shown[-8:]
     return f"{_dotted(key)}: {shown} is not a finite number ({what}); expected a finite number"

@@ -792,6 +792,11 @@ CASES = [
     Case("config-minus-inf-case", "a case's initial_speed_m_s: -.inf", _config(
         "initial_speed_m_s: 5.0", "initial_speed_m_s: -.inf"), "config.yaml",
          "not a finite number", column="cases.open_loop_low.initial_speed_m_s", stage="config"),
+    Case("config-quoted-nan-in-sweep", 'a sweep grid value "nan" (untyped: float() reads NaN)',
+         _config("wind.amplitude_m_s: [0.5, 1.0, 2.0]", 'wind.amplitude_m_s: [0.5, "nan", 2.0]'),
+         "config.yaml", "'nan' is not a finite number \\(a string that reads as NaN or "
+         "infinity\\)", column="sweeps.robustness.parameters.wind.amplitude_m_s[1]",
+         stage="config"),
     # issue 16 §4: the flow time
     Case("fluent-time-backwards", "flow-time goes back at one row while the step increases",
          _time_backwards, F0, r"flow-time 0.76 at step 40 is not after 0.78 at step 39",
