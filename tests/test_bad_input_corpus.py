@@ -474,6 +474,21 @@ def _half_time(root):
     return {"line": _set_cell_all(F0, "flow-time", fn)(root)["line"] + 1}
 
 
+def _monitor_shifted(root):
+    p = root / M0
+    ls = lines_of(p)
+    k = first_data(ls)
+    cols = fluent_columns(ls)
+    j = cols.index("flow-time")
+    out = ls[:k]
+    for ln in ls[k:]:
+        cells = ln.split()
+        cells[j] = repr(float(cells[j]) + 0.5)
+        out.append(" ".join(cells) + "\n")
+    put(p, "".join(out))
+    return {"line": k + 1}
+
+
 def _legacy_monitor(root):
     """The monitor file in the older two-line format (time only), rows 0.01 s apart."""
     p = root / M0
@@ -813,6 +828,10 @@ CASES = [
     Case("fluent-time-step-mismatch", "rows 0.01 s apart, aero.time_step_s 0.02", _half_time,
          F0, r"advances by 0.01 s from step 0 .*0.02 s at aero.time_step_s = 0.02 s "
          r"\(manifest.yaml line \d+\)", column="flow-time"),
+    Case("monitor-from-another-run", "the monitor file's times are 0.5 s later than the "
+         "report file's at the same steps", _monitor_shifted, M0,
+         r"step 0 is at flow-time 0.5 here but at 0 in v05_a-20_b\+00.out \(line 4\)",
+         column="flow-time"),
     Case("monitor-legacy-off-grid", "an older-format monitor file 0.01 s apart", _legacy_monitor,
          M0, "0.500 time steps after the first row", column="Flow Time"),
     Case("fluent-value-overflow", "1e400 in column cx (overflows to inf)", _fluent_cell(

@@ -300,8 +300,14 @@ def test_a_time_step_other_than_the_manifest_s_is_refused(tiny, tmp_path):
     lines = (tiny / "manifest.yaml").read_text().splitlines()
     k = next(i for i, ln in enumerate(lines, 1) if "time_step_s" in ln)
     assert f"manifest.yaml line {k}" in str(e.value)
-    # without aero.time_step_s (adaptive time stepping) the file is taken as it is
+    # without aero.time_step_s (adaptive time stepping) the run is taken as it is: its
+    # monitor file then has to be of the same run (the same times at the same steps)
     _edit_manifest(tiny, lambda m: m["aero"].pop("time_step_s"))
+    with pytest.raises(InputError, match=r"step 1 is at flow-time 0.02 here but at 0.01 in "
+                                         r"c1.out \(line 5\)") as e:
+        ingest(tiny)
+    assert e.value.path.endswith("monitors/c1.out") and e.value.line == 5
+    _scale_times(tiny / "monitors" / "c1.out", 0.5)
     h = ingest(tiny).coefficient_histories
     t = h[(h.condition == "c1") & (h.coefficient == "cx")].time.to_numpy()
     np.testing.assert_allclose(np.diff(t), 0.01)

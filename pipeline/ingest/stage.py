@@ -149,6 +149,26 @@ def _steps_and_times(rep: ReportFile, dt: float | None, path: Path,
     return steps.astype(np.int64), times
 
 
+def _same_run(rep: ReportFile, steps: np.ndarray, times: np.ndarray, mrep: ReportFile,
+              msteps: np.ndarray, mtimes: np.ndarray) -> None:
+    """A condition's monitor file comes from the run of its report file: at the steps
+    both hold, the flow times agree (to half a time step)."""
+    common, ia, ib = np.intersect1d(steps, msteps, return_indices=True)
+    if common.size == 0 or steps.size < 2:
+        return
+    step_dt = float(np.median(np.diff(times) / np.diff(steps)))
+    off = np.abs(mtimes[ib] - times[ia]) > 0.5 * step_dt + TIME_RTOL * np.abs(times[ia])
+    if off.any():
+        k = int(np.flatnonzero(off)[0])
+        raise InputError(f"step {common[k]} is at {mrep.time_column or 'flow-time'} "
+                         f"{mtimes[ib[k]]:.9g} here but at {times[ia[k]]:.9g} in "
+                         f"{rep.path.name} (line {rep.lines[ia[k]]}); expected the monitor "
+                         "file of the same run as the condition's report file", mrep.path,
+                         int(mrep.lines[ib[k]]), mrep.time_column or mrep.step_column,
+                         hint="a monitor file from another run (or condition)? correct the "
+                              "manifest's monitor_file")
+
+
 def _not_the_clock(rep: ReportFile, wanted: list[tuple[tuple, str]], m: Manifest) -> None:
     """Refuse a manifest column that is the report's step or time column (a coefficient
     mapped to ``flow-time`` would pass every other check)."""
@@ -223,6 +243,7 @@ def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFram
             msteps, mtimes = _steps_and_times(mrep, dt, mpath, dt_where)
             _not_the_clock(mrep, [(("monitors", j, "column"), p["column"])
                                   for j, p in enumerate(monitors)], m)
+            _same_run(rep, steps, times, mrep, msteps, mtimes)
             hashes[c["monitor_file"]] = file_sha256(mpath)
             if not monitors:
                 raise InputError("condition has a monitor_file but the manifest lists no "
