@@ -4,9 +4,9 @@
     .venv/bin/python scripts/error_catalogue.py --write  # replace it in docs/errors.md
 
 The cases are those of tests/test_bad_input_corpus.py (one definition); each is
-built in a temporary folder and run through the same stage functions, and the
-message it gives is recorded verbatim, with the temporary dataset folder shown
-as a relative path.
+built in a temporary folder and run through the same stage functions (ingest, the
+fit, or ``load_config`` for the ``config`` cases), and the message it gives is
+recorded verbatim, with the temporary dataset folder shown as a relative path.
 """
 
 from __future__ import annotations

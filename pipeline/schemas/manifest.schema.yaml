@@ -42,7 +42,7 @@ properties:
       max_diameter_m: {$ref: "#/$defs/positive"}
       volume_m3: {$ref: "#/$defs/positive"}
       mass_kg: {$ref: "#/$defs/positive"}
-      cg_m: {$ref: "#/$defs/vec3"}
+      cg_m: {$ref: "#/$defs/vec3", description: "centre of gravity, body frame, m"}
       inertia_kg_m2:
         type: object
         additionalProperties: false
@@ -76,7 +76,7 @@ properties:
           required: [name, position_m]
           properties:
             name: {type: string}
-            position_m: {$ref: "#/$defs/vec3"}
+            position_m: {$ref: "#/$defs/vec3", description: "mount, body frame, m (not converted by structure.to_body)"}
       thrust_limits:
         type: object
         additionalProperties: false
@@ -115,7 +115,11 @@ properties:
         properties:
           area_m2: {$ref: "#/$defs/positive"}
           length_m: {$ref: "#/$defs/positive"}
-          moment_center_m: {$ref: "#/$defs/vec3"}
+          moment_center_m:
+            $ref: "#/$defs/vec3"
+            description: >
+              the point the report files' moment coefficients are about, body frame, m
+              (default the body origin); ingest moves them to the body origin
       coefficients:
         type: object
         additionalProperties: false
@@ -151,7 +155,7 @@ properties:
       properties:
         name: {type: string}
         column: {type: string}
-        position_m: {$ref: "#/$defs/vec3"}
+        position_m: {$ref: "#/$defs/vec3", description: "monitor point, body frame, m (not converted)"}
   structure:
     type: object
     additionalProperties: false
@@ -165,7 +169,7 @@ properties:
             minItems: 3
             maxItems: 3
             items: {$ref: "#/$defs/vec3"}
-          origin_m: {$ref: "#/$defs/vec3"}
+          origin_m: {$ref: "#/$defs/vec3", description: "body coordinates of the model's origin, m"}
       frequencies_file: {$ref: "#/$defs/relpath"}
       participation_file: {$ref: "#/$defs/relpath"}
       units:
@@ -198,8 +202,12 @@ properties:
               properties:
                 name: {type: string}
                 mass_kg: {$ref: "#/$defs/positive"}
-                position_m: {$ref: "#/$defs/vec3"}
-                attach_x_m: {type: number}
+                position_m: {$ref: "#/$defs/vec3", description: "centre of mass, body frame, m (not converted)"}
+                attach_x_m:
+                  type: number
+                  description: >
+                    body x of the hull section the mass is rigidly attached to, m (default
+                    position_m[0]); it moves with that section's translation and rotation
       modes:
         type: array
         items:
