@@ -439,3 +439,30 @@ def test_moments_about_another_point_are_moved_to_the_body_origin(tiny):
     raw_cm = parse_report(tiny / "fluent" / "c0.out").column("cm")
     want = base[(base.condition == "c0") & (base.coefficient == "cm")].value.to_numpy()
     assert np.abs(raw_cm - want).min() > 1e-3
+
+
+def test_six_digit_times_of_the_older_format_pass_the_time_step_check(tiny):
+    """A run at t = 100 s with a 2.5 ms step: the older monitor format prints 6 digits
+    (1.00003e+02), so its rows are 2 or 3 ms apart; the check allows for that rounding
+    (2e-6 of t would not), and the monitor file still matches its report file (written at
+    full precision)."""
+    dt = 0.0025
+    _edit_manifest(tiny, lambda m: m["aero"].__setitem__("time_step_s", dt))
+    for f in (tiny / "fluent").glob("*.out"):
+        ls = f.read_text().splitlines(keepends=True)
+        out = ls[:3]
+        for ln in ls[3:]:
+            c = ln.split()
+            c[-1] = repr(100.0 + int(c[0]) * dt)
+            out.append(" ".join(c) + "\n")
+        f.write_text("".join(out))
+    for f in (tiny / "monitors").glob("*.out"):
+        rows = [ln.split() for ln in f.read_text().splitlines() if ln[:1].isdigit()]
+        f.write_text(f'"{f.stem} deformation convergence"\n"Time Step" "Flow Time" "disp-nose" '
+                     '"disp-tail" "disp-maxdiam"\n' + "".join(
+                         f"{r[0]}\t{100.0 + int(r[0]) * dt:.5e}\t"
+                         + "\t".join(f"{float(v):.5e}" for v in r[1:-1]) + "\n" for r in rows))
+    got = ingest(tiny)
+    m = got.monitor_histories
+    t = m[(m.condition == "c0") & (m.point == "nose")].time.to_numpy()
+    assert t[0] == 100.0 and set(np.round(np.diff(t), 6)) == {0.002, 0.003}

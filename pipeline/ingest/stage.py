@@ -134,8 +134,8 @@ def _steps_and_times(rep: ReportFile, dt: float | None, path: Path,
                          int(rep.lines[k]), rep.step_column or rep.time_column)
     if rep.steps is not None and rep.times is not None and dt is not None:
         ds, dtime = np.diff(steps), np.diff(times)
-        slack = DT_RTOL * ds * dt + TIME_RTOL * np.maximum(np.abs(times[1:]),
-                                                            np.abs(times[:-1]))
+        rtol = GRID_RTOL if rep.legacy else TIME_RTOL  # the older format prints 6 digits
+        slack = DT_RTOL * ds * dt + rtol * np.maximum(np.abs(times[1:]), np.abs(times[:-1]))
         bad = np.flatnonzero(np.abs(dtime - ds * dt) > slack)
         if bad.size:
             i = int(bad[0]) + 1
@@ -157,7 +157,8 @@ def _same_run(rep: ReportFile, steps: np.ndarray, times: np.ndarray, mrep: Repor
     if common.size == 0 or steps.size < 2:
         return
     step_dt = float(np.median(np.diff(times) / np.diff(steps)))
-    off = np.abs(mtimes[ib] - times[ia]) > 0.5 * step_dt + TIME_RTOL * np.abs(times[ia])
+    rtol = GRID_RTOL if rep.legacy or mrep.legacy else TIME_RTOL
+    off = np.abs(mtimes[ib] - times[ia]) > 0.5 * step_dt + rtol * np.abs(times[ia])
     if off.any():
         k = int(np.flatnonzero(off)[0])
         raise InputError(f"step {common[k]} is at {mrep.time_column or 'flow-time'} "
