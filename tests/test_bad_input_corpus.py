@@ -962,7 +962,8 @@ def test_bad_input_is_named_and_leaves_nothing(case, bases, tmp_path):
         assert not (root.parent / "PWNED").exists()
 
 
-CLI_CASES = ["fluent-text-in-number", "mech-duplicate-node", "manifest-python-tag"]
+CLI_CASES = ["fluent-text-in-number", "mech-duplicate-node", "manifest-python-tag",
+             "manifest-nan-scale", "fluent-time-backwards"]
 
 
 @pytest.mark.parametrize("cid", CLI_CASES)
