@@ -51,12 +51,11 @@ def _dataset_name(a: argparse.Namespace) -> str:
 
 def _options(a: argparse.Namespace) -> dict:
     """Stage options: --options JSON (what the rules pass) or config.yaml's section."""
-    import json
 
     from .config import dataset_config, load_config
 
     if a.options is not None:
-        return json.loads(a.options)
+        return _json_option(a.options, "--options")
     cfg = load_config(a.config)
     return dataset_config(cfg, _dataset_name(a)).get("fit", {})
 
@@ -81,20 +80,30 @@ def _cmd_fit_modal(a: argparse.Namespace) -> None:
     log.info("wrote %s", p)
 
 
-def _cmd_sim(a: argparse.Namespace) -> None:
+def _json_option(text: str, flag: str):
+    """A JSON command-line option, refused (exit 2) when it is not JSON or holds a NaN or
+    an infinity (Python's json reads NaN and Infinity)."""
     import json
+
+    from .config import check_finite
+    from .errors import ConfigError
+
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        raise ConfigError(f"{flag} is not valid JSON ({exc})", "command line",
+                          column=flag) from None
+    check_finite({flag: value}, [])
+    return value
+
+
+def _cmd_sim(a: argparse.Namespace) -> None:
 
     from .config import dataset_config, load_config
     from .sim.stage import run_case
 
     if a.options is not None:
-        try:
-            case = json.loads(a.options)
-        except ValueError as exc:
-            from .errors import ConfigError
-
-            raise ConfigError(f"--options is not valid JSON ({exc})", "command line",
-                              column="--options") from None
+        case = _json_option(a.options, "--options")
     else:
         dataset = a.dataset or a.ingest_dir.resolve().parent.name
         cases = dataset_config(load_config(a.config), dataset).get("cases", {})
@@ -128,13 +137,12 @@ def _cmd_report_tables(a: argparse.Namespace) -> None:
 
 
 def _cmd_recordings(a: argparse.Namespace) -> None:
-    import json
 
     from .config import dataset_config, load_config
     from .recordings.stage import run_recording
 
     if a.options is not None:
-        opts = json.loads(a.options)
+        opts = _json_option(a.options, "--options")
     else:
         opts = dataset_config(load_config(a.config), _dataset_name(a)).get("recordings", {})
     run_recording(a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
@@ -156,13 +164,12 @@ def _cmd_provenance(a: argparse.Namespace) -> None:
 
 
 def _sweep_spec(a: argparse.Namespace) -> dict:
-    import json
 
     from .config import dataset_config, load_config
     from .sweeps import resolve
 
     if a.spec is not None:
-        return json.loads(a.spec)
+        return _json_option(a.spec, "--spec")
     return resolve(dataset_config(load_config(a.config), a.dataset), a.sweep)
 
 

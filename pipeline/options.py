@@ -353,15 +353,10 @@ def validate_case(d: Any, where: str = "cases") -> None:
 
 def _check_finite(v: Any, where: str) -> None:
     """ConfigError naming the key of the first NaN or infinite number in v (a JSON schema's
-    ranges let them through)."""
-    if isinstance(v, float) and not math.isfinite(v):
-        raise ConfigError(f"{where}: {v} is not a finite number", "config.yaml", column=where)
-    if isinstance(v, dict):
-        for k, x in v.items():
-            _check_finite(x, f"{where}.{k}")
-    elif isinstance(v, (list, tuple)):
-        for i, x in enumerate(v):
-            _check_finite(x, f"{where}[{i}]")
+    ranges let them through; pipeline.config.check_finite's rules)."""
+    from .config import check_finite
+
+    check_finite({where: v}, [])
 
 
 @dataclass(frozen=True)

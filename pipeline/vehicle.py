@@ -100,8 +100,11 @@ class Atmosphere:
 
 @dataclass(frozen=True)
 class AeroReference:
-    """Reference quantities of the aerodynamic coefficients: area (m^2), length (m),
-    moment centre (m, body frame)."""
+    """Reference quantities of the aerodynamic coefficients: area (m^2), length (m), and
+    the moment centre of the Fluent reports (m, body frame). Ingest moves the moment
+    coefficients from that centre to the body origin, so every table after ingest is
+    about the origin: ``moment_center_m`` records where the raw files' moments were,
+    it must not be applied again."""
 
     area_m2: float
     length_m: float

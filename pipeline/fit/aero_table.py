@@ -42,6 +42,8 @@ LONG_NAMES = {
 }
 GRID_METHODS = ("linear", "cubic", "pchip")
 METHODS = (*GRID_METHODS, "rbf")
+RBF_MIN_POINTS = 10
+"""Conditions the rbf interpolant needs (thin-plate spline in 3-D, with its polynomial)."""
 MIN_POINTS = {"linear": 2, "cubic": 4, "pchip": 4}
 
 
@@ -98,12 +100,14 @@ def build_table(steady: pd.DataFrame, symmetry: bool = True,
                      "n_missing": int((src == -1).sum()),
                      "symmetry_filled": int(bool(symmetry)),
                      "conventions": "body axes x forward, y starboard, z down; moments "
-                                    "about the moment reference point"})
+                                    "about the body origin (ingest moved them there from "
+                                    "the reports' moment centre)"})
     if reference is not None:
         ds.attrs.update({"reference_area_m2": float(reference.area_m2),
                          "reference_length_m": float(reference.length_m),
-                         "moment_reference_point_m": np.asarray(reference.moment_center_m,
-                                                                float)})
+                         "moment_reference_point_m": np.zeros(3),
+                         "reports_moment_center_m": np.asarray(reference.moment_center_m,
+                                                               float)})
     return ds
 
 
@@ -149,7 +153,11 @@ class AeroInterpolant:
                     f"the conditions do not form a full (V, alpha, beta) grid: "
                     f"{t.attrs['n_missing']} of {int(t['source'].size)} grid points are "
                     f"missing; grid method {self.method!r} needs a full grid",
-                    "fit/aero_table.nc", hint="use method: rbf for scattered conditions")
+                    "fit/aero_table.nc",
+                    hint="use method: rbf for scattered conditions" if
+                    int((t["source"].values >= 0).sum()) >= RBF_MIN_POINTS else
+                    f"only {int((t['source'].values >= 0).sum())} conditions: add conditions "
+                    f"to complete the grid (rbf needs at least {RBF_MIN_POINTS})")
             need = MIN_POINTS[self.method]
             for name, ax in zip(("V", "alpha", "beta"), self.axes):
                 if ax.size < need:
@@ -162,8 +170,9 @@ class AeroInterpolant:
                                                 bounds_error=False, fill_value=None)
         else:
             pts, vals = _points(t)
-            if len(pts) < 10:
-                raise InputError(f"{len(pts)} conditions; the rbf method needs at least 10",
+            if len(pts) < RBF_MIN_POINTS:
+                raise InputError(f"{len(pts)} conditions; the rbf method needs at least "
+                                 f"{RBF_MIN_POINTS}",
                                  "fit/aero_table.nc")
             self._span = np.where(self.hi > self.lo, self.hi - self.lo, 1.0)
             self._rbf = RBFInterpolator((pts - self.lo) / self._span, vals,
