@@ -85,6 +85,26 @@ class ThrustModel(_Coded):
     FULL = "full"
 
 
+class MassSource(_Coded):
+    """Where M_RB and M_re come from (MODEL.md §8): ``fe``, the nodal mass distribution of
+    the FE model with the manifest's concentrated masses and the gas (one consistent
+    model, pipeline.fit.modal); ``table1``, the manifest's vehicle mass, CG and inertia
+    (the paper's Table 1) with M_re from the participation factors."""
+
+    TABLE1 = "table1"
+    FE = "fe"
+
+
+class AddedMassSource(_Coded):
+    """The added mass M_A: ``manifest`` (the paper's Table 1 values), ``lamb`` (from the
+    hull geometry at the flight density: Lamb's k-factors of the equivalent prolate
+    spheroid, pipeline.fit.modal), or ``none``."""
+
+    MANIFEST = "manifest"
+    LAMB = "lamb"
+    NONE = "none"
+
+
 class Initial(_Coded):
     ON_TRACK = "on_track"
     REST = "rest"
@@ -263,11 +283,17 @@ class CaseOptions:
     Ts_s: float = 0.01
     substeps: int = 1
     thrust_model: ThrustModel = ThrustModel.PAPER
+    mass_model: MassSource = MassSource.TABLE1
+    added_mass: AddedMassSource = AddedMassSource.MANIFEST
     heaviness_N: float = 0.0
     zeta: float | None = None
     wind: WindOptions = field(default_factory=WindOptions)
     reference_start_m: tuple[float, float, float] = (5.0, 7.0, 0.0)
     reference_velocity_m_s: tuple[float, float, float] = (3.0, 4.0, 0.0)
+    initial_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """added to the initial position (m, inertial): the perturbed starts of an ensemble"""
+    initial_rotation_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """added to the initial Euler angles (roll, pitch, yaw; rad)"""
     bounds: tuple[float, float, float, float] = (2000.0, 100.0, 10.0, 1e4)
     on_divergence: OnDivergence = OnDivergence.TRUNCATE
     lqr: LQRWeights = field(default_factory=LQRWeights)
@@ -283,7 +309,8 @@ class CaseOptions:
         d = dict(d)
         enums = {"controller": Controller, "observer_type": ObserverType,
                  "feedforward": Feedforward, "allocation": Allocation, "initial": Initial,
-                 "thrust_model": ThrustModel, "on_divergence": OnDivergence}
+                 "thrust_model": ThrustModel, "on_divergence": OnDivergence,
+                 "mass_model": MassSource, "added_mass": AddedMassSource}
         for k, e in enums.items():
             if k in d:
                 d[k] = _enum(e, d[k], f"{where}.{k}")
@@ -297,7 +324,8 @@ class CaseOptions:
             if "type" in g:
                 g["type"] = _enum(GuidanceType, g["type"], f"{where}.guidance.type")
             d["guidance"] = GuidanceOptions(**g)
-        for k in ("KP", "KD", "reference_start_m", "reference_velocity_m_s", "bounds"):
+        for k in ("KP", "KD", "reference_start_m", "reference_velocity_m_s", "bounds",
+                  "initial_offset_m", "initial_rotation_rad"):
             if k in d and d[k] is not None:
                 d[k] = tuple(float(v) for v in d[k])
         return cls(**d)

@@ -16,7 +16,7 @@ import xarray as xr
 
 from ..errors import ConfigError, InputError
 from ..fit.aero_table import AeroInterpolant, FastAero
-from ..options import ResolvedCase, ThrustModel
+from ..options import AddedMassSource, MassSource, ResolvedCase, ThrustModel
 from ..vehicle import N_RIGID, Vehicle
 from . import parts as p
 from .allocation import allocation_matrix
@@ -27,7 +27,9 @@ class PlantOptions:
     """Physics switches of the plant (defaults: the full model; the tests switch terms off).
 
     heaviness_N: weight minus buoyancy (N; buoyancy = weight by default, MODEL.md §1);
-    thrust_model; aero, added_mass, elastic, damping: terms on or off;
+    thrust_model; mass_model, added_mass_source: where M_RB, M_re and M_A come from
+    (pipeline.options.MassSource, AddedMassSource); aero, added_mass, elastic, damping:
+    terms on or off;
     added_mass_coriolis: include the added mass's Coriolis terms (the energy test);
     zeta: structural damping ratio override (None: the modal basis's);
     fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
@@ -35,6 +37,8 @@ class PlantOptions:
 
     heaviness_N: float = 0.0
     thrust_model: ThrustModel = ThrustModel.PAPER
+    mass_model: MassSource = MassSource.TABLE1
+    added_mass_source: AddedMassSource = AddedMassSource.MANIFEST
     aero: bool = True
     added_mass: bool = True
     elastic: bool = True
@@ -68,6 +72,21 @@ def mount_shapes(vehicle: Vehicle, basis: xr.Dataset) -> tuple[np.ndarray, np.nd
 DEFAULT_PLANT = PlantOptions()
 
 
+def mass_matrices(vehicle: Vehicle, basis: xr.Dataset,
+                  opts: PlantOptions) -> tuple[np.ndarray, np.ndarray]:
+    """(M_RB, M_A) (6 x 6) about the body origin, from the sources ``opts`` names."""
+    if opts.mass_model != MassSource.TABLE1:
+        raise ConfigError(f"mass_model {opts.mass_model} is not available yet", "config.yaml",
+                          column="cases.mass_model")
+    Mrb = vehicle.rigid_mass_matrix()
+    if not opts.added_mass or opts.added_mass_source == AddedMassSource.NONE:
+        return Mrb, np.zeros((N_RIGID, N_RIGID))
+    if opts.added_mass_source != AddedMassSource.MANIFEST:
+        raise ConfigError(f"added_mass {opts.added_mass_source} is not available yet",
+                          "config.yaml", column="cases.added_mass")
+    return Mrb, vehicle.added_mass_matrix()
+
+
 def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
                 opts: PlantOptions = DEFAULT_PLANT, wind_t: np.ndarray | None = None,
                 wind_v: np.ndarray | None = None) -> tuple[p.Plant, FastAero]:
@@ -78,9 +97,9 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
     m = vehicle.mass_kg
     W = m * g
     Bf = W - float(opts.heaviness_N)
-    Ma = vehicle.added_mass_matrix() if opts.added_mass else np.zeros((N_RIGID, N_RIGID))
+    Mrb, Ma = mass_matrices(vehicle, basis, opts)
     M = np.zeros((n, n))
-    M[:N_RIGID, :N_RIGID] = vehicle.rigid_mass_matrix() + Ma
+    M[:N_RIGID, :N_RIGID] = Mrb + Ma
     n_prop = vehicle.n_propellers
     if nq:
         Mre = basis["M_re"].transpose("dof", "mode").values.astype(float)

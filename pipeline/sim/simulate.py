@@ -55,13 +55,16 @@ SETUP_FAILED = "numerical failure: the case's setup"
 def initial_state(rc: ResolvedCase, nq: int) -> np.ndarray:
     """x(0): on the track at t = 0 (position, heading, the track's speed forward,
     undeformed), or at rest at the origin."""
+    o = rc.options
     x = np.zeros(p.n_state(nq))
-    if rc.options.initial == Initial.ON_TRACK:
-        x[p.POS:p.POS + 3] = rc.options.reference_start_m
-        x[p.QUAT:p.QUAT + 4] = euler_to_quat(0.0, 0.0, rc.psi_ref_rad)
+    d_phi, d_theta, d_psi = o.initial_rotation_rad
+    if o.initial == Initial.ON_TRACK:
+        x[p.POS:p.POS + 3] = o.reference_start_m
+        x[p.QUAT:p.QUAT + 4] = euler_to_quat(d_phi, d_theta, rc.psi_ref_rad + d_psi)
         x[p.VEL] = rc.speed_m_s
     else:
-        x[p.QUAT:p.QUAT + 4] = euler_to_quat(0.0, 0.0, 0.0)
+        x[p.QUAT:p.QUAT + 4] = euler_to_quat(d_phi, d_theta, d_psi)
+    x[p.POS:p.POS + 3] += np.asarray(o.initial_offset_m, float)
     return x
 
 
@@ -86,7 +89,8 @@ class CaseSetup:
 
 def plant_options(case: CaseOptions) -> PlantOptions:
     return PlantOptions(heaviness_N=case.heaviness_N, thrust_model=case.thrust_model,
-                        zeta=case.zeta)
+                        zeta=case.zeta, mass_model=case.mass_model,
+                        added_mass_source=case.added_mass)
 
 
 def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,

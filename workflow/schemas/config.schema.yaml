@@ -171,6 +171,10 @@ properties:
         substeps: {type: integer, minimum: 1, maximum: 100, description: "RK4 steps per sample"}
         thrust_model: {enum: [paper, full], description: "paper (Eq. 5-7) or full mount rotation"}
         heaviness_N: {type: number, minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N)"}
+        mass_model: {enum: [table1, fe], description: "M_RB and M_re: table1 (the manifest's mass, CG, inertia; M_re from the participation factors) or fe (the FE model's nodal mass distribution with the concentrated masses and the gas)"}
+        added_mass: {enum: [manifest, lamb, none], description: "M_A: the manifest's (paper Table 1), Lamb's k-factors of the hull at the flight density, or none"}
+        initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
+        initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
         wind:
           type: object
