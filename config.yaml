@@ -22,7 +22,10 @@ recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 600, arrow_m_
 cases:
   open_loop_low: {controller: open_loop, initial_speed_m_s: 5.0}
   open_loop_high: {controller: open_loop, initial_speed_m_s: 15.0}
+  # TTC allocates with the undeformed B (Eq. 16a): all of B0, the literal reading, or its
+  # rigid-body rows only (docs/simulation.md, "TTC's allocation")
   ttc: {controller: ttc}
+  ttc_rigid: {controller: ttc, allocation_rows: rigid}
   sec: {controller: sec}
   sec_pitch: {controller: sec_pitch}
   # single-ingredient ablations of SEC
@@ -43,6 +46,10 @@ cases:
   sec_rest: {controller: sec, initial: rest}
   # designed gains: LQR on the linearised plant, same saturation-aware allocation
   sec_lqr: {controller: lqr, allocation: constrained, feedforward: keep_restoring}
+  # the same, its modes regulated about the undeformed shape instead of the trim's static
+  # deflection (the thrust then also holds the deflection the weight and buoyancy cause)
+  sec_lqr_undeformed: {controller: lqr, allocation: constrained, feedforward: keep_restoring,
+                       lqr: {modes_about: undeformed}}
   # from rest: a guidance layer (pipeline/sim/guidance.py) gives the LQR a feasible path onto
   # the track and schedules its gains on the command speed; without it the linear law, far
   # from its design point, never regains the track (kept as the evidence)

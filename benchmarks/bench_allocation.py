@@ -53,7 +53,8 @@ def main() -> None:
     Fs = base[None, :] * (1 + 0.3 * np.sin(0.5 * t))[:, None] \
         + (B @ rng.normal(0, 200, 2 * n_prop))[None, :] * np.cos(0.2 * t)[:, None]
     for kind in Allocation:
-        allocator = parts.Allocator(kind=kind.code, deformed=1, B0_pinv=np.linalg.pinv(B0),
+        allocator = parts.Allocator(kind=kind.code, deformed=1, rows=B.shape[0],
+                                    B0_pinv=np.linalg.pinv(B0),
                                     W=allocation_weights(B0), qp_iter=300, qp_tol=1e-7)
         _run(allocator, limits, B, Fs[:10], parts.alloc_scratch(nq, n_prop))
         als = parts.alloc_scratch(nq, n_prop)

@@ -105,6 +105,28 @@ class AddedMassSource(_Coded):
     NONE = "none"
 
 
+class MountShapes(_Coded):
+    """The mode shapes at the propeller mounts (pipeline.fit.modal): ``axis``, sampled on the
+    hull axis at the mount's x (the paper's Phi_bar: no x component from lateral bending);
+    ``arm``, the mount on a rigid outrigger from the hull section (the axis translation
+    plus the slope rotation times the arm: a mount 8 m off the axis moves axially in
+    lateral bending, u_x = -y w'); ``section``, the outrigger turned by the section
+    rotation fitted from the nodes."""
+
+    AXIS = "axis"
+    ARM = "arm"
+    SECTION = "section"
+
+
+class AllocationRows(_Coded):
+    """Which rows of B an allocator serves: ``all`` (the rigid wrench and the modal rows,
+    the literal reading of the paper's Eq. 16a) or ``rigid`` (the six rigid-body rows
+    only: the modal demand is left to the structure)."""
+
+    ALL = "all"
+    RIGID = "rigid"
+
+
 class Initial(_Coded):
     ON_TRACK = "on_track"
     REST = "rest"
@@ -233,6 +255,13 @@ class LQRWeights:
     schedule_m_s: tuple[float, ...] = ()
     """design speeds of a gain schedule (m/s); empty: one design at the reference speed,
     or, with guidance, DEFAULT_SCHEDULE_M_S plus the reference speed"""
+    modes_about: str = "trim"
+    """what the modes are regulated about: ``undeformed`` (q = 0: the thrust also holds
+    the static deflection the weight and buoyancy distributions would cause) or ``trim``
+    (the static deflection q_trim: the modes are only damped about it)"""
+    integral_time_s: float = 30.0
+    """integral action on the position error (x, y, z): its weight is that of a position
+    error held for this long (Bryson's rule on the integral); 0 or inf: off"""
 
 
 DEFAULT_SCHEDULE_M_S = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
@@ -282,7 +311,17 @@ class CaseOptions:
     duration_s: float = 300.0
     Ts_s: float = 0.01
     substeps: int = 1
-    thrust_model: ThrustModel = ThrustModel.PAPER
+    thrust_model: ThrustModel = ThrustModel.FULL
+    """the plant's truth (MODEL.md §8: the full mount rotation)"""
+    mount_shapes: MountShapes = MountShapes.ARM
+    """the plant's mode shapes at the mounts (its truth: the rigid outrigger)"""
+    model_thrust_model: ThrustModel | None = None
+    """the controller's model of the thrust; None: the paper's (Delta) for ttc and sec*,
+    the plant's for the designed lqr (its design uses the best model there is)"""
+    model_mount_shapes: MountShapes | None = None
+    """the controller's model of the mount shapes; None: the paper's axis shapes for ttc
+    and sec*, the plant's for lqr"""
+    allocation_rows: AllocationRows = AllocationRows.ALL
     mass_model: MassSource = MassSource.TABLE1
     added_mass: AddedMassSource = AddedMassSource.MANIFEST
     heaviness_N: float = 0.0
@@ -310,7 +349,9 @@ class CaseOptions:
         enums = {"controller": Controller, "observer_type": ObserverType,
                  "feedforward": Feedforward, "allocation": Allocation, "initial": Initial,
                  "thrust_model": ThrustModel, "on_divergence": OnDivergence,
-                 "mass_model": MassSource, "added_mass": AddedMassSource}
+                 "mass_model": MassSource, "added_mass": AddedMassSource,
+                 "mount_shapes": MountShapes, "model_mount_shapes": MountShapes,
+                 "model_thrust_model": ThrustModel, "allocation_rows": AllocationRows}
         for k, e in enums.items():
             if k in d:
                 d[k] = _enum(e, d[k], f"{where}.{k}")
@@ -411,6 +452,10 @@ class ResolvedCase:
     psi_ref_rad: float
     n_steps: int
     guided: bool
+    model_thrust_model: ThrustModel
+    """the controller's model of the thrust, decided"""
+    model_mount_shapes: MountShapes
+    """the controller's model of the mount shapes, decided"""
 
     @property
     def sec(self) -> bool:
@@ -470,12 +515,19 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
     law = {Controller.OPEN_LOOP: LawKind.OPEN_LOOP, Controller.LQR: LawKind.LQR}.get(
         c, LawKind.COMPUTED_TORQUE)
     obs = ObserverKind.NONE if not observer else ObserverKind(str(case.observer_type))
+    designed = c == Controller.LQR
+    mtm = case.model_thrust_model or (case.thrust_model if designed else ThrustModel.PAPER)
+    mms = case.model_mount_shapes or (case.mount_shapes if designed else MountShapes.AXIS)
+    if case.lqr.modes_about not in ("undeformed", "trim"):
+        raise ConfigError(f"lqr.modes_about = {case.lqr.modes_about!r}; expected undeformed or "
+                          "trim", "config.yaml", column="cases.lqr.modes_about")
     return ResolvedCase(
         options=case, nq=nq, law=law, KP=tuple(kp), KD=tuple(kd), elastic_gains=elastic,
         deformed_allocation=deformed, observer=obs, feedforward=case.feedforward,
         allocation=case.allocation, thrust_model=case.thrust_model,
         reference_velocity_m_s=tuple(float(x) for x in v_ref), speed_m_s=speed,
-        psi_ref_rad=psi_ref, n_steps=int(round(case.duration_s / case.Ts_s)), guided=guided)
+        psi_ref_rad=psi_ref, n_steps=int(round(case.duration_s / case.Ts_s)), guided=guided,
+        model_thrust_model=mtm, model_mount_shapes=mms)
 
 
 def option_fields(cls) -> list[str]:

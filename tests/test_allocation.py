@@ -36,7 +36,7 @@ def _limits(f_max=FMAX, f_min=0.0, mu=(-np.pi, np.pi)):
 
 
 def _allocator(kind, B, W=None, qp_iter=3000, qp_tol=1e-10):
-    return parts.Allocator(kind=kind.code, deformed=1, B0_pinv=np.linalg.pinv(B),
+    return parts.Allocator(kind=kind.code, deformed=1, rows=B.shape[0], B0_pinv=np.linalg.pinv(B),
                            W=allocation_weights(B) if W is None else W, qp_iter=qp_iter,
                            qp_tol=qp_tol)
 

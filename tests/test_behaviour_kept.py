@@ -31,6 +31,18 @@ from conftest import REPO
 
 BEFORE = pd.read_parquet(REPO / "tests" / "data" / "metrics_3313e02_nonchaotic.parquet")
 CFG = load_config(REPO / "config.yaml")
+LEGACY = {"thrust_model": "paper", "mount_shapes": "axis"}
+"""The physics of the previous core, which issue 17 changed on purpose (the plant's truth is
+the full thrust model on the outrigger shapes; the LQR has integral action): still
+available, and still the same."""
+
+
+def legacy(case: dict) -> dict:
+    """A configured case with the previous core's physics and laws."""
+    out = {**LEGACY, **case}
+    if case.get("controller") == "lqr":
+        out["lqr"] = {**case.get("lqr", {}), "integral_time_s": 0.0}
+    return out
 LOOP = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
         "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
         "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad", "altitude_change_m",
@@ -44,7 +56,7 @@ def test_non_chaotic_cases_keep_their_metrics(dataset, reference_data, skyship_b
     before = BEFORE[BEFORE.dataset == dataset].set_index("case")
     cases = dataset_config(CFG, dataset)["cases"]
     names = list(before.index)
-    opts = [CaseOptions.from_dict(cases[n]) for n in names]
+    opts = [CaseOptions.from_dict(legacy(cases[n])) for n in names]
     got = run_batch(vehicle, table, basis, opts, names, threads=2).set_index("case")
     cols = [c for c in LOOP if c in before.columns]  # (the old single case had no maxima)
     cols += [c for c in before.columns if c.startswith(("rms_disp_T", "rms_q"))]

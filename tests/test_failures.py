@@ -79,8 +79,6 @@ def test_injected_numerical_failures_end_the_case_flagged(data, monkeypatch, inj
             t = P.aero.table.copy()
             t[..., 2] = np.nan
             P = P._replace(aero=P.aero._replace(table=t))
-        elif inject == "mount_nan":  # the deformed B only
-            P = P._replace(mounts=P.mounts._replace(slope=np.full_like(P.mounts.slope, np.nan)))
         elif inject == "fault_huge":
             P = P._replace(fault=P.fault._replace(F=np.full_like(P.fault.F, 1e308)))
         return P, fast
@@ -89,6 +87,10 @@ def test_injected_numerical_failures_end_the_case_flagged(data, monkeypatch, inj
         C = build_controller(*a, **k)
         if inject == "gain_inf":
             C = C._replace(law=C.law._replace(KP=np.full_like(C.law.KP, np.inf)))
+        elif inject == "mount_nan":  # the controller's model of the mounts: its deformed B
+            mt = C.model.mounts
+            C = C._replace(model=C.model._replace(
+                mounts=mt._replace(slope=np.full_like(mt.slope, np.nan))))
         return C
 
     monkeypatch.setattr(sim_mod, "build_plant", plant)

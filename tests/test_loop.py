@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pipeline.options import CaseOptions, resolve
+from pipeline.options import CaseOptions, MountShapes, ThrustModel, resolve
 from pipeline.sim import parts
 from pipeline.sim.build import PlantOptions, build_controller, build_plant
 from pipeline.sim.control import control_step
@@ -73,12 +73,18 @@ def test_eso_follows_a_fault_at_the_first_modal_frequency_the_paper_observer_doe
     assert errs["eso"] < 0.06  # ramp-model ESO: error ~ 3 (omega / bandwidth)^2
 
 
-def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):
+@pytest.mark.parametrize("plant,rows", [
+    ({"thrust_model": ThrustModel.PAPER, "mount_shapes": MountShapes.AXIS}, "all"),
+    ({}, "rigid"),
+], ids=["paper_plant_ttc", "full_plant_ttc_rigid"])
+def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts, plant, rows):
     """The RK4 loop against the same sampled controller with DOP853 between samples (TTC,
-    5 s from the on-track start), and convergence of the error under refinement."""
+    5 s from the on-track start), and convergence of the error under refinement: on the
+    paper's plant, and on the plant's truth (full thrust model, outrigger shapes) with the
+    rigid-rows TTC."""
     v, table, basis = artifacts
-    P, _ = build_plant(v, table, basis)
-    C, x0 = _setup(v, basis, P, controller="ttc")
+    P, _ = build_plant(v, table, basis, PlantOptions(**plant))
+    C, x0 = _setup(v, basis, P, controller="ttc", allocation_rows=rows)
     nq, n_prop = parts.sizes(P)
     n, Ts = 500, 0.01
     x, xi = x0.copy(), np.zeros(3 * (6 + nq))
@@ -95,9 +101,11 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):
     for sub in (1, 4):
         got = drive(P, C, x0, Ts, n, sub, BOUNDS, 1, 1).history.X[n]
         errs.append(np.abs(got - ref).max())
-        # stated tolerance: 10 um in position, 2e-4 in velocities, rates and modal states
-        np.testing.assert_allclose(got[:3], ref[:3], atol=1e-5)
-        np.testing.assert_allclose(got[7:], ref[7:], atol=2e-4)
+        # stated tolerance: 50 um in position; velocities, rates, modal states and rates to
+        # 1e-4 of the largest of them (the plant's truth rings its lateral modes under the
+        # bang-bang yaw thrust: modal rates near 100 m kg^1/2 / s)
+        np.testing.assert_allclose(got[:3], ref[:3], atol=5e-5)
+        np.testing.assert_allclose(got[7:], ref[7:], atol=max(2e-4, 1e-4 * np.abs(ref[7:]).max()))
     assert errs[1] < errs[0] / 10  # RK4: refining the step 4x cuts the error 256x in theory
 
 

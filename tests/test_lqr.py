@@ -51,7 +51,7 @@ def test_lqr_closed_loop_of_the_linear_model_is_stable(artifacts):
     d = lqr.design(P, 5.0, PSI)
     assert np.max(d.closed_loop_eigs.real) < 0
     n = d.A.shape[0]
-    assert d.rank <= n
+    assert d.integral and d.rank <= n + lqr.N_INTEGRAL  # (the integrators are controllable)
     # the open loop is not asymptotically stable (translation and heading are neutral)
     assert np.max(np.linalg.eigvals(d.A).real) > -1e-6
     # a controllable-subspace basis is invariant under A and contains B
@@ -59,3 +59,39 @@ def test_lqr_closed_loop_of_the_linear_model_is_stable(artifacts):
     Pv = V @ V.T
     np.testing.assert_allclose(Pv @ d.B, d.B, atol=1e-6 * np.abs(d.B).max())
     np.testing.assert_allclose(Pv @ d.A @ V, d.A @ V, atol=1e-6 * np.abs(d.A).max())
+
+
+def _steady_error(m, table, basis, integral_time_s: float) -> float:
+    """Mean altitude error over the last 30 s of 150 s of the LQR on track, the plant
+    pushed by a constant 60 N downward force the controller knows nothing of (an
+    injected fault: not in its model, its trim or its design)."""
+    from pipeline.options import CaseOptions
+    from pipeline.sim.build import PlantOptions
+    from pipeline.sim.loop import drive
+    from pipeline.sim.simulate import prepare
+
+    case = CaseOptions.from_dict({"controller": "lqr", "allocation": "constrained",
+                                  "feedforward": "keep_restoring", "duration_s": 150.0,
+                                  "observer": False,
+                                  "lqr": {"integral_time_s": integral_time_s}})
+    s = prepare(m, table, basis, case)
+    fault = np.zeros(6 + basis.sizes["mode"])
+    fault[2] = 60.0  # N, body z (down)
+    P, _ = build_plant(m, table, basis, PlantOptions(fault=tuple(fault)))
+    r = drive(P, s.ctrl._replace(model=s.ctrl.model), s.x0, 0.01, s.resolved.n_steps, 1,
+              s.bounds, 1, 0)
+    assert r.status == 0
+    t = np.arange(r.last + 1) * 0.01
+    dz = r.history.X_ref[:, 2] - r.history.X_meas[:, 2]
+    return float(np.mean(dz[t >= t[-1] - 30.0]))
+
+
+def test_integral_action_removes_a_steady_offset(artifacts):
+    """A steady disturbance the design does not know: without integral action the LQR
+    holds it with a steady altitude offset (the proportional gain needs an error to
+    push); with it the offset decays (a type-1 loop)."""
+    m, table, basis = artifacts
+    p_only = _steady_error(m, table, basis, 0.0)
+    pi = _steady_error(m, table, basis, 30.0)
+    assert abs(p_only) > 0.05  # metres: a real offset without it
+    assert abs(pi) < 0.05 * abs(p_only)

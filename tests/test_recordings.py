@@ -59,7 +59,9 @@ def recording(tmp_path_factory):
                 xr.open_dataset(root / "fit" / "modal_basis.nc") as b:
             table, basis = t.load(), b.load()
         ds = simulate(load_vehicle(root / "ingest"), table, basis,
-                      CaseOptions.from_dict({"controller": "sec", "duration_s": DURATION_S}),
+                      CaseOptions.from_dict({"controller": "sec", "duration_s": DURATION_S,
+                                             # the paper's plant: the arrows drop y
+                                             "thrust_model": "paper", "mount_shapes": "axis"}),
                       name="sec")
         write_netcdf(ds, sim_nc, {"stage": "test"})
     opts = RecordingOptions(max_vertices=300)

@@ -165,14 +165,13 @@ def prioritized_into(B, F, out, als):
 
 
 @inline
-def constrained_into(allocator, limits, B, F, T0, out, active, als):
+def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
     """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2 over the feasible sets, from the warm start T0
-    (2 n_prop), into out; active (n_prop) 1 where a limit binds at the solution. Returns
-    the iterations used."""
+    (2 n_prop), into out; active (n_prop) 1 where a limit binds at the solution. B (r, m),
+    F and W (r) the rows served. Returns the iterations used."""
     n = B.shape[0]
     m = B.shape[1]
     n_prop = m // 2
-    W = allocator.W
     WB, H, v, w, WF, g0 = als.WB, als.H, als.pv, als.pw, als.WF, als.g0
     x, y, xn = als.x, als.y, als.xn
     for r in range(n):
@@ -270,19 +269,36 @@ def constrained_into(allocator, limits, B, F, T0, out, active, als):
 
 
 @inline
+def pinv_rigid_into(B, f, out, als):
+    """out = B_r^+ f_r for the six rigid-body rows B_r = B[:6] (the warm Jacobi SVD of the
+    rigid rows carried in als.Vr between calls)."""
+    Br = B[:N_RIGID]
+    fr = f[:N_RIGID]
+    if not minnorm_into(Br, fr, out, als.qa, als.qp, als.qb, als.qy, als.act):
+        status, tol, scale = jacobi_into(Br, als.Vr, als.Gr, als.sr, als.ar, 30)
+        if status < 0:
+            als.status[0] = status
+        pinv_solve_into(als.Gr, als.sr, als.Vr, tol, scale, fr, out, als.ar)
+
+
+@inline
 def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
     """The allocator's thrust for the demand Fc: the command Tcmd (2 n_prop, before the
     limits; the pseudo-inverse's for the constrained allocation) and the applied thrust
     Tv (n_prop, 2) with its saturation flags sat (n_prop). Tprev (n_prop, 2): the previous
-    sample's applied thrust, the constrained allocation's warm start. A failure of a
-    pseudo-inverse is left in als.status[0] (the loop stops the case on it)."""
+    sample's applied thrust, the constrained allocation's warm start. With
+    ``allocator.rows`` = 6 only the rigid-body rows of B and Fc are served. A failure of
+    a pseudo-inverse is left in als.status[0] (the loop stops the case on it)."""
     n_prop = Tv.shape[0]
-    if allocator.kind == PRIORITIZED:
+    rigid = allocator.rows == N_RIGID
+    if allocator.kind == PRIORITIZED and not rigid:
         prioritized_into(B, Fc, Tcmd, als)
         saturate_into(limits, Tcmd, Tv, sat)
         return
     if allocator.deformed == 0:
-        matvec_into(allocator.B0_pinv, Fc, Tcmd)
+        matvec_into(allocator.B0_pinv, Fc, Tcmd)  # (the rigid-rows pseudo-inverse if rigid)
+    elif rigid:
+        pinv_rigid_into(B, Fc, Tcmd, als)
     else:
         pinv_into(B, Fc, Tcmd, als)
     if allocator.kind == CONSTRAINED and not within_limits(limits, Tcmd):
@@ -290,7 +306,8 @@ def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
         for i in range(n_prop):
             T0[i] = Tprev[i, 0]
             T0[n_prop + i] = Tprev[i, 1]
-        constrained_into(allocator, limits, B, Fc, T0, Tq, sat, als)
+        r = allocator.rows
+        constrained_into(allocator, limits, B[:r], Fc[:r], allocator.W[:r], T0, Tq, sat, als)
         for i in range(n_prop):
             Tv[i, 0] = Tq[i]
             Tv[i, 1] = Tq[n_prop + i]

@@ -16,7 +16,14 @@ import xarray as xr
 
 from ..errors import ConfigError, InputError
 from ..fit.aero_table import AeroInterpolant, FastAero
-from ..options import AddedMassSource, MassSource, ResolvedCase, ThrustModel
+from ..options import (
+    AddedMassSource,
+    AllocationRows,
+    MassSource,
+    MountShapes,
+    ResolvedCase,
+    ThrustModel,
+)
 from ..vehicle import N_RIGID, Vehicle
 from . import parts as p
 from .allocation import allocation_matrix
@@ -27,16 +34,17 @@ class PlantOptions:
     """Physics switches of the plant (defaults: the full model; the tests switch terms off).
 
     heaviness_N: weight minus buoyancy (N; buoyancy = weight by default, MODEL.md §1);
-    thrust_model; mass_model, added_mass_source: where M_RB, M_re and M_A come from
-    (pipeline.options.MassSource, AddedMassSource); aero, added_mass, elastic, damping:
-    terms on or off;
+    thrust_model, mount_shapes: the plant's truth at the mounts; mass_model,
+    added_mass_source: where M_RB, M_re and M_A come from (pipeline.options.MassSource,
+    AddedMassSource); aero, added_mass, elastic, damping: terms on or off;
     added_mass_coriolis: include the added mass's Coriolis terms (the energy test);
     zeta: structural damping ratio override (None: the modal basis's);
     fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
     """
 
     heaviness_N: float = 0.0
-    thrust_model: ThrustModel = ThrustModel.PAPER
+    thrust_model: ThrustModel = ThrustModel.FULL
+    mount_shapes: MountShapes = MountShapes.ARM
     mass_model: MassSource = MassSource.TABLE1
     added_mass_source: AddedMassSource = AddedMassSource.MANIFEST
     aero: bool = True
@@ -53,10 +61,18 @@ def _c(a) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float)
 
 
-def mount_shapes(vehicle: Vehicle, basis: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+SHAPE_VARIABLES = {MountShapes.AXIS: "phi_axis", MountShapes.ARM: "phi_arm",
+                   MountShapes.SECTION: "phi_section"}
+"""The basis variable of each choice of mount shapes (pipeline.fit.modal)."""
+
+
+def mount_shapes(vehicle: Vehicle, basis: xr.Dataset,
+                 shapes: MountShapes = MountShapes.AXIS) -> tuple[np.ndarray, np.ndarray]:
     """(phi, slope) at the propellers (n_prop, 3, nq), in the vehicle's propeller order,
-    from the basis's point shapes (``phi_alloc``: the shapes of its allocation_shapes
-    option; ``slope_axis``). InputError naming the artifact when a propeller is missing."""
+    from the basis's point shapes (``shapes``: axis, arm or section, see
+    pipeline.options.MountShapes) and the hull-axis slopes there (``slope_axis``, whose
+    rotation turns the thrust). InputError naming the artifact when a propeller is
+    missing."""
     pts = list(map(str, basis["point"].values))
     missing = [n for n in vehicle.propeller_names if n not in pts]
     if missing:
@@ -64,7 +80,8 @@ def mount_shapes(vehicle: Vehicle, basis: xr.Dataset) -> tuple[np.ndarray, np.nd
                          f"basis (points {pts})", basis.encoding.get("source", "modal_basis.nc"),
                          hint="rerun fit-modal: the basis was fitted for another vehicle")
     idx = [pts.index(n) for n in vehicle.propeller_names]
-    phi = basis["phi_alloc"].transpose("point", "axis", "mode").values[idx]
+    phi = basis[SHAPE_VARIABLES[MountShapes(shapes)]].transpose("point", "axis",
+                                                                "mode").values[idx]
     slope = basis["slope_axis"].transpose("point", "axis", "mode").values[idx]
     return _c(phi), _c(slope)
 
@@ -116,7 +133,7 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
             Cm = np.zeros_like(Cm)
         grav = basis["gravity_factor"].transpose("axis", "mode").values.astype(float)
         buoy = basis["buoyancy_factor"].transpose("axis", "mode").values.astype(float)
-        phi, slope = mount_shapes(vehicle, basis)
+        phi, slope = mount_shapes(vehicle, basis, opts.mount_shapes)
         st_x = basis["station_x"].values.astype(float)
         phi_st = basis["phi_station"].transpose("station", "axis", "mode").values.astype(float)
     else:
@@ -161,6 +178,31 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
     return plant, fast
 
 
+def model_of(plant: p.Plant, vehicle: Vehicle, basis: xr.Dataset, shapes: MountShapes,
+             thrust_model: ThrustModel) -> p.Plant:
+    """The controller's model of the plant: the plant with the mounts as the controller
+    models them (its shapes and thrust model); every other part is the plant's own
+    object, so its modelled forces equal the plant's (the loop computes them once)."""
+    nq = plant.structure.K.shape[0]
+    if nq:
+        phi, slope = mount_shapes(vehicle, basis, shapes)
+    else:
+        phi, slope = plant.mounts.phi, plant.mounts.slope
+    same = (np.array_equal(phi, plant.mounts.phi) and np.array_equal(slope, plant.mounts.slope)
+            and int(thrust_model.code) == plant.mounts.model)
+    if same:
+        return plant
+    return plant._replace(mounts=p.Mounts(r=plant.mounts.r, phi=phi, slope=slope,
+                                          model=int(thrust_model.code)))
+
+
+def shares_forces(model: p.Plant, plant: p.Plant) -> int:
+    """1 when the controller's model and the plant differ at most in their mounts, so that
+    their modelled forces (no thrust) are the same numbers."""
+    return int(all(getattr(model, f) is getattr(plant, f) for f in p.Plant._fields
+                   if f != "mounts"))
+
+
 def allocation_weights(B0: np.ndarray) -> np.ndarray:
     """Row weights 1 / |row| of B0 (zero rows weigh 1): B's mixed units made commensurate."""
     norms = np.linalg.norm(B0, axis=1)
@@ -198,24 +240,31 @@ def build_controller(plant: p.Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T:
     n = N_RIGID + nq
     n_prop = model.mounts.r.shape[0]
     B0 = allocation_matrix(model.mounts, np.zeros(nq), 0)
+    rows = N_RIGID if o.allocation_rows == AllocationRows.RIGID else n
+    B0r = B0.copy()
+    B0r[rows:] = 0.0  # the rows not served (none, or the modal rows)
     w = float(o.observer_bandwidth_rad_s)
     law = p.Law(
         kind=rc.law.code, KP=_c(rc.KP), KD=_c(rc.KD),
         feedforward=int(p.FEEDFORWARD_TERMS[rc.feedforward]), trim_T=_c(trim_T),
-        K=np.zeros((1, 2 * n_prop, 2 * n)) if not lqr else _c(np.stack([d.K for d in lqr])),
+        K=np.zeros((1, 2 * n_prop, 2 * n + 3)) if not lqr
+        else _c(np.stack([d.K for d in lqr])),
         z_trim=np.zeros((1, 2 * n)) if not lqr else _c(np.stack([d.z_trim for d in lqr])),
         T_trim=np.zeros((1, 2 * n_prop)) if not lqr else _c(np.stack([d.T_trim for d in lqr])),
         e_clip=np.full(2 * n, np.inf) if not lqr else _c(lqr[0].e_clip),
-        speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float))
+        speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float),
+        i_clip=np.zeros(3) if not lqr or not lqr[0].integral else np.full(
+            3, o.lqr.clip * o.lqr.position_m * o.lqr.integral_time_s))
     return p.Controller(
         model=model,
         reference=p.Reference(p0=_c(o.reference_start_m), v=_c(rc.reference_velocity_m_s),
                               psi=float(rc.psi_ref_rad), guided=int(guidance is not None),
                               G=np.zeros((1, 12)) if guidance is None else _c(guidance),
-                              g_Ts=float(o.Ts_s)),
+                              Ts=float(o.Ts_s)),
         law=law,
         allocator=p.Allocator(kind=rc.allocation.code, deformed=int(rc.deformed_allocation),
-                              B0_pinv=_c(np.linalg.pinv(B0)), W=_c(allocation_weights(B0)),
+                              rows=int(rows), B0_pinv=_c(np.linalg.pinv(B0r)),
+                              W=_c(allocation_weights(B0)),
                               qp_iter=int(qp_iter), qp_tol=float(qp_tol)),
         observer=p.Observer(kind=rc.observer.code, Lam=float(o.observer_gain) * np.eye(n),
                             L=np.array([3 * w, 3 * w * w, w**3])),

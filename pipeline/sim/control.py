@@ -63,7 +63,7 @@ def reference_into(reference, t, Xc, Xcd, Xca):
         Xca[r] = 0.0
     if reference.guided == 1:
         G = reference.G
-        k = min(int(t / reference.g_Ts + 0.5), G.shape[0] - 1)
+        k = min(int(t / reference.Ts + 0.5), G.shape[0] - 1)
         for a in range(3):
             Xc[a] = G[k, a]
             Xcd[a] = G[k, 3 + a]
@@ -205,6 +205,17 @@ def lqr_into(law, reference, x, nq, cs):
     ex, ey = e[0], e[1]
     e[0] = cd * ex - sd * ey
     e[1] = sd * ex + cd * ey
+    # integral of the position error (the design frame), held while a propeller saturated
+    # at the previous sample (conditional integration: no wind-up) and within i_clip
+    zi = cs.zi
+    i_clip = law.i_clip
+    free = True
+    for i in range(cs.sat.size):
+        if cs.sat[i] != 0.0:
+            free = False
+    for i in range(3):
+        if i_clip[i] > 0.0 and free:
+            zi[i] = min(i_clip[i], max(-i_clip[i], zi[i] + reference.Ts * e[i]))
     e_clip = law.e_clip
     worst = 0.0
     for i in range(m2):
@@ -217,9 +228,13 @@ def lqr_into(law, reference, x, nq, cs):
         if ag < 0:
             for i in range(m2):
                 acc += Kl[jg, r, i] * e[i]
+            for i in range(3):
+                acc += Kl[jg, r, m2 + i] * zi[i]
         else:
             for i in range(m2):
                 acc += ((1 - ag) * Kl[jg, r, i] + ag * Kl[jg + 1, r, i]) * e[i]
+            for i in range(3):
+                acc += ((1 - ag) * Kl[jg, r, m2 + i] + ag * Kl[jg + 1, r, m2 + i]) * zi[i]
         Tl[r] = Tt[r] + acc
     for r in range(n):
         acc = 0.0

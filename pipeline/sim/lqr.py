@@ -110,44 +110,94 @@ def controllable_basis(A, B, tol: float = 1e-9) -> np.ndarray:
     return U[:, :r]
 
 
+N_INTEGRAL = 3
+"""Integrated channels of the LQR with integral action: the position error x, y, z."""
+
+
 @dataclass(frozen=True)
 class LQRDesign:
-    K: np.ndarray          # (2 n_prop, n): T = T_trim + K (z_ref - z)
-    z_trim: np.ndarray
-    T_trim: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    rank: int
+    K: np.ndarray          # (2 n_prop, n + N_INTEGRAL): T = T_trim + K [z_ref - z; integral]
+    z_trim: np.ndarray     # (n,): the state regulated about (the modes: undeformed or trim)
+    T_trim: np.ndarray     # (2 n_prop,): the thrust that holds it
+    A: np.ndarray          # (n, n) the linearised plant (error state z)
+    B: np.ndarray          # (n, 2 n_prop)
+    rank: int              # of the controllable subspace of the design's (augmented) system
     closed_loop_eigs: np.ndarray
     uncontrollable_eigs: np.ndarray
     e_clip: np.ndarray     # (n,) error clip per state
     speed: float           # the design speed (m/s)
+    integral: bool         # integral action on the position error
+    modes_about: str       # "undeformed" or "trim"
 
 
 DEFAULT_WEIGHTS = LQRWeights()
 
 
+def hold_undeformed(plant, zt, Tt) -> tuple[np.ndarray, np.ndarray]:
+    """(z, T): the trim moved to the undeformed shape (q = 0, q_dot = 0) with the thrust
+    that holds it there: T + dT, dT the least-norm thrust in the null space of the rigid
+    rows whose modal forces cancel K q_trim (what the weight, buoyancy and thrust
+    distributions load the modes with at the trim); modes the thrust cannot reach (zero
+    rows) keep what is left."""
+    from .allocation import allocation_matrix
+
+    nq, _ = sizes(plant)
+    if nq == 0:
+        return zt, Tt
+    q_trim = zt[N_RIGID:N_RIGID + nq]
+    B0 = allocation_matrix(plant.mounts, np.zeros(nq), 0)
+    Br, Bm = B0[:N_RIGID], B0[N_RIGID:]
+    Nr = np.eye(B0.shape[1]) - np.linalg.pinv(Br) @ Br
+    dT = Nr @ np.linalg.pinv(Bm @ Nr) @ (-(plant.structure.K @ q_trim))
+    z = zt.copy()
+    z[N_RIGID:N_RIGID + nq] = 0.0
+    return z, Tt + dT
+
+
 def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> LQRDesign:
-    """LQR gains on the controllable subspace of the linearised plant."""
+    """LQR gains on the controllable subspace of the linearised plant, with integral action
+    on the position error when ``w.integral_time_s`` > 0 (the state augmented with
+    int (p_ref - p) dt, weighted by Bryson's rule as a position error of position_m held
+    for integral_time_s)."""
     nq, _ = sizes(plant)
     A, B, zt, Tt = linearize(plant, speed, psi)
+    n = A.shape[0]
     e = np.concatenate([[w.position_m] * 3, [w.angle_rad] * 3, [w.modal] * nq,
                         [w.velocity_m_s] * 3, [w.rate_rad_s] * 3, [w.modal_rate] * nq])
-    Q = np.diag(1.0 / e**2)
+    integral = bool(np.isfinite(w.integral_time_s) and w.integral_time_s > 0)
+    ni = N_INTEGRAL if integral else 0
+    # the augmented system [dz; integral]: d/dt integral = p_ref - p = -(dz)[:3]
+    Aa = np.zeros((n + ni, n + ni))
+    Aa[:n, :n] = A
+    for i in range(ni):
+        Aa[n + i, i] = -1.0
+    Ba = np.zeros((n + ni, B.shape[1]))
+    Ba[:n] = B
+    qd = 1.0 / e**2
+    if ni:
+        qd = np.concatenate([qd, [1.0 / (w.position_m * w.integral_time_s) ** 2] * ni])
+    Q = np.diag(qd)
     R = np.eye(B.shape[1]) / w.thrust_N**2
     # translation is neutral (no restoring): it is controllable through the thrust
-    V = controllable_basis(A, B)
-    Ar, Br, Qr = V.T @ A @ V, V.T @ B, V.T @ Q @ V
+    V = controllable_basis(Aa, Ba)
+    Ar, Br, Qr = V.T @ Aa @ V, V.T @ Ba, V.T @ Q @ V
     X = sla.solve_continuous_are(Ar, Br, Qr, R)
     Kr = np.linalg.solve(R, Br.T @ X)
-    K = Kr @ V.T
-    cl = np.linalg.eigvals(A - B @ K)
-    # eigenvalues of A in the uncontrollable complement
-    Wc = sla.null_space(V.T) if V.shape[1] < A.shape[0] else np.zeros((A.shape[0], 0))
-    unc = np.linalg.eigvals(Wc.T @ A @ Wc) if Wc.shape[1] else np.zeros(0)
+    Ka = Kr @ V.T  # u = -Ka [dz; integral]
+    cl = np.linalg.eigvals(Aa - Ba @ Ka)
+    # eigenvalues in the uncontrollable complement
+    Wc = sla.null_space(V.T) if V.shape[1] < Aa.shape[0] else np.zeros((Aa.shape[0], 0))
+    unc = np.linalg.eigvals(Wc.T @ Aa @ Wc) if Wc.shape[1] else np.zeros(0)
+    # T = T_t - Ka [z - z_ref; integral] = T_t + K [z_ref - z; integral], K = [Ka_z, -Ka_i]
+    K = np.zeros((B.shape[1], n + N_INTEGRAL))
+    K[:, :n] = Ka[:, :n]
+    if ni:
+        K[:, n:] = -Ka[:, n:]
+    if w.modes_about == "undeformed":
+        zt, Tt = hold_undeformed(plant, zt, Tt)
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
-                     speed=float(speed))
+                     speed=float(speed), integral=integral, modes_about=w.modes_about)
 
 
 def design_schedule(plant, speeds, psi: float,

@@ -116,24 +116,29 @@ Plant = namedtuple("Plant", ["inertia", "gravity", "structure", "aero", "mounts"
 
 # --- the controller ---------------------------------------------------------------
 
-Reference = namedtuple("Reference", ["p0", "v", "psi", "guided", "G", "g_Ts"])
+Reference = namedtuple("Reference", ["p0", "v", "psi", "guided", "G", "Ts"])
 """The track p0 + v t (m, m/s) at heading psi (rad); guided (0/1): track instead the
-sampled guidance command G (N, 12; pipeline.sim.guidance.G_COLUMNS) every g_Ts s."""
+sampled guidance command G (N, 12; pipeline.sim.guidance.G_COLUMNS), sampled at the
+controller's sample time Ts (s)."""
 
 Law = namedtuple("Law", ["kind", "KP", "KD", "feedforward", "trim_T", "K", "z_trim",
-                         "T_trim", "e_clip", "speeds"])
+                         "T_trim", "e_clip", "speeds", "i_clip"])
 """The control law: kind (OPEN_LOOP, COMPUTED_TORQUE, LQR). Open loop: the constant thrust
 trim_T (n_prop, 2). Computed torque (MODEL.md §4, Eq. 15-18): gains KP, KD (6 + nq) and
 the terms of F_com (a FEEDFORWARD_TERMS mask). LQR (pipeline.sim.lqr): gains K (ns,
-2 n_prop, 2 (6 + nq)), trims z_trim (ns, 2 (6 + nq)), T_trim (ns, 2 n_prop) at the
-schedule speeds (ns,), the error scaled into e_clip (2 (6 + nq))."""
+2 n_prop, 2 (6 + nq) + 3: the state error, then the integral of the position error),
+trims z_trim (ns, 2 (6 + nq)), T_trim (ns, 2 n_prop) at the schedule speeds (ns,), the
+error scaled into e_clip (2 (6 + nq)), the integral held within i_clip (3; 0: no
+integral action)."""
 
-Allocator = namedtuple("Allocator", ["kind", "deformed", "B0_pinv", "W", "qp_iter",
+Allocator = namedtuple("Allocator", ["kind", "deformed", "rows", "B0_pinv", "W", "qp_iter",
                                      "qp_tol"])
 """Thrust allocation: kind (PINV, PRIORITIZED, CONSTRAINED); deformed (0/1): with B at the
 current deformation (SEC, Eq. 16b) or the undeformed B0 (TTC, Eq. 16a) whose
-pseudo-inverse B0_pinv (2 n_prop, 6 + nq) is computed once; W (6 + nq): row weights of
-the constrained least squares; qp_iter, qp_tol: its iteration limit and tolerance."""
+pseudo-inverse B0_pinv (2 n_prop, 6 + nq) is computed once (of the rows served); rows:
+the rows of B served, 6 + nq (all) or N_RIGID (the rigid-body rows only); W (6 + nq):
+row weights of the constrained least squares; qp_iter, qp_tol: its iteration limit and
+tolerance."""
 
 Observer = namedtuple("Observer", ["kind", "Lam", "L"])
 """The disturbance observer (Eq. 19-23): kind (NO_OBSERVER, PAPER_OBSERVER, ESO); Lambda
@@ -160,13 +165,14 @@ xs (nx) the stage state."""
 
 ControlScratch = namedtuple("ControlScratch", [
     "R", "T", "Td", "X", "Xd", "Xc", "Xcd", "Xca", "a", "nud", "U", "Fcom", "Fc", "D",
-    "B", "z", "zr", "e", "Tl", "Tt", "Tcmd", "Tv", "sat", "nu", "Mnu", "ps"])
+    "B", "z", "zr", "e", "Tl", "Tt", "Tcmd", "Tv", "sat", "nu", "Mnu", "ps", "zi"])
 """What the controller writes: attitude R, Euler-rate matrix T and its rate Td (3, 3);
 measured X, X_dot, reference X_c and its rates (6 + nq); the law's a_d, nu_dot_d, U,
 F_com, F_c; the observer's D; B (6 + nq, 2 n_prop) allocated with; the LQR's z, z_ref,
 error (2 (6 + nq)) and thrusts Tl, Tt (2 n_prop); the command Tcmd (2 n_prop), the
 applied thrust Tv (n_prop, 2) and saturation flags sat (n_prop); nu, Mnu (6 + nq); the
-plant scratch ps its model's forces use."""
+plant scratch ps its model's forces use; zi (3): the LQR's integral of the position
+error, carried from sample to sample."""
 
 AllocScratch = namedtuple("AllocScratch", [
     "V", "G", "sig", "act", "qa", "qp", "qb", "qy", "status",
@@ -204,7 +210,7 @@ def control_scratch(nq, n_prop):
         np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, m)), np.zeros(2 * n),
         np.zeros(2 * n), np.zeros(2 * n), np.zeros(m), np.zeros(m), np.zeros(m),
         np.zeros((n_prop, 2)), np.zeros(n_prop), np.zeros(n), np.zeros(n),
-        plant_scratch(nq, n_prop))
+        plant_scratch(nq, n_prop), np.zeros(3))
 
 
 @wrapper

@@ -41,7 +41,14 @@ from ..options import _plain as plain
 from ..vehicle import N_RIGID, Vehicle
 from . import parts as p
 from .allocation import allocation_matrix
-from .build import PlantOptions, build_controller, build_plant, trim_thrust
+from .build import (
+    PlantOptions,
+    build_controller,
+    build_plant,
+    model_of,
+    shares_forces,
+    trim_thrust,
+)
 from .loop import ALLOCATION, NUMERICAL, OK, STATUS, drive
 from .rigid import euler_to_quat, quat_to_euler
 from .run_metrics import names as metric_names
@@ -83,14 +90,15 @@ class CaseSetup:
 
     @property
     def shared(self) -> int:
-        """1 when the controller's model is the plant (the loop computes its forces once)."""
-        return int(self.ctrl.model is self.plant)
+        """1 when the controller's model differs from the plant at most in its mounts (their
+        modelled forces are then the same numbers, computed once by the loop)."""
+        return shares_forces(self.ctrl.model, self.plant)
 
 
 def plant_options(case: CaseOptions) -> PlantOptions:
     return PlantOptions(heaviness_N=case.heaviness_N, thrust_model=case.thrust_model,
-                        zeta=case.zeta, mass_model=case.mass_model,
-                        added_mass_source=case.added_mass)
+                        mount_shapes=case.mount_shapes, zeta=case.zeta,
+                        mass_model=case.mass_model, added_mass_source=case.added_mass)
 
 
 def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
@@ -118,16 +126,20 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
         if cache is not None:
             cache[pkey] = (plant, fast)
     trim = trim_thrust(plant, fast, rc.speed_m_s)
+    # the controller's model: the plant as the controller knows it (its mounts); a designed
+    # law is designed on it, not on the plant's truth
+    model = model_of(plant, vehicle, basis, rc.model_mount_shapes, rc.model_thrust_model)
     designs = design = None
     nq = plant.structure.K.shape[0]
     if rc.law == LawKind.LQR:
         speeds = case.lqr.schedule_m_s or (DEFAULT_SCHEDULE_M_S if rc.guided else ())
-        dkey = ("lqr", pkey, rc.speed_m_s, rc.psi_ref_rad, case.lqr, tuple(speeds),
+        dkey = ("lqr", pkey, rc.model_mount_shapes, rc.model_thrust_model, rc.speed_m_s,
+                rc.psi_ref_rad, case.lqr, tuple(speeds),
                 tuple(wv[0]) if len(wv) else (0.0, 0.0, 0.0))
         if cache is not None and dkey in cache:
             designs = cache[dkey]
         else:
-            designs = design_schedule(plant, (*speeds, rc.speed_m_s), rc.psi_ref_rad,
+            designs = design_schedule(model, (*speeds, rc.speed_m_s), rc.psi_ref_rad,
                                       case.lqr)
             if cache is not None:
                 cache[dkey] = designs
@@ -140,7 +152,7 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
                                   case.guidance.authority)
         G = line_of_sight(x0, case.reference_start_m, np.asarray(rc.reference_velocity_m_s),
                           case.duration_s, case.Ts_s, case.guidance, a_max, r_dot_max)
-    ctrl = build_controller(plant, vehicle, rc, trim, lqr=designs, guidance=G)
+    ctrl = build_controller(plant, vehicle, rc, trim, lqr=designs, guidance=G, model=model)
     bounds = np.asarray(case.bounds, float)
     if rc.law == LawKind.OPEN_LOOP:
         bounds[0] = np.inf  # no feedback: drifting off the line is the result, not a failure
@@ -249,7 +261,10 @@ def _case_attrs(rc: ResolvedCase, name: str, table: xr.Dataset) -> dict:
         "deformed_allocation": int(rc.deformed_allocation),
         "observer": int(rc.observer != ObserverKind.NONE),
         "feedforward": str(rc.feedforward), "allocation": str(rc.allocation),
-        "thrust_model": str(rc.thrust_model), "initial": str(o.initial),
+        "thrust_model": str(rc.thrust_model), "mount_shapes": str(o.mount_shapes),
+        "model_thrust_model": str(rc.model_thrust_model),
+        "model_mount_shapes": str(rc.model_mount_shapes),
+        "allocation_rows": str(o.allocation_rows), "initial": str(o.initial),
         "K_P": json.dumps(list(rc.KP)), "K_D": json.dumps(list(rc.KD)),
         "Lambda": o.observer_gain, "observer_type": str(o.observer_type),
         "observer_bandwidth_rad_s": o.observer_bandwidth_rad_s,

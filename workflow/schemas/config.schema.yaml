@@ -169,7 +169,11 @@ properties:
         duration_s: {type: number, exclusiveMinimum: 0, maximum: 36000, description: "simulated time (s)"}
         Ts_s: {type: number, minimum: 0.001, maximum: 0.1, description: "controller sample time (s)"}
         substeps: {type: integer, minimum: 1, maximum: 100, description: "RK4 steps per sample"}
-        thrust_model: {enum: [paper, full], description: "paper (Eq. 5-7) or full mount rotation"}
+        thrust_model: {enum: [paper, full], description: "the plant's thrust model: paper (Eq. 5-7) or full mount rotation (default full: the plant's truth)"}
+        mount_shapes: {enum: [axis, arm, section], description: "the plant's mode shapes at the mounts: axis (the paper's), arm (rigid outrigger, default), section (outrigger turned by the fitted section rotation)"}
+        model_thrust_model: {enum: [paper, full], description: "the controller's model of the thrust (default: the paper's Delta for ttc and sec*, the plant's for lqr)"}
+        model_mount_shapes: {enum: [axis, arm, section], description: "the controller's model of the mount shapes (default: the paper's axis shapes for ttc and sec*, the plant's for lqr)"}
+        allocation_rows: {enum: [all, rigid], description: "rows of B the allocation serves: all (the literal Eq. 16a, rigid and modal) or rigid (the six rigid-body rows only)"}
         heaviness_N: {type: number, minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N)"}
         mass_model: {enum: [table1, fe], description: "M_RB and M_re: table1 (the manifest's mass, CG, inertia; M_re from the participation factors) or fe (the FE model's nodal mass distribution with the concentrated masses and the gas)"}
         added_mass: {enum: [manifest, lamb, none], description: "M_A: the manifest's (paper Table 1), Lamb's k-factors of the hull at the flight density, or none"}
@@ -205,6 +209,8 @@ properties:
             thrust_N: {type: number, exclusiveMinimum: 0}
             clip: {type: number, exclusiveMinimum: 0, description: "errors beyond clip x the excursions are clipped (1)"}
             schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); default: one design at the reference speed, or with guidance 0.5 to 8 m/s"}
+            modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
+            integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
         guidance:
           type: object
           additionalProperties: false
