@@ -46,6 +46,10 @@ cases:
   sec_rest: {controller: sec, initial: rest}
   # designed gains: LQR on the linearised plant, same saturation-aware allocation
   sec_lqr: {controller: lqr, allocation: constrained, feedforward: keep_restoring}
+  # the same with actuators that exist (the paper assumes them instantaneous): vectoring
+  # servos at 20 deg/s, thrust following its command with a 0.25 s lag (assumptions)
+  sec_lqr_actuators: {controller: lqr, allocation: constrained, feedforward: keep_restoring,
+                      actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
   # the same, its modes regulated about the undeformed shape instead of the trim's static
   # deflection (the thrust then also holds the deflection the weight and buoyancy cause)
   sec_lqr_undeformed: {controller: lqr, allocation: constrained, feedforward: keep_restoring,

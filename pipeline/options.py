@@ -287,6 +287,17 @@ class GuidanceOptions:
 
 
 @dataclass(frozen=True)
+class ActuatorOptions:
+    """The propellers' actuators (the paper assumes both instantaneous): the vectoring
+    angle turns at most ``mu_rate_max_deg_s`` (deg/s), the thrust magnitude follows its
+    command with a first-order lag of time constant ``thrust_time_constant_s`` (s).
+    None: instantaneous."""
+
+    mu_rate_max_deg_s: float | None = None
+    thrust_time_constant_s: float | None = None
+
+
+@dataclass(frozen=True)
 class CaseOptions:
     """A simulation case (config.yaml ``cases.<name>``): every option and its default.
 
@@ -337,6 +348,7 @@ class CaseOptions:
     on_divergence: OnDivergence = OnDivergence.TRUNCATE
     lqr: LQRWeights = field(default_factory=LQRWeights)
     guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
+    actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "cases") -> CaseOptions:
@@ -360,6 +372,8 @@ class CaseOptions:
         if "lqr" in d:
             lq = {k: tuple(v) if isinstance(v, list) else v for k, v in d["lqr"].items()}
             d["lqr"] = LQRWeights(**lq)
+        if "actuators" in d:
+            d["actuators"] = ActuatorOptions(**d["actuators"])
         if "guidance" in d:
             g = dict(d["guidance"])
             if "type" in g:

@@ -32,7 +32,7 @@ def matrices(artifacts):
 def _limits(f_max=FMAX, f_min=0.0, mu=(-np.pi, np.pi)):
     full = mu[1] - mu[0] >= 2 * np.pi - 1e-12
     return parts.Limits(f_min=f_min, f_max=f_max, mu_min=mu[0], mu_max=mu[1],
-                        full_circle=1 if full else 0)
+                        full_circle=1 if full else 0, mu_rate_max=np.inf, tau_f=0.0)
 
 
 def _allocator(kind, B, W=None, qp_iter=3000, qp_tol=1e-10):

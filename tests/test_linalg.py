@@ -233,11 +233,14 @@ def test_the_undeformed_allocation_matrix_converges_without_a_shrinking_null_col
     some CPUs, its squared norm underflowed to zero before its inner products did. Now
     the column is null once it reaches the rank tolerance: a few sweeps, and no
     singular value below it but the null ones, which stay where they were."""
+    from pipeline.options import MountShapes
     from pipeline.sim.allocation import allocation_matrix
-    from pipeline.sim.build import build_plant
+    from pipeline.sim.build import PlantOptions, build_plant
 
     v, table, basis = reference_data
-    P = build_plant(v, table, basis)[0]
+    # the paper's axis shapes (the controller's model of TTC and SEC): with the plant's
+    # outrigger shapes the lateral modes get x rows and B0 has rank 8
+    P = build_plant(v, table, basis, PlantOptions(mount_shapes=MountShapes.AXIS))[0]
     B0 = allocation_matrix(P.mounts, np.zeros(basis.sizes["mode"]), 0)
     assert np.linalg.matrix_rank(B0) == 6 and (np.abs(B0).sum(axis=1) > 0).sum() == 7
     G, sig, act = np.zeros((12, 10)), np.zeros(10), np.zeros(10)

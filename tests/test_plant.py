@@ -122,24 +122,42 @@ def test_without_modes_equals_independent_rigid_body_model(artifacts):
 
 
 def test_symmetric_commands_give_no_lateral_force(artifacts):
+    """Mirror symmetry of the thrust: port/starboard pairs with equal commands give no side
+    force, roll or yaw on a hull bent in its plane of symmetry (vertical modes), with
+    either thrust model; the paper's model has no side force even under lateral bending
+    (its Delta turns the thrust about the mount's y axis only), the full one does."""
+    from pipeline.options import ThrustModel
+
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
     rng = np.random.default_rng(0)
-    nq, n_prop = sizes(P)
-    q = rng.normal(0, 0.05, nq)
-    Tv = np.zeros((n_prop, 2))
-    half = n_prop // 2
-    Tv[:half] = rng.uniform(0, 300, (half, 2))
-    Tv[half:] = Tv[:half]  # T4..T6 mirror T1..T3 (port/starboard pairs)
-    w, _, _ = thrust_wrench(P, q, Tv)
-    assert w[1] == 0.0
-    w0, _, _ = thrust_wrench(P, np.zeros(nq), Tv)
-    assert abs(w0[3]) < 1e-9 and abs(w0[5]) < 1e-9  # no roll or yaw undeformed
+    lateral = np.array([str(c).endswith("y") for c in basis["mode"].values])  # q1y, q2y
+    for model in (ThrustModel.PAPER, ThrustModel.FULL):
+        P, _ = build_plant(m, table, basis, PlantOptions(thrust_model=model))
+        nq, n_prop = sizes(P)
+        q = rng.normal(0, 0.05, nq)
+        Tv = np.zeros((n_prop, 2))
+        half = n_prop // 2
+        Tv[:half] = rng.uniform(0, 300, (half, 2))
+        Tv[half:] = Tv[:half]  # T4..T6 mirror T1..T3 (port/starboard pairs)
+        qv = np.where(lateral, 0.0, q)
+        w, _, _ = thrust_wrench(P, qv, Tv)
+        scale = np.abs(w).max()
+        assert abs(w[1]) <= 1e-12 * scale
+        assert abs(w[3]) <= 1e-9 * scale and abs(w[5]) <= 1e-9 * scale
+        w_lat, _, _ = thrust_wrench(P, q, Tv)
+        if model == ThrustModel.PAPER:
+            assert w_lat[1] == 0.0
+        else:  # lateral bending turns every mount the same way about z: a side force
+            assert abs(w_lat[1]) > 1e-6 * scale
 
 
 def test_allocation_reproduces_an_achievable_wrench(artifacts):
+    from pipeline.options import MountShapes
+
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
+    # the fit's B0 is the allocation's (allocation_shapes: axis), not the plant's truth
+    P, _ = build_plant(m, table, basis, PlantOptions(mount_shapes=MountShapes(
+        basis.attrs["allocation_shapes"])))
     nq, n_prop = sizes(P)
     B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
     np.testing.assert_allclose(B0, basis["B0"].values, atol=1e-9)

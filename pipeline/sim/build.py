@@ -209,11 +209,21 @@ def allocation_weights(B0: np.ndarray) -> np.ndarray:
     return np.where(norms > 1e-12 * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
 
 
-def limits_part(vehicle: Vehicle) -> p.Limits:
+def limits_part(vehicle: Vehicle, actuators=None) -> p.Limits:
+    """The Limits part: the vehicle's thrust limits, and its actuators' dynamics as the
+    case gives them (pipeline.options.ActuatorOptions; None: instantaneous)."""
     lim = vehicle.thrust_limits
+    rate = np.inf
+    tau = 0.0
+    if actuators is not None:
+        if actuators.mu_rate_max_deg_s is not None:
+            rate = np.radians(actuators.mu_rate_max_deg_s)
+        if actuators.thrust_time_constant_s is not None:
+            tau = float(actuators.thrust_time_constant_s)
     return p.Limits(f_min=float(lim.f_min_N), f_max=float(lim.f_max_N),
                     mu_min=float(lim.mu_min_rad), mu_max=float(lim.mu_max_rad),
-                    full_circle=1 if lim.full_circle else 0)
+                    full_circle=1 if lim.full_circle else 0, mu_rate_max=float(rate),
+                    tau_f=tau)
 
 
 def trim_thrust(plant: p.Plant, fast: FastAero, V: float) -> np.ndarray:
@@ -268,5 +278,5 @@ def build_controller(plant: p.Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T:
                               qp_iter=int(qp_iter), qp_tol=float(qp_tol)),
         observer=p.Observer(kind=rc.observer.code, Lam=float(o.observer_gain) * np.eye(n),
                             L=np.array([3 * w, 3 * w * w, w**3])),
-        limits=limits_part(vehicle),
+        limits=limits_part(vehicle, o.actuators),
     )

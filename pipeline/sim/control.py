@@ -26,7 +26,7 @@ from ..vehicle import N_RIGID
 from .allocation import allocate_into, allocation_matrix_into
 from .forces import generalized_forces_into
 from .jit import inline, kernel, wrapper
-from .limits import saturate_into
+from .limits import actuate_into, saturate_into
 from .linalg import matvec_into
 from .observer import estimate_into
 from .parts import (
@@ -261,13 +261,15 @@ def control_step_into(ctrl, t, x, xi, cs, als):
     if law.kind == OPEN_LOOP:  # the trim is not allocated: only the limits apply
         open_loop_into(law, cs)
         saturate_into(ctrl.limits, cs.Tcmd, cs.Tv, cs.sat)
-        return
-    if law.kind == COMPUTED_TORQUE:
-        computed_torque_into(law, model, t, x, cs)
-    elif law.kind == LQR:
-        lqr_into(law, ctrl.reference, x, nq, cs)
-    # cs.Tv is both the warm start (read first) and the result
-    allocate_into(ctrl.allocator, ctrl.limits, cs.B, cs.Fc, cs.Tv, cs.Tcmd, cs.Tv, cs.sat, als)
+    else:
+        if law.kind == COMPUTED_TORQUE:
+            computed_torque_into(law, model, t, x, cs)
+        elif law.kind == LQR:
+            lqr_into(law, ctrl.reference, x, nq, cs)
+        # cs.Tv is both the warm start (read first) and the result
+        allocate_into(ctrl.allocator, ctrl.limits, cs.B, cs.Fc, cs.Tv, cs.Tcmd, cs.Tv, cs.sat,
+                      als)
+    actuate_into(ctrl.limits, cs.Tv, cs.Ta, ctrl.reference.Ts, 1 if t == 0.0 else 0)
 
 
 @wrapper

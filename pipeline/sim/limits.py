@@ -10,7 +10,10 @@ The ``Limits`` part (pipeline.sim.parts, from the vehicle's ThrustLimits) owns b
 - :func:`project_into`: the Euclidean projection of each propeller's (T_x, T_z) onto
   its set {f_min <= f <= f_max, mu_min <= mu <= mu_max} (a disk, an annulus, or an
   annular sector), the constrained allocation's feasible set;
-- :func:`within_limits`: whether a command is feasible as it is.
+- :func:`within_limits`: whether a command is feasible as it is;
+- :func:`actuate_into`: the actuators between the command and the plant (the paper
+  assumes both instantaneous): the vectoring angle turns at most mu_rate_max, the thrust
+  magnitude follows a first-order lag tau_f, both sampled at Ts (zero-order hold).
 
 With the paper's limits (0 <= f <= 500 N, any angle) the set is the disk, the
 saturation the radial clip.
@@ -20,7 +23,9 @@ from __future__ import annotations
 
 import math
 
-from .jit import inline
+import numpy as np
+
+from .jit import inline, kernel, wrapper
 
 TWO_PI = 2.0 * math.pi
 
@@ -38,9 +43,12 @@ def _angle_outside(limits, mu):
     lo, hi = limits.mu_min, limits.mu_max
     if limits.full_circle == 1:
         return 0, mu
-    d = _wrap(mu - lo)
+    # the angle past the lower bound in [0, 2 pi): a sector of width pi keeps both of
+    # its edges (a wrap to [-pi, pi) would put the upper edge at -pi, outside); a
+    # rounding-sized excess over the upper edge counts as on it
+    d = (mu - lo) % TWO_PI
     width = hi - lo
-    if 0.0 <= d <= width:
+    if d <= width + 1e-12 or d >= TWO_PI - 1e-12:
         return 0, mu
     # outside: the nearer bound, measured around the circle
     to_lo = abs(_wrap(mu - lo))
@@ -136,3 +144,81 @@ def within_limits(limits, T):
             if out:
                 return False
     return True
+
+
+@inline
+def actuate_into(limits, Tv, Ta, Ts, first):
+    """The actuators' response, in place in Tv (n_prop, 2: [T_x, T_z], the commanded and
+    limited thrust on entry, what the plant gets on exit), from their previous state Ta
+    (updated to the new one). The angle moves towards its command by at most
+    mu_rate_max Ts (the shorter way round); the magnitude by the exact zero-order-hold
+    step of f_dot = (f_cmd - f) / tau_f, f += (1 - exp(-Ts / tau_f)) (f_cmd - f).
+    ``first`` 1: the initial state is the first command (no lag at t = 0)."""
+    n_prop = Tv.shape[0]
+    rate = limits.mu_rate_max
+    tau = limits.tau_f
+    dyn = tau > 0.0 or rate < 1e300
+    if first == 1 or not dyn:
+        for i in range(n_prop):
+            Ta[i, 0], Ta[i, 1] = Tv[i, 0], Tv[i, 1]
+        return
+    a = 1.0 - math.exp(-Ts / tau) if tau > 0.0 else 1.0
+    dmu = rate * Ts
+    for i in range(n_prop):
+        f_c = math.hypot(Tv[i, 0], Tv[i, 1])
+        f_p = math.hypot(Ta[i, 0], Ta[i, 1])
+        mu_p = math.atan2(Ta[i, 1], Ta[i, 0])
+        mu_c = math.atan2(Tv[i, 1], Tv[i, 0]) if f_c > 0.0 else mu_p
+        if limits.full_circle == 1:
+            d = _wrap(mu_c - mu_p)  # the shorter way round
+        else:  # inside the sector: the way that stays in it
+            d = (mu_c - limits.mu_min) % TWO_PI - (mu_p - limits.mu_min) % TWO_PI
+        mu = mu_p + min(dmu, max(-dmu, d))
+        f = f_p + a * (f_c - f_p)
+        Tv[i, 0], Tv[i, 1] = f * math.cos(mu), f * math.sin(mu)
+        Ta[i, 0], Ta[i, 1] = Tv[i, 0], Tv[i, 1]
+
+
+@kernel
+def _saturate_kernel(limits, T, Tv, sat):
+    saturate_into(limits, T, Tv, sat)
+
+
+@wrapper
+def saturate(limits, T):
+    """(Tv (n_prop, 2), sat (n_prop)) of the command T_xz (2 n_prop): for Python callers."""
+    n_prop = T.size // 2
+    Tv = np.zeros((n_prop, 2))
+    sat = np.zeros(n_prop)
+    _saturate_kernel(limits, T, Tv, sat)
+    return Tv, sat
+
+
+@kernel
+def _project_kernel(limits, T, active):
+    project_into(limits, T, active)
+
+
+@wrapper
+def project(limits, T):
+    """(the projection of T_xz (2 n_prop) onto the feasible sets, active flags): for Python
+    callers."""
+    out = T.copy()
+    active = np.zeros(T.size // 2)
+    _project_kernel(limits, out, active)
+    return out, active
+
+
+@kernel
+def _actuate_kernel(limits, Tv, Ta, Ts, first):
+    actuate_into(limits, Tv, Ta, Ts, first)
+
+
+@wrapper
+def actuate(limits, Tv, Ta, Ts, first):
+    """(the thrust the plant gets (n_prop, 2), the actuators' new state) for the command Tv
+    and the previous state Ta: for Python callers."""
+    out = Tv.copy()
+    state = Ta.copy()
+    _actuate_kernel(limits, out, state, Ts, first)
+    return out, state

@@ -144,9 +144,12 @@ Observer = namedtuple("Observer", ["kind", "Lam", "L"])
 """The disturbance observer (Eq. 19-23): kind (NO_OBSERVER, PAPER_OBSERVER, ESO); Lambda
 (6 + nq, 6 + nq) of the paper's; the ESO's gains L (3,) (bandwidth w: 3w, 3w^2, w^3)."""
 
-Limits = namedtuple("Limits", ["f_min", "f_max", "mu_min", "mu_max", "full_circle"])
+Limits = namedtuple("Limits", ["f_min", "f_max", "mu_min", "mu_max", "full_circle",
+                               "mu_rate_max", "tau_f"])
 """What a propeller can give (pipeline.vehicle.ThrustLimits): thrust in [f_min, f_max] N,
-vectoring angle in [mu_min, mu_max] rad (full_circle 1: any angle)."""
+vectoring angle in [mu_min, mu_max] rad (full_circle 1: any angle); and how fast: the
+vectoring angle turns at most mu_rate_max rad/s (inf: at once), the thrust magnitude
+follows its command with the first-order lag tau_f s (0: at once)."""
 
 Controller = namedtuple("Controller", ["model", "reference", "law", "allocator", "observer",
                                        "limits"])
@@ -165,14 +168,15 @@ xs (nx) the stage state."""
 
 ControlScratch = namedtuple("ControlScratch", [
     "R", "T", "Td", "X", "Xd", "Xc", "Xcd", "Xca", "a", "nud", "U", "Fcom", "Fc", "D",
-    "B", "z", "zr", "e", "Tl", "Tt", "Tcmd", "Tv", "sat", "nu", "Mnu", "ps", "zi"])
+    "B", "z", "zr", "e", "Tl", "Tt", "Tcmd", "Tv", "sat", "nu", "Mnu", "ps", "zi", "Ta"])
 """What the controller writes: attitude R, Euler-rate matrix T and its rate Td (3, 3);
 measured X, X_dot, reference X_c and its rates (6 + nq); the law's a_d, nu_dot_d, U,
 F_com, F_c; the observer's D; B (6 + nq, 2 n_prop) allocated with; the LQR's z, z_ref,
 error (2 (6 + nq)) and thrusts Tl, Tt (2 n_prop); the command Tcmd (2 n_prop), the
 applied thrust Tv (n_prop, 2) and saturation flags sat (n_prop); nu, Mnu (6 + nq); the
 plant scratch ps its model's forces use; zi (3): the LQR's integral of the position
-error, carried from sample to sample."""
+error, carried from sample to sample; Ta (n_prop, 2): the actuators' thrust of the
+previous sample (their state, when they have dynamics)."""
 
 AllocScratch = namedtuple("AllocScratch", [
     "V", "G", "sig", "act", "qa", "qp", "qb", "qy", "status",
@@ -210,7 +214,7 @@ def control_scratch(nq, n_prop):
         np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, m)), np.zeros(2 * n),
         np.zeros(2 * n), np.zeros(2 * n), np.zeros(m), np.zeros(m), np.zeros(m),
         np.zeros((n_prop, 2)), np.zeros(n_prop), np.zeros(n), np.zeros(n),
-        plant_scratch(nq, n_prop), np.zeros(3))
+        plant_scratch(nq, n_prop), np.zeros(3), np.zeros((n_prop, 2)))
 
 
 @wrapper

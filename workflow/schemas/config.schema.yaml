@@ -211,6 +211,13 @@ properties:
             schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); default: one design at the reference speed, or with guidance 0.5 to 8 m/s"}
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
+        actuators:
+          type: object
+          additionalProperties: false
+          description: "the propellers' actuators (default instantaneous, as the paper assumes)"
+          properties:
+            mu_rate_max_deg_s: {type: number, exclusiveMinimum: 0, description: "largest vectoring-angle rate (deg/s)"}
+            thrust_time_constant_s: {type: number, exclusiveMinimum: 0, maximum: 100, description: "first-order lag of the thrust magnitude (s)"}
         guidance:
           type: object
           additionalProperties: false
