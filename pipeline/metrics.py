@@ -18,9 +18,9 @@ import pandas as pd
 import xarray as xr
 
 from .io import atomic_path, provenance, write_parquet
+from .sim.run_metrics import TRANSIENT_S
 
 log = logging.getLogger(__name__)
-TRANSIENT_S = 20.0
 STEADY_S = 50.0
 
 
@@ -32,6 +32,11 @@ LOOP_METRICS = ("rms_position_error_m", "rms_position_error_last100s_m",
                 "final_disp_mean_m", "max_disp_m")
 """The run-wide metrics the compiled loop accumulates (pipeline.sim.run_metrics): the
 single case reads them from its Dataset's ``loop_metrics``, the batch computes the same."""
+WRENCH_METRICS = ("applied_rms_force_N", "applied_rms_moment_N_m", "applied_rms_modal",
+                  "fault_rms_force_N", "fault_rms_moment_N_m", "fault_rms_modal",
+                  "observer_rms_error_force_N", "observer_rms_error_moment_N_m",
+                  "observer_rms_error_modal")
+"""The loop's wrench metrics after its transient (pipeline.sim.run_metrics.TRANSIENT_S)."""
 
 
 def case_metrics(ds: xr.Dataset) -> dict:
@@ -43,7 +48,6 @@ def case_metrics(ds: xr.Dataset) -> dict:
     e = (ds["X_ref"] - ds["X"]).values
     e[:, 5] = (e[:, 5] + np.pi) % (2 * np.pi) - np.pi
     late = t >= t[-1] - STEADY_S
-    after = t >= TRANSIENT_S
     theta = ds["X"].sel(channel="theta").values
     d = np.linalg.norm(ds["mount_displacement"].values, axis=2)  # (time, prop)
     f = ds["f"].values
@@ -75,25 +79,18 @@ def case_metrics(ds: xr.Dataset) -> dict:
         row[f"rms_{m}"] = loop.get(f"rms_{m}", np.nan)
         row[f"max_abs_{m}"] = loop.get(f"max_abs_{m}", np.nan)
         row[f"steady_{m}"] = float(qm[late].mean())
-    # observer: RMS error against the theoretical fault, forces (N) and moments (N m),
-    # and relative to the RMS applied thrust (the fault can be identically zero: with
-    # the paper's thrust model the deformed B describes the thrust exactly)
-    if ds.attrs.get("observer") and after.any():  # (a run shorter than the transient: NaN)
-        err = (ds["D"] - ds["fault_theory"]).values[after]
-        wap = ds["applied_wrench"].values[after]
-        fault = ds["fault_theory"].values[after]
-        row["observer_rms_error_force_N"] = float(np.sqrt(np.mean(err[:, :3] ** 2)))
-        row["observer_rms_error_moment_N_m"] = float(np.sqrt(np.mean(err[:, 3:6] ** 2)))
-        row["fault_rms_force_N"] = float(np.sqrt(np.mean(fault[:, :3] ** 2)))
-        row["fault_rms_moment_N_m"] = float(np.sqrt(np.mean(fault[:, 3:6] ** 2)))
-        scale = np.sqrt(np.mean(wap[:, :3] ** 2)) + np.sqrt(np.mean(wap[:, 3:6] ** 2)) / 10.0
-        row["observer_rms_error_rel"] = float(
-            (row["observer_rms_error_force_N"] + row["observer_rms_error_moment_N_m"] / 10.0)
-            / max(scale, 1e-9))
-    else:
-        for k in ("observer_rms_error_force_N", "observer_rms_error_moment_N_m",
-                  "fault_rms_force_N", "fault_rms_moment_N_m", "observer_rms_error_rel"):
-            row[k] = float("nan")
+    # the thrust's wrenches after the transient (the loop's: applied, the theoretical
+    # fault, the observer's error against it); the observer's error is NaN without one
+    for k in WRENCH_METRICS:
+        row[k] = loop.get(k, np.nan)
+    if not ds.attrs.get("observer"):
+        for k in WRENCH_METRICS:
+            if k.startswith("observer_"):
+                row[k] = float("nan")
+    scale = row["applied_rms_force_N"] + row["applied_rms_moment_N_m"] / 10.0
+    row["observer_rms_error_rel"] = float(
+        (row["observer_rms_error_force_N"] + row["observer_rms_error_moment_N_m"] / 10.0)
+        / max(scale, 1e-9))
     psi_e = e[:, 5]
     for m in map(str, ds["mode"].values):
         qm = ds["q"].sel(mode=m).values

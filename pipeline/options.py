@@ -337,6 +337,13 @@ class CaseOptions:
     added_mass: AddedMassSource = AddedMassSource.MANIFEST
     heaviness_N: float = 0.0
     zeta: float | None = None
+    stiffness_scale: float = 1.0
+    """the modal stiffness K times this (an envelope inflated harder or softer: the
+    bending stiffness of a pressure-stabilised hull scales about with its pressure), the
+    damping times its square root (the same damping ratios)"""
+    reference_speed_m_s: float | None = None
+    """the track's speed (m/s) along ``reference_velocity_m_s``'s direction; None: that
+    vector's own magnitude"""
     wind: WindOptions = field(default_factory=WindOptions)
     reference_start_m: tuple[float, float, float] = (5.0, 7.0, 0.0)
     reference_velocity_m_s: tuple[float, float, float] = (3.0, 4.0, 0.0)
@@ -519,6 +526,12 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
     v_ref = np.asarray(case.reference_velocity_m_s, float)
     psi_ref = math.atan2(v_ref[1], v_ref[0])
     speed = float(np.linalg.norm(v_ref))
+    if case.reference_speed_m_s is not None:
+        if not speed > 0:
+            raise ConfigError("reference_speed_m_s needs a direction: reference_velocity_m_s "
+                              "is zero", "config.yaml", column="cases.reference_speed_m_s")
+        v_ref = v_ref * (float(case.reference_speed_m_s) / speed)
+        speed = float(case.reference_speed_m_s)
     if c == Controller.OPEN_LOOP and case.initial_speed_m_s is not None:
         speed = float(case.initial_speed_m_s)
         v_ref = speed * np.array([math.cos(psi_ref), math.sin(psi_ref), 0.0])

@@ -74,6 +74,14 @@ def history_metrics(ds: xr.Dataset) -> dict:
         q = ds["q"].sel(mode=m).values
         out[f"rms_{m}"] = np.sqrt(np.mean(q**2))
         out[f"max_abs_{m}"] = np.abs(q).max()
+    after = t >= 20.0  # the wrench metrics' window
+    fault = ds["fault_theory"].values[after]
+    parts = {"force_N": slice(0, 3), "moment_N_m": slice(3, 6), "modal": slice(6, None)}
+    for name, w in (("applied", ds["applied_wrench"].values[after]), ("fault", fault),
+                    ("observer_rms_error", ds["D"].values[after] - fault)):
+        for part, cols in parts.items():
+            key = f"{name}_{part}" if name.startswith("observer") else f"{name}_rms_{part}"
+            out[key] = np.sqrt(np.mean(w[:, cols] ** 2)) if after.any() else np.nan
     return out
 
 
@@ -97,8 +105,12 @@ def test_batch_metrics_equal_the_single_case_path(both, name):
     loop = dict(zip(map(str, ds["metric"].values), ds["loop_metrics"].values))
     hist = history_metrics(ds)
     for c, want in hist.items():
-        assert row[c] == loop[c] == ref[c], c  # the same compiled code, the same numbers
-        assert row[c] == pytest.approx(want, rel=1e-10, abs=1e-13), c
+        assert row[c] == loop[c] or (np.isnan(row[c]) and np.isnan(loop[c])), c
+        if not (c.startswith("observer_") and not ds.attrs["observer"]):
+            # the same compiled code, the same numbers (without an observer the metrics
+            # table leaves its error NaN; the loop scores D = 0)
+            assert row[c] == ref[c] or (np.isnan(row[c]) and np.isnan(ref[c])), c
+        assert row[c] == pytest.approx(want, rel=1e-10, abs=1e-13, nan_ok=True), c
     assert row["simulated_s"] == ref["simulated_s"]
     if ds.attrs["completed"]:
         assert np.isnan(row["stopped_at_s"])
@@ -118,6 +130,9 @@ def test_the_cases_exercise_what_they_are_meant_to(both):
     w = batch.loc["window"]
     assert w["simulated_s"] > 100 + 5 and w["completed"]
     assert w["rms_position_error_last100s_m"] != pytest.approx(w["rms_position_error_m"])
+    # the plant's full thrust model against the controller's paper model: a real fault
+    assert w["fault_rms_moment_N_m"] > 1e-3 * w["applied_rms_moment_N_m"] > 0
+    assert np.isnan(batch.loc["diverges", "fault_rms_force_N"])  # stopped before 20 s
     assert batch["completed"].sum() >= 3
 
 

@@ -183,3 +183,43 @@ def test_rk4_loop_matches_tight_solve_ivp(artifacts):
     np.testing.assert_allclose(x[:3], y[:3], atol=1e-5)
     np.testing.assert_allclose(x[7:13], y[7:13], atol=1e-6)
     np.testing.assert_allclose(x[13:], y[13:], atol=1e-5)
+
+
+@pytest.mark.parametrize("scale", [0.03, 1.0, 30.0])
+def test_stiffness_scale_moves_the_frequencies_by_its_root_and_keeps_the_damping_ratios(
+        artifacts, scale):
+    """The envelope-pressure study's knob: K times s, so every modal frequency (of the
+    structure clamped to its mean axes, K against M_ee) times sqrt(s), at the same
+    damping ratios."""
+    import scipy.linalg
+
+    m, table, basis = artifacts
+    P1 = build_plant(m, table, basis, PlantOptions())[0]
+    Ps = build_plant(m, table, basis, PlantOptions(stiffness_scale=scale))[0]
+    nq = P1.structure.K.shape[0]
+    Mee = P1.inertia.M[6:, 6:]
+    w1 = np.sqrt(scipy.linalg.eigh(P1.structure.K, Mee, eigvals_only=True))
+    ws = np.sqrt(scipy.linalg.eigh(Ps.structure.K, Mee, eigvals_only=True))
+    np.testing.assert_allclose(ws, np.sqrt(scale) * w1, rtol=1e-12)
+    diag = np.arange(nq)
+    zeta1 = P1.structure.C[diag, diag] / (2 * np.sqrt(P1.structure.K[diag, diag] * Mee[diag, diag]))
+    zetas = Ps.structure.C[diag, diag] / (2 * np.sqrt(Ps.structure.K[diag, diag] * Mee[diag, diag]))
+    np.testing.assert_allclose(zetas, zeta1, rtol=1e-12)
+    np.testing.assert_array_equal(Ps.inertia.M, P1.inertia.M)  # the mass is not touched
+
+
+def test_reference_speed_scales_the_track_not_its_direction():
+    from pipeline.errors import ConfigError
+    from pipeline.options import CaseOptions, resolve
+    from pipeline.sim.simulate import initial_state
+
+    base = resolve(CaseOptions.from_dict({"controller": "ttc"}), 4)
+    fast = resolve(CaseOptions.from_dict({"controller": "ttc", "reference_speed_m_s": 15.0}), 4)
+    v0, v1 = np.array(base.reference_velocity_m_s), np.array(fast.reference_velocity_m_s)
+    assert np.linalg.norm(v1) == pytest.approx(15.0, rel=1e-14) and fast.speed_m_s == 15.0
+    np.testing.assert_allclose(v1 / 15.0, v0 / np.linalg.norm(v0), rtol=1e-14)
+    assert fast.psi_ref_rad == pytest.approx(base.psi_ref_rad, abs=1e-15)
+    assert initial_state(fast, 4)[VEL] == pytest.approx(15.0)  # on the track at its speed
+    with pytest.raises(ConfigError, match="direction"):
+        resolve(CaseOptions.from_dict({"reference_velocity_m_s": [0, 0, 0],
+                                       "reference_speed_m_s": 3.0}), 4)

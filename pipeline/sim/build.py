@@ -39,6 +39,7 @@ class PlantOptions:
     AddedMassSource); aero, added_mass, elastic, damping: terms on or off;
     added_mass_coriolis: include the added mass's Coriolis terms (the energy test);
     zeta: structural damping ratio override (None: the modal basis's);
+    stiffness_scale: K times this, the damping times its square root (same ratios);
     fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
     """
 
@@ -55,6 +56,7 @@ class PlantOptions:
     fault: tuple[float, ...] | None = None
     fault_omega_rad_s: float = 0.0
     zeta: float | None = None
+    stiffness_scale: float = 1.0
 
 
 def _c(a) -> np.ndarray:
@@ -124,10 +126,11 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
         M[:N_RIGID, N_RIGID:] = Mre
         M[N_RIGID:, :N_RIGID] = Mre.T
         M[N_RIGID:, N_RIGID:] = Mee
-        K = basis["stiffness"].values.astype(float)
-        Cm = basis["damping"].values.astype(float)
+        s = float(opts.stiffness_scale)
+        K = s * basis["stiffness"].values.astype(float)
+        Cm = np.sqrt(s) * basis["damping"].values.astype(float)
         if opts.zeta is not None:
-            w = basis["omega_rad_s"].values
+            w = np.sqrt(s) * basis["omega_rad_s"].values
             Cm = np.diag(2 * opts.zeta * w * np.diag(Mee))
         if not opts.damping:
             Cm = np.zeros_like(Cm)

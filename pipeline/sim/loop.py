@@ -157,12 +157,41 @@ def check(reference, x, t, bounds, nq):
 
 
 @inline
-def record_into(H, k, plant, x, cs, ps, zq, t):
-    """Sample k into the histories: state, controller outputs, and the diagnostics computed
-    here from the plant's truth (the theoretical fault, the servo-elastic correction, the
-    applied wrench, the mount slopes, the air data). Uses ps.wt, ps.Qt, ps.eps, ps.F
-    (free between samples); zq (nq) zeros: the undeformed modal coordinates."""
+def thrust_diagnostics_into(plant, x, cs, ps, zq, W, slopes):
+    """The thrust's wrenches at a sample, from the plant's truth, into W (3, 6 + nq): the
+    applied wrench, the theoretical fault (applied minus B T_sat with the B allocated
+    with: what the controller's model of the thrust misses) and the servo-elastic
+    correction (the wrench the thrust would give the undeformed hull under the paper's
+    model, minus the applied one); the lateral mount slopes into slopes (n_prop). Uses
+    ps.wt, ps.Qt, ps.eps (free between samples); zq (nq) zeros."""
     nq = zq.size
+    n = N_RIGID + nq
+    n_prop = cs.Tv.shape[0]
+    thrust_into(plant.mounts, plant.mounts.model, x, MODES, cs.Tv, nq, ps.wt, ps.Qt, ps.eps)
+    for a in range(N_RIGID):
+        W[0, a] = ps.wt[a]
+    for j in range(nq):
+        W[0, N_RIGID + j] = ps.Qt[j]
+    for i in range(n_prop):
+        slopes[i] = ps.eps[i]
+    # undeformed (q = 0), the paper's model: the wrench the thrust would give a rigid hull
+    thrust_into(plant.mounts, PAPER_THRUST, zq, 0, cs.Tv, nq, ps.wt, ps.Qt, ps.eps)
+    B = cs.B
+    for r in range(n):
+        u = ps.wt[r] if r < N_RIGID else ps.Qt[r - N_RIGID]
+        acc = 0.0
+        for i in range(n_prop):
+            acc += B[r, i] * cs.Tv[i, 0] + B[r, n_prop + i] * cs.Tv[i, 1]
+        W[1, r] = W[0, r] - acc
+        W[2, r] = u - W[0, r]
+
+
+@inline
+def record_into(H, k, plant, x, cs, ps, W, slopes, t):
+    """Sample k into the histories: state, controller outputs, and the diagnostics of
+    :func:`thrust_diagnostics_into` (W, slopes: this sample's), the air data. Uses ps.R,
+    ps.F (free between samples)."""
+    nq = plant.structure.K.shape[0]
     n = N_RIGID + nq
     n_prop = cs.Tv.shape[0]
     for i in range(x.size):
@@ -173,29 +202,15 @@ def record_into(H, k, plant, x, cs, ps, zq, t):
         H.T_applied[k, i] = cs.Tv[i, 0]
         H.T_applied[k, n_prop + i] = cs.Tv[i, 1]
         H.saturated[k, i] = cs.sat[i]
+        H.mount_slope[k, i] = slopes[i]
     for r in range(n):
         H.F_c[k, r] = cs.Fc[r]
         H.D[k, r] = cs.D[r]
         H.X_ref[k, r] = cs.Xc[r]
         H.X_meas[k, r] = cs.X[r]
-    act = H.applied_wrench[k]
-    thrust_into(plant.mounts, plant.mounts.model, x, MODES, cs.Tv, nq, ps.wt, ps.Qt, ps.eps)
-    for a in range(N_RIGID):
-        act[a] = ps.wt[a]
-    for j in range(nq):
-        act[N_RIGID + j] = ps.Qt[j]
-    for i in range(n_prop):
-        H.mount_slope[k, i] = ps.eps[i]
-    # undeformed (q = 0), the paper's model: the wrench the thrust would give a rigid hull
-    thrust_into(plant.mounts, PAPER_THRUST, zq, 0, cs.Tv, nq, ps.wt, ps.Qt, ps.eps)
-    B = cs.B
-    for r in range(n):
-        u = ps.wt[r] if r < N_RIGID else ps.Qt[r - N_RIGID]
-        acc = 0.0
-        for i in range(n_prop):
-            acc += B[r, i] * cs.Tv[i, 0] + B[r, n_prop + i] * cs.Tv[i, 1]
-        H.fault[k, r] = act[r] - acc
-        H.servo_elastic_correction[k, r] = u - act[r]
+        H.applied_wrench[k, r] = W[0, r]
+        H.fault[k, r] = W[1, r]
+        H.servo_elastic_correction[k, r] = W[2, r]
     quat_to_R_into(x, QUAT, ps.R)
     V, alpha, beta, xcp = aerodynamic_into(plant.aero, plant.wind, x, ps.R, t, nq, ps, ps.F)
     H.air[k, 0], H.air[k, 1], H.air[k, 2], H.air[k, 3] = V, alpha, beta, xcp
@@ -203,7 +218,7 @@ def record_into(H, k, plant, x, cs, ps, zq, t):
 
 @kernel
 def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc, ring, ps,
-                cs, als, os, zq):
+                cs, als, os, zq, W, slopes):
     """Samples 0 .. N - 1 of the loop (module docstring), in place in x, xi, the histories
     H (when ``record``) and the metric accumulators acc, ring; ``shared`` 1: the
     controller's model is the plant, so the modelled forces at the sample serve both the
@@ -227,9 +242,11 @@ def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc
                     H.X_ref[0, r] = cs.Xc[r]
                     H.X_meas[0, r] = cs.X[r]
             break
+        thrust_diagnostics_into(plant, x, cs, ps, zq, W, slopes)
         if record == 1:
-            record_into(H, k, plant, x, cs, ps, zq, t)
-        metrics_update(acc, ring, k, t, ctrl.reference, cs.X, x, cs.Tv, cs.sat, phi, nq)
+            record_into(H, k, plant, x, cs, ps, W, slopes, t)
+        metrics_update(acc, ring, k, t, ctrl.reference, cs.X, x, cs.Tv, cs.sat, phi, nq, W,
+                       cs.D)
         if k == N - 1:
             break
         Fo = os.Fo
@@ -277,8 +294,10 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
     als = alloc_scratch(nq, n_prop)
     os = observer_scratch(nq)
     zq = np.zeros(nq)
+    W = np.zeros((3, n))
+    slopes = np.zeros(n_prop)
     run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc, ring, ps,
-                cs, als, os, zq)
+                cs, als, os, zq, W, slopes)
     out = np.zeros(n_metrics(n_prop, nq))
     metrics_final(acc, ring, Ts, n_prop, nq, out)
     return Run(H, out, int(acc[A_STATUS]), int(acc[A_LAST]), x)

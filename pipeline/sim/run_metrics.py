@@ -13,7 +13,11 @@ error; final and largest |pitch|; the altitude change (up positive) and its larg
 magnitude; the fraction of samples with any propeller at a limit and the mean
 fraction of propellers at a limit; the mean total applied thrust; the mount
 displacements |d_i| (RMS over mounts and time, final mean over mounts, largest);
-per mount the RMS and largest |d_i|; per modal coordinate the RMS and largest |q|.
+per mount the RMS and largest |d_i|; per modal coordinate the RMS and largest |q|;
+after the first TRANSIENT_S seconds, the RMS (over samples and components) of the
+thrust's applied wrench, of the theoretical fault (what the controller's model of the
+thrust misses) and of the observer's error against it (D minus the fault), each split
+into forces (N), moments (N m) and modal forces (N kg^-1/2; NaN without modes).
 """
 
 from __future__ import annotations
@@ -28,16 +32,25 @@ FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_erro
          "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
          "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad", "altitude_change_m",
          "max_altitude_change_m", "saturation_fraction", "saturation_fraction_per_propeller",
-         "thrust_effort_N", "rms_disp_mean_m", "final_disp_mean_m", "max_disp_m")
+         "thrust_effort_N", "rms_disp_mean_m", "final_disp_mean_m", "max_disp_m",
+         "applied_rms_force_N", "applied_rms_moment_N_m", "applied_rms_modal",
+         "fault_rms_force_N", "fault_rms_moment_N_m", "fault_rms_modal",
+         "observer_rms_error_force_N", "observer_rms_error_moment_N_m",
+         "observer_rms_error_modal")
 """The run-wide metrics, in the order of the metrics array (then per mount and mode)."""
 NF = len(FIXED)
 LAST_S = 100.0
 """The window of ``rms_position_error_last100s_m`` (s)."""
+TRANSIENT_S = 20.0
+"""The wrench metrics (applied, fault, observer error) start after this (s): the
+observer's own start-up (D(0) = 0) is not its error."""
 
 # accumulators (the array ``acc``), then per mount s_d, m_d (n_prop each), per mode s_q, m_q
 (A_SPOS, A_MPOS, A_SYAW, A_MTH, A_MZ, A_NSATANY, A_NSAT, A_SF, A_POS, A_YAW, A_TH, A_DM, A_ZL,
- A_Z0, A_STATUS, A_LAST) = range(16)
-NA = 16
+ A_Z0, A_STATUS, A_LAST, A_NW, A_W) = range(18)
+NA = A_W + 9
+"""A_NW: the samples in the wrench window; A_W ..: the sums of squares of the applied
+wrench, the fault and the observer error (forces, moments, modal forces each)."""
 
 
 def names(propellers: list[str], modes: list[str]) -> list[str]:
@@ -69,9 +82,11 @@ def metrics_start(acc, z0):
 
 
 @inline
-def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq):
+def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq, W, D):
     """Add sample k (time t; measured channels X, plant state x, applied thrust Tv and its
-    flags sat) to the accumulators; phi (n_prop, 3, nq): the plant's mount shapes."""
+    flags sat) to the accumulators; phi (n_prop, 3, nq): the plant's mount shapes; W (3,
+    6 + nq): the applied wrench, the theoretical fault, (unused); D: the observer's
+    estimate (zero without an observer)."""
     p0 = reference.p0
     v = reference.v
     e0 = (p0[0] + v[0] * t) - X[0]
@@ -113,6 +128,14 @@ def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq):
         qj = x[MODES + j]
         acc[o + j] += qj * qj
         acc[o + nq + j] = max(acc[o + nq + j], abs(qj))
+    if t >= TRANSIENT_S:
+        acc[A_NW] += 1.0
+        for r in range(W.shape[1]):
+            part = 0 if r < 3 else (1 if r < 6 else 2)
+            e = D[r] - W[1, r]
+            acc[A_W + part] += W[0, r] * W[0, r]
+            acc[A_W + 3 + part] += W[1, r] * W[1, r]
+            acc[A_W + 6 + part] += e * e
     acc[A_LAST] = k
 
 
@@ -158,6 +181,12 @@ def metrics_final(acc, ring, Ts, n_prop, nq, out):
     out[15] = math.sqrt(tot / (np_ * cnt))
     out[16] = acc[A_DM] / np_
     out[17] = mx
+    nw = acc[A_NW]
+    for g in range(3):  # applied, fault, observer error
+        for part in range(3):  # forces (3 rows), moments (3), modal forces (nq)
+            rows = 3 if part < 2 else nq
+            out[18 + 3 * g + part] = (math.sqrt(acc[A_W + 3 * g + part] / (nw * rows))
+                                      if nw > 0 and rows > 0 else math.nan)
     o = NA + 2 * n_prop
     for j in range(nq):
         out[NF + 2 * n_prop + j] = math.sqrt(acc[o + j] / cnt)

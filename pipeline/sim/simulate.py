@@ -98,6 +98,7 @@ class CaseSetup:
 def plant_options(case: CaseOptions) -> PlantOptions:
     return PlantOptions(heaviness_N=case.heaviness_N, thrust_model=case.thrust_model,
                         mount_shapes=case.mount_shapes, zeta=case.zeta,
+                        stiffness_scale=case.stiffness_scale,
                         mass_model=case.mass_model, added_mass_source=case.added_mass)
 
 

@@ -180,6 +180,8 @@ properties:
         initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
         initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
+        stiffness_scale: {type: number, exclusiveMinimum: 0, maximum: 1000000, description: "the modal stiffness times this (envelope pressure study), the damping times its square root (1)"}
+        reference_speed_m_s: {type: number, exclusiveMinimum: 0, maximum: 100, description: "the track's speed along reference_velocity_m_s (m/s)"}
         wind:
           type: object
           description: "wind: {type: none|steady|gust|turbulence, ...} (pipeline/sim/wind.py)"
