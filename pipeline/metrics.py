@@ -1,22 +1,40 @@
 """Metrics of the simulated cases and the paper's claims tested on them (MODEL.md §5).
 
-``metrics/metrics.parquet``: one row per case. ``metrics/claims.parquet`` and
-``metrics/claims.md``: each claim of the paper as a row with the paper's value,
-this pipeline's value on the dataset, whether it holds, and why not. The claims
-are hypotheses tested on a stand-in dataset, not targets: nothing is tuned to
-make one hold.
+``metrics/metrics.parquet``: one row per case (with the chaos probe of the claim
+cases, pipeline.ensembles). ``metrics/claims.parquet`` and ``metrics/claims.md``:
+each claim of the paper judged against its tolerance and precondition, over an
+ensemble of perturbed starts for chaotic cases (pipeline.claims).
+``metrics/comparison.parquet``: the paper's SEC preset beside the best working
+variant. The claims are hypotheses tested on a stand-in dataset, not targets:
+nothing is tuned to make one hold.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .claims import (
+    DISP_FLOOR_M,
+    DISP_FLOOR_REL,
+    FAILS,
+    HOLDS,
+    NOT_TESTABLE,
+    VERDICTS,
+    ClaimsOptions,
+    claims_markdown_table,
+    claims_table,
+    definitions_markdown,
+    markdown_cell,
+    ratio,
+    split_ensembles,
+)
 from .io import atomic_path, provenance, write_parquet
 
 log = logging.getLogger(__name__)
@@ -75,6 +93,7 @@ def case_metrics(ds: xr.Dataset) -> dict:
         row[f"rms_{m}"] = loop.get(f"rms_{m}", np.nan)
         row[f"max_abs_{m}"] = loop.get(f"max_abs_{m}", np.nan)
         row[f"steady_{m}"] = float(qm[late].mean())
+        row[f"std_last50s_{m}"] = float(qm[late].std())
     # observer: RMS error against the theoretical fault, forces (N) and moments (N m),
     # and relative to the RMS applied thrust (the fault can be identically zero: with
     # the paper's thrust model the deformed B describes the thrust exactly)
@@ -86,13 +105,16 @@ def case_metrics(ds: xr.Dataset) -> dict:
         row["observer_rms_error_moment_N_m"] = float(np.sqrt(np.mean(err[:, 3:6] ** 2)))
         row["fault_rms_force_N"] = float(np.sqrt(np.mean(fault[:, :3] ** 2)))
         row["fault_rms_moment_N_m"] = float(np.sqrt(np.mean(fault[:, 3:6] ** 2)))
-        scale = np.sqrt(np.mean(wap[:, :3] ** 2)) + np.sqrt(np.mean(wap[:, 3:6] ** 2)) / 10.0
+        row["applied_rms_force_N"] = float(np.sqrt(np.mean(wap[:, :3] ** 2)))
+        row["applied_rms_moment_N_m"] = float(np.sqrt(np.mean(wap[:, 3:6] ** 2)))
+        scale = row["applied_rms_force_N"] + row["applied_rms_moment_N_m"] / 10.0
         row["observer_rms_error_rel"] = float(
             (row["observer_rms_error_force_N"] + row["observer_rms_error_moment_N_m"] / 10.0)
             / max(scale, 1e-9))
     else:
         for k in ("observer_rms_error_force_N", "observer_rms_error_moment_N_m",
-                  "fault_rms_force_N", "fault_rms_moment_N_m", "observer_rms_error_rel"):
+                  "fault_rms_force_N", "fault_rms_moment_N_m", "applied_rms_force_N",
+                  "applied_rms_moment_N_m", "observer_rms_error_rel"):
             row[k] = float("nan")
     psi_e = e[:, 5]
     for m in map(str, ds["mode"].values):
@@ -103,118 +125,29 @@ def case_metrics(ds: xr.Dataset) -> dict:
     return row
 
 
-def _claim(claim, paper, value, holds, note, cases):
-    return {"claim": claim, "paper": paper, "pipeline": value, "holds": bool(holds),
-            "note": note, "cases": cases}
-
-
-def claims_table(m: pd.DataFrame, basis: xr.Dataset) -> pd.DataFrame:
-    """The paper's claims (MODEL.md §5) as rows: paper value, pipeline value, holds, note."""
-    g = m.set_index("case")
-    rows = []
-
-    def get(case, col):
-        return g.loc[case, col] if case in g.index else np.nan
-
-    def done(*cases):
-        bad = [c for c in cases if c in g.index and not g.loc[c, "completed"]]
-        return "" if not bad else " Diverged before 300 s: " + ", ".join(
-            f"{c} ({g.loc[c, 'status']} at {g.loc[c, 'simulated_s']:.0f} s)" for c in bad) + "."
-
-    r = get("sec", "rms_disp_mean_m") / get("ttc", "rms_disp_mean_m")
-    rows.append(_claim("SEC reduces the mount displacement to about 10 % of TTC's "
-                       "(RMS over mounts and time)", "0.10", f"{r:.3f}", r <= 0.2,
-                       ("holds within a factor 2 of the paper's 0.10" if r <= 0.2 else
-                        "SEC does not suppress the mount displacement that much here")
-                       + done("sec", "ttc"), "sec, ttc"))
-    a, b = get("ttc", "rms_position_error_m"), get("sec", "rms_position_error_m")
-    imp = (a - b) / a
-    rows.append(_claim("SEC improves the RMS position error over TTC by 19 % (300 s)",
-                       "+19 %", f"{100 * imp:+.1f} % (TTC {a:.3g} m, SEC {b:.3g} m)", imp > 0,
-                       ("SEC tracks better" if imp > 0 else "SEC tracks worse than TTC")
-                       + done("sec", "ttc"), "sec, ttc"))
-    p = get("sec", "final_pitch_rad")
-    rows.append(_claim("SEC pitch settles about -0.58 rad", "-0.58 rad", f"{p:.3f} rad",
-                       abs(p + 0.58) < 0.2,
-                       "within 0.2 rad" if abs(p + 0.58) < 0.2 else
-                       "pitch is uncontrolled in SEC (K_P = 0 on theta); where it ends depends "
-                       "on the dataset and the saturation history" + done("sec"), "sec"))
-    h = get("sec", "altitude_change_m")
-    rows.append(_claim("SEC altitude change about 3.3 m", "3.3 m", f"{h:.3g} m",
-                       0.5 * 3.3 <= abs(h) <= 2 * 3.3,
-                       "within a factor 2" if 0.5 * 3.3 <= abs(h) <= 2 * 3.3 else
-                       "altitude change far from the paper's" + done("sec"), "sec"))
-    pt, ps = get("ttc", "final_pitch_rad"), get("sec", "final_pitch_rad")
-    rows.append(_claim("TTC and SEC end with pitch of opposite sign", "opposite",
-                       f"TTC {pt:+.3f}, SEC {ps:+.3f} rad", np.sign(pt) != np.sign(ps),
-                       "" + done("ttc", "sec"), "ttc, sec"))
-    st, ss = get("ttc", "saturation_fraction"), get("sec", "saturation_fraction")
-    rows.append(_claim("Thrust saturates in both TTC and SEC", "both saturate",
-                       f"TTC {100 * st:.0f} %, SEC {100 * ss:.0f} % of samples", st > 0 and ss > 0,
-                       "fraction of samples with at least one propeller at its limit",
-                       "ttc, sec"))
-    unc = str(basis.attrs.get("uncontrollable_channels", ""))
-    names = [s.strip() for s in unc.split(",") if s.strip()]
-    want = {"Fy", "q1y", "q2y"}
-    rows.append(_claim("Channels 2, 7, 8 (y, q1y, q2y) have no control authority (zero rows "
-                       "of B)", "y, q1y, q2y", ", ".join(names) or "none", set(names) == want,
-                       f"detected from B0 (rank {basis.attrs.get('B_rank')}); with the paper's "
-                       "axis-sampled shapes", "fit"))
-    oe = get("sec", "observer_rms_error_rel")
-    rows.append(_claim("The observer estimate converges to the theoretical fault after the "
-                       "transient", "converges",
-                       f"RMS error {get('sec', 'observer_rms_error_force_N'):.3g} N, "
-                       f"{get('sec', 'observer_rms_error_moment_N_m'):.3g} N m after "
-                       f"{TRANSIENT_S:.0f} s ({100 * oe:.1f} % of the applied thrust); fault "
-                       f"RMS {get('sec', 'fault_rms_force_N'):.3g} N, "
-                       f"{get('sec', 'fault_rms_moment_N_m'):.3g} N m", oe < 0.05,
-                       "holds if the error is below 5 % of the applied thrust (moments over a "
-                       "10 m arm). Lambda = I gives 1 rad/s bandwidth: it follows quasi-static "
-                       "faults, not those at the modal frequencies. With the paper's thrust "
-                       "model and SEC's deformed allocation the theoretical fault is zero by "
-                       "construction: D then shows the loop's own sampling error"
-                       + done("sec"), "sec"))
-    for case in ("open_loop_low", "open_loop_high"):
-        if case not in g.index:
-            continue
-        y = abs(get(case, "final_yaw_error_rad"))
-        rows.append(_claim(f"Open loop ({case}): yaw diverges slowly", "diverges slowly",
-                           f"final yaw error {np.degrees(y):.1f} deg", y > np.radians(5),
-                           "constant trim thrust, no feedback" + done(case), case))
-        sd = get(case, "pitch_std_last50s_rad")
-        rows.append(_claim(f"Open loop ({case}): pitch settles at a new equilibrium",
-                           "settles", f"{get(case, 'steady_pitch_rad'):+.4f} rad "
-                           f"(std {sd:.2g} rad over the last 50 s)", sd < 0.01,
-                           "" + done(case), case))
-        cy = np.nanmax([abs(get(case, c)) for c in g.columns if c.startswith("corr_yaw_q")
-                        and c.endswith("y")] or [np.nan])
-        cz = np.nanmax([abs(get(case, c)) for c in g.columns if c.startswith("corr_pitch_q")
-                        and c.endswith("z")] or [np.nan])
-        rows.append(_claim(f"Open loop ({case}): yaw correlates with q_y, pitch with q_z",
-                           "correlated", f"|corr| yaw-q_y {cy:.2f}, pitch-q_z {cz:.2f}",
-                           cy > 0.5 and cz > 0.5, "Pearson correlation over the run", case))
-        qz = get(case, "steady_q1z")
-        rows.append(_claim(f"Open loop ({case}): steady q_z offset from gravity vs buoyancy "
-                           "distribution", "non-zero", f"q1z {qz:+.4g} m kg1/2", abs(qz) > 1e-6,
-                           "the gondola and tail are concentrated masses", case))
-    if "sec_pitch" in g.index:
-        e1, e0 = get("sec_pitch", "rms_position_error_m"), get("sec", "rms_position_error_m")
-        rows.append(_claim("SEC with pitch control: tracking still fine", "fine",
-                           f"RMS position error {e1:.3g} m (SEC {e0:.3g} m)", e1 <= 1.5 * e0,
-                           "compared with SEC" + done("sec_pitch"), "sec_pitch, sec"))
-        alt = get("sec_pitch", "max_altitude_change_m")
-        rows.append(_claim("SEC with pitch control: altitude error about 1 m", "about 1 m",
-                           f"max |altitude change| {alt:.3g} m", 0.5 <= alt <= 2.0,
-                           "" + done("sec_pitch"), "sec_pitch"))
-    a = get("ttc", "rms_position_error_m")
-    rows.append(_claim("TTC tracks the trajectory", "tracks", f"RMS position error {a:.3g} m",
-                       a < 5.0 and bool(get("ttc", "completed")),
-                       "holds if the RMS position error stays below 5 m over 300 s"
-                       + done("ttc"), "ttc"))
-    return pd.DataFrame(rows)
-
-
 VARIANTS = ("sec_prioritized", "sec_constrained", "sec_lqr")
+
+
+def mount_ratios(g: pd.DataFrame, case: str, ref: str, props: list[str]) -> dict:
+    """RMS mount displacement of ``case`` over ``ref``'s, per mount and over the mounts.
+
+    A mount whose reference RMS displacement is below max(DISP_FLOOR_M, DISP_FLOOR_REL x
+    the largest mount's) is left out of the per-mount ratios (it sits on the clamped span
+    at the car: there is nothing to reduce, and a ratio to zero is undefined). ``rms``: the
+    ratio of the RMS over all the mounts (always defined unless the reference's is below
+    DISP_FLOOR_M), ``worst``: the largest per-mount ratio over the mounts kept (NaN when
+    none is), ``excluded``: the mounts left out.
+    """
+    den = {p: float(g.loc[ref, f"rms_disp_{p}_m"]) for p in props}
+    num = {p: float(g.loc[case, f"rms_disp_{p}_m"]) for p in props}
+    floor = max(DISP_FLOOR_M, DISP_FLOOR_REL * max([abs(v) for v in den.values()], default=0))
+    per = {p: ratio(num[p], den[p], floor) for p in props}
+    kept = {p: r for p, r in per.items() if np.isfinite(r)}
+    return {"per_mount": kept, "excluded": [p for p in props if p not in kept],
+            "worst": max(kept.values()) if kept else float("nan"),
+            "rms": ratio(float(g.loc[case, "rms_disp_mean_m"]),
+                         float(g.loc[ref, "rms_disp_mean_m"]), DISP_FLOOR_M),
+            "floor_m": floor}
 
 
 def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
@@ -222,7 +155,8 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
 
     The best variant is the on-track case among sec_prioritized*, sec_constrained*,
     sec_lqr* that completed with the smallest RMS position error; its from-rest
-    counterpart is the same name with ``_rest``.
+    counterpart is the same name with ``_rest``. Ratios to TTC follow
+    :func:`mount_ratios` (the definition is in each row's note).
     """
     g = m.set_index("case")
     cand = [c for c in g.index if c.startswith(VARIANTS) and not c.endswith("_rest")
@@ -252,12 +186,22 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
             if "sec_rest" in g.index else np.nan, float(r["rms_position_error_last100s_m"]),
             "< 1 m", bool(r["completed"]) and r["rms_position_error_last100s_m"] < 1.0,
             f"{rest}: {r['status']} at {r['simulated_s']:.0f} s")
-    ratios = [g.loc[best, f"rms_disp_{p}_m"] / g.loc["ttc", f"rms_disp_{p}_m"] for p in props]
-    pr = [g.loc["sec", f"rms_disp_{p}_m"] / g.loc["ttc", f"rms_disp_{p}_m"] for p in props] \
-        if sec is not None else [np.nan]
-    add("RMS mount displacement / TTC's, worst mount", "about 0.10", float(np.max(pr)),
-        float(np.max(ratios)), "< 1 at every mount", np.max(ratios) < 1.0,
-        "per mount: " + ", ".join(f"{p} {r:.2f}" for p, r in zip(props, ratios)))
+    b = mount_ratios(g, best, "ttc", props)
+    s = mount_ratios(g, "sec", "ttc", props) if sec is not None else None
+    how = (f"RMS over time of |d_i| over TTC's, per mount; mounts where TTC's is below "
+           f"{b['floor_m']:.3g} m (max of {DISP_FLOOR_M:g} m and {100 * DISP_FLOOR_REL:g} % of "
+           "the largest) are left out: on the clamped span, nothing to reduce")
+    excl = f"; left out: {', '.join(b['excluded'])}" if b["excluded"] else ""
+    add("RMS mount displacement / TTC's, worst mount", "about 0.10",
+        s["worst"] if s is not None else np.nan, b["worst"], "< 1 at every mount kept",
+        np.isfinite(b["worst"]) and b["worst"] < 1.0,
+        how + excl + "; per mount: " + ", ".join(f"{p} {r:.2f}"
+                                                 for p, r in b["per_mount"].items()))
+    add("RMS mount displacement / TTC's, RMS over the mounts", "about 0.10",
+        s["rms"] if s is not None else np.nan, b["rms"], "< 1",
+        np.isfinite(b["rms"]) and b["rms"] < 1.0,
+        f"sqrt(mean over mounts and time of |d_i|^2), over TTC's; undefined when TTC's is "
+        f"below {DISP_FLOOR_M:g} m")
     for metric, col, paper in (("final pitch (rad)", "final_pitch_rad", "-0.58"),
                                ("altitude change (m)", "altitude_change_m", "3.3"),
                                ("saturation fraction", "saturation_fraction", "saturates"),
@@ -273,16 +217,30 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
 
 def claims_markdown(claims: pd.DataFrame, dataset: str,
                     comparison: pd.DataFrame | None = None) -> str:
+    """claims.md: the claims table (pipeline.claims) and the comparison."""
+    v = claims["verdict"] if "verdict" in claims else claims["holds"].map(
+        {True: HOLDS, False: FAILS})
+    n = {k: int((v == k).sum()) for k in VERDICTS}
     lines = [f"# Paper claims on dataset `{dataset}`", "",
              "Each claim of Chen, Huang & Lin (2026) as MODEL.md section 5 states it, tested "
              "on this dataset. The dataset stands in for the paper's private FSI data, so a "
              "claim that fails here says something about the method on this vehicle, not "
              "about the paper's numbers.", "",
-             f"{int(claims['holds'].sum())} of {len(claims)} claims hold.", "",
-             "| claim | paper | this pipeline | holds | note |", "|---|---|---|---|---|"]
-    for r in claims.itertuples():
-        lines.append(f"| {r.claim} | {r.paper} | {r.pipeline} | {'yes' if r.holds else 'no'} "
-                     f"| {r.note} |")
+             "A claim is judged against its tolerance band once its precondition holds; "
+             "otherwise it is *not testable*. A claim about a chaotic case (the chaos probe: "
+             "the start moved by 1 um) is judged over an ensemble of perturbed starts: the "
+             "fraction of the starts for which it holds, and the 10-90 % spread of the "
+             "claimed quantity. docs/simulation.md, section Claims, says how.", "",
+             f"{n[HOLDS]} hold, {n[FAILS]} fail, {n[NOT_TESTABLE]} not testable, of "
+             f"{len(claims)} claims.", ""]
+    if "tolerance" in claims:
+        lines += claims_markdown_table(claims)
+        lines += ["", "Quantities (a ratio whose denominator is below its stated floor is "
+                  "undefined, and its claim not testable):", "", *definitions_markdown(claims)]
+    else:  # a table from before issue 17
+        lines += ["| claim | paper | this pipeline | holds | note |", "|---|---|---|---|---|"]
+        lines += [f"| {r.claim} | {r.paper} | {r.pipeline} | {'yes' if r.holds else 'no'} | "
+                  f"{r.note} |" for r in claims.itertuples()]
     if comparison is not None and len(comparison):
         lines += ["", "## The paper's preset and the best working variant", "",
                   f"Best variant: `{comparison['best_variant'].iloc[0]}` (MODEL.md section 7: "
@@ -291,14 +249,27 @@ def claims_markdown(claims: pd.DataFrame, dataset: str,
                   "| metric | paper | SEC (paper preset) | best variant | target | meets | note |",
                   "|---|---|---|---|---|---|---|"]
         for r in comparison.itertuples():
-            lines.append(f"| {r.metric} | {r.paper} | {r.sec_paper_preset:.4g} | "
-                         f"{r.best_value:.4g} | {r.target} | {'yes' if r.meets_target else 'no'}"
-                         f" | {r.note} |")
+            cell = markdown_cell
+            lines.append(f"| {cell(r.metric)} | {cell(r.paper)} | {r.sec_paper_preset:.4g} | "
+                         f"{r.best_value:.4g} | {cell(r.target)} | "
+                         f"{'yes' if r.meets_target else 'no'} | {cell(r.note)} |")
     return "\n".join(lines) + "\n"
 
 
-def run_metrics(dataset_dir, fit_dir, sims, out_dir) -> list[Path]:
+CHAOS_COLUMNS = ("chaos_rel", "chaos_rel_small", "chaos_metric", "chaotic")
+"""The chaos probe's columns in metrics.parquet (NaN / empty for cases not probed)."""
+
+
+def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
+                options: dict | None = None) -> list[Path]:
+    """The metrics stage: metrics.parquet, claims.parquet, claims.md, comparison.parquet.
+
+    ``ensembles``: ensembles.parquet (pipeline.ensembles), optional: without it no case
+    counts as probed for chaos and every claim is judged on its single run (the table says
+    so). ``options``: config.yaml ``claims`` (pipeline.claims.ClaimsOptions).
+    """
     out_dir = Path(out_dir)
+    opts = ClaimsOptions.from_dict(options)
     rows, up = [], {}
     for p in sims:
         with xr.open_dataset(p) as ds:
@@ -312,13 +283,24 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir) -> list[Path]:
     m["B_singular_values"] = json.dumps(
         [float(v) for v in basis["B_singular_values"].values]) \
         if "B_singular_values" in basis else ""
-    claims = claims_table(m, basis)
+    ens = pd.read_parquet(ensembles) if ensembles is not None else None
+    chaos, _ = split_ensembles(ens)
+    first = ens.drop_duplicates("case").set_index("case") if ens is not None and len(ens) \
+        else None
+    for k in CHAOS_COLUMNS:
+        m[k] = [first.loc[c, k] if first is not None and c in first.index
+                else (np.nan if k.startswith("chaos_rel") else "") for c in m["case"]]
+    m["chaotic"] = m["chaotic"].map(lambda v: "" if v == "" else ("yes" if v else "no"))
+    claims = claims_table(m, basis, ens, opts)
     comp = comparison_table(m)
     from .provenance import input_record
 
     files = {Path(p).name: Path(p) for p in sims}
     files["modal_basis.nc"] = Path(fit_dir) / "modal_basis.nc"
-    meta = provenance("metrics", **input_record(files, out_dir), options={},
+    if ensembles is not None:
+        files["ensembles.parquet"] = Path(ensembles)
+    meta = provenance("metrics", **input_record(files, out_dir),
+                      options={"claims": asdict(opts)},
                       dataset=up.get("dataset", Path(dataset_dir).name),
                       dataset_sha256=up.get("dataset_sha256"))
     paths = [write_parquet(m, out_dir / "metrics.parquet", meta),
@@ -327,7 +309,10 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir) -> list[Path]:
     with atomic_path(out_dir / "claims.md") as tmp:
         tmp.write_text(claims_markdown(claims, Path(dataset_dir).name, comp))
     paths.append(out_dir / "claims.md")
-    log.info("%d cases; %d/%d claims hold", len(m), int(claims["holds"].sum()), len(claims))
-    log.info("claims:\n%s", json.dumps(claims[["claim", "pipeline", "holds"]].to_dict("records"),
-                                        indent=1))
+    v = claims["verdict"]
+    log.info("%d cases (chaotic: %s); claims: %d hold, %d fail, %d not testable", len(m),
+             ", ".join(c for c, x in chaos.items() if x["chaotic"]) or "none",
+             int((v == HOLDS).sum()), int((v == FAILS).sum()), int((v == NOT_TESTABLE).sum()))
+    log.info("claims:\n%s", json.dumps(
+        claims[["claim", "pipeline", "verdict", "judged_by"]].to_dict("records"), indent=1))
     return paths
