@@ -81,6 +81,12 @@ sweeps:
     chunk_size: 100
     datasets: [reference]
 
+# How the paper's claims are judged (docs/simulation.md, section Claims): the chaos probe
+# of the claim cases, ensembles of perturbed starts for the chaotic ones. Keys (defaults in
+# pipeline/claims.py ClaimsOptions): ensemble_size, offset_m, rotation_rad, seed, probe_m,
+# probe_rad, chaos_threshold, holds_fraction, min_testable_fraction.
+claims: {}
+
 # The second shipped dataset (docs/second_dataset.md): scattered FSI conditions need the
 # rbf interpolant; a reduced set of cases keeps the default run short.
 dataset_overrides:

@@ -116,11 +116,34 @@ def _cmd_sim(a: argparse.Namespace) -> None:
     run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out)
 
 
+def _claims_options(a: argparse.Namespace) -> dict:
+    """config.yaml's ``claims`` section: --options JSON (what the rules pass), or the
+    configuration file's for the dataset."""
+    from .config import dataset_config, load_config
+
+    if a.options is not None:
+        return _json_option(a.options, "--options")
+    return dataset_config(load_config(a.config), _dataset_name(a)).get("claims", {})
+
+
 def _cmd_metrics(a: argparse.Namespace) -> None:
     from .metrics import run_metrics
 
-    for p in run_metrics(a.dataset_dir, a.fit_dir, a.sim, a.out_dir):
+    for p in run_metrics(a.dataset_dir, a.fit_dir, a.sim, a.out_dir, ensembles=a.ensembles,
+                         options=_claims_options(a)):
         log.info("wrote %s", p)
+
+
+def _cmd_ensembles(a: argparse.Namespace) -> None:
+    from .config import dataset_config, load_config
+    from .ensembles import run_stage
+
+    if a.cases is not None:
+        cases = _json_option(a.cases, "--cases")
+    else:
+        cases = dataset_config(load_config(a.config), _dataset_name(a)).get("cases", {})
+    log.info("wrote %s", run_stage(a.ingest_dir, a.fit_dir, cases, _claims_options(a), a.out,
+                                   threads=a.threads))
 
 
 def _cmd_figures(a: argparse.Namespace) -> None:
@@ -235,7 +258,28 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--fit-dir", required=True, type=Path)
     s.add_argument("--sim", required=True, type=Path, nargs="+", help="sim/<case>.nc files")
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/metrics/")
+    s.add_argument("--ensembles", type=Path,
+                   help="metrics/ensembles.parquet (the chaos probe and the ensembles; without "
+                        "it every claim is judged on its single run)")
+    s.add_argument("--options", help="the claims section of the configuration, as JSON")
+    s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                   help="configuration file, when --options is not given")
     s.set_defaults(func=_cmd_metrics)
+
+    s = sub.add_parser("ensembles", help="chaos probe of the claim cases and ensembles of "
+                       "perturbed starts of the chaotic ones (batched)")
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (vehicle.json)")
+    s.add_argument("--fit-dir", required=True, type=Path, help="data/processed/<dataset>/fit/")
+    s.add_argument("--cases", help="the dataset's cases (config.yaml cases), as JSON; those "
+                   "the claims name are run")
+    s.add_argument("--options", help="the claims section of the configuration, as JSON")
+    s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                   help="configuration file, when --cases or --options is not given")
+    s.add_argument("--threads", type=int, help="batch threads (default: all cores)")
+    s.add_argument("--out", required=True, type=Path,
+                   help="data/processed/<dataset>/metrics/ensembles.parquet")
+    s.set_defaults(func=_cmd_ensembles)
 
     s = sub.add_parser("figures", help="PNG figures of the FSI data, the fit and the cases")
     s.add_argument("--ingest-dir", required=True, type=Path,

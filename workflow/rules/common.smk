@@ -74,7 +74,8 @@ def all_targets():
             "steady_coefficients.parquet", "aero_table.nc", "aero_fit_quality.parquet",
             "aero_fit_points.parquet", "modal_basis.nc")]
         out += [f"{PROCESSED}/{ds}/metrics/{f}" for f in (
-            "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet")]
+            "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet",
+            "ensembles.parquet")]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
         out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]

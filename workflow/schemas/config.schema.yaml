@@ -310,6 +310,61 @@ properties:
           additionalProperties: false
           properties:
             x: {type: string, description: "parameter on the summary figure's x axis (default: the first)"}
+  claims:
+    description: >
+      How the paper's claims are judged (docs/simulation.md, section Claims;
+      pipeline/claims.py): the chaos probe of the claim cases and the ensembles of
+      perturbed starts that judge the chaotic ones (metrics/ensembles.parquet). The
+      defaults live in pipeline.claims.ClaimsOptions, not here.
+    type: object
+    additionalProperties: false
+    properties:
+      ensemble_size:
+        description: perturbed starts per chaotic claim case (1); 0 runs no ensemble
+        type: integer
+        minimum: 0
+        maximum: 10000
+      offset_m:
+        description: each start's position moved by exactly this, in a random direction (m)
+        type: number
+        minimum: 0
+        maximum: 100
+      rotation_rad:
+        description: each start's Euler angles moved by exactly this, in a random direction (rad)
+        type: number
+        minimum: 0
+        maximum: 0.5
+      seed:
+        description: numpy default_rng seed of the probe's and the ensembles' directions (1)
+        type: integer
+        minimum: 0
+      probe_m:
+        description: the chaos probe moves the start by this in position (m), and by a thousandth of it
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+      probe_rad:
+        description: the chaos probe moves the Euler angles by this (rad), and by a thousandth of it
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.1
+      chaos_threshold:
+        description: >
+          a case is chaotic when the probe moves one of its metrics by more than this
+          fraction of the metric (or of its floor: 0.1 m, 0.01 rad, 1 mm) (1)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+      holds_fraction:
+        description: an ensemble claim holds when it holds for at least this fraction of the starts whose precondition holds (1)
+        type: number
+        exclusiveMinimum: 0.5
+        maximum: 1
+      min_testable_fraction:
+        description: an ensemble claim is not testable when its precondition holds for a smaller fraction of the starts (1)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
   dataset_overrides:
     description: per-dataset configuration merged over the above, keyed by dataset name
     type: object
