@@ -13,10 +13,14 @@ dataset runs (pipeline.claims.CLAIM_CASES), every run of two batches
    floors of :data:`CHAOS_METRICS` (0.1 m, 0.01 rad, 1 mm: the scale below which
    a claim does not look); ``chaos_rel`` is the largest over the metrics and the
    two 1 um probes, ``chaos_rel_small`` the same at a thousandth. A case is
-   ``chaotic`` when ``chaos_rel`` exceeds ``chaos_threshold`` (1 %): a
-   micrometre moves a metric by a per cent, so the last bits of a machine move
-   it too. A linear (non-chaotic) response has ``chaos_rel_small`` about a
-   thousandth of ``chaos_rel``; a chaotic one about the same.
+   ``chaotic`` when ``chaos_rel`` exceeds ``chaos_threshold`` (1 %: a
+   micrometre moves a metric by a per cent) and the response is not
+   ``linear`` (a thousandth of the probe moves the metrics by about a
+   thousandth as much, :func:`is_linear`: an amplification, such as a heading
+   error integrated over the run or the Euler angles near 90 deg of pitch,
+   which the last bits of a machine cannot move by anything visible), or when
+   a probe changes the run's status. A chaotic response saturates: the
+   thousandth probe moves the metrics about as much as the full one.
 2. **Ensemble.** Each chaotic case ``ensemble_size`` (32) more times
    (``kind = member``), its start moved by exactly ``offset_m`` (1 mm) in
    position and ``rotation_rad`` (1 mrad) in attitude, in directions uniform on
@@ -133,6 +137,25 @@ def chaos_measure(nominal: Mapping, probes: list[tuple[float, Mapping]]) -> dict
     return out
 
 
+LINEAR_SLACK = 10.0
+"""A response is linear when the thousandth probe moves the metrics by at most this many
+times a thousandth of what the full probe does."""
+
+
+def is_linear(c: Mapping) -> bool:
+    """The probe's response scales with the perturbation (a thousandth of the probe moves
+    the metrics by about a thousandth as much): an amplification, not chaos. Machine-level
+    differences (far below a thousandth of a micrometre) then move the metrics by a
+    correspondingly tiny amount, however large the amplification."""
+    return c["chaos_rel_small"] <= LINEAR_SLACK * SMALL * c["chaos_rel"]
+
+
+def is_chaotic(c: Mapping, threshold: float) -> bool:
+    """Chaotic: the 1 um probe moves a metric by more than ``threshold`` (relative) and the
+    response is not linear, or a probe changes the run's status."""
+    return bool(c["status_changed"] or (c["chaos_rel"] > threshold and not c["linear"]))
+
+
 def claim_cases(cases: Mapping[str, object]) -> dict[str, object]:
     """The dataset's cases that claims name, in CLAIM_CASES order."""
     return {c: cases[c] for c in CLAIM_CASES if c in cases}
@@ -182,12 +205,14 @@ def run_ensembles(vehicle, table: xr.Dataset, basis: xr.Dataset, cases: Mapping[
         nom = g[g.kind == "nominal"].iloc[0]
         pr = [(float(r["size"]), r) for _, r in g[g.kind == "probe"].iterrows()]
         c = chaos_measure(nom, pr)
-        c["chaotic"] = bool(c["chaos_rel"] > o.chaos_threshold or c["status_changed"])
+        c["linear"] = is_linear(c)
+        c["chaotic"] = is_chaotic(c, o.chaos_threshold)
         chaos[name] = c
-        log.info("chaos probe %s: relative change %.3g at %g (%s), %.3g at a thousandth%s: %s",
-                 name, c["chaos_rel"], o.probe_m, c["chaos_metric"] or "-",
-                 c["chaos_rel_small"], "; status changed" if c["status_changed"] else "",
-                 "chaotic" if c["chaotic"] else "not chaotic")
+        log.info("chaos probe %s: relative change %.3g at %g (%s), %.3g at a thousandth "
+                 "(%s response)%s: %s", name, c["chaos_rel"], o.probe_m,
+                 c["chaos_metric"] or "-", c["chaos_rel_small"],
+                 "linear" if c["linear"] else "not a linear", "; status changed"
+                 if c["status_changed"] else "", "chaotic" if c["chaotic"] else "not chaotic")
     hot = [n for n in cases if chaos[n]["chaotic"]]
     ens = [probe]
     if hot and o.ensemble_size > 0:
@@ -198,7 +223,8 @@ def run_ensembles(vehicle, table: xr.Dataset, basis: xr.Dataset, cases: Mapping[
                  o.ensemble_size, o.offset_m, o.rotation_rad, o.seed)
         ens.append(_batch(run_batch, vehicle, table, basis, cases, specs, threads))
     df = pd.concat(ens, ignore_index=True)
-    for k in ("chaos_rel", "chaos_rel_small", "chaos_metric", "status_changed", "chaotic"):
+    for k in ("chaos_rel", "chaos_rel_small", "chaos_metric", "status_changed", "linear",
+              "chaotic"):
         df[k] = [chaos[c][k] for c in df["case"]]
     df.attrs["wall_s"] = time.perf_counter() - t0
     log.info("ensembles done: %d runs in %.1f s", len(df), df.attrs["wall_s"])
@@ -246,7 +272,7 @@ def run_stage(ingest_dir: str | Path, fit_dir: str | Path, cases: Mapping[str, d
                  ", ".join(CLAIM_CASES))
         df = pd.DataFrame(columns=["case", "kind", "member", "size", *PERTURBATION, "status",
                                    "completed", "chaos_rel", "chaos_rel_small",
-                                   "chaos_metric", "status_changed", "chaotic"])
+                                   "chaos_metric", "status_changed", "linear", "chaotic"])
         up = {}
     meta = provenance("ensembles", **input_record({p.name: p for p in [*paths, vpath]},
                                                   Path(out).parent),

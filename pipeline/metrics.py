@@ -256,7 +256,7 @@ def claims_markdown(claims: pd.DataFrame, dataset: str,
     return "\n".join(lines) + "\n"
 
 
-CHAOS_COLUMNS = ("chaos_rel", "chaos_rel_small", "chaos_metric", "chaotic")
+CHAOS_COLUMNS = ("chaos_rel", "chaos_rel_small", "chaos_metric", "linear", "chaotic")
 """The chaos probe's columns in metrics.parquet (NaN / empty for cases not probed)."""
 
 
@@ -290,7 +290,8 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
     for k in CHAOS_COLUMNS:
         m[k] = [first.loc[c, k] if first is not None and c in first.index
                 else (np.nan if k.startswith("chaos_rel") else "") for c in m["case"]]
-    m["chaotic"] = m["chaotic"].map(lambda v: "" if v == "" else ("yes" if v else "no"))
+    for k in ("linear", "chaotic"):
+        m[k] = m[k].map(lambda v: "" if v == "" else ("yes" if v else "no"))
     claims = claims_table(m, basis, ens, opts)
     comp = comparison_table(m)
     from .provenance import input_record
