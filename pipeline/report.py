@@ -36,6 +36,12 @@ METRIC_COLUMNS = [
     "saturation_fraction", "rms_disp_mean_m", "final_pitch_rad", "wall_time_s",
 ]
 
+CLAIM_COLUMNS = [
+    "claim", "paper", "tolerance", "precondition", "pipeline", "verdict", "judged_by",
+    "ensemble_testable", "ensemble_fraction", "ensemble_spread", "note",
+]
+"""The claims page's columns (claims.parquet holds more: pipeline.claims.COLUMNS)."""
+
 
 def _page(title: str, body: str) -> str:
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
@@ -71,14 +77,19 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
 
     for key, title, intro in (
             ("claims", f"The paper's claims on {name}",
-             "Each claim of the paper with its value there, this dataset's value and "
-             "whether it holds; where it does not, the reason the pipeline found."),
+             "Each claim of the paper with its value there, its tolerance band and "
+             "precondition, this dataset's value and the verdict (holds, fails, or not "
+             "testable when the precondition fails); a claim about a chaotic case is judged "
+             "over an ensemble of perturbed starts (the fraction for which it holds, the "
+             "10-90 % spread of the quantity). docs/simulation.md, section Claims."),
             ("comparison", f"The paper's SEC preset beside the best working variant: {name}",
              "MODEL.md section 7 remedies (saturation-aware allocation, restoring terms "
              "kept, designed gains, guidance from rest) against issue 5's targets.")):
+        df = pd.read_parquet(metrics_dir / f"{key}.parquet")
+        if key == "claims":
+            df = df[[c for c in CLAIM_COLUMNS if c in df.columns] or list(df.columns)]
         out[key] = out_dir / f"{key}.html"
-        _write(out[key], _page(title, f"<p>{intro}</p>"
-                               + _table(pd.read_parquet(metrics_dir / f"{key}.parquet"))))
+        _write(out[key], _page(title, f"<p>{intro}</p>" + _table(df)))
 
     manifest = load_manifest(dataset_dir)  # shown whole below: the dataset's raw index
     vehicle = load_vehicle(ingest_dir)

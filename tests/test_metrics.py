@@ -410,3 +410,24 @@ def test_claims_options_agree_with_the_schema():
 
     with pytest.raises(ConfigError):
         ClaimsOptions.from_dict({"ensemble_sise": 4})
+
+
+def test_the_report_page_shows_verdict_tolerance_and_ensemble(reference_processed, tmp_path,
+                                                              short_cases):
+    from pipeline.report import write_tables
+
+    from conftest import REPO
+
+    _, basis = short_cases
+    metrics = tmp_path / "metrics"
+    metrics.mkdir()
+    m = pd.DataFrame([run("sec"), run("ttc")])
+    m.to_parquet(metrics / "metrics.parquet")
+    claims_table(m, basis).to_parquet(metrics / "claims.parquet")
+    pd.DataFrame({"metric": ["x"]}).to_parquet(metrics / "comparison.parquet")
+    out = write_tables(REPO / "data" / "raw" / "reference", reference_processed / "ingest",
+                       metrics, tmp_path / "report")
+    page = out["claims"].read_text()
+    for col in ("verdict", "tolerance", "precondition", "ensemble_fraction"):
+        assert f"<th>{col}</th>" in page, col
+    assert "not testable" in page and "<th>definition</th>" not in page
