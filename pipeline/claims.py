@@ -691,7 +691,7 @@ def judge(claim: Claim, runs: Runs, members: Mapping[str, Sequence[Run]] | None 
 
 def _reasons(whys) -> str:
     """Why members were not testable, each reason once with its count ("sec lost the track
-    in 30 starts"); the numbers of a reason (a stop time, an error) are dropped."""
+    (30 starts)"); the numbers of a reason (a stop time, an error) are dropped."""
     import re
 
     count: dict[str, int] = {}
@@ -699,7 +699,8 @@ def _reasons(whys) -> str:
         for part in filter(None, (x.strip() for x in w.split("; "))):
             key = re.sub(r" at [-+0-9.e]+ s", "", part.split(" (")[0])
             count[key] = count.get(key, 0) + 1
-    return ", ".join(f"{k} in {v}" for k, v in sorted(count.items(), key=lambda kv: -kv[1]))
+    return ", ".join(f"{k} ({v} starts)"
+                     for k, v in sorted(count.items(), key=lambda kv: -kv[1]))
 
 
 def _join(*parts: str) -> str:
