@@ -780,8 +780,12 @@ def ensemble_text(r: Mapping) -> str:
         return {"no": "not chaotic", "-": "-", "not measured": "chaos not measured"}.get(
             r.get("chaotic", ""), "none")
     n, nt, nh = r["ensemble_size"], r["ensemble_testable"], r["ensemble_holds"]
-    out = (f"holds in {nh} of {nt} testable starts ({100 * nh / nt:.0f} %)" if nt
-           else "testable in none") + f" of {n}"
+    if nt == n:
+        out = f"holds in {nh} of {n} starts ({100 * nh / n:.0f} %)"
+    elif nt:
+        out = f"holds in {nh} of the {nt} testable of {n} starts ({100 * nh / nt:.0f} %)"
+    else:
+        out = f"testable in none of {n} starts"
     if r.get("ensemble_spread"):
         out += f"; {r['quantity']} 10-90 %: {r['ensemble_spread']}"
     return out

@@ -216,8 +216,10 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
 
 
 def claims_markdown(claims: pd.DataFrame, dataset: str,
-                    comparison: pd.DataFrame | None = None) -> str:
-    """claims.md: the claims table (pipeline.claims) and the comparison."""
+                    comparison: pd.DataFrame | None = None,
+                    chaos: pd.DataFrame | None = None) -> str:
+    """claims.md: the claims table (pipeline.claims), the chaos probe of the claim cases
+    (one row per case of ensembles.parquet) and the comparison."""
     v = claims["verdict"] if "verdict" in claims else claims["holds"].map(
         {True: HOLDS, False: FAILS})
     n = {k: int((v == k).sum()) for k in VERDICTS}
@@ -241,6 +243,17 @@ def claims_markdown(claims: pd.DataFrame, dataset: str,
         lines += ["| claim | paper | this pipeline | holds | note |", "|---|---|---|---|---|"]
         lines += [f"| {r.claim} | {r.paper} | {r.pipeline} | {'yes' if r.holds else 'no'} | "
                   f"{r.note} |" for r in claims.itertuples()]
+    if chaos is not None and len(chaos):
+        lines += ["", "## Chaos probe of the claim cases", "",
+                  "The start moved by 1 um and 1 urad (and a thousandth of that): the largest "
+                  "relative change of a metric. Chaotic: above the threshold and not a linear "
+                  "response (docs/simulation.md, section Claims).", "",
+                  "| case | relative change | at a thousandth | metric | linear | chaotic | "
+                  "ensemble |", "|---|---|---|---|---|---|---|"]
+        for r in chaos.to_dict("records"):
+            lines.append(f"| {r['case']} | {r['chaos_rel']:.3g} | {r['chaos_rel_small']:.3g} | "
+                         f"{r['chaos_metric']} | {'yes' if r['linear'] else 'no'} | "
+                         f"{'yes' if r['chaotic'] else 'no'} | {int(r['members'])} starts |")
     if comparison is not None and len(comparison):
         lines += ["", "## The paper's preset and the best working variant", "",
                   f"Best variant: `{comparison['best_variant'].iloc[0]}` (MODEL.md section 7: "
@@ -254,6 +267,16 @@ def claims_markdown(claims: pd.DataFrame, dataset: str,
                          f"{r.best_value:.4g} | {cell(r.target)} | "
                          f"{'yes' if r.meets_target else 'no'} | {cell(r.note)} |")
     return "\n".join(lines) + "\n"
+
+
+def chaos_summary(ens: pd.DataFrame | None) -> pd.DataFrame | None:
+    """One row per probed case of ensembles.parquet: its chaos measure and ensemble size."""
+    if ens is None or not len(ens):
+        return None
+    first = ens.drop_duplicates("case")[["case", "chaos_rel", "chaos_rel_small",
+                                         "chaos_metric", "linear", "chaotic"]]
+    n = ens[ens["kind"] == "member"].groupby("case").size()
+    return first.assign(members=[int(n.get(c, 0)) for c in first["case"]])
 
 
 CHAOS_COLUMNS = ("chaos_rel", "chaos_rel_small", "chaos_metric", "linear", "chaotic")
@@ -308,7 +331,8 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
              write_parquet(claims, out_dir / "claims.parquet", meta),
              write_parquet(comp, out_dir / "comparison.parquet", meta)]
     with atomic_path(out_dir / "claims.md") as tmp:
-        tmp.write_text(claims_markdown(claims, Path(dataset_dir).name, comp))
+        tmp.write_text(claims_markdown(claims, Path(dataset_dir).name, comp,
+                                       chaos_summary(ens)))
     paths.append(out_dir / "claims.md")
     v = claims["verdict"]
     log.info("%d cases (chaotic: %s); claims: %d hold, %d fail, %d not testable", len(m),

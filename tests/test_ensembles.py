@@ -217,4 +217,5 @@ def test_the_metrics_stage_judges_chaotic_claims_over_the_ensemble(reference_pro
     assert (judged["ensemble_size"] == 4).all()
     assert "ensembles.parquet" in read_parquet_meta(paths[1])["inputs"]
     md = (tmp_path / "m" / "claims.md").read_text()
-    assert "testable" in md and "Quantities" in md
+    assert "testable" in md and "Quantities" in md and "Chaos probe of the claim cases" in md
+    assert all(f"| {c} |" in md for c in ("sec", "ttc"))
