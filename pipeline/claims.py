@@ -356,12 +356,14 @@ def _sec_vs_ttc(ttc: str) -> list[Claim]:
         return _judged(in_factor(r, 0.10), r, text)
 
     def improvement(runs):
-        why = "; ".join(w for w in (_not_tracked(runs, ttc), _not_completed(runs, "sec")) if w)
+        why = _not_tracked(runs, ttc)
         a, b = _f(runs[ttc], "rms_position_error_m"), _f(runs["sec"], "rms_position_error_m")
         imp = ratio(a - b, a, ERROR_FLOOR_M)
         text = f"{100 * imp:+.1f} % (TTC {a:.3g} m, SEC {b:.3g} m)"
         if why:
             return _untestable(why, imp, text)
+        if not _completed(runs["sec"]):  # diverged where TTC tracked: worse, whatever its RMS
+            return _judged(False, math.nan, f"{_stopped('sec', runs['sec'])}; TTC {a:.3g} m")
         if not math.isfinite(imp):
             return _untestable(f"{ttc}'s RMS position error is below {ERROR_FLOOR_M:g} m", imp,
                                text)
@@ -387,7 +389,8 @@ def _sec_vs_ttc(ttc: str) -> list[Claim]:
               "RMS position error over the 300 s; undefined (not testable) when TTC's is "
               f"below {ERROR_FLOOR_M:g} m",
               f"+9.5 % to +38 %: {MAGNITUDE}; SEC worse than TTC fails",
-              f"{ttc} tracked: {TRACKED}; sec completed 300 s (an RMS over 300 s)",
+              f"{ttc} tracked: {TRACKED} (a sec run that stops before 300 s fails: it "
+              "diverged where TTC tracked)",
               improvement),
         Claim(f"TTC and SEC end with pitch of opposite sign (sec vs {ttc})", "opposite",
               ("sec", ttc), "final pitch of SEC (rad)", "theta at 300 s of both runs",

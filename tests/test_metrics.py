@@ -169,6 +169,8 @@ def test_the_19_percent_has_a_band_and_a_zero_denominator():
     assert "undefined" in zero["definition"]  # the zero-denominator rule is in the table
     assert v(0.81 * e, rms_position_error_last100s_m=90 * cl.TRACK_M)["verdict"] == NOT_TESTABLE
     assert v(0.81 * e, **TUMBLED)["verdict"] == NOT_TESTABLE  # no reference run
+    diverged = row(table(run("sec", **TUMBLED), run("ttc")), k)
+    assert diverged["verdict"] == FAILS and "sec stopped" in diverged["pipeline"]
 
 
 def test_mount_displacement_ratio_band_and_zero_reference():
