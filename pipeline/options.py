@@ -262,6 +262,10 @@ class LQRWeights:
     integral_time_s: float = 30.0
     """integral action on the position error (x, y, z): its weight is that of a position
     error held for this long (Bryson's rule on the integral); 0 or inf: off"""
+    trim: str = "equilibrium"
+    """the design point: ``equilibrium`` (pipeline.sim.trim: every force and moment
+    balanced, the heaviness included) or ``drag`` (equal forward thrust balancing the
+    drag, the modes at their static deflection: the earlier, not quite an equilibrium)"""
 
 
 DEFAULT_SCHEDULE_M_S = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
@@ -337,6 +341,10 @@ class CaseOptions:
     added_mass: AddedMassSource = AddedMassSource.MANIFEST
     heaviness_N: float = 0.0
     zeta: float | None = None
+    open_loop_thrust: str = "trim"
+    """the open loop's constant thrust: ``trim`` (pipeline.sim.trim: every force and
+    moment balanced at the static deflection, the heaviness included) or ``drag`` (equal
+    forward thrust balancing the drag alone, the earlier reading)"""
     stiffness_scale: float = 1.0
     """the modal stiffness K times this (an envelope inflated harder or softer: the
     bending stiffness of a pressure-stabilised hull scales about with its pressure), the

@@ -31,17 +31,17 @@ from conftest import REPO
 
 BEFORE = pd.read_parquet(REPO / "tests" / "data" / "metrics_3313e02_nonchaotic.parquet")
 CFG = load_config(REPO / "config.yaml")
-LEGACY = {"thrust_model": "paper", "mount_shapes": "axis"}
-"""The physics of the previous core, which issue 17 changed on purpose (the plant's truth is
-the full thrust model on the outrigger shapes; the LQR has integral action): still
-available, and still the same."""
+LEGACY = {"thrust_model": "paper", "mount_shapes": "axis", "open_loop_thrust": "drag"}
+"""The physics of the previous core, which issues 16 and 17 changed on purpose (the plant's
+truth is the full thrust model on the outrigger shapes; the open loop's thrust is the
+trim; the LQR has integral action): still available, and still the same."""
 
 
 def legacy(case: dict) -> dict:
     """A configured case with the previous core's physics and laws."""
     out = {**LEGACY, **case}
     if case.get("controller") == "lqr":
-        out["lqr"] = {**case.get("lqr", {}), "integral_time_s": 0.0}
+        out["lqr"] = {**case.get("lqr", {}), "integral_time_s": 0.0, "trim": "drag"}
     return out
 LOOP = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
         "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",

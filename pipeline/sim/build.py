@@ -229,14 +229,22 @@ def limits_part(vehicle: Vehicle, actuators=None) -> p.Limits:
                     tau_f=tau)
 
 
-def trim_thrust(plant: p.Plant, fast: FastAero, V: float) -> np.ndarray:
-    """Open-loop thrust (n_prop, 2): equal forward thrust on every propeller balancing the
-    drag at V (m/s)."""
-    c = fast(V, 0.0, 0.0)
-    drag = -0.5 * plant.aero.rho * V * V * plant.aero.S * c[0]
+def trim_thrust(plant: p.Plant, V: float, psi: float, kind: str = "trim") -> np.ndarray:
+    """Open-loop thrust (n_prop, 2) at V (m/s) on the heading psi: ``trim``, the trim of
+    level flight (pipeline.sim.trim: the least-norm thrust balancing the drag, the
+    heaviness and every moment at the static deflection; for a neutral, symmetric vehicle
+    about equal forward thrust on every propeller); ``drag``, equal forward thrust
+    balancing the drag alone."""
+    from .forces import generalized_forces
+    from .trim import level_state, trim
+
+    if kind == "trim":
+        return trim(plant, V, psi).Tv
     n_prop = plant.mounts.r.shape[0]
+    F = generalized_forces(plant, 0.0, level_state(plant, V, psi), np.zeros((n_prop, 2)),
+                           p.MODELLED)
     T = np.zeros((n_prop, 2))
-    T[:, 0] = max(drag, 0.0) / n_prop
+    T[:, 0] = max(-F[0], 0.0) / n_prop
     return T
 
 

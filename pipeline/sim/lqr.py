@@ -22,24 +22,33 @@ import scipy.linalg as sla
 
 from ..options import LQRWeights
 from ..vehicle import N_RIGID
-from .forces import generalized_forces, thrust_wrench
-from .parts import MODELLED, MODES, QUAT, RATE, VEL, n_state, sizes
+from .parts import MODES, QUAT, RATE, VEL, sizes
 from .plant import rhs
 from .rigid import euler_rate_matrix, euler_to_quat, quat_to_euler
+from .trim import trim as trim_level
 
 
-def trim(plant, speed: float, psi: float) -> tuple[np.ndarray, np.ndarray]:
-    """Trimmed state (plant layout) and thrust (n_prop, 2) for level flight at ``speed``."""
-    nq, n_prop = sizes(plant)
-    x = np.zeros(n_state(nq))
-    x[QUAT:QUAT + 4] = euler_to_quat(0.0, 0.0, psi)
-    x[VEL] = speed
-    F = generalized_forces(plant, 0.0, x, np.zeros((n_prop, 2)), MODELLED)
-    Tv = np.zeros((n_prop, 2))
-    Tv[:, 0] = max(-F[0], 0.0) / n_prop
+def trim(plant, speed: float, psi: float, kind: str = "equilibrium"
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Trimmed state (plant layout) and thrust (n_prop, 2) of level flight at ``speed``:
+    ``equilibrium`` (pipeline.sim.trim: every rigid-body acceleration zero where the thrust
+    reaches, the vehicle's heaviness held by the thrust, the modes at their static
+    deflection) or ``drag`` (equal forward thrust balancing the drag, the modes at the
+    static deflection under it: what the design used before)."""
+    if kind == "equilibrium":
+        t = trim_level(plant, speed, psi)
+        return t.x, t.Tv
+    from .build import trim_thrust
+    from .forces import generalized_forces, thrust_wrench
+    from .parts import MODELLED
+    from .trim import level_state
+
+    nq, _ = sizes(plant)
+    x = level_state(plant, speed, psi)
+    Tv = trim_thrust(plant, speed, psi, "drag")
     if nq:
+        F = generalized_forces(plant, 0.0, x, np.zeros_like(Tv), MODELLED)
         _, Qt, _ = thrust_wrench(plant, np.zeros(nq), Tv)
-        # static deflection under the modal loads (weight, buoyancy, thrust): K q = Q
         x[MODES:MODES + nq] = np.linalg.solve(plant.structure.K, F[N_RIGID:] + Qt)
     return x, Tv
 
@@ -76,9 +85,10 @@ def state_of(plant, x) -> np.ndarray:
                            x[VEL:RATE + 3], x[MODES + nq:]])
 
 
-def linearize(plant, speed: float, psi: float, h: float = 1e-6):
-    """(A, B, z_trim, T_trim (2 n_prop,)): z_dot ~ A (z - z_t) + B (T - T_t) about the trim."""
-    xt, Tv = trim(plant, speed, psi)
+def linearize(plant, speed: float, psi: float, h: float = 1e-6, kind: str = "equilibrium"):
+    """(A, B, z_trim, T_trim (2 n_prop,)): z_dot ~ A (z - z_t) + B (T - T_t) about the trim
+    (:func:`trim` of ``kind``)."""
+    xt, Tv = trim(plant, speed, psi, kind)
     zt = state_of(plant, xt)
     Tt = np.concatenate([Tv[:, 0], Tv[:, 1]])
     n = zt.size
@@ -160,7 +170,7 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> 
     int (p_ref - p) dt, weighted by Bryson's rule as a position error of position_m held
     for integral_time_s)."""
     nq, _ = sizes(plant)
-    A, B, zt, Tt = linearize(plant, speed, psi)
+    A, B, zt, Tt = linearize(plant, speed, psi, kind=w.trim)
     n = A.shape[0]
     e = np.concatenate([[w.position_m] * 3, [w.angle_rad] * 3, [w.modal] * nq,
                         [w.velocity_m_s] * 3, [w.rate_rad_s] * 3, [w.modal_rate] * nq])

@@ -126,7 +126,7 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
         plant, fast = build_plant(vehicle, table, basis, popts, wt, wv)
         if cache is not None:
             cache[pkey] = (plant, fast)
-    trim = trim_thrust(plant, fast, rc.speed_m_s)
+    trim = trim_thrust(plant, rc.speed_m_s, rc.psi_ref_rad, case.open_loop_thrust)
     # the controller's model: the plant as the controller knows it (its mounts); a designed
     # law is designed on it, not on the plant's truth
     model = model_of(plant, vehicle, basis, rc.model_mount_shapes, rc.model_thrust_model)

@@ -180,6 +180,7 @@ properties:
         initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
         initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
+        open_loop_thrust: {enum: [trim, drag], description: "open loop's constant thrust: trim (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
         stiffness_scale: {type: number, exclusiveMinimum: 0, maximum: 1000000, description: "the modal stiffness times this (envelope pressure study), the damping times its square root (1)"}
         reference_speed_m_s: {type: number, exclusiveMinimum: 0, maximum: 100, description: "the track's speed along reference_velocity_m_s (m/s)"}
         wind:
@@ -213,6 +214,7 @@ properties:
             schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); default: one design at the reference speed, or with guidance 0.5 to 8 m/s"}
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
+            trim: {enum: [equilibrium, drag], description: "the design point: equilibrium (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
         actuators:
           type: object
           additionalProperties: false
