@@ -22,7 +22,7 @@ def _cmd_ingest(a: argparse.Namespace) -> None:
     from .ingest.stage import run
 
     t0 = time.perf_counter()
-    paths = run(a.dataset_dir, a.out_dir)
+    paths = run(a.dataset_dir, a.out_dir, a.part or ("vehicle", "aero", "structure"))
     for name, p in paths.items():
         log.info("wrote %s (%s)", p, name)
     log.info("ingest of %s done in %.2f s", a.dataset_dir, time.perf_counter() - t0)
@@ -199,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="data/raw/<dataset>/ (holds manifest.yaml)")
     s.add_argument("--out-dir", required=True, type=Path,
                    help="data/processed/<dataset>/ingest/")
+    s.add_argument("--part", action="append", choices=("vehicle", "aero", "structure"),
+                   help="ingest only this part (repeatable; default all): vehicle "
+                        "(vehicle.json), aero (the Fluent histories), structure (the "
+                        "Mechanical modes)")
     s.set_defaults(func=_cmd_ingest)
 
     for name, func, hlp in (

@@ -236,23 +236,30 @@ class Manifest:
     def line(self, key: tuple) -> int | None:
         return _line_for(self.lines, key)
 
+    def referenced(self, part: str | None = None) -> dict[str, Path]:
+        """The files the manifest references, by their manifest-relative name, each
+        resolved (it must exist inside the folder): the Fluent reports and monitor files
+        (``part="aero"``), the Mechanical exports (``part="structure"``), or both
+        (``None``). The manifest itself is not included."""
+        out: dict[str, Path] = {}
+        if part in (None, "aero"):
+            for i, c in enumerate(self.data["aero"]["conditions"]):
+                for k in ("file", "monitor_file"):
+                    if k in c:
+                        out[c[k]] = self.resolve(c[k], ("aero", "conditions", i, k))
+        if part in (None, "structure"):
+            st = self.data["structure"]
+            for k in ("frequencies_file", "participation_file", "rst_file"):
+                if k in st:
+                    out[st[k]] = self.resolve(st[k], ("structure", k))
+            for i, m in enumerate(st.get("modes", [])):
+                for d, f in m["files"].items():
+                    out[f] = self.resolve(f, ("structure", "modes", i, "files", d))
+        return out
+
     def raw_files(self) -> list[Path]:
         """Every file the manifest references (the raw inputs of ingest), manifest first."""
-        out = [self.path]
-        aero = self.data["aero"]
-        for i, c in enumerate(aero["conditions"]):
-            out.append(self.resolve(c["file"], ("aero", "conditions", i, "file")))
-            if "monitor_file" in c:
-                out.append(self.resolve(c["monitor_file"],
-                                        ("aero", "conditions", i, "monitor_file")))
-        st = self.data["structure"]
-        for k in ("frequencies_file", "participation_file", "rst_file"):
-            if k in st:
-                out.append(self.resolve(st[k], ("structure", k)))
-        for i, m in enumerate(st.get("modes", [])):
-            for d, f in m["files"].items():
-                out.append(self.resolve(f, ("structure", "modes", i, "files", d)))
-        return out
+        return [self.path, *self.referenced().values()]
 
 
 def resolve_inside(root: Path, rel: str, manifest: Path, line: int | None, key: str) -> Path:
@@ -476,3 +483,23 @@ def _check_files_distinct(m: Manifest) -> None:
                              hint="correct the copy-paste slip in one of the two entries")
         by_path.setdefault(p, r)
         by_hash.setdefault(h, r)
+
+
+def referenced_files(root: str | Path, part: str) -> list[str]:
+    """The files of a dataset folder one ingest part reads, for the workflow's input
+    functions (parsed while Snakemake builds its DAG, so it never raises).
+
+    ``part``: ``aero`` (the manifest, the Fluent reports and monitor files),
+    ``structure`` (the manifest and the Mechanical exports) or ``vehicle`` (the
+    manifest). When the manifest cannot be read or is invalid, every file of the
+    folder (the ingest job then runs and names the problem); files the manifest names
+    but that are missing are left out (ingest names them, with the manifest line).
+    """
+    root = Path(root)
+    try:
+        m = load_manifest(root)
+        files = [] if part == "vehicle" else list(m.referenced(part).values())
+        return [str(root / MANIFEST_NAME), *sorted(str(root / f.relative_to(root.resolve()))
+                                                   for f in files)]
+    except Exception:  # a broken dataset is ingest's to report, not the DAG's
+        return sorted(str(q) for q in root.rglob("*") if q.is_file())

@@ -131,12 +131,20 @@ class Vehicle:
     aero_reference: AeroReference
     monitors: tuple[Monitor, ...] = ()
     mass_model: MassModel | None = None
+    mass_properties_source: str = "mass_model"
+    """Where ``mass_kg``, ``cg_m`` and ``inertia_kg_m2`` come from (manifest
+    ``vehicle.mass_properties_source``): ``mass_model``, the structure of ``mass_model``
+    (the fit refuses them when they disagree with its nodal recomputation), or
+    ``independent`` (a published table such as the paper's Table 1: compared and reported
+    only)."""
     envelope: dict = field(default_factory=dict)
     """Envelope material (free-form SI numbers: youngs_modulus_Pa, ...), for reports."""
     description: str = ""
     source: dict = field(default_factory=dict)
     """Where each quantity came from: ``{"path": the manifest, "lines": {dotted key:
-    line}}``, so a later stage's message can still name the manifest line (:meth:`where`)."""
+    line}, "participation": {...}}``, so a later stage's message can still name the
+    manifest line (:meth:`where`) and the raw participation file with its convention
+    (:meth:`participation_source`)."""
 
     def where(self, key: str) -> tuple[str | None, int | None]:
         """(manifest path, line) of a dotted manifest key (``vehicle.propellers[2]``), or of
@@ -146,6 +154,15 @@ class Vehicle:
             cut = max(key.rfind("."), key.rfind("["))
             key = key[:cut] if cut > 0 else ""
         return self.source.get("path"), lines.get(key)
+
+    def participation_source(self) -> dict:
+        """How ingest read the participation factors: ``file`` (the raw file, or None),
+        ``key`` (its manifest entry), ``about`` (``structure.participation_about``),
+        ``origin_m`` and ``rotation`` (``structure.to_body``)."""
+        d = {"file": None, "key": "structure.participation_file", "about": "model_origin",
+             "origin_m": [0.0, 0.0, 0.0], "rotation": np.eye(3).tolist()}
+        d.update(self.source.get("participation", {}))
+        return d
 
     @property
     def n_propellers(self) -> int:
@@ -290,14 +307,31 @@ def vehicle_from_manifest(manifest) -> Vehicle:
         monitors=tuple(Monitor(m["name"], _vec(m["position_m"]))
                        for m in data.get("monitors", []) or []),
         mass_model=mass_model,
+        mass_properties_source=str(veh.get("mass_properties_source", "mass_model")),
         envelope={k: float(v) for k, v in (veh.get("envelope") or {}).items()},
         description=str(data.get("description", "")),
-        source={"path": str(path), "lines": _vehicle_lines(manifest)},
+        source={"path": str(path), "lines": _vehicle_lines(manifest),
+                "participation": _participation_source(manifest)},
     )
+
+
+def _participation_source(manifest) -> dict:
+    st = manifest.data.get("structure") or {}
+    tb = st.get("to_body") or {}
+    rel = st.get("participation_file")
+    return {"file": None if rel is None else str(Path(manifest.path).parent / rel),
+            "key": "structure.participation_file",
+            "about": str(st.get("participation_about", "model_origin")),
+            "origin_m": [float(x) for x in tb.get("origin_m", (0.0, 0.0, 0.0))],
+            "rotation": [[float(x) for x in r] for r in tb.get("rotation", np.eye(3))]}
 
 
 VEHICLE_KEYS = ("vehicle", "atmosphere", "aero.reference", "monitors", "structure.mass_model")
 """The manifest sections the vehicle is made of."""
+MESSAGE_KEYS = ("structure.participation_file", "structure.participation_about",
+                "structure.to_body", "structure.units")
+"""Manifest keys a later stage's message may name (the fit's check of the participation
+factors), whose lines the vehicle records too."""
 
 
 def _vehicle_lines(manifest) -> dict[str, int]:
@@ -306,7 +340,7 @@ def _vehicle_lines(manifest) -> dict[str, int]:
     out = {}
     for key, line in manifest.lines.items():
         d = _dotted(key)
-        if d.startswith(VEHICLE_KEYS):
+        if d.startswith(VEHICLE_KEYS + MESSAGE_KEYS):
             out[d] = line
     return dict(sorted(out.items()))
 

@@ -120,8 +120,24 @@ def test_every_artifact_records_the_four_items_and_the_code(run_dir):
         # each input hash is the hash of the file the record points to
         for key, sha in rec["inputs"].items():
             assert _sha(p.parent / rec["input_paths"][key]) == sha, (p, key)
-    ing = read_record(run_dir / "data/processed/small/ingest/modes.parquet")
-    assert ing["inputs"] == files  # ingest read exactly the referenced raw files
+    # each ingest part records the raw files it read (issue 16 §5: one job per part), and
+    # together they read exactly the referenced files
+    ing = {n: read_record(run_dir / f"data/processed/small/ingest/{n}")
+           for n in ("vehicle.json", "conditions.parquet", "monitor_histories.parquet",
+                     "coefficient_histories.parquet", "mode_shapes.parquet", "modes.parquet")}
+    man = yaml.safe_load((raw / "manifest.yaml").read_text())
+    aero = {"manifest.yaml"} | {c[k] for c in man["aero"]["conditions"]
+                                for k in ("file", "monitor_file")}
+    assert ing["vehicle.json"]["inputs"] == {"manifest.yaml": files["manifest.yaml"]}
+    for n in ("conditions.parquet", "monitor_histories.parquet",
+              "coefficient_histories.parquet"):
+        assert ing[n]["inputs"] == {k: files[k] for k in aero}, n
+        assert ing[n]["part"] == "aero"
+    for n in ("mode_shapes.parquet", "modes.parquet"):
+        assert ing[n]["inputs"] == {k: v for k, v in files.items()
+                                    if k not in aero or k == "manifest.yaml"}, n
+        assert ing[n]["part"] == "structure"
+    assert {k: v for r in ing.values() for k, v in r["inputs"].items()} == files
     fit = read_record(run_dir / "data/processed/small/fit/aero_table.nc")
     assert fit["options"]["aero"]["method"] == "linear"
     assert fit["options"]["steady"]["tolerance"] == 0.02

@@ -58,21 +58,42 @@ LENGTH = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
 MASS = {"kg": 1.0, "t": 1e3, "g": 1e-3}
 
 
+PARTS = ("vehicle", "aero", "structure")
+"""The parts of a dataset ingest can read on their own (one workflow job each)."""
+PART_TABLES = {"vehicle": (), "aero": ("conditions", "coefficient_histories",
+                                       "monitor_histories"),
+               "structure": ("mode_shapes", "modes")}
+"""The Parquet tables of each part (``vehicle`` writes ``vehicle.json``)."""
+MANIFEST_KEY = "manifest.yaml"
+
+
 @dataclass(frozen=True)
 class IngestResult:
-    """The ingest tables in memory (before they are written)."""
+    """The ingest tables in memory (before they are written); the tables of a part that
+    was not read are None."""
 
-    conditions: pd.DataFrame
-    coefficient_histories: pd.DataFrame
-    monitor_histories: pd.DataFrame
-    mode_shapes: pd.DataFrame
-    modes: pd.DataFrame
+    conditions: pd.DataFrame | None
+    coefficient_histories: pd.DataFrame | None
+    monitor_histories: pd.DataFrame | None
+    mode_shapes: pd.DataFrame | None
+    modes: pd.DataFrame | None
     vehicle: Vehicle
     hashes: dict
+    """SHA-256 of the raw files read, by manifest-relative name."""
     units: dict
+    parts: tuple[str, ...] = PARTS
+    dataset_sha256: str = ""
+    """Hash of every file the manifest references (``tree_sha256``)."""
+
+    @property
+    def aero_files(self) -> set[str]:
+        """The raw files (manifest-relative names) of the aerodynamic part."""
+        if self.conditions is None:
+            return set()
+        return set(self.conditions["file"]) | (set(self.conditions["monitor_file"]) - {""})
 
     def tables(self) -> dict[str, pd.DataFrame]:
-        return {t: getattr(self, t) for t in TABLES}
+        return {t: getattr(self, t) for t in TABLES if getattr(self, t) is not None}
 
 
 DT_RTOL = 1e-3
@@ -282,12 +303,24 @@ def _to_body(m: Manifest) -> tuple[np.ndarray, np.ndarray]:
     return R, o
 
 
+PARTICIPATION_ABOUT = ("model_origin", "body_origin")
+"""Where the rotational participation factors of ``structure.participation_file`` may be
+taken about (``structure.participation_about``): the model's origin (MAPDL's, the default)
+or already the body origin."""
+
+
+def participation_about(m: Manifest) -> str:
+    """``structure.participation_about`` of the manifest (default ``model_origin``)."""
+    return str(m.data["structure"].get("participation_about", PARTICIPATION_ABOUT[0]))
+
+
 def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
     """Parse the modal results (text exports or ``.rst``) into SI body-frame tables."""
     st = m.data["structure"]
     units = st.get("units", {})
     Ls, Ms = LENGTH[units.get("length", "m")], MASS[units.get("mass", "kg")]
     R, origin = _to_body(m)
+    about = participation_about(m)
     hashes: dict[str, str] = {}
     src_units: dict[str, object] = {"solver": {"length": units.get("length", "m"),
                                                "mass": units.get("mass", "kg")}}
@@ -385,12 +418,14 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                 raise InputError(f"mode {e['mode']} is not in {ppath.name}", m.path,
                                  m.line(("structure", "modes", i)), "structure.modes")
             row = pdf.loc[e["mode"]]
-            # Gamma_t = sum m phi, Gamma_r = sum m x cross phi: about the model's origin
-            # (MAPDL's), in model axes. In the body frame (x_b = R x + o, phi_b = R phi):
-            # Gamma_t,b = R Gamma_t, Gamma_r,b = R Gamma_r + o cross (R Gamma_t)
+            # Gamma_t = sum m phi, Gamma_r = sum m x cross phi, in model axes; MAPDL takes
+            # Gamma_r about the model's origin. In the body frame (x_b = R x + o,
+            # phi_b = R phi): Gamma_t,b = R Gamma_t, Gamma_r,b = R Gamma_r + o cross
+            # (R Gamma_t); factors already about the body origin are only rotated
             t = R @ np.array([row["X"], row["Y"], row["Z"]]) * np.sqrt(Ms)
-            r = (R @ np.array([row["ROTX"], row["ROTY"], row["ROTZ"]]) * np.sqrt(Ms) * Ls
-                 + np.cross(origin, t))
+            r = R @ np.array([row["ROTX"], row["ROTY"], row["ROTZ"]]) * np.sqrt(Ms) * Ls
+            if about == "model_origin":
+                r = r + np.cross(origin, t)
             for c, v in zip(PARTICIPATION_COLUMNS, [*t, *r]):
                 gam[c][i] = v
     n, k = node.size, len(entries)
@@ -455,50 +490,100 @@ def _node_line(path: Path, node: int) -> int | None:
     return None
 
 
-def ingest(raw_dir: str | Path) -> IngestResult:
-    """Parse and check a whole dataset folder; nothing is written.
+def dataset_hashes(m: Manifest) -> dict[str, str]:
+    """SHA-256 of every file the manifest references, keyed by its manifest-relative name
+    (and ``manifest.yaml``): what ``dataset_sha256`` hashes, whichever part is ingested."""
+    return {MANIFEST_KEY: file_sha256(m.path),
+            **{k: file_sha256(p) for k, p in m.referenced().items()}}
+
+
+def ingest(raw_dir: str | Path, parts: tuple[str, ...] | list[str] = PARTS) -> IngestResult:
+    """Parse and check a dataset folder (the ``parts`` asked for); nothing is written.
 
     Parameters
     ----------
     raw_dir : path
         ``data/raw/<dataset>/`` with its ``manifest.yaml``.
+    parts : subset of ("vehicle", "aero", "structure")
+        ``vehicle``: the manifest's vehicle (``vehicle.json``); ``aero``: the Fluent
+        reports and monitor files (conditions, coefficient and monitor histories);
+        ``structure``: the Mechanical exports (mode shapes, modes). The workflow runs
+        them as three jobs, so that a changed Fluent file reruns only what depends on
+        the aerodynamics (issue 16 §5). The manifest is read and validated by each.
     """
+    parts = tuple(parts)
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown or not parts:
+        raise ValueError(f"ingest parts {unknown or '(none)'}; expected some of {PARTS}")
     m = load_manifest(raw_dir)
     vehicle = vehicle_from_manifest(m)
-    cond, hist, mon, h1 = read_histories(m)
-    shapes, modes, h2, src_units = read_modes(m)
-    hashes = {"manifest.yaml": file_sha256(m.path), **h1, **h2}
+    cond = hist = mon = shapes = modes = None
+    hashes = {MANIFEST_KEY: file_sha256(m.path)}
+    src_units: dict = {}
+    if "aero" in parts:
+        cond, hist, mon, h1 = read_histories(m)
+        hashes.update(h1)
+    if "structure" in parts:
+        shapes, modes, h2, src_units = read_modes(m)
+        hashes.update(h2)
     units = {"V": "m/s", "alpha": "rad", "beta": "rad", "time": "s", "value": "1",
              "displacement": "m", "x": "m", "y": "m", "z": "m", "ux": "kg^-1/2 (m per unit "
              "modal coordinate of a kg-mass-normalised mode)", "frequency_hz": "Hz",
              "omega_rad_s": "rad/s", "gamma_x": "kg^0.5", "gamma_rx": "kg^0.5 m",
              "source": src_units}
-    return IngestResult(cond, hist, mon, shapes, modes, vehicle, hashes, units)
+    if "structure" in parts:
+        units["participation_about"] = participation_about(m)
+    everything = hashes if set(parts) == set(PARTS) else dataset_hashes(m)
+    return IngestResult(cond, hist, mon, shapes, modes, vehicle, hashes, units, parts,
+                        tree_sha256(everything))
 
 
 def write_ingest(result: IngestResult, out_dir: str | Path, dataset: str,
                  raw_dir: str | Path | None = None) -> dict[str, Path]:
-    """Write the ingest tables atomically under ``out_dir`` (the stage folder).
+    """Write the ingested parts atomically under ``out_dir`` (the stage folder).
 
-    With ``raw_dir`` (the dataset folder) the record also holds where each raw
-    file is, relative to ``out_dir`` (``python -m pipeline provenance``).
+    Each artifact's record lists, as ``inputs``, the raw files its part read (the
+    manifest and the Fluent files for the aerodynamic tables, the manifest and the
+    Mechanical files for the structural ones, the manifest for ``vehicle.json``), and
+    as ``dataset_sha256`` the hash of every file the manifest references. With
+    ``raw_dir`` (the dataset folder) the record also holds where each raw file is,
+    relative to ``out_dir`` (``python -m pipeline provenance``).
     """
     from ..provenance import input_record
 
     out_dir = Path(out_dir)
-    dataset_hash = tree_sha256(result.hashes)
-    where = ({"inputs": dict(result.hashes)} if raw_dir is None else
-             input_record({k: Path(raw_dir) / k.replace("\\", "/") for k in result.hashes},
-                          out_dir, result.hashes))
-    meta = provenance("ingest", **where, dataset=dataset, dataset_sha256=dataset_hash,
-                      options={}, units=result.units)
-    out = {name: write_parquet(df, out_dir / f"{name}.parquet", meta)
-           for name, df in result.tables().items()}
-    out["vehicle"] = write_vehicle(result.vehicle, out_dir / VEHICLE_FILE, meta)
+
+    def meta(part: str) -> dict:
+        keys = [MANIFEST_KEY] + [k for k in result.hashes
+                                 if k != MANIFEST_KEY and _part_of(k, result) == part]
+        hashes = {k: result.hashes[k] for k in keys}
+        where = ({"inputs": hashes} if raw_dir is None else
+                 input_record({k: Path(raw_dir) / k.replace("\\", "/") for k in hashes},
+                              out_dir, hashes))
+        return provenance("ingest", **where, dataset=dataset,
+                          dataset_sha256=result.dataset_sha256, options={}, part=part,
+                          units=result.units)
+
+    out: dict[str, Path] = {}
+    for part in result.parts:
+        if part == "vehicle":
+            out["vehicle"] = write_vehicle(result.vehicle, out_dir / VEHICLE_FILE,
+                                           meta("vehicle"))
+            continue
+        pm = meta(part)
+        for name in PART_TABLES[part]:
+            out[name] = write_parquet(getattr(result, name), out_dir / f"{name}.parquet", pm)
     return out
 
 
-def run(raw_dir: str | Path, out_dir: str | Path) -> dict[str, Path]:
-    """Ingest the dataset in ``raw_dir`` into ``out_dir`` (the stage entry point)."""
-    res = ingest(raw_dir)
+def _part_of(key: str, result: IngestResult) -> str:
+    """The part a raw file (by manifest-relative name) was read for."""
+    return "aero" if key in result.aero_files else "structure"
+
+
+def run(raw_dir: str | Path, out_dir: str | Path,
+        parts: tuple[str, ...] | list[str] = PARTS) -> dict[str, Path]:
+    """Ingest ``parts`` of the dataset in ``raw_dir`` into ``out_dir`` (the stage entry
+    point; the workflow's ingest_vehicle, ingest_aero and ingest_structure jobs)."""
+    res = ingest(raw_dir, parts)
     return write_ingest(res, out_dir, Path(raw_dir).name, raw_dir)

@@ -43,6 +43,14 @@ properties:
       volume_m3: {$ref: "#/$defs/positive"}
       mass_kg: {$ref: "#/$defs/positive"}
       cg_m: {$ref: "#/$defs/vec3", description: "centre of gravity, body frame, m"}
+      mass_properties_source:
+        enum: [mass_model, independent]
+        description: >
+          where mass_kg, cg_m and inertia_kg_m2 come from: mass_model (default) they
+          describe the structure of structure.mass_model, and the fit refuses them when
+          they disagree with its nodal recomputation beyond its tolerance; independent
+          (a published table, such as the paper's Table 1) the fit only compares them
+          and reports every difference
       inertia_kg_m2:
         type: object
         additionalProperties: false
@@ -172,6 +180,14 @@ properties:
           origin_m: {$ref: "#/$defs/vec3", description: "body coordinates of the model's origin, m"}
       frequencies_file: {$ref: "#/$defs/relpath"}
       participation_file: {$ref: "#/$defs/relpath"}
+      participation_about:
+        enum: [model_origin, body_origin]
+        description: >
+          the point the rotational participation factors ROTX, ROTY, ROTZ of
+          participation_file are taken about (their axes are always the model's):
+          model_origin (default, what MAPDL and Mechanical write: ingest moves them to
+          the body origin with to_body.origin_m) or body_origin (already transferred:
+          ingest only rotates them); the fit checks them against the nodal recomputation
       units:
         type: object
         additionalProperties: false
