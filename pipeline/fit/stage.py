@@ -24,6 +24,7 @@ import logging
 import os
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..config import AeroOptions, SteadyOptions
@@ -160,4 +161,28 @@ def run_modal(ingest_dir: str | Path, out_dir: str | Path, options) -> Path:
     log.info("modal basis: %d coordinates %s; rank(B0) = %s; uncontrollable: %s",
              ds.sizes["mode"], list(map(str, ds["mode"].values)), ds.attrs.get("B_rank"),
              ds.attrs.get("uncontrollable_channels"))
+    log_mass_report(ds)
     return out
+
+
+def log_mass_report(ds) -> None:
+    """The mass checks and the mass sources side by side, into the stage's log: every
+    inconsistency found, with its numbers (docs/modal_basis.md §4a-§4b)."""
+    log.info("participation factors (%s) against the nodal recomputation: %s",
+             ds.attrs["participation_about"], ds.attrs["participation_check"])
+    bad = [b for b in ds.attrs["mass_inconsistencies"].split("; ") if b]
+    src = ds.attrs["mass_properties_source"]
+    for b in bad:
+        log.warning("mass properties of the manifest (%s) against the nodal model: %s", src, b)
+    log.info("mass properties against the nodal model: %d inconsistent beyond %g, largest "
+             "%.3g", len(bad), ds.attrs["rigid_mass_rtol"], ds.attrs["rigid_mass_max_error"])
+    log.info("added mass: %s", ds.attrs["added_mass_lamb_source"])
+    tab = ds["mass_comparison"]
+    units = ds["mass_entry_units"].values
+    for e, u in zip(tab["mass_entry"].values, units):
+        row = "  ".join(f"{c} {float(tab.sel(mass_entry=e, mass_column=c)):.6g}"
+                        for c in tab["mass_column"].values
+                        if np.isfinite(float(tab.sel(mass_entry=e, mass_column=c))))
+        log.info("  %-5s (%s): %s", e, u, row)
+    log.info("M_sys positive definite (smallest eigenvalue): %s",
+             ds.attrs["M_sys_positive_definite"])

@@ -12,8 +12,11 @@ the :class:`pipeline.vehicle.Vehicle`, into ``fit/modal_basis.nc``, in named ste
 6. the selected coordinates and their nodal fields (:mod:`.selection`, :mod:`.shapes`);
 7. the shapes at the points and along the axis (:mod:`.points`);
 8. generalised matrices, gravity and buoyancy factors, trim (:mod:`.matrices`);
-9. the allocation matrix B0 and its rank analysis (:mod:`.wrench`);
-10. the dataset (:mod:`.dataset`).
+9. the checks of the participation factors and of the vehicle's mass properties
+   against the nodal model (:mod:`.consistency`), the hull's added mass
+   (:mod:`.added_mass`) and the mass sources side by side (:mod:`.mass_sources`);
+10. the allocation matrix B0 and its rank analysis (:mod:`.wrench`);
+11. the dataset (:mod:`.dataset`).
 
 Frames and units: body frame (x forward, y starboard, z down, origin at the
 centre of volume), SI. Mode shapes are mass-normalised, kg^-1/2 (metres of
@@ -30,14 +33,17 @@ import pandas as pd
 import xarray as xr
 
 from ...vehicle import Vehicle
+from .added_mass import lamb_added_mass
 from .axis_fit import AxisFit, supported_spans
 from .classify import classify_modes, label_agreement
-from .dataset import basis_dataset
+from .consistency import check_participation, check_rigid_mass
+from .dataset import MassReport, basis_dataset
 from .mass import MassModel, attach_station, resolve_mass_model, vehicle_mass_model
+from .mass_sources import comparison, system_eigenvalues
 from .matrices import gravity_buoyancy, modal_matrices
 from .options import ModalBasisOptions, ModalBasisWarning
 from .points import check_points, point_shapes, station_shapes, vehicle_points
-from .selection import modes_table, select_coordinates
+from .selection import GAMMA_COLUMNS, modes_table, select_coordinates
 from .shapes import NodalShapes, coordinate_fields, nodal_shapes
 from .wrench import allocation_rank
 
@@ -98,7 +104,10 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
     ------
     InputError
         Bad tables, a requested mode that does not exist, a point outside the
-        mesh, a missing mass model.
+        mesh, a missing mass model; participation factors that disagree with their
+        nodal recomputation, or mass properties (``vehicle.mass_properties_source:
+        mass_model``) that disagree with the nodal model, beyond the options'
+        tolerances (:mod:`.consistency`).
     """
     options = options or ModalBasisOptions()
     ns = nodal_shapes(shapes, SHAPES_SOURCE)
@@ -114,6 +123,7 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
     ps = point_shapes(fit, fields, points.positions, [c.component for c in coords])
     st = station_shapes(fit, fields, options.n_stations)
     mat = modal_matrices(fit, mm, ns, fields, coords, t, options.zeta)
+    mass = mass_report(options, vehicle, fit, mm, ns, t, mat)
     gb = gravity_buoyancy(fit, mm, fields, mat, vehicle)
     prop = points.propellers
     ar = allocation_rank(points.positions[prop],
@@ -121,4 +131,21 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
                          np.abs(fields).max(axis=(1, 2)), [c.name for c in coords],
                          options.rank_rtol, options.zero_row_rtol)
     return basis_dataset(options, vehicle, ns, t, fit, spans, mm, classes, agree, coords,
-                         points, ps, st, mat, gb, ar)
+                         points, ps, st, mat, gb, ar, mass)
+
+
+def mass_report(options: ModalBasisOptions, vehicle: Vehicle, fit: AxisFit, mm: MassModel,
+                ns: NodalShapes, t: pd.DataFrame, mat) -> MassReport:
+    """The checks against the nodal model (InputError beyond the tolerances), the Lamb
+    added mass, the side-by-side table and the M_sys eigenvalues of every mass source."""
+    part = check_participation(t[list(GAMMA_COLUMNS)].to_numpy(float), mat.gamma_nodal,
+                               mat.rigid_nodal, mat.mass_exported, ns.modes, fit.extent,
+                               options.participation_rtol, options.origin_rtol, vehicle)
+    rigid = check_rigid_mass(vehicle, mat.rigid_nodal, options.rigid_mass_rtol)
+    lamb = lamb_added_mass(fit, mm, vehicle.atmosphere.density_kg_m3)
+    table = comparison(vehicle, mat.rigid_nodal, lamb.matrix)
+    eig, scaled = system_eigenvalues(vehicle, (mat.rigid_nodal, mat.mre_nodal, mat.m_nodal),
+                                     (vehicle.rigid_mass_matrix(), mat.mre, mat.m_ee),
+                                     lamb.matrix)
+    return MassReport(participation=part, rigid=rigid, lamb=lamb, table=table, eig=eig,
+                      scaled_min=scaled)

@@ -12,20 +12,38 @@ format is documented in ``docs/modal_basis.md`` §7.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 import xarray as xr
 
 from ...vehicle import Vehicle
+from .added_mass import LambAddedMass
 from .axis_fit import POINT_METHOD, AxisFit
 from .classify import ENERGY_PARTS, ModeClass
+from .consistency import ParticipationCheck, RigidMassCheck
 from .mass import MassModel
+from .mass_sources import CASES, COLUMNS, ENTRIES
 from .matrices import DOFS, GravityBuoyancy, ModalMatrices
 from .options import ModalBasisOptions
 from .points import Points, PointShapes, StationShapes
 from .selection import Coordinate
 from .shapes import AXES, NodalShapes
 from .wrench import WRENCH, AllocationRank
+
+
+@dataclass(frozen=True)
+class MassReport:
+    """The mass part of the basis beyond M_ee and M_re (:func:`.build.mass_report`)."""
+
+    participation: ParticipationCheck
+    rigid: RigidMassCheck
+    lamb: LambAddedMass
+    table: np.ndarray
+    eig: np.ndarray
+    scaled_min: np.ndarray
+
 
 PQA = ("point", "axis", "mode")
 SQA = ("station", "axis", "mode")
@@ -130,6 +148,84 @@ def _matrix_variables(mat: ModalMatrices, gb: GravityBuoyancy, phi: np.ndarray
     }
 
 
+RB_UNITS = "kg, kg m, kg m2"
+
+
+def _mass_variables(mat: ModalMatrices, mass: MassReport) -> dict[str, xr.Variable]:
+    pc, rc = mass.participation, mass.rigid
+    ed = ("exported_mode", "dof")
+    return {
+        "M_RB_fe": _var(mat.rigid_nodal, ("dof", "dof_b"), RB_UNITS,
+                        "rigid-body mass matrix about the body origin of the nodal FE mass "
+                        "model (envelope, gas, internal structure, concentrated masses): "
+                        "mass_model = fe"),
+        "M_re_fe": _var(mat.mre_nodal, ("dof", "mode"), "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+                        "rigid-elastic coupling R^T M Phi of the nodal FE mass model: "
+                        "mass_model = fe"),
+        "M_ee_fe": _var(mat.m_nodal, MM2, "1", "generalised mass Phi^T M Phi of the nodal "
+                        "FE mass model: mass_model = fe"),
+        "stiffness_fe": _var(mat.K_fe, MM2, "s-2", "generalised stiffness omega^2 "
+                             "diag(M_ee_fe): mass_model = fe"),
+        "damping_fe": _var(mat.C_fe, MM2, "s-1", "generalised damping 2 zeta omega "
+                           "diag(M_ee_fe): mass_model = fe"),
+        "added_mass_lamb": _var(mass.lamb.matrix, ("dof", "dof_b"), RB_UNITS,
+                                "added mass of the hull at the flight density, Lamb's "
+                                "k-factors of the prolate spheroid of its length and volume: "
+                                "added_mass = lamb", source=mass.lamb.describe()),
+        "rigid_mass_manifest": _var(rc.manifest, ("dof", "dof_b"), RB_UNITS,
+                                    "rigid-body mass matrix of the manifest's mass, CG and "
+                                    "inertia (mass_model = table1)"),
+        "rigid_mass_error": _var(rc.error, ("dof", "dof_b"), "1",
+                                 "(rigid_mass_manifest - M_RB_fe) / sqrt(M_ii M_jj)"),
+        "participation_table": _var(pc.file, ed, "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+                                    "participation factors of every exported mode about the "
+                                    "body origin (modes table)"),
+        "participation_nodal": _var(pc.nodal, ed, "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+                                    "participation factors recomputed from the full nodal "
+                                    "shapes and the nodal mass model"),
+        "participation_error": _var(pc.error, ed, "1", "|participation_table - "
+                                    "participation_nodal| / sqrt(M_RB_fe[k, k])"),
+        "exported_generalized_mass_nodal": _var(mat.mass_exported, ("exported_mode",), "1",
+                                                "phi^T M_nodal phi of each exported mode's "
+                                                "full shape (1: reproduced exactly)"),
+        "mass_comparison": _var(mass.table, ("mass_entry", "mass_column"),
+                                "see mass_entry_units", "mass properties about the body "
+                                "origin and added mass of each source: the manifest (Table 1), "
+                                "the nodal FE model, Lamb (NaN: not given by that source)"),
+        "mass_entry_units": _var(np.array([u for _, u in ENTRIES]), ("mass_entry",), "1",
+                                 "units of each row of mass_comparison"),
+        "M_sys_eigenvalues": _var(mass.eig, ("mass_case", "sys_dof"), "mixed (kg, kg m, "
+                                  "kg m2, kg1/2 m, 1)", "eigenvalues of M_sys = [[M_RB + M_A, "
+                                  "M_re], [M_re^T, M_ee]] for each mass source + added mass, "
+                                  "ascending"),
+        "M_sys_scaled_min_eigenvalue": _var(mass.scaled_min, ("mass_case",), "1",
+                                            "smallest eigenvalue of D^-1/2 M_sys D^-1/2, "
+                                            "D = diag(M_sys) (unit-free margin)"),
+    }
+
+
+def _mass_attrs(options: ModalBasisOptions, vehicle: Vehicle, mass: MassReport) -> dict:
+    pc, rc, lamb = mass.participation, mass.rigid, mass.lamb
+    pd_ = [f"{c}: {'yes' if e[0] > 0 else 'no'} ({e[0]:.4g})"
+           for c, e in zip(CASES, mass.eig)]
+    return {
+        "participation_about": vehicle.participation_source()["about"],
+        "participation_check": pc.summary(),
+        "participation_max_error": pc.max_error,
+        "participation_rtol": options.participation_rtol,
+        "participation_origin_m": ",".join(f"{v:.6g}" for v in pc.origin_m),
+        "participation_origin_tol_m": pc.origin_tol_m,
+        "mass_properties_source": vehicle.mass_properties_source,
+        "rigid_mass_rtol": options.rigid_mass_rtol,
+        "rigid_mass_max_error": rc.max_error,
+        "mass_inconsistencies": "; ".join(rc.inconsistent),
+        "added_mass_lamb_source": lamb.describe(),
+        "lamb_k1": lamb.k1, "lamb_k2": lamb.k2, "lamb_k_prime": lamb.k_prime,
+        "lamb_fineness": lamb.fineness,
+        "M_sys_positive_definite": "; ".join(pd_),
+    }
+
+
 def _allocation_variables(ar: AllocationRank) -> dict[str, xr.Variable]:
     P, B0, s, null = ar.P, ar.B0, ar.singular_values, ar.left_null
     row_norm, scale, unc = ar.row_norm, ar.row_scale, ar.uncontrollable
@@ -184,7 +280,7 @@ def basis_dataset(options: ModalBasisOptions, vehicle: Vehicle, ns: NodalShapes,
                   mm: MassModel, classes: list[ModeClass], agree: list[bool],
                   coords: list[Coordinate], points: Points, ps: PointShapes,
                   st: StationShapes, mat: ModalMatrices, gb: GravityBuoyancy,
-                  ar: AllocationRank) -> xr.Dataset:
+                  ar: AllocationRank, mass: MassReport) -> xr.Dataset:
     """The dataset ``fit/modal_basis.nc`` of the computed parts (see the module docstring).
 
     Dimensions ``mode``/``mode_b`` (coordinates), ``point`` (propellers then
@@ -204,12 +300,17 @@ def basis_dataset(options: ModalBasisOptions, vehicle: Vehicle, ns: NodalShapes,
         "null_dir": ("null_dir", np.arange(ar.left_null.shape[1])),
         "exported_mode": ("exported_mode", ns.modes.astype(np.int64)),
         "energy_part": ("energy_part", list(ENERGY_PARTS)),
+        "mass_entry": ("mass_entry", [n for n, _ in ENTRIES]),
+        "mass_column": ("mass_column", list(COLUMNS)),
+        "mass_case": ("mass_case", list(CASES)),
+        "sys_dof": ("sys_dof", np.arange(mass.eig.shape[1])),
     }
     alloc = ps.for_allocation(options.allocation_shapes)
     v = {**_coordinate_variables(coords, t, mat, options.zeta),
          **_point_variables(points, ps, alloc, options.allocation_shapes),
          **_station_variables(st), **_matrix_variables(mat, gb, ps.phi),
-         **_allocation_variables(ar), **_classification_variables(t, classes, agree)}
+         **_allocation_variables(ar), **_classification_variables(t, classes, agree),
+         **_mass_variables(mat, mass)}
     disagree = [int(m) for m, a in zip(ns.modes, agree) if not a]
     areal = vehicle.mass_model.envelope_areal_density_kg_m2 if vehicle.mass_model else 0.0
     attrs = {
@@ -242,5 +343,6 @@ def basis_dataset(options: ModalBasisOptions, vehicle: Vehicle, ns: NodalShapes,
         "trim": "level, B = m g, g_body = e_body = [0, 0, 1] (g, m from the manifest)",
         "zeta": options.zeta,
         "manifest": str(vehicle.source.get("path", "")),
+        **_mass_attrs(options, vehicle, mass),
     }
     return xr.Dataset(v, coords=coords_xr, attrs=attrs)

@@ -55,7 +55,19 @@ class ModalMatrices:
     mre_nodal : (6, q) float
         Its nodal recomputation.
     rigid_nodal : (6, 6) float
-        Rigid-body mass matrix of the nodal mass model about the body origin.
+        Rigid-body mass matrix of the nodal mass model about the body origin (M_RB of
+        the ``fe`` mass source: mass, CG and inertia of the envelope, gas, internal
+        structure and concentrated masses).
+    K_fe, C_fe : (q, q) float
+        omega^2 diag(M_ee,fe), 2 zeta omega diag(M_ee,fe) with M_ee,fe = ``m_nodal``:
+        the stiffness and damping that keep each coordinate's frequency and damping
+        ratio with the ``fe`` mass source.
+    gamma_nodal : (m, 6) float
+        phi_j^T M_nodal r_k of the full shape of every exported mode (the nodal
+        recomputation of the participation factors).
+    mass_exported : (m,) float
+        phi_j^T M_nodal phi_j of every exported mode (1 for a mass-normalised shape the
+        nodal model reproduces exactly).
     """
 
     omega: np.ndarray
@@ -68,6 +80,10 @@ class ModalMatrices:
     mre_src: str
     mre_nodal: np.ndarray
     rigid_nodal: np.ndarray
+    K_fe: np.ndarray
+    C_fe: np.ndarray
+    gamma_nodal: np.ndarray
+    mass_exported: np.ndarray
 
 
 def modal_matrices(fit: AxisFit, mm: MassModel, ns: NodalShapes, fields: np.ndarray,
@@ -94,10 +110,14 @@ def modal_matrices(fit: AxisFit, mm: MassModel, ns: NodalShapes, fields: np.ndar
     nq = len(coords)
     comp = [c.component for c in coords]
     rig = rigid_fields(ns.xyz)
-    gram = nodal_gram(fit, mm, np.concatenate([fields, rig]))
+    ne = ns.u.shape[0]
+    gram = nodal_gram(fit, mm, np.concatenate([fields, ns.u, rig]))
+    r0 = nq + ne
     m_nodal = gram[:nq, :nq]
-    mre_nodal = gram[nq:, :nq]
-    rigid_nodal = gram[nq:, nq:]
+    mre_nodal = gram[r0:, :nq]
+    rigid_nodal = gram[r0:, r0:]
+    gamma_nodal = gram[nq:r0, r0:]
+    mass_exported = np.diag(gram[nq:r0, nq:r0]).copy()
     split = all(c != "xyz" for c in comp)
     omega = t["omega_rad_s"].to_numpy(float)[[c.index for c in coords]]
     if split:
@@ -110,6 +130,8 @@ def modal_matrices(fit: AxisFit, mm: MassModel, ns: NodalShapes, fields: np.ndar
             m_ee = np.diag([1.0 if c == "xyz" else m_nodal[j, j] for j, c in enumerate(comp)])
     K = np.diag(omega**2 * np.diag(m_ee))
     C = np.diag(2.0 * zeta * omega * np.diag(m_ee))
+    K_fe = np.diag(omega**2 * np.diag(m_nodal))
+    C_fe = np.diag(2.0 * zeta * omega * np.diag(m_nodal))
     gam = t[list(GAMMA_COLUMNS)].to_numpy(float)
     mre = np.zeros((N_RIGID, nq))
     mre_src = "participation factors (modes table)"
@@ -127,7 +149,8 @@ def modal_matrices(fit: AxisFit, mm: MassModel, ns: NodalShapes, fields: np.ndar
         mre_src = "nodal recomputation (participation factors missing)"
     return ModalMatrices(omega=omega, m_ee=m_ee, m_used=m_used, m_nodal=m_nodal, K=K, C=C,
                          mre=mre, mre_src=mre_src, mre_nodal=mre_nodal,
-                         rigid_nodal=rigid_nodal)
+                         rigid_nodal=rigid_nodal, K_fe=K_fe, C_fe=C_fe,
+                         gamma_nodal=gamma_nodal, mass_exported=mass_exported)
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,20 @@ class ModalBasisOptions:
         A row of B0 is uncontrollable when its norm is below ``zero_row_rtol``
         times its scale (P rows: the largest P row norm; modal rows:
         sqrt(n_propellers) times the coordinate's largest nodal displacement).
+    participation_rtol : float
+        Largest |Gamma_jk - Gamma_nodal,jk| / sqrt(M_RB,nodal,kk) accepted between the
+        participation factors and their nodal recomputation (:mod:`.consistency`;
+        measured: 0.0011 on the 1990-node reference, 0.017 on the 706-node skyship_b,
+        0.13 on the 178-node example; a swapped, sign-flipped or mis-scaled factor of a
+        dominant mode is >= 0.3).
+    origin_rtol : float
+        Largest distance of the point the rotational participation factors are about
+        from the body origin, as a fraction of the hull length (measured: 1e-5 L on the
+        reference, 6e-5 L on skyship_b, 4e-3 L on the example).
+    rigid_mass_rtol : float
+        Largest difference between the manifest's rigid-body mass matrix and the nodal
+        model's, entry by entry relative to sqrt(M_ii M_jj) (measured: 1e-4 on the
+        reference's mass and CG, 0.0023 on skyship_b, 0.0084 on the example).
     """
 
     selection: str = "paper"
@@ -83,6 +97,9 @@ class ModalBasisOptions:
     n_slices: int = 400
     rank_rtol: float = 1e-6
     zero_row_rtol: float = 1e-4
+    participation_rtol: float = 0.2
+    origin_rtol: float = 0.01
+    rigid_mass_rtol: float = 0.02
 
     def __post_init__(self) -> None:
         for name in ("modes", "orders", "directions"):
@@ -117,7 +134,8 @@ class ModalBasisOptions:
             raise ConfigError(f"window_nodes = {self.window_nodes}; expected >= 12")
         if self.n_slices < 20:
             raise ConfigError(f"n_slices = {self.n_slices}; expected >= 20")
-        for name in ("rank_rtol", "zero_row_rtol"):
+        for name in ("rank_rtol", "zero_row_rtol", "participation_rtol", "origin_rtol",
+                     "rigid_mass_rtol"):
             v = getattr(self, name)
             if not (0.0 < v < 1.0):
                 raise ConfigError(f"{name} = {v}; expected 0 < value < 1")
