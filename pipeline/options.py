@@ -283,8 +283,8 @@ class CaseOptions:
     Ts_s: float = 0.01
     substeps: int = 1
     thrust_model: ThrustModel = ThrustModel.PAPER
-    mass_model: MassSource = MassSource.TABLE1
-    added_mass: AddedMassSource = AddedMassSource.MANIFEST
+    mass_model: MassSource = MassSource.FE
+    added_mass: AddedMassSource = AddedMassSource.LAMB
     heaviness_N: float = 0.0
     zeta: float | None = None
     wind: WindOptions = field(default_factory=WindOptions)

@@ -12,7 +12,8 @@ absolute in SI units for quantities that are zero up to rounding, such as the
 theoretical fault of the paper's thrust model).
 
 The reference is another implementation's output, not this code's own: a regression
-check of the restructuring.
+check of the restructuring. It runs every case with the previous core's mass model
+(``mass_model: table1, added_mass: manifest``), which is no longer the default.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from pipeline.sim.batch import run_batch
 
 from conftest import REPO
 
+LEGACY = {"mass_model": "table1", "added_mass": "manifest"}
 BEFORE = pd.read_parquet(REPO / "tests" / "data" / "metrics_3313e02_nonchaotic.parquet")
 CFG = load_config(REPO / "config.yaml")
 LOOP = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
@@ -44,7 +46,9 @@ def test_non_chaotic_cases_keep_their_metrics(dataset, reference_data, skyship_b
     before = BEFORE[BEFORE.dataset == dataset].set_index("case")
     cases = dataset_config(CFG, dataset)["cases"]
     names = list(before.index)
-    opts = [CaseOptions.from_dict(cases[n]) for n in names]
+    # the previous core ran Table 1's mass model: pass it explicitly (the defaults are now
+    # the FE mass model and Lamb's added mass, MODEL.md §8)
+    opts = [CaseOptions.from_dict({**LEGACY, **cases[n]}) for n in names]
     got = run_batch(vehicle, table, basis, opts, names, threads=2).set_index("case")
     cols = [c for c in LOOP if c in before.columns]  # (the old single case had no maxima)
     cols += [c for c in before.columns if c.startswith(("rms_disp_T", "rms_q"))]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pipeline.options import CaseOptions, resolve
+from pipeline.options import AddedMassSource, CaseOptions, MassSource, resolve
 from pipeline.sim import parts
 from pipeline.sim.build import PlantOptions, build_controller, build_plant
 from pipeline.sim.control import control_step
@@ -77,7 +77,11 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):
     """The RK4 loop against the same sampled controller with DOP853 between samples (TTC,
     5 s from the on-track start), and convergence of the error under refinement."""
     v, table, basis = artifacts
-    P, _ = build_plant(v, table, basis)
+    # the legacy mass model (Table 1's M_RB and M_A): with the FE + Lamb default the RK4
+    # error after 5 s is already 25x smaller (1.4e-6) and a 4x refinement meets the floor of
+    # this comparison (5e-7), so the convergence ratio below is measured where it can be
+    P, _ = build_plant(v, table, basis, PlantOptions(mass_model=MassSource.TABLE1,
+                                                     added_mass_source=AddedMassSource.MANIFEST))
     C, x0 = _setup(v, basis, P, controller="ttc")
     nq, n_prop = parts.sizes(P)
     n, Ts = 500, 0.01
@@ -103,7 +107,10 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts):
 
 def test_diverging_case_is_cut_and_flagged_without_nan(artifacts):
     v, table, basis = artifacts
-    case = CaseOptions.from_dict({"controller": "ttc", "duration_s": 200.0, "initial": "rest"})
+    # TTC from rest tumbles with the legacy mass model (Table 1's M_RB and M_A); with the FE
+    # mass and Lamb's (24x smaller) added mass it completes the 200 s
+    case = CaseOptions.from_dict({"controller": "ttc", "duration_s": 200.0, "initial": "rest",
+                                  "mass_model": "table1", "added_mass": "manifest"})
     ds = simulate(v, table, basis, case, name="rest_ttc")
     assert ds.attrs["completed"] == 0
     assert "stopped_at_s" in ds.attrs and ds.attrs["stopped_at_s"] < 200.0

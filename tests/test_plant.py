@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from pipeline.options import AddedMassSource, MassSource
 from pipeline.sim.allocation import allocation_matrix
 from pipeline.sim.build import PlantOptions, build_plant
 from pipeline.sim.forces import thrust_wrench
@@ -41,14 +42,67 @@ def _integrate(P, x, Tv, t_end, h):
     return x
 
 
-def test_mass_matrix_needs_the_added_mass_on_this_dataset(artifacts):
+LEGACY = {"mass_model": MassSource.TABLE1, "added_mass_source": AddedMassSource.MANIFEST}
+"""The mass model of the first implementation (Table 1's M_RB and M_A, M_re from the
+participation factors), for the tests written against its numbers."""
+
+
+def test_table1_mass_matrix_needs_the_added_mass_on_this_dataset(artifacts):
     """Table 1's Izz is smaller than the FE model's: without M_A the coupling from the
     participation factors makes M_sys indefinite, and the plant says so."""
     from pipeline.errors import ConfigError
 
     m, table, basis = artifacts
+    with pytest.raises(ConfigError, match=r"not positive definite.*mass_model table1"):
+        build_plant(m, table, basis, PlantOptions(added_mass=False, **LEGACY))
+    # Lamb's added mass at 20 km is 24x smaller than Table 1's: not enough either
     with pytest.raises(ConfigError, match="not positive definite"):
-        build_plant(m, table, basis, PlantOptions(added_mass=False))
+        build_plant(m, table, basis, PlantOptions(mass_model=MassSource.TABLE1,
+                                                  added_mass_source=AddedMassSource.LAMB))
+
+
+@pytest.mark.parametrize("dataset", ["reference", "skyship_b"])
+def test_fe_mass_matrix_is_positive_definite_without_added_mass(dataset, reference_data,
+                                                                skyship_b_data):
+    """MODEL.md §8: M_RB, M_re and M_ee from one mass distribution make M_sys a Gram matrix
+    of independent fields, positive definite without any added mass, on both datasets
+    (where Table 1's M_RB with the participation factors is indefinite); the plant's
+    matrix is the basis's, block by block, and its inverse is its inverse."""
+    m, table, basis = {"reference": reference_data, "skyship_b": skyship_b_data}[dataset]
+    P, _ = build_plant(m, table, basis, PlantOptions(added_mass=False))
+    M = P.inertia.M
+    assert np.linalg.eigvalsh(M).min() > 0
+    np.testing.assert_array_equal(M[:6, :6], basis["M_RB_fe"].values)
+    np.testing.assert_array_equal(M[:6, 6:], basis["M_re_fe"].transpose("dof", "mode").values)
+    np.testing.assert_array_equal(M[6:, 6:], basis["M_ee_fe"].values)
+    np.testing.assert_allclose(P.inertia.Minv @ M, np.eye(M.shape[0]), atol=1e-9)
+    # the same pair of sources in the basis's table of eigenvalues, and the legacy one
+    eig = basis["M_sys_eigenvalues"]
+    np.testing.assert_allclose(eig.sel(mass_case="fe+none").values, np.linalg.eigvalsh(M),
+                               rtol=1e-9, atol=1e-12)
+    assert float(eig.sel(mass_case="table1+none").min()) < 0
+    # the plant's rigid-body parts are those of M_RB_fe: m, r_G, I_0 and the weight
+    Mrb = basis["M_RB_fe"].values
+    assert P.inertia.m == Mrb[0, 0]
+    np.testing.assert_allclose(np.cross(P.inertia.rG, np.eye(3)).T * P.inertia.m,
+                               Mrb[3:, :3], atol=1e-9 * Mrb[0, 0])
+    np.testing.assert_array_equal(P.inertia.I0, Mrb[3:, 3:])
+    assert P.gravity.W == Mrb[0, 0] * m.atmosphere.gravity_m_s2
+
+
+def test_added_mass_sources(artifacts):
+    """added_mass: lamb puts the basis's Lamb matrix into M_sys, manifest the vehicle's,
+    none nothing; the rest of M_sys is the mass source's either way."""
+    m, table, basis = artifacts
+    Ms = {a: build_plant(m, table, basis, PlantOptions(added_mass_source=a))[0].inertia.M
+          for a in AddedMassSource}
+    np.testing.assert_allclose(Ms[AddedMassSource.LAMB][:6, :6] - Ms[AddedMassSource.NONE][:6, :6],
+                               basis["added_mass_lamb"].values, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(Ms[AddedMassSource.MANIFEST][:6, :6]
+                               - Ms[AddedMassSource.NONE][:6, :6], m.added_mass_matrix(),
+                               rtol=1e-12, atol=1e-9)
+    for a in AddedMassSource:
+        np.testing.assert_array_equal(Ms[a][6:], Ms[AddedMassSource.NONE][6:])
 
 
 def test_energy_conserved_without_thrust_aero_damping(artifacts):
@@ -68,14 +122,21 @@ def test_energy_conserved_without_thrust_aero_damping(artifacts):
     assert energy(Pd, xd) < e0 - 50 * 1e-6 * scale
 
 
-def test_trimmed_vehicle_at_rest_stays_at_rest(artifacts):
+@pytest.mark.parametrize("legacy", [False, True], ids=["fe", "table1"])
+def test_trimmed_vehicle_at_rest_stays_at_rest(artifacts, legacy):
     m, table, basis = artifacts
-    P, _ = build_plant(m, table, basis, PlantOptions())
+    P, _ = build_plant(m, table, basis, PlantOptions(**(LEGACY if legacy else {})))
+    # the CG below the centre of buoyancy: the nodal model's CG is 5e-5 m off the axis
+    # of symmetry (its discretisation), so the level attitude is an equilibrium only
+    # when the CG is on the vertical through the origin: phi, theta with r_G x e_b = 0
+    xg, yg, zg = P.inertia.rG
+    theta = np.arctan2(-xg, np.hypot(yg, zg))
+    phi = np.arctan2(yg, zg)
+    eb = np.array([-np.sin(theta), np.sin(phi) * np.cos(theta), np.cos(phi) * np.cos(theta)])
     # static elastic equilibrium under the gravity/buoyancy distribution difference
-    eb = np.array([0.0, 0.0, 1.0])
     G = P.gravity
     q_s = np.linalg.solve(P.structure.K, G.g * eb @ G.grav_f - G.B * eb @ G.buoy_f)
-    x0 = _state(P, p=(1.0, 2.0, 3.0), euler=(0.0, 0.0, 0.7), q=q_s)
+    x0 = _state(P, p=(1.0, 2.0, 3.0), euler=(phi, theta, 0.7), q=q_s)
     x = _integrate(P, x0, np.zeros((sizes(P)[1], 2)), 60.0, 0.01)
     np.testing.assert_allclose(x[:3], x0[:3], atol=1e-6)
     np.testing.assert_allclose(x[7:13], 0.0, atol=1e-8)

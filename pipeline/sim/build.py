@@ -37,8 +37,8 @@ class PlantOptions:
 
     heaviness_N: float = 0.0
     thrust_model: ThrustModel = ThrustModel.PAPER
-    mass_model: MassSource = MassSource.TABLE1
-    added_mass_source: AddedMassSource = AddedMassSource.MANIFEST
+    mass_model: MassSource = MassSource.FE
+    added_mass_source: AddedMassSource = AddedMassSource.LAMB
     aero: bool = True
     added_mass: bool = True
     elastic: bool = True
@@ -71,20 +71,99 @@ def mount_shapes(vehicle: Vehicle, basis: xr.Dataset) -> tuple[np.ndarray, np.nd
 
 DEFAULT_PLANT = PlantOptions()
 
+FE_VARIABLES = ("M_RB_fe", "M_re_fe", "M_ee_fe", "stiffness_fe", "damping_fe")
+"""The basis variables of ``mass_model: fe`` (pipeline.fit.modal.mass_sources)."""
 
-def mass_matrices(vehicle: Vehicle, basis: xr.Dataset,
-                  opts: PlantOptions) -> tuple[np.ndarray, np.ndarray]:
-    """(M_RB, M_A) (6 x 6) about the body origin, from the sources ``opts`` names."""
-    if opts.mass_model != MassSource.TABLE1:
-        raise ConfigError(f"mass_model {opts.mass_model} is not available yet", "config.yaml",
+
+@dataclass(frozen=True)
+class MassMatrices:
+    """The mass model of a plant (MODEL.md §3, §8), about the body origin.
+
+    ``M_RB`` (6 x 6; kg, kg m, kg m^2) and its parts ``m`` (kg), ``r_G`` (m), ``I_0``
+    (kg m^2); ``M_A`` (6 x 6); ``M_re`` (6 x nq; kg^1/2, kg^1/2 m); ``M_ee``, ``K``, ``C``
+    (nq x nq; 1, s^-2, s^-1: K and C keep each coordinate's frequency and damping ratio
+    with this M_ee); ``gravity_factor`` (3 x nq, kg^1/2: the mass-weighted shape sum the
+    weight acts through, the translational rows of the M_re of the same distribution).
+    """
+
+    M_RB: np.ndarray
+    M_A: np.ndarray
+    M_re: np.ndarray
+    M_ee: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    gravity_factor: np.ndarray
+    m: float
+    r_G: np.ndarray
+    I_0: np.ndarray
+
+
+def _basis_var(basis: xr.Dataset, name: str, dims: tuple[str, ...], why: str) -> np.ndarray:
+    if name not in basis:
+        raise InputError(f"the modal basis has no {name} ({why})",
+                         basis.encoding.get("source", "modal_basis.nc"),
+                         hint="rerun fit-modal: the basis was written by an older version")
+    return basis[name].transpose(*dims).values.astype(float)
+
+
+def mass_matrices(vehicle: Vehicle, basis: xr.Dataset, opts: PlantOptions) -> MassMatrices:
+    """The plant's mass model from the sources ``opts`` names (MODEL.md §3, §8).
+
+    ``mass_model``: ``table1``, the vehicle's mass, CG and inertia (the manifest; the
+    paper's Table 1 on the reference), M_re from the participation factors, M_ee, K, C
+    the basis's ``generalized_mass``, ``stiffness``, ``damping``, the weight on the
+    gravity factor of the participation factors; ``fe``, all of them from the nodal mass
+    distribution of the FE model with the concentrated masses and the gas (the basis's
+    ``M_RB_fe``, ``M_re_fe``, ``M_ee_fe``, ``stiffness_fe``, ``damping_fe``; the gravity
+    factor the translational rows of ``M_re_fe``): one mass model, M_sys positive
+    definite without added mass. ``added_mass_source``: ``manifest`` (the vehicle's
+    M_A), ``lamb`` (the basis's ``added_mass_lamb``: Lamb's k-factors of the hull at the
+    flight density), ``none``; ``opts.added_mass = False`` also gives zero.
+    """
+    nq = basis.sizes["mode"] if opts.elastic else 0
+    dims = (("dof", "mode"), ("mode", "mode_b"), ("axis", "mode"))
+    if opts.mass_model == MassSource.FE:
+        why = "mass_model: fe"
+        Mrb = _basis_var(basis, "M_RB_fe", ("dof", "dof_b"), why)
+        m = float(Mrb[0, 0])
+        S = Mrb[3:, :3] / m
+        rG = np.array([S[2, 1], S[0, 2], S[1, 0]])
+        I0 = Mrb[3:, 3:].copy()
+        if nq:
+            Mre = _basis_var(basis, "M_re_fe", dims[0], why)
+            Mee = _basis_var(basis, "M_ee_fe", dims[1], why)
+            K = _basis_var(basis, "stiffness_fe", dims[1], why)
+            C = _basis_var(basis, "damping_fe", dims[1], why)
+            grav = Mre[:3].copy()
+    elif opts.mass_model == MassSource.TABLE1:
+        Mrb = vehicle.rigid_mass_matrix()
+        m, rG, I0 = float(vehicle.mass_kg), np.asarray(vehicle.cg_m, float), \
+            vehicle.inertia_matrix()
+        if nq:
+            Mre = basis["M_re"].transpose(*dims[0]).values.astype(float)
+            Mee = basis["generalized_mass"].transpose(*dims[1]).values.astype(float)
+            K = basis["stiffness"].transpose(*dims[1]).values.astype(float)
+            C = basis["damping"].transpose(*dims[1]).values.astype(float)
+            grav = basis["gravity_factor"].transpose(*dims[2]).values.astype(float)
+    else:
+        raise ConfigError(f"mass_model {opts.mass_model} is not available", "config.yaml",
                           column="cases.mass_model")
-    Mrb = vehicle.rigid_mass_matrix()
-    if not opts.added_mass or opts.added_mass_source == AddedMassSource.NONE:
-        return Mrb, np.zeros((N_RIGID, N_RIGID))
-    if opts.added_mass_source != AddedMassSource.MANIFEST:
-        raise ConfigError(f"added_mass {opts.added_mass_source} is not available yet",
-                          "config.yaml", column="cases.added_mass")
-    return Mrb, vehicle.added_mass_matrix()
+    if not nq:
+        Mre, Mee, K, C = np.zeros((N_RIGID, 0)), np.zeros((0, 0)), np.zeros((0, 0)), \
+            np.zeros((0, 0))
+        grav = np.zeros((3, 0))
+    src = opts.added_mass_source
+    if not opts.added_mass or src == AddedMassSource.NONE:
+        Ma = np.zeros((N_RIGID, N_RIGID))
+    elif src == AddedMassSource.MANIFEST:
+        Ma = vehicle.added_mass_matrix()
+    elif src == AddedMassSource.LAMB:
+        Ma = _basis_var(basis, "added_mass_lamb", ("dof", "dof_b"), "added_mass: lamb")
+    else:
+        raise ConfigError(f"added_mass {src} is not available", "config.yaml",
+                          column="cases.added_mass")
+    return MassMatrices(M_RB=Mrb, M_A=Ma, M_re=Mre, M_ee=Mee, K=K, C=C, gravity_factor=grav,
+                        m=m, r_G=rG, I_0=I0)
 
 
 def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
@@ -94,27 +173,27 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
     nq = basis.sizes["mode"] if opts.elastic else 0
     n = N_RIGID + nq
     g = vehicle.atmosphere.gravity_m_s2
-    m = vehicle.mass_kg
+    mass = mass_matrices(vehicle, basis, opts)
+    m = mass.m  # the weight is the inertial mass's (both from the mass source)
     W = m * g
     Bf = W - float(opts.heaviness_N)
-    Mrb, Ma = mass_matrices(vehicle, basis, opts)
+    Ma = mass.M_A
     M = np.zeros((n, n))
-    M[:N_RIGID, :N_RIGID] = Mrb + Ma
+    M[:N_RIGID, :N_RIGID] = mass.M_RB + Ma
     n_prop = vehicle.n_propellers
     if nq:
-        Mre = basis["M_re"].transpose("dof", "mode").values.astype(float)
-        Mee = basis["generalized_mass"].values.astype(float)
+        Mre, Mee = mass.M_re, mass.M_ee
         M[:N_RIGID, N_RIGID:] = Mre
         M[N_RIGID:, :N_RIGID] = Mre.T
         M[N_RIGID:, N_RIGID:] = Mee
-        K = basis["stiffness"].values.astype(float)
-        Cm = basis["damping"].values.astype(float)
+        K = mass.K
+        Cm = mass.C
         if opts.zeta is not None:
             w = basis["omega_rad_s"].values
             Cm = np.diag(2 * opts.zeta * w * np.diag(Mee))
         if not opts.damping:
             Cm = np.zeros_like(Cm)
-        grav = basis["gravity_factor"].transpose("axis", "mode").values.astype(float)
+        grav = mass.gravity_factor
         buoy = basis["buoyancy_factor"].transpose("axis", "mode").values.astype(float)
         phi, slope = mount_shapes(vehicle, basis)
         st_x = basis["station_x"].values.astype(float)
@@ -131,10 +210,14 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
         path, line = vehicle.where("vehicle.inertia_kg_m2")
         raise ConfigError(
             f"the system mass matrix is not positive definite (smallest eigenvalue "
-            f"{eig.min():.3g}): the rigid-elastic coupling from the participation factors "
-            "exceeds what the vehicle's rigid inertia can carry (the modal mass model and "
-            "the inertia of the manifest disagree)", path, line, "vehicle.inertia_kg_m2",
-            hint="check vehicle.inertia_kg_m2 against the modal model, or keep added mass on")
+            f"{eig.min():.3g}, mass_model {opts.mass_model}, added mass "
+            f"{opts.added_mass_source if opts.added_mass else 'off'}): the rigid-elastic "
+            "coupling from the participation factors exceeds what the vehicle's rigid "
+            "inertia can carry (the modal mass model and the inertia of the manifest "
+            "disagree; fit/modal_basis.nc's mass_comparison and M_sys_eigenvalues show "
+            "them side by side)", path, line, "vehicle.inertia_kg_m2",
+            hint="use mass_model: fe (one mass model, positive definite by construction), "
+                 "or check vehicle.inertia_kg_m2 against the modal model")
     method = table.attrs.get("method", "cubic")
     fast = FastAero.from_interpolant(AeroInterpolant(table, method=method))
     if wind_t is None:
@@ -143,7 +226,7 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
     ref = vehicle.aero_reference
     plant = p.Plant(
         inertia=p.Inertia(M=_c(M), Minv=_c(np.linalg.inv(M)), m=float(m),
-                          rG=_c(vehicle.cg_m), I0=_c(vehicle.inertia_matrix()), Mre=_c(Mre),
+                          rG=_c(mass.r_G), I0=_c(mass.I_0), Mre=_c(Mre),
                           Ma_cor=_c(Ma) if opts.added_mass_coriolis
                           else np.zeros((N_RIGID, N_RIGID))),
         gravity=p.Gravity(W=float(W), B=float(Bf), g=float(g), grav_f=_c(grav),

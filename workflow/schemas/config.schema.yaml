@@ -171,8 +171,8 @@ properties:
         substeps: {type: integer, minimum: 1, maximum: 100, description: "RK4 steps per sample"}
         thrust_model: {enum: [paper, full], description: "paper (Eq. 5-7) or full mount rotation"}
         heaviness_N: {type: number, minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N)"}
-        mass_model: {enum: [table1, fe], description: "M_RB and M_re: table1 (the manifest's mass, CG, inertia; M_re from the participation factors) or fe (the FE model's nodal mass distribution with the concentrated masses and the gas)"}
-        added_mass: {enum: [manifest, lamb, none], description: "M_A: the manifest's (paper Table 1), Lamb's k-factors of the hull at the flight density, or none"}
+        mass_model: {enum: [table1, fe], description: "M_RB, M_re and M_ee (MODEL.md section 8): fe (default; all three from the FE model's nodal mass distribution with the concentrated masses and the gas, fit/modal_basis.nc M_RB_fe, M_re_fe, M_ee_fe: M_sys positive definite without added mass) or table1 (the manifest's mass, CG, inertia in kg, m, kg m^2; M_re from the participation factors; M_ee the basis's generalized_mass)"}
+        added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (default; Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none"}
         initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
         initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
