@@ -883,6 +883,29 @@ class ModeInfo:
     orientation: str
 
 
+@dataclass(frozen=True)
+class FreeFree:
+    """Flexible modes of the free-free beam (:meth:`ReferenceStructure.free_free`).
+
+    Attributes
+    ----------
+    freqs_hz : (f,) float
+        Increasing; the six rigid-body modes removed.
+    kinds : tuple of (kind, direction)
+        ``("bending", "y")``, ``("bending", "z")``, ``("torsion", "x")``, ``("axial", "x")``.
+    rigid_gondola : bool
+        Whether the gondola span moved as one rigid body.
+    """
+
+    freqs_hz: np.ndarray
+    kinds: tuple[tuple[str, str], ...]
+    rigid_gondola: bool
+
+    def family(self, kind: str, direction: str) -> np.ndarray:
+        """Frequencies (Hz) of one family, increasing."""
+        return self.freqs_hz[[k == (kind, direction) for k in self.kinds]]
+
+
 @dataclass(frozen=True, eq=False)
 class ReferenceStructure:
     """Reference structural model: FE data, exported modes and truth accessors.
@@ -1120,6 +1143,58 @@ class ReferenceStructure:
         dofs, h = hermite_interpolation(self.x_beam, x)
         w = np.einsum("ki,ki->k", h, self.breathing_vectors[:, mode_index][dofs])
         return w[0] if np.ndim(x) == 0 else w
+
+    def free_free(self, rigid_gondola: bool = True) -> FreeFree:
+        """Free-free eigen-analysis of the same beam FE model (MODEL.md §8 check, issue 17 §8).
+
+        The unconstrained K and M of the beam (point masses included), without the
+        gondola supports. With ``rigid_gondola`` (default) the span the supports clamp
+        in the exported modes moves as one rigid body, as the gondola's rigid frame holds
+        it (the modal analysis's assumption, section 4): every node of the span is tied
+        to the node at the gondola's x, u_s = u_g + theta_g x (x_s - x_g) e_x,
+        theta_s = theta_g. Without it the span is the bare elastic beam. The six zero
+        eigenvalues of the rigid-body motions are removed (checked: they are the six
+        smallest, below 1e-6 of the first flexible one).
+
+        Returns
+        -------
+        FreeFree
+            Flexible frequencies (Hz, increasing) and each mode's family
+            (``axial``/``torsion`` x, ``bending`` y/z) from its kinetic energy.
+        """
+        K, M = self.k_beam, self.m_beam
+        nn = len(self.x_beam)
+        keep = np.arange(nn)
+        T = np.eye(6 * nn)
+        if rigid_gondola:
+            cl = self.clamped_nodes
+            g = int(cl[np.argmin(np.abs(self.x_beam[cl] - self.budget.gondola_x_m))])
+            keep = np.array([i for i in range(nn) if i == g or i not in set(cl.tolist())])
+            T = np.zeros((6 * nn, 6 * len(keep)))
+            col = {int(i): k for k, i in enumerate(keep)}
+            for i in range(nn):
+                if i in col:
+                    k = col[i]
+                    T[6 * i:6 * i + 6, 6 * k:6 * k + 6] = np.eye(6)
+            kg = col[g]
+            for i in cl:
+                arm = np.array([self.x_beam[i] - self.x_beam[g], 0.0, 0.0])
+                T[6 * i:6 * i + 3, 6 * kg:6 * kg + 3] = np.eye(3)
+                T[6 * i:6 * i + 3, 6 * kg + 3:6 * kg + 6] = -skew(arm)
+                T[6 * i + 3:6 * i + 6, 6 * kg + 3:6 * kg + 6] = np.eye(3)
+        k_r, m_r = T.T @ K @ T, T.T @ M @ T
+        w2, vec = sla.eigh(0.5 * (k_r + k_r.T), 0.5 * (m_r + m_r.T))
+        if not (np.abs(w2[:6]).max() < 1e-6 * w2[6]):
+            raise RuntimeError(f"the free-free beam has no six rigid-body modes: {w2[:7]}")
+        w2, vec = w2[6:], vec[:, 6:]
+        dof_type = np.tile(np.arange(6), len(keep))
+        e = vec * (m_r @ vec)
+        masks = [dof_type == 0, dof_type == 3, (dof_type == 1) | (dof_type == 5),
+                 (dof_type == 2) | (dof_type == 4)]
+        keys = [("axial", "x"), ("torsion", "x"), ("bending", "y"), ("bending", "z")]
+        kind = np.argmax(np.stack([e[mk].sum(axis=0) for mk in masks]), axis=0)
+        return FreeFree(freqs_hz=np.sqrt(w2) / (2.0 * np.pi),
+                        kinds=tuple(keys[int(k)] for k in kind), rigid_gondola=rigid_gondola)
 
     def effective_mass_fraction(self) -> np.ndarray:
         """(6,) sum over exported modes of Gamma^2 divided by r^T M_ff r of the clamped model."""

@@ -39,7 +39,7 @@ from .classify import classify_modes, label_agreement
 from .consistency import check_participation, check_rigid_mass
 from .dataset import MassReport, basis_dataset
 from .mass import MassModel, attach_station, resolve_mass_model, vehicle_mass_model
-from .mass_sources import comparison, system_eigenvalues
+from .mass_sources import comparison, coupled_modes, system_eigenvalues
 from .matrices import gravity_buoyancy, modal_matrices
 from .options import ModalBasisOptions, ModalBasisWarning
 from .points import check_points, point_shapes, station_shapes, vehicle_points
@@ -123,7 +123,8 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
     ps = point_shapes(fit, fields, points.positions, [c.component for c in coords])
     st = station_shapes(fit, fields, options.n_stations)
     mat = modal_matrices(fit, mm, ns, fields, coords, t, options.zeta)
-    mass = mass_report(options, vehicle, fit, mm, ns, t, mat)
+    mass = mass_report(options, vehicle, fit, mm, ns, t, mat,
+                       [(classes[c.index].kind, classes[c.index].direction) for c in coords])
     gb = gravity_buoyancy(fit, mm, fields, mat, vehicle)
     prop = points.propellers
     ar = allocation_rank(points.positions[prop],
@@ -135,9 +136,12 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
 
 
 def mass_report(options: ModalBasisOptions, vehicle: Vehicle, fit: AxisFit, mm: MassModel,
-                ns: NodalShapes, t: pd.DataFrame, mat) -> MassReport:
+                ns: NodalShapes, t: pd.DataFrame, mat, families: list[tuple[str, str]]
+                ) -> MassReport:
     """The checks against the nodal model (InputError beyond the tolerances), the Lamb
-    added mass, the side-by-side table and the M_sys eigenvalues of every mass source."""
+    added mass, the side-by-side table, the M_sys eigenvalues of every mass source and the
+    coupled free-free modes of the fe one (``families``: each coordinate's kind and
+    direction)."""
     part = check_participation(t[list(GAMMA_COLUMNS)].to_numpy(float), mat.gamma_nodal,
                                mat.rigid_nodal, mat.mass_exported, ns.modes, fit.extent,
                                options.participation_rtol, options.origin_rtol, vehicle)
@@ -147,5 +151,6 @@ def mass_report(options: ModalBasisOptions, vehicle: Vehicle, fit: AxisFit, mm: 
     eig, scaled = system_eigenvalues(vehicle, (mat.rigid_nodal, mat.mre_nodal, mat.m_nodal),
                                      (vehicle.rigid_mass_matrix(), mat.mre, mat.m_ee),
                                      lamb.matrix)
+    hz, fam = coupled_modes(mat.rigid_nodal, mat.mre_nodal, mat.m_nodal, mat.K_fe, families)
     return MassReport(participation=part, rigid=rigid, lamb=lamb, table=table, eig=eig,
-                      scaled_min=scaled)
+                      scaled_min=scaled, coupled_hz=hz, coupled_family=fam)

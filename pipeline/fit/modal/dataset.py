@@ -43,6 +43,8 @@ class MassReport:
     table: np.ndarray
     eig: np.ndarray
     scaled_min: np.ndarray
+    coupled_hz: np.ndarray
+    coupled_family: list[tuple[str, str]]
 
 
 PQA = ("point", "axis", "mode")
@@ -198,6 +200,13 @@ def _mass_variables(mat: ModalMatrices, mass: MassReport) -> dict[str, xr.Variab
                                   "kg m2, kg1/2 m, 1)", "eigenvalues of M_sys = [[M_RB + M_A, "
                                   "M_re], [M_re^T, M_ee]] for each mass source + added mass, "
                                   "ascending"),
+        "coupled_frequency_hz": _var(mass.coupled_hz, ("coupled_mode",), "Hz",
+                                     "free-free frequencies of the reduced vehicle in vacuo "
+                                     "(fe mass source, no added mass): K_sys = diag(0, "
+                                     "stiffness_fe), rigid-body modes removed"),
+        "coupled_family": _var(np.array([f"{k} {d}" for k, d in mass.coupled_family]),
+                               ("coupled_mode",), "1", "family of each coupled mode from "
+                               "its kinetic energy (kind, direction)"),
         "M_sys_scaled_min_eigenvalue": _var(mass.scaled_min, ("mass_case",), "1",
                                             "smallest eigenvalue of D^-1/2 M_sys D^-1/2, "
                                             "D = diag(M_sys) (unit-free margin)"),
@@ -304,6 +313,7 @@ def basis_dataset(options: ModalBasisOptions, vehicle: Vehicle, ns: NodalShapes,
         "mass_column": ("mass_column", list(COLUMNS)),
         "mass_case": ("mass_case", list(CASES)),
         "sys_dof": ("sys_dof", np.arange(mass.eig.shape[1])),
+        "coupled_mode": ("coupled_mode", np.arange(len(mass.coupled_hz))),
     }
     alloc = ps.for_allocation(options.allocation_shapes)
     v = {**_coordinate_variables(coords, t, mat, options.zeta),

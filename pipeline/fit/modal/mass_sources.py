@@ -16,7 +16,8 @@ and three of the added mass M_A (``AddedMassSource``): ``manifest``, ``lamb``
 (:mod:`.added_mass`), ``none``. :func:`comparison` tabulates every entry of each
 source; :func:`system_eigenvalues` the eigenvalues of
 M_sys = [[M_RB + M_A, M_re], [M_re^T, M_ee]] for every pair, as the plant would build it
-(``pipeline.sim.build.mass_matrices``). See ``docs/modal_basis.md`` §4b.
+(``pipeline.sim.build.mass_matrices``); :func:`coupled_modes` the free-free frequencies
+of the reduced vehicle in vacuo (issue 17 §8). See ``docs/modal_basis.md`` §4b-§4c.
 """
 
 from __future__ import annotations
@@ -109,3 +110,44 @@ def system_eigenvalues(vehicle: Vehicle, fe: tuple[np.ndarray, np.ndarray, np.nd
         d = 1.0 / np.sqrt(np.maximum(np.diag(M), 1e-300))
         scaled.append(float(np.linalg.eigvalsh(M * np.outer(d, d)).min()))
     return np.array(eig), np.array(scaled)
+
+
+RIGID_FAMILY = (("axial", "x"), ("bending", "y"), ("bending", "z"), ("torsion", "x"),
+                ("bending", "z"), ("bending", "y"))
+"""The family each rigid-body direction (x, y, z, rx, ry, rz) belongs to: sway and yaw to
+lateral bending, heave and pitch to vertical bending, surge to axial, roll to torsion."""
+
+
+def coupled_modes(rigid: np.ndarray, mre: np.ndarray, mee: np.ndarray, K: np.ndarray,
+                  families: list[tuple[str, str]]) -> tuple[np.ndarray, list[tuple[str, str]]]:
+    """Free-free modes of the reduced vehicle in vacuo: K_sys x = w^2 M_sys x with
+    M_sys = [[M_RB, M_re], [M_re^T, M_ee]], K_sys = diag(0, K) (MODEL.md §3 linearised
+    about rest, no aerodynamics, gravity or added mass).
+
+    The coordinates are modes clamped at the supports; the rigid-elastic coupling frees
+    them, raising their frequencies towards the free-free ones of the structure (exactly
+    to them, for a rigid support span, with every clamped mode: a Craig-Bampton reduction
+    with a rigid interface). ``families``: each coordinate's (kind, direction).
+
+    Returns
+    -------
+    freqs_hz : (q,) float
+        The flexible frequencies, increasing (the six rigid-body modes removed).
+    families : list of (kind, direction)
+        Each mode's family, from its kinetic energy (rigid directions: RIGID_FAMILY).
+    """
+    import scipy.linalg as sla
+
+    M = system_matrix(rigid, np.zeros((N_RIGID, N_RIGID)), mre, mee)
+    Ks = np.zeros_like(M)
+    nq = mee.shape[0]
+    Ks[N_RIGID:, N_RIGID:] = K
+    w2, vec = sla.eigh(0.5 * (Ks + Ks.T), 0.5 * (M + M.T))
+    w2, vec = w2[N_RIGID:], vec[:, N_RIGID:]
+    e = vec * (M @ vec)
+    fam = list(RIGID_FAMILY) + list(families)
+    keys = sorted(set(fam))
+    share = np.array([[e[[i for i, f in enumerate(fam) if f == k], j].sum() for k in keys]
+                      for j in range(nq)])
+    return (np.sqrt(np.maximum(w2, 0.0)) / (2.0 * np.pi),
+            [keys[int(i)] for i in share.argmax(axis=1)])
