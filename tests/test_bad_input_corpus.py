@@ -171,7 +171,7 @@ class Case:
     match: str                     # regex the message must match (what is wrong)
     line: int | None = None        # expected line (or computed by mutate)
     column: str | None = None      # expected column / manifest key
-    stage: str = "ingest"          # ingest, or fit (ingest succeeds, fit fails)
+    stage: str = "ingest"          # ingest, fit (ingest succeeds, fit-aero fails), fit-modal
 
 
 def _truncate_mid_row(rel: str, row_from_end: int, newline: bool):
@@ -538,6 +538,36 @@ def _edit(old, new, column=None):
 
 MODE = "mechanical/mode_01_x.txt"
 DEF = "Directional Deformation (m)"
+PART = "mechanical/participation.txt"
+
+
+def _participation_rows(root, fn):
+    """Apply ``fn(gamma (6,)) -> gamma`` to every row of the participation file."""
+    p = root / PART
+    ls = lines_of(p)
+    out = [ls[0]]
+    for ln in ls[1:]:
+        c = ln.rstrip("\r\n").split("\t")
+        g = fn(np.array([float(x) for x in c[2:]]))
+        out.append("\t".join(c[:2] + [repr(float(x)) for x in g]) + "\r\n")
+    put(p, "".join(out))
+
+
+def _participation_about_nose(root):
+    """MAPDL's factors of a model whose origin is the nose tip (23.75, 0, 0), the manifest's
+    to_body left at the body origin: Gamma_r - o x Gamma_t."""
+    o = np.array([23.75, 0.0, 0.0])
+    _participation_rows(root, lambda g: np.concatenate([g[:3], g[3:] - np.cross(o, g[:3])]))
+
+
+def _participation_scaled(root):
+    _participation_rows(root, lambda g: g * np.sqrt(1000.0))
+
+
+def _inertia_declared_fe(root):
+    edit_manifest(root, "  mass_properties_source: independent",
+                  "  mass_properties_source: mass_model")
+    return {"line": manifest_line(root, "  inertia_kg_m2:")}
 CASES = [
     # Fluent report files
     Case("fluent-truncated-mid-row", "last row cut in half, no line break", _truncate_mid_row(
@@ -848,6 +878,18 @@ CASES = [
          stage="fit"),
     Case("fit-non-converged", "a growing oscillation in cx (non_converged: stop)", _growing, F0,
          "not converged.*v05_a-20_b\\+00.*cx", column="cx", stage="fit"),
+    # fit-modal: the modal data against the nodal mass model (issue 16 §2)
+    Case("fit-modal-participation-origin", "rotational participation factors about the nose "
+         "tip, the manifest's model origin at the body origin", _participation_about_nose,
+         PART, r"about the point \(23\.75, .*\) m of the body frame.*mode 2 ROTY is "
+         r"-?\d.*after ingest, -?\d.* recomputed", column="ROTY", stage="fit-modal"),
+    Case("fit-modal-participation-units", "participation factors in t^0.5 (a unit slip)",
+         _participation_scaled, PART, r"mode 8 X: participation factor 988\.\d+ after ingest, "
+         r"31\.\d+ recomputed.* of the rigid-body norm", stage="fit-modal", column="X"),
+    Case("fit-modal-inertia", "Table 1's inertia declared as the FE structure's "
+         "(mass_properties_source removed)", _inertia_declared_fe, "manifest.yaml",
+         r"Izz: manifest 211000, nodal model 391\d+", column="vehicle.inertia_kg_m2",
+         stage="fit-modal"),
 ]
 BY_ID = {c.id: c for c in CASES}
 assert len(BY_ID) == len(CASES) >= 30
@@ -921,8 +963,16 @@ def run_stage(case: Case, root: Path, work: Path) -> tuple[InputError, list[Path
         with pytest.raises(PipelineError) as e:
             run_ingest(root, ingest_out)
         return e.value, [ingest_out]
-    run_ingest(root, ingest_out)
     fit_out = work / "processed" / "fit"
+    if case.stage == "fit-modal":
+        from pipeline.fit.modal import ModalBasisOptions
+        from pipeline.fit.stage import run_modal
+
+        run_ingest(root, ingest_out, ("vehicle", "structure"))
+        with pytest.raises(PipelineError) as e:
+            run_modal(ingest_out, fit_out, ModalBasisOptions())
+        return e.value, [fit_out]
+    run_ingest(root, ingest_out)
     with pytest.raises(PipelineError) as e:
         run_aero(ingest_out, fit_out, SteadyOptions(non_converged="stop"), AeroOptions(),
                  dataset_dir=root)

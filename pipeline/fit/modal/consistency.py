@@ -173,30 +173,45 @@ def check_participation(file: np.ndarray, nodal: np.ndarray, rigid_nodal: np.nda
             f"model_origin moves the factors by structure.to_body.origin_m = "
             f"{src['origin_m']}, line {origin_line}; body_origin takes them as they are)")
     o_norm = float(np.sqrt(np.nansum(origin**2)))
+    generic = (f"check structure.units (mass and length of the solution), "
+               f"structure.to_body.rotation, that {src['key']} belongs to these exports, "
+               f"structure.mass_model, and {keys}")
+
+    def mismatch(jj: int, kk: int, e: float, extra: str = "") -> InputError:
+        return InputError(
+            f"mode {int(modes[jj])} {DOF_LABELS[kk]}: participation factor {file[jj, kk]:.6g} "
+            f"after ingest, {nodal[jj, kk]:.6g} recomputed from the mode shapes and "
+            f"structure.mass_model: the difference is {e:.3g} of the rigid-body norm "
+            f"sqrt(M_kk) = {scale[kk]:.6g} (tolerance {rtol:g}){extra}; expected the factors "
+            "of these mode shapes", path, column=DOF_LABELS[kk], hint=generic)
+
+    # translations first: they do not depend on the point, so a mismatch there is a unit,
+    # axis or file problem and the origin estimate below would be meaningless
+    jt, kt = np.unravel_index(int(np.nanargmax(err[:, :3])), err[:, :3].shape)
+    if err[jt, kt] > rtol:
+        raise mismatch(jt, kt, float(err[jt, kt]))
     if o_norm > origin_tol:
-        # the worst rotational entry, to show both numbers
+        fixed = file.copy()
+        fixed[:, 3:] += np.cross(np.nan_to_num(origin), file[:, :3])  # about the body origin
+        left = np.abs(fixed - nodal) / scale
         jr, kr = np.unravel_index(int(np.nanargmax(err[:, 3:])), err[:, 3:].shape)
         kr += 3
-        o = ", ".join("?" if not np.isfinite(v) else f"{v:.3g}" for v in origin)
+        o = ", ".join("?" if not np.isfinite(v) else f"{v:.4g}" for v in origin)
+        if np.nanmax(left[use]) > rtol:  # a point does not explain it
+            raise mismatch(jr, kr, float(err[jr, kr]), f"; no single point explains the "
+                           f"rotational factors (the best, ({o}) m, leaves "
+                           f"{np.nanmax(left[use]):.3g})")
         raise InputError(
             f"the rotational participation factors are about the point ({o}) m of the "
-            f"body frame, not about the body origin (|o| = {o_norm:.3g} m > {origin_tol:.3g} "
+            f"body frame, not about the body origin (|o| = {o_norm:.4g} m > {origin_tol:.3g} "
             f"m = {origin_rtol:g} x the hull length): mode {int(modes[jr])} "
             f"{DOF_LABELS[kr]} is {file[jr, kr]:.6g} after ingest, {nodal[jr, kr]:.6g} "
             f"recomputed from the mode shapes and structure.mass_model (Gamma_r - o x "
-            f"Gamma_t fits every mode); expected factors about the origin of "
-            f"structure.to_body", path, column=DOF_LABELS[kr],
-            hint=f"check {keys}")
+            f"Gamma_t fits every mode to {np.nanmax(left[use]):.2g} of the rigid-body norm); "
+            f"expected factors about the origin of structure.to_body", path,
+            column=DOF_LABELS[kr], hint=f"check {keys}")
     if chk.max_error > rtol:
-        raise InputError(
-            f"mode {int(modes[j])} {DOF_LABELS[k]}: participation factor {file[j, k]:.6g} "
-            f"after ingest, {nodal[j, k]:.6g} recomputed from the mode shapes and "
-            f"structure.mass_model: the difference is {chk.max_error:.3g} of the rigid-body "
-            f"norm sqrt(M_kk) = {scale[k]:.6g} (tolerance {rtol:g}); expected the factors of "
-            "these mode shapes", path, column=DOF_LABELS[k],
-            hint=f"check structure.units (mass and length of the solution), "
-                 f"structure.to_body.rotation, that {src['key']} belongs to these exports, "
-                 f"structure.mass_model, and {keys}")
+        raise mismatch(j, k, chk.max_error)
     return chk
 
 
