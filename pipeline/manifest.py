@@ -486,20 +486,19 @@ def _check_files_distinct(m: Manifest) -> None:
 
 
 def referenced_files(root: str | Path, part: str) -> list[str]:
-    """The files of a dataset folder one ingest part reads, for the workflow's input
-    functions (parsed while Snakemake builds its DAG, so it never raises).
+    """The raw files of a dataset folder one ingest part reads besides the manifest, for
+    the workflow's input functions (called while Snakemake builds its DAG, so it never
+    raises).
 
-    ``part``: ``aero`` (the manifest, the Fluent reports and monitor files),
-    ``structure`` (the manifest and the Mechanical exports) or ``vehicle`` (the
-    manifest). When the manifest cannot be read or is invalid, every file of the
-    folder (the ingest job then runs and names the problem); files the manifest names
-    but that are missing are left out (ingest names them, with the manifest line).
+    ``part``: ``aero`` (the Fluent reports and monitor files), ``structure`` (the
+    Mechanical exports) or ``vehicle`` (none). When the manifest cannot be read, is
+    invalid or names a file that is missing: every file of the folder (the ingest job
+    then runs and names the problem, with the manifest line).
     """
     root = Path(root)
     try:
         m = load_manifest(root)
         files = [] if part == "vehicle" else list(m.referenced(part).values())
-        return [str(root / MANIFEST_NAME), *sorted(str(root / f.relative_to(root.resolve()))
-                                                   for f in files)]
+        return sorted(str(root / f.relative_to(root.resolve())) for f in files)
     except Exception:  # a broken dataset is ingest's to report, not the DAG's
         return sorted(str(q) for q in root.rglob("*") if q.is_file())

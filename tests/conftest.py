@@ -8,6 +8,7 @@ own output.
 from __future__ import annotations
 
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -204,3 +205,39 @@ def reference_data(reference_processed):
 def skyship_b_data(skyship_b_processed):
     """(Vehicle, aero table, modal basis) of the shipped skyship_b dataset."""
     return _load(skyship_b_processed, "skyship_b")
+
+
+NUM = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
+def _tokens(path):
+    text = path.read_bytes().decode()
+    return text, re.split(r"[ \t]+|\r?\n", text)
+
+
+def assert_same_file(a: Path, b: Path) -> None:
+    """Same text except numbers, which agree to the precision they are printed with (5
+    significant digits in the Mechanical exports: a last-digit flip is allowed)."""
+    ta, xa = _tokens(a)
+    tb, xb = _tokens(b)
+    assert ("\r\n" in ta) == ("\r\n" in tb), f"{a.name}: line endings differ"
+    assert len(xa) == len(xb), f"{a.name}: {len(xa)} vs {len(xb)} tokens"
+    na = np.array([float(t) if NUM.match(t) else np.nan for t in xa])
+    nb = np.array([float(t) if NUM.match(t) else np.nan for t in xb])
+    text_a = [t for t, v in zip(xa, na) if np.isnan(v)]
+    text_b = [t for t, v in zip(xb, nb) if np.isnan(v)]
+    assert text_a == text_b, f"{a.name}: non-numeric text differs"
+    ok = ~np.isnan(na)
+    assert np.array_equal(ok, ~np.isnan(nb)), f"{a.name}: numbers at different places"
+    scale = np.nanmax(np.abs(na)) if ok.any() else 1.0
+    np.testing.assert_allclose(na[ok], nb[ok], rtol=2e-4, atol=1e-9 * scale, err_msg=a.name)
+
+
+def assert_same_dataset(committed: Path, new: Path) -> None:
+    """A regenerated dataset folder holds the committed one's files, each the same
+    (:func:`assert_same_file`)."""
+    files_ref = sorted(p.relative_to(committed) for p in committed.rglob("*") if p.is_file())
+    files_new = sorted(p.relative_to(new) for p in new.rglob("*") if p.is_file())
+    assert files_ref == files_new
+    for rel in files_ref:
+        assert_same_file(committed / rel, new / rel)

@@ -60,6 +60,7 @@ def _run(cmd: list[str], timeout: float = DEADLINE_S, cwd: Path | None = None):
 
 
 JOB = re.compile(r"^(?:local)?rule (\w+):\s*$")
+INGEST_RULES = ("ingest_vehicle", "ingest_aero", "ingest_structure")
 WILDCARDS = re.compile(r"^\s+wildcards: (.*)$")
 
 
@@ -175,7 +176,8 @@ def test_sigkill_mid_simulation_then_rerun_equals_uninterrupted(tmp_path):
         assert ("sim", (("case", "long"), ("dataset", "skyship_b"))) in rerun
         same_code = _source_hash() == code  # an edit to the package reruns everything
         if same_code:
-            assert not {j for j in rerun if j[0] in ("ingest", "fit_aero", "fit_modal")}, rerun
+            assert not {j for j in rerun if j[0] in (*INGEST_RULES, "fit_aero", "fit_modal")
+                        }, rerun
         for q in direct:
             o, _ = q.communicate(timeout=DEADLINE_S)
             assert q.returncode == 0, o[-3000:]
@@ -244,7 +246,8 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(tmp_path):
     rc, touched = _run(_cmd(wd, "--touch", "--forceall"))
     assert rc == 0, touched[-3000:]
     everything = jobs(touched)
-    assert {j[0] for j in everything} >= {"ingest", "fit_aero", "fit_modal", "sim", "metrics"}
+    assert {j[0] for j in everything} >= {*INGEST_RULES, "fit_aero", "fit_modal", "sim",
+                                          "metrics"}
     rc, out = _run(_cmd(wd, "-n"))
     unchanged_code()
     assert rc == 0 and "Nothing to be done" in out, out[-3000:]
@@ -259,14 +262,17 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(tmp_path):
     after_case = jobs(out)
     sims = {j for j in after_case if j[0] == "sim"}
     assert sims == {("sim", (("case", "c1"), ("dataset", "a")))}, after_case
-    assert not {j for j in after_case if j[0] in ("ingest", "fit_aero", "fit_modal")}
+    assert not {j for j in after_case if j[0] in (*INGEST_RULES, "fit_aero", "fit_modal")}
     assert all(_wc(j).get("dataset", "a") == "a" for j in after_case), after_case
     assert all(_wc(j).get("case", "c1") == "c1" for j in after_case), after_case
     assert {"metrics", "figures"} <= {j[0] for j in after_case}
     assert "params" in out.lower()  # the reason given: the case's options changed
 
-    # one raw file of dataset a changed: every job of a (all stages read its ingest), none of b
+    # one Fluent report of dataset a changed (issue 16 §5): the aerodynamic ingest, fit_aero
+    # and everything that reads them (the simulation reads the aero table), but not the
+    # structural ingest, not the vehicle, not fit_modal; nothing of b
     (wd / "config.yaml").write_text(yaml.safe_dump(cfg))
+    of_a = {j for j in everything if _wc(j).get("dataset") == "a"}
     f = wd / "data/raw/a/fluent/c1.out"
     f.write_text(f.read_text().replace("\n1 ", "\n1  ", 1))
     rc, out = _run(_cmd(wd, "-n"))
@@ -274,9 +280,28 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(tmp_path):
     assert rc == 0, out[-3000:]
     after_raw = jobs(out)
     per_dataset = {j for j in after_raw if "dataset" in _wc(j)}
-    assert per_dataset == {j for j in everything if _wc(j).get("dataset") == "a"}, (
-        sorted(per_dataset ^ {j for j in everything if _wc(j).get("dataset") == "a"}))
+    expected = {j for j in of_a if j[0] not in ("ingest_vehicle", "ingest_structure",
+                                                "fit_modal")}
+    assert per_dataset == expected, sorted(per_dataset ^ expected)
+    assert ("fit_modal", (("dataset", "a"),)) not in after_raw
+    assert {"ingest_aero", "fit_aero", "sim", "metrics"} <= {j[0] for j in per_dataset}
     assert all(_wc(j).get("dataset") != "b" for j in after_raw)
+
+    # brought up to date, then one Mechanical export of a changed: the structural ingest,
+    # fit_modal and what reads them, not the aerodynamic ingest nor fit_aero
+    rc, out = _run(_cmd(wd, "--touch"))
+    assert rc == 0, out[-3000:]
+    rc, out = _run(_cmd(wd, "-n"))
+    unchanged_code()
+    assert rc == 0 and "Nothing to be done" in out, out[-3000:]
+    f = wd / "data/raw/a/mechanical/mode_01_z.txt"
+    f.write_bytes(f.read_bytes() + b"\r\n")  # new content (a touch alone is not a change)
+    rc, out = _run(_cmd(wd, "-n"))
+    unchanged_code()
+    assert rc == 0, out[-3000:]
+    after_mech = {j for j in jobs(out) if "dataset" in _wc(j)}
+    expected = {j for j in of_a if j[0] not in ("ingest_vehicle", "ingest_aero", "fit_aero")}
+    assert after_mech == expected, sorted(after_mech ^ expected)
 
 
 # ---------------------------------------------------------------------------------------------

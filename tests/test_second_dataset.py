@@ -25,7 +25,7 @@ from pipeline.fit.aero_table import AeroInterpolant
 from pipeline.io import read_parquet_meta
 from pipeline.manifest import load_manifest
 
-from conftest import REPO
+from conftest import REPO, assert_same_dataset
 
 RAW = REPO / "data/raw/skyship_b"
 
@@ -34,6 +34,16 @@ RAW = REPO / "data/raw/skyship_b"
 def processed(skyship_b_processed):
     """ingest + fit of skyship_b with the options config.yaml gives this dataset."""
     return skyship_b_processed
+
+
+@pytest.mark.slow
+def test_regenerated_dataset_equals_committed(tmp_path):
+    """The committed data/raw/skyship_b equals what pipeline/reference/second.py writes
+    today (issue 16 §5; the reference has the same test), numbers to their printed
+    precision."""
+    from pipeline.reference.second import generate
+
+    assert_same_dataset(RAW, generate(tmp_path / "skyship_b"))
 
 
 def test_config_lists_it_with_a_scattered_fit_and_fewer_cases():

@@ -40,7 +40,9 @@ def test_ingest_rule_runs(workdir):
     assert r.returncode == 0, r.stderr[-3000:]
     h = pd.read_parquet(workdir / "data/processed/tiny/ingest/coefficient_histories.parquet")
     assert set(h.condition) == {"c0", "c1", "c2"}
-    assert (workdir / "logs/tiny/ingest.log").read_text().count("wrote") == 6  # + vehicle.json
+    # one job per part: the aerodynamic tables, the structural tables, the vehicle
+    assert (workdir / "logs/tiny/ingest_aero.log").read_text().count("wrote") == 3
+    assert (workdir / "logs/tiny/ingest_structure.log").read_text().count("wrote") == 2
     again = _snakemake(workdir, *INGEST, "--configfile", str(workdir / "config.yaml"))
     assert "Nothing to be done" in again.stdout + again.stderr
 

@@ -6,6 +6,7 @@ from pathlib import Path
 from pipeline import SOURCE_HASH
 from pipeline.config import check_finite, dataset_config
 from pipeline.figures.stage import FIGURES
+from pipeline.manifest import referenced_files
 from pipeline.report import TABLES as REPORT_TABLES
 
 FIGURE_FILES = list(FIGURES)
@@ -18,8 +19,9 @@ PY = sys.executable
 RAW = config["raw_root"]
 PROCESSED = config["processed_root"]
 LOGS = config["log_root"]
-INGEST_TABLES = ["conditions", "coefficient_histories", "monitor_histories", "mode_shapes",
-                 "modes"]
+AERO_TABLES = ["conditions", "coefficient_histories", "monitor_histories"]
+STRUCTURE_TABLES = ["mode_shapes", "modes"]
+INGEST_TABLES = AERO_TABLES + STRUCTURE_TABLES
 
 
 wildcard_constraints:
@@ -30,10 +32,16 @@ wildcard_constraints:
 CODE = SOURCE_HASH  # a rule parameter: a code change reruns the stage
 
 
-def dataset_files(wildcards):
-    """Every file of a dataset folder: any change to a raw file reruns its ingest."""
-    root = Path(RAW) / wildcards.dataset
-    return sorted(str(p) for p in root.rglob("*") if p.is_file())
+def dataset_files(part):
+    """Input function: the raw files one ingest part reads (aero: the Fluent reports and
+    monitor files; structure: the Mechanical exports), from the dataset's manifest, so a
+    change to a raw file reruns the ingest of its part only. A manifest that cannot be
+    read gives every file of the folder (the job then names the problem)."""
+
+    def files(wildcards):
+        return referenced_files(Path(RAW) / wildcards.dataset, part)
+
+    return files
 
 
 def fit_options(dataset, *sections):
