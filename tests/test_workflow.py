@@ -77,11 +77,19 @@ def test_non_finite_config_stops_before_any_rule(workdir, text, key):
 
 @pytest.mark.slow
 def test_bad_dataset_fails_without_artifact(workdir):
+    """A broken Fluent report fails the aerodynamic ingest, which writes none of its
+    tables (not even a temporary file). The structural ingest is another job that does
+    not read the report: whether Snakemake ran it before stopping depends on the job
+    order, and if it did, its tables are complete."""
     (workdir / "data/raw/tiny/fluent/c1.out").write_text("oops\n")
     r = _snakemake(workdir, *INGEST, "--configfile", str(workdir / "config.yaml"))
     assert r.returncode != 0
     assert "c1.out" in r.stderr + r.stdout
-    assert not list((workdir / "data/processed").rglob("*.parquet"))
+    out = workdir / "data/processed/tiny/ingest"
+    written = sorted(q.name for q in out.iterdir()) if out.is_dir() else []
+    assert set(written) <= {"mode_shapes.parquet", "modes.parquet"}, written
+    for q in written:
+        pd.read_parquet(out / q)  # complete
 
 
 def test_readme_rule_graph_matches_the_workflow():
