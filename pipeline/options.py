@@ -337,8 +337,8 @@ class CaseOptions:
     """the controller's model of the mount shapes; None: the paper's axis shapes for ttc
     and sec*, the plant's for lqr"""
     allocation_rows: AllocationRows = AllocationRows.ALL
-    mass_model: MassSource = MassSource.TABLE1
-    added_mass: AddedMassSource = AddedMassSource.MANIFEST
+    mass_model: MassSource = MassSource.FE
+    added_mass: AddedMassSource = AddedMassSource.LAMB
     heaviness_N: float = 0.0
     zeta: float | None = None
     open_loop_thrust: str = "trim"

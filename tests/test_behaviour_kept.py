@@ -12,7 +12,8 @@ absolute in SI units for quantities that are zero up to rounding, such as the
 theoretical fault of the paper's thrust model).
 
 The reference is another implementation's output, not this code's own: a regression
-check of the restructuring.
+check of the restructuring. It runs every case with the previous core's mass model
+(``mass_model: table1, added_mass: manifest``), which is no longer the default.
 """
 
 from __future__ import annotations
@@ -31,10 +32,12 @@ from conftest import REPO
 
 BEFORE = pd.read_parquet(REPO / "tests" / "data" / "metrics_3313e02_nonchaotic.parquet")
 CFG = load_config(REPO / "config.yaml")
-LEGACY = {"thrust_model": "paper", "mount_shapes": "axis", "open_loop_thrust": "drag"}
+LEGACY = {"thrust_model": "paper", "mount_shapes": "axis", "open_loop_thrust": "drag",
+          "mass_model": "table1", "added_mass": "manifest"}
 """The physics of the previous core, which issues 16 and 17 changed on purpose (the plant's
-truth is the full thrust model on the outrigger shapes; the open loop's thrust is the
-trim; the LQR has integral action): still available, and still the same."""
+truth is the full thrust model on the outrigger shapes; one FE mass model with Lamb's
+added mass; the open loop's thrust is the trim; the LQR has integral action): still
+available, and still the same."""
 
 
 def legacy(case: dict) -> dict:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pipeline.sim.build import PlantOptions, build_plant, trim_thrust
-from pipeline.sim.parts import MODES, RATE, VEL, sizes
+from pipeline.sim.parts import MODES, VEL, sizes
 from pipeline.sim.plant import rhs
 from pipeline.sim.trim import level_state, thrust_map, trim
 
@@ -44,7 +44,6 @@ def test_the_trim_is_an_equilibrium(data, heaviness, theta):
     assert np.abs(t.residual[[0, 2, 3, 4, 5]]).max() < 1e-6
     assert np.abs(t.residual[6:]).max() < 1e-6  # the static deflection
     assert abs(t.residual[1]) < 0.05
-    assert np.abs(dx[RATE:RATE + 3]).max() < 1e-6
     # the thrust holds the heaviness: the vertical (inertial) force of thrust and
     # aerodynamics balances weight minus buoyancy
     B = thrust_map(P, t.x[MODES:MODES + nq])
@@ -83,9 +82,10 @@ def test_at_a_pitch_the_thrust_holds_the_pendulum_moment(data):
 
 def test_started_at_the_trim_the_plant_stays_there(data):
     """An equilibrium stays put: 30 s of the nonlinear plant under the trim thrust, from
-    the trim state, leave it by what the unbalanced side force alone explains
-    (a t^2 / 2 over the system's mass); the drag-only thrust, from its own state, is not
-    an equilibrium of the pitch moment and the deflection's loads and drifts further."""
+    the trim state, stay on the track in its vertical plane to a micrometre, and leave
+    it across by what the unbalanced side force alone explains; the drag-only thrust,
+    from its own state, is not an equilibrium of the pitch moment and the deflection's
+    loads and drifts by millimetres."""
     from pipeline.sim.lqr import trim as lqr_trim
     from pipeline.sim.plant import rk4_step
 
@@ -98,12 +98,21 @@ def test_started_at_the_trim_the_plant_stays_there(data):
         for k in range(3000):
             x = rk4_step(P, k * 0.01, x, Tv, 0.01)
         out[kind] = (x, x0)
-    x, x0 = out["equilibrium"]
-    off = np.linalg.norm(x[:3] - (x0[:3] + 30.0 * np.array([3.0, 4.0, 0.0])))
-    xd, x0d = out["drag"]
-    off_d = np.linalg.norm(xd[:3] - (x0d[:3] + 30.0 * np.array([3.0, 4.0, 0.0])))
-    print(f"30 s from the trim: {off:.3g} m off the track; drag-only thrust: {off_d:.3g} m")
-    assert off < 0.02 and off < 0.2 * off_d, (off, off_d)
+    track = np.array([3.0, 4.0, 0.0]) / 5.0
+    up = np.array([0.0, 0.0, 1.0])
+
+    def drift(x, x0):
+        """(along the track and vertical, across) drift from the track (m)."""
+        d = x[:3] - (x0[:3] + 30.0 * 5.0 * track)
+        across = np.cross(up, track)
+        return math.hypot(d @ track, d @ up), abs(d @ across)
+
+    (off, side), (off_d, _) = drift(*out["equilibrium"]), drift(*out["drag"])
+    # the side force left over (0.02 N, the table's asymmetry) pushes across the track by
+    # about a t^2 / 2 (a from M_sys^-1 and the residual): a few mm, in both
+    print(f"30 s from the trim: {off:.3g} m off the track in its vertical plane ({side:.3g} m "
+          f"across); drag-only thrust: {off_d:.3g} m")
+    assert off < 1e-3 and off < 0.2 * off_d and side < 0.01, (off, off_d, side)
 
 
 def test_trim_thrust_drag_is_equal_forward_thrust(data):

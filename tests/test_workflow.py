@@ -40,7 +40,9 @@ def test_ingest_rule_runs(workdir):
     assert r.returncode == 0, r.stderr[-3000:]
     h = pd.read_parquet(workdir / "data/processed/tiny/ingest/coefficient_histories.parquet")
     assert set(h.condition) == {"c0", "c1", "c2"}
-    assert (workdir / "logs/tiny/ingest.log").read_text().count("wrote") == 6  # + vehicle.json
+    # one job per part: the aerodynamic tables, the structural tables, the vehicle
+    assert (workdir / "logs/tiny/ingest_aero.log").read_text().count("wrote") == 3
+    assert (workdir / "logs/tiny/ingest_structure.log").read_text().count("wrote") == 2
     again = _snakemake(workdir, *INGEST, "--configfile", str(workdir / "config.yaml"))
     assert "Nothing to be done" in again.stdout + again.stderr
 
@@ -75,11 +77,19 @@ def test_non_finite_config_stops_before_any_rule(workdir, text, key):
 
 @pytest.mark.slow
 def test_bad_dataset_fails_without_artifact(workdir):
+    """A broken Fluent report fails the aerodynamic ingest, which writes none of its
+    tables (not even a temporary file). The structural ingest is another job that does
+    not read the report: whether Snakemake ran it before stopping depends on the job
+    order, and if it did, its tables are complete."""
     (workdir / "data/raw/tiny/fluent/c1.out").write_text("oops\n")
     r = _snakemake(workdir, *INGEST, "--configfile", str(workdir / "config.yaml"))
     assert r.returncode != 0
     assert "c1.out" in r.stderr + r.stdout
-    assert not list((workdir / "data/processed").rglob("*.parquet"))
+    out = workdir / "data/processed/tiny/ingest"
+    written = sorted(q.name for q in out.iterdir()) if out.is_dir() else []
+    assert set(written) <= {"mode_shapes.parquet", "modes.parquet"}, written
+    for q in written:
+        pd.read_parquet(out / q)  # complete
 
 
 def test_readme_rule_graph_matches_the_workflow():
