@@ -15,7 +15,9 @@ __version__ = "0.1.0"
 
 def _source_hash(compiled_only: bool = False) -> str:
     """SHA-256 (16 hex digits) of the package's sources (.py and .yaml); with
-    ``compiled_only``, of the modules that import numba (the compiled code)."""
+    ``compiled_only``, of the compiled code: the modules that import numba or the
+    compilation decorators of ``pipeline.sim.jit`` (a kernel's inlined helpers live in
+    modules that never name numba)."""
     import hashlib
     from pathlib import Path
 
@@ -23,8 +25,8 @@ def _source_hash(compiled_only: bool = False) -> str:
     h = hashlib.sha256()
     for p in sorted([*root.rglob("*.py"), *root.rglob("*.yaml")]):
         data = p.read_bytes()
-        if compiled_only and ((p.name == "__init__.py" and p.parent == root)
-                              or b"import numba" not in data):
+        compiled = b"import numba" in data or b"jit import" in data
+        if compiled_only and ((p.name == "__init__.py" and p.parent == root) or not compiled):
             continue
         h.update(p.relative_to(root).as_posix().encode())
         h.update(data)

@@ -18,6 +18,7 @@ import xarray as xr
 from pipeline.metrics import case_metrics
 from pipeline.options import CaseOptions
 from pipeline.sim.batch import run_batch
+from pipeline.sim.run_metrics import TRANSIENT_S
 from pipeline.sim.simulate import simulate
 
 CASES = {
@@ -74,14 +75,20 @@ def history_metrics(ds: xr.Dataset) -> dict:
         q = ds["q"].sel(mode=m).values
         out[f"rms_{m}"] = np.sqrt(np.mean(q**2))
         out[f"max_abs_{m}"] = np.abs(q).max()
-    after = t >= 20.0  # the wrench metrics' window
+    # the wrench metrics' window: after the transient, or the second half of a short run
+    after = t >= min(TRANSIENT_S, 0.5 * ds.attrs["duration_requested_s"])
     fault = ds["fault_theory"].values[after]
     parts = {"force_N": slice(0, 3), "moment_N_m": slice(3, 6), "modal": slice(6, None)}
     for name, w in (("applied", ds["applied_wrench"].values[after]), ("fault", fault),
                     ("observer_rms_error", ds["D"].values[after] - fault)):
         for part, cols in parts.items():
             key = f"{name}_{part}" if name.startswith("observer") else f"{name}_rms_{part}"
-            out[key] = np.sqrt(np.mean(w[:, cols] ** 2)) if after.any() else np.nan
+            if not after.any():
+                out[key] = np.nan
+            elif w[:, cols].size == 0:  # a rigid plant has no modal forces
+                out[key] = 0.0
+            else:
+                out[key] = np.sqrt(np.mean(w[:, cols] ** 2))
     return out
 
 

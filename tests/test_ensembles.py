@@ -1,8 +1,9 @@
 """Ensembles of perturbed starts on small real batches (pipeline.ensembles, pipeline.claims).
 
 Short runs of the reference dataset: the paper's SEC, whose pinv allocation of the
-deformed B under saturation makes it chaotic within seconds, and TTC before its pitch
-runs away (83 s), which is not. Nothing here is a number of this code's own runs: the
+deformed B under saturation makes it chaotic within seconds, and a TTC that never
+saturates (its rigid rows only, on the paper's plant: the thrust model and the axis
+shapes the controller assumes), which is not. Nothing here is a number of this code's own runs: the
 checks are the defining properties (a linear response scales with the perturbation, a
 chaotic one does not; two ensembles with different seeds agree within the binomial
 error of their fractions).
@@ -35,7 +36,8 @@ from conftest import REPO
 REF_RAW = REPO / "data" / "raw" / "reference"
 
 SHORT = {"sec": {"controller": "sec", "duration_s": 30.0},
-         "ttc": {"controller": "ttc", "duration_s": 30.0}}
+         "ttc": {"controller": "ttc", "allocation_rows": "rigid", "thrust_model": "paper",
+                 "mount_shapes": "axis", "duration_s": 30.0}}
 N = 16
 
 

@@ -23,6 +23,7 @@ from pipeline.metrics import case_metrics
 from pipeline.options import CaseOptions
 from pipeline.sim import simulate as sim_mod
 from pipeline.sim.batch import run_batch
+from pipeline.sim.run_metrics import TRANSIENT_S
 from pipeline.sim.simulate import SETUP_FAILED, simulate
 
 from conftest import REPO
@@ -38,8 +39,22 @@ def data(reference_data):
     return reference_data
 
 
+WRENCH = ("applied_rms_", "fault_rms_", "observer_rms_error_")
+
+
 def _assert_clean(ds: xr.Dataset) -> None:
+    """Every value finite, but the wrench metrics of a run that stopped before their window
+    (they are NaN: nothing was scored, pipeline.sim.run_metrics)."""
+    window = min(TRANSIENT_S, 0.5 * ds.attrs["duration_requested_s"])
+    early = ds.attrs.get("stopped_at_s", np.inf) <= window
     for name, v in ds.data_vars.items():
+        if name == "loop_metrics":
+            names = [str(m) for m in ds["metric"].values]
+            wrench = np.array([n.startswith(WRENCH) for n in names])
+            assert np.isfinite(v.values[~wrench]).all(), name
+            assert np.isnan(v.values[wrench]).all() if early else \
+                np.isfinite(v.values[wrench]).all(), name
+            continue
         assert np.isfinite(v.values).all(), name
 
 
@@ -61,7 +76,7 @@ def test_an_unstable_observer_is_a_flagged_stop_with_a_hint(data):
 
 
 @pytest.mark.parametrize("inject,status", [
-    ("aero_nan", "non-finite control demand F_c"),
+    ("aero_nan", "the case's setup"),  # the trim meets the NaN forces first
     ("mount_nan", "the allocation's pseudo-inverse did not converge or B is not finite"),
     ("gain_inf", "non-finite control demand F_c"),
     ("fault_huge", "non-finite state"),

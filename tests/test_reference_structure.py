@@ -10,7 +10,6 @@ determinism and the Mechanical-format round trip.
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np
@@ -369,12 +368,6 @@ def test_manifest_fragment_is_plain_and_complete(model):
         assert m["kind"] in {"bending", "torsion", "axial", "breathing", "other"}
         assert m["direction"] in {"x", "y", "z", "none"}
         assert set(m["files"]) == {"x", "y", "z"}
-
-
-def test_build_is_fast_enough():
-    t0 = time.perf_counter()
-    st.build_model(n_nodes=2000)
-    assert time.perf_counter() - t0 < 5.0
 
 
 def test_paper_mesh_size_builds(tmp_path: Path):

@@ -123,3 +123,23 @@ def test_trim_thrust_drag_is_equal_forward_thrust(data):
     Tt = trim_thrust(P, 5.0, PSI, "trim")  # the same drag, now with every moment held
     assert Tt[:, 0].sum() == pytest.approx(T[:, 0].sum(), rel=1e-3)
     assert level_state(P, 5.0, PSI, 0.0)[VEL] == 5.0
+
+
+@pytest.mark.parametrize("speed", [0.5, 5.0, 9.0])
+@pytest.mark.parametrize("theta", [0.0, 0.08])
+def test_a_deflection_does_not_open_a_direction_the_thrust_does_not_reach(
+        skyship_b_data, speed, theta):
+    """On skyship_b the static deflection tilts the mounts (slopes of 1e-3) and gives the
+    thrust a sliver of side-force authority; balancing the 0.02 N side-force residual
+    through it took opposed thrusts of 2.9e5 N, and the iteration flipped between that and
+    the right answer without converging. The trim balances the directions the undeformed
+    map reaches: it converges, within the propellers' limits, with the heaviness held."""
+    v, table, basis = skyship_b_data
+    for heaviness in (0.0, 300.0):
+        P, _ = build_plant(v, table, basis, PlantOptions(heaviness_N=heaviness))
+        t = trim(P, speed, PSI, theta)
+        assert t.converged and t.iterations < 20
+        f = np.hypot(t.Tv[:, 0], t.Tv[:, 1])
+        assert f.max() < v.thrust_limits.f_max_N
+        assert np.abs(t.residual[[0, 2, 3, 4, 5]]).max() < 1e-6
+        assert np.abs(t.residual[6:]).max() < 1e-6

@@ -287,7 +287,7 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
     x = x0.copy()
     xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)  # D(0) = 0
     acc = np.zeros(n_accumulators(n_prop, nq))
-    metrics_start(acc, x0[2])
+    metrics_start(acc, x0[2], n_steps * Ts)
     ring = np.zeros(ring_size(Ts))
     ps = plant_scratch(nq, n_prop)
     cs = control_scratch(nq, n_prop)

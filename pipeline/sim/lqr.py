@@ -120,6 +120,27 @@ def controllable_basis(A, B, tol: float = 1e-9) -> np.ndarray:
     return U[:, :r]
 
 
+def staircase_basis(A, B, tol: float = 1e-9) -> np.ndarray:
+    """Orthonormal basis (n, r) of the controllable subspace by the orthogonal staircase
+    (Van Dooren 1981): B's range, then A's image of each new block with what is already
+    spanned projected out (twice, for orthogonality), until no direction above
+    tol ||A|| is new. A-invariant to that tolerance, which the normalised Krylov matrix
+    of :func:`controllable_basis` is not when its blocks are nearly dependent."""
+    n = A.shape[0]
+    scale = max(float(np.linalg.norm(A, 2)), np.finfo(float).tiny)
+    U, s, _ = np.linalg.svd(B, full_matrices=False)
+    r = int(np.sum(s > tol * s[0])) if s.size and s[0] > 0 else 0
+    V = new = U[:, :r]
+    while V.shape[1] < n and new.shape[1]:
+        W = A @ new
+        W = W - V @ (V.T @ W)
+        W = W - V @ (V.T @ W)
+        U, s, _ = np.linalg.svd(W, full_matrices=False)
+        new = U[:, :int(np.sum(s > tol * scale))]
+        V = np.hstack([V, new])
+    return V
+
+
 N_INTEGRAL = 3
 """Integrated channels of the LQR with integral action: the position error x, y, z."""
 
@@ -188,16 +209,15 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> 
         qd = np.concatenate([qd, [1.0 / (w.position_m * w.integral_time_s) ** 2] * ni])
     Q = np.diag(qd)
     R = np.eye(B.shape[1]) / w.thrust_N**2
-    # translation is neutral (no restoring): it is controllable through the thrust
+    # translation is neutral (no restoring): it is controllable through the thrust.
+    # The Krylov basis first (it leaves the barely reached directions alone); when its
+    # closed loop is not stable, it missed a direction the instability lives in: the
+    # staircase basis, invariant by construction, then decides (3 propellers at 8 m/s)
     V = controllable_basis(Aa, Ba)
-    Ar, Br, Qr = V.T @ Aa @ V, V.T @ Ba, V.T @ Q @ V
-    X = sla.solve_continuous_are(Ar, Br, Qr, R)
-    Kr = np.linalg.solve(R, Br.T @ X)
-    Ka = Kr @ V.T  # u = -Ka [dz; integral]
-    cl = np.linalg.eigvals(Aa - Ba @ Ka)
-    # eigenvalues in the uncontrollable complement
-    Wc = sla.null_space(V.T) if V.shape[1] < Aa.shape[0] else np.zeros((Aa.shape[0], 0))
-    unc = np.linalg.eigvals(Wc.T @ Aa @ Wc) if Wc.shape[1] else np.zeros(0)
+    Ka, cl, unc = _regulate(Aa, Ba, Q, R, V)
+    if not np.max(cl.real) < 0:
+        V = staircase_basis(Aa, Ba)
+        Ka, cl, unc = _regulate(Aa, Ba, Q, R, V)
     # T = T_t - Ka [z - z_ref; integral] = T_t + K [z_ref - z; integral], K = [Ka_z, -Ka_i]
     K = np.zeros((B.shape[1], n + N_INTEGRAL))
     K[:, :n] = Ka[:, :n]
@@ -208,6 +228,19 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> 
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
                      speed=float(speed), integral=integral, modes_about=w.modes_about)
+
+
+def _regulate(Aa, Ba, Q, R, V):
+    """The LQR gain (u = -Ka z) on the subspace V, the closed-loop eigenvalues and those
+    of the complement (uncontrollable)."""
+    Ar, Br, Qr = V.T @ Aa @ V, V.T @ Ba, V.T @ Q @ V
+    X = sla.solve_continuous_are(Ar, Br, Qr, R)
+    Kr = np.linalg.solve(R, Br.T @ X)
+    Ka = Kr @ V.T
+    cl = np.linalg.eigvals(Aa - Ba @ Ka)
+    Wc = sla.null_space(V.T) if V.shape[1] < Aa.shape[0] else np.zeros((Aa.shape[0], 0))
+    unc = np.linalg.eigvals(Wc.T @ Aa @ Wc) if Wc.shape[1] else np.zeros(0)
+    return Ka, cl, unc
 
 
 def design_schedule(plant, speeds, psi: float,

@@ -14,10 +14,12 @@ magnitude; the fraction of samples with any propeller at a limit and the mean
 fraction of propellers at a limit; the mean total applied thrust; the mount
 displacements |d_i| (RMS over mounts and time, final mean over mounts, largest);
 per mount the RMS and largest |d_i|; per modal coordinate the RMS and largest |q|;
-after the first TRANSIENT_S seconds, the RMS (over samples and components) of the
-thrust's applied wrench, of the theoretical fault (what the controller's model of the
-thrust misses) and of the observer's error against it (D minus the fault), each split
-into forces (N), moments (N m) and modal forces (N kg^-1/2; NaN without modes).
+after the transient (the first TRANSIENT_S seconds, or the first half of a run planned
+shorter than 2 TRANSIENT_S), the RMS (over samples and components) of the thrust's
+applied wrench, of the theoretical fault (what the controller's model of the thrust
+misses) and of the observer's error against it (D minus the fault), each split into
+forces (N), moments (N m) and modal forces (N kg^-1/2; 0 for a rigid plant, which has
+none); NaN only when the run stopped before the window.
 """
 
 from __future__ import annotations
@@ -42,15 +44,21 @@ NF = len(FIXED)
 LAST_S = 100.0
 """The window of ``rms_position_error_last100s_m`` (s)."""
 TRANSIENT_S = 20.0
-"""The wrench metrics (applied, fault, observer error) start after this (s): the
-observer's own start-up (D(0) = 0) is not its error."""
+"""The wrench metrics (applied, fault, observer error) start after this (s), or after
+half the planned run when that is shorter: the observer's own start-up (D(0) = 0) is
+not its error."""
+
+BIG = 1e150
+"""Wrench components are clipped at this before they are squared (a diverging observer's
+estimate reaches 1e300 before the loop stops it)."""
 
 # accumulators (the array ``acc``), then per mount s_d, m_d (n_prop each), per mode s_q, m_q
 (A_SPOS, A_MPOS, A_SYAW, A_MTH, A_MZ, A_NSATANY, A_NSAT, A_SF, A_POS, A_YAW, A_TH, A_DM, A_ZL,
- A_Z0, A_STATUS, A_LAST, A_NW, A_W) = range(18)
+ A_Z0, A_STATUS, A_LAST, A_TW, A_NW, A_W) = range(19)
 NA = A_W + 9
-"""A_NW: the samples in the wrench window; A_W ..: the sums of squares of the applied
-wrench, the fault and the observer error (forces, moments, modal forces each)."""
+"""A_TW: the start of the wrench window (s); A_NW: the samples in the wrench window;
+A_W ..: the sums of squares of the applied wrench, the fault and the observer error
+(forces, moments, modal forces each)."""
 
 
 def names(propellers: list[str], modes: list[str]) -> list[str]:
@@ -76,9 +84,16 @@ def ring_size(Ts):
 
 
 @inline
-def metrics_start(acc, z0):
+def transient_s(duration_s):
+    """Start of the wrench window of a run planned for duration_s (s)."""
+    return min(TRANSIENT_S, 0.5 * duration_s)
+
+
+@inline
+def metrics_start(acc, z0, duration_s):
     acc[A_Z0] = z0
     acc[A_ZL] = z0
+    acc[A_TW] = transient_s(duration_s)
 
 
 @inline
@@ -128,13 +143,16 @@ def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq, W, D):
         qj = x[MODES + j]
         acc[o + j] += qj * qj
         acc[o + nq + j] = max(acc[o + nq + j], abs(qj))
-    if t >= TRANSIENT_S:
+    if t >= acc[A_TW]:
         acc[A_NW] += 1.0
         for r in range(W.shape[1]):
             part = 0 if r < 3 else (1 if r < 6 else 2)
-            e = D[r] - W[1, r]
-            acc[A_W + part] += W[0, r] * W[0, r]
-            acc[A_W + 3 + part] += W[1, r] * W[1, r]
+            # clipped at BIG, so that a diverging observer's squares stay finite
+            e = max(-BIG, min(BIG, D[r] - W[1, r]))
+            w0 = max(-BIG, min(BIG, W[0, r]))
+            w1 = max(-BIG, min(BIG, W[1, r]))
+            acc[A_W + part] += w0 * w0
+            acc[A_W + 3 + part] += w1 * w1
             acc[A_W + 6 + part] += e * e
     acc[A_LAST] = k
 
@@ -185,8 +203,12 @@ def metrics_final(acc, ring, Ts, n_prop, nq, out):
     for g in range(3):  # applied, fault, observer error
         for part in range(3):  # forces (3 rows), moments (3), modal forces (nq)
             rows = 3 if part < 2 else nq
-            out[18 + 3 * g + part] = (math.sqrt(acc[A_W + 3 * g + part] / (nw * rows))
-                                      if nw > 0 and rows > 0 else math.nan)
+            if nw <= 0:  # the run stopped before the window
+                out[18 + 3 * g + part] = math.nan
+            elif rows == 0:  # a rigid plant has no modal forces
+                out[18 + 3 * g + part] = 0.0
+            else:
+                out[18 + 3 * g + part] = math.sqrt(acc[A_W + 3 * g + part] / (nw * rows))
     o = NA + 2 * n_prop
     for j in range(nq):
         out[NF + 2 * n_prop + j] = math.sqrt(acc[o + j] / cnt)

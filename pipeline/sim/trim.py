@@ -13,7 +13,11 @@ the vehicle's heaviness, their loads on the deformed body, the structure) and B(
 plant's thrust map at the deflection q (linear in T for either thrust model, so its
 columns are the wrenches of unit thrusts). T is the least-norm thrust of the rigid rows
 (the moment rows over the vehicle's length, directions the thrust reaches with less than
-RCOND of its best authority left out); the deflection follows from the modal rows, a
+RCOND of its best authority left out). The reached directions are those of the
+undeformed map: a deflection tilts the mounts by a slope of 1e-3 and so gives the
+thrust a sliver of authority in a direction it does not reach (a side force), which
+a least-norm solve would buy with 1e5 N of opposed thrusts; the deformed map is
+therefore solved in the undeformed map's reached directions. The deflection follows from the modal rows, a
 Newton step with K as the Jacobian, iterated until neither moves. What the thrust cannot balance
 (a row it does not reach, such as the side force on a vehicle whose thrust has no y
 component) is left in :attr:`Trim.residual`, which the callers report.
@@ -29,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import NumericalError
 from ..vehicle import N_RIGID
 from .forces import generalized_forces, thrust_wrench
 from .parts import MODELLED, MODES, QUAT, VEL, n_state, sizes
@@ -79,12 +84,30 @@ best authority count as unreached (a side force through a slope of 1e-12 rad is 
 way to trim)."""
 
 
-def _least_norm(Br: np.ndarray, f: np.ndarray, length: float) -> np.ndarray:
+def _weights(length: float) -> np.ndarray:
+    """Row weights of the rigid wrench: the moment rows over the vehicle's length, so that
+    forces and moments weigh alike."""
+    return np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
+
+
+def reached_directions(Br0: np.ndarray, length: float) -> np.ndarray:
+    """Orthonormal basis (6, r) of the weighted rigid wrenches the undeformed thrust map
+    reaches with at least RCOND of its best authority."""
+    U, s, _ = np.linalg.svd(_weights(length)[:, None] * Br0, full_matrices=False)
+    r = int(np.sum(s > RCOND * s[0])) if s.size and s[0] > 0 else 0
+    return U[:, :r]
+
+
+def _least_norm(Br: np.ndarray, f: np.ndarray, length: float,
+                reached: np.ndarray | None = None) -> np.ndarray:
     """The least-norm T with Br T = f in the reached directions (least squares in the
-    others), with the moment rows over the vehicle's length so that forces and moments
-    weigh alike."""
-    w = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
-    return np.linalg.lstsq(w[:, None] * Br, w * f, rcond=RCOND)[0]
+    others), the rows weighted (:func:`_weights`); ``reached`` (6, r): the directions to
+    balance (default: those Br itself reaches)."""
+    w = _weights(length)
+    if reached is None:
+        return np.linalg.lstsq(w[:, None] * Br, w * f, rcond=RCOND)[0]
+    return np.linalg.lstsq(reached.T @ (w[:, None] * Br), reached.T @ (w * f),
+                           rcond=RCOND)[0]
 
 
 def level_state(plant, speed: float, psi: float, theta: float = 0.0) -> np.ndarray:
@@ -109,13 +132,24 @@ def trim(plant, speed: float, psi: float, theta: float = 0.0, max_iter: int = 50
     length = float(np.ptp(plant.aero.st_x)) if plant.aero.st_x.size else 1.0
     converged = False
     iterations = 0
+    reached = reached_directions(thrust_map(plant, q)[:N_RIGID], length)
     for _ in range(max_iter):
         iterations += 1
         x[MODES:MODES + nq] = q
         F = generalized_forces(plant, 0.0, x, zero, MODELLED)
         B = thrust_map(plant, q)
-        T_new = _least_norm(B[:N_RIGID], -F[:N_RIGID], length)
-        dq = np.linalg.solve(K, F[N_RIGID:] + B[N_RIGID:] @ T_new) if nq else np.zeros(0)
+        if not (np.isfinite(F).all() and np.isfinite(B).all()):
+            raise NumericalError(
+                f"the trim at {speed:g} m/s meets non-finite "
+                f"{'forces' if not np.isfinite(F).all() else 'thrust directions'} at "
+                f"iteration {iterations} (the aerodynamic table or the mode shapes hold NaN "
+                "or infinities there)")
+        try:
+            T_new = _least_norm(B[:N_RIGID], -F[:N_RIGID], length, reached)
+            dq = np.linalg.solve(K, F[N_RIGID:] + B[N_RIGID:] @ T_new) if nq else np.zeros(0)
+        except np.linalg.LinAlgError as exc:
+            raise NumericalError(f"the trim at {speed:g} m/s: {exc} (a singular modal "
+                                 "stiffness or a thrust map without rank)") from None
         moved = max(np.abs(T_new - T).max(initial=0.0) / max(np.abs(T_new).max(initial=0.0), 1.0),
                     np.abs(dq).max(initial=0.0) / max(np.abs(q).max(initial=0.0), 1e-6))
         T, q = T_new, q + dq
