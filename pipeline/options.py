@@ -295,7 +295,8 @@ class ActuatorOptions:
     """The propellers' actuators (the paper assumes both instantaneous): the vectoring
     angle turns at most ``mu_rate_max_deg_s`` (deg/s), the thrust magnitude follows its
     command with a first-order lag of time constant ``thrust_time_constant_s`` (s).
-    None: instantaneous."""
+    None: the vehicle's (manifest ``vehicle.thrust_limits``), instantaneous when it says
+    nothing; 0 lag: instantaneous."""
 
     mu_rate_max_deg_s: float | None = None
     thrust_time_constant_s: float | None = None
@@ -339,7 +340,8 @@ class CaseOptions:
     allocation_rows: AllocationRows = AllocationRows.ALL
     mass_model: MassSource = MassSource.FE
     added_mass: AddedMassSource = AddedMassSource.LAMB
-    heaviness_N: float = 0.0
+    heaviness_N: float | None = None
+    """weight minus buoyancy (N); None: the vehicle's (its manifest's buoyancy_source)"""
     zeta: float | None = None
     open_loop_thrust: str = "trim"
     """the open loop's constant thrust: ``trim`` (pipeline.sim.trim: every force and

@@ -93,9 +93,10 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
 
     manifest = load_manifest(dataset_dir)  # shown whole below: the dataset's raw index
     vehicle = load_vehicle(ingest_dir)
-    meta = read_parquet_meta(Path(ingest_dir) / "conditions.parquet")
-    files = pd.DataFrame(sorted((meta.get("inputs") or {}).items()),
-                         columns=["raw file", "sha256"])
+    meta, inputs = _ingest_inputs(Path(ingest_dir))
+    files = pd.DataFrame([(f, h, ", ".join(arts)) for f, (h, arts) in sorted(inputs.items())],
+                         columns=["raw file", "sha256", "read into"])
+    statics = _statics(Path(ingest_dir))
     facts = pd.DataFrame([
         ("dataset", name),
         ("dataset content hash (sha256)", meta.get("dataset_sha256", "")),
@@ -104,6 +105,8 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
         ("package version", __version__),
         ("code (source hash)", SOURCE_HASH),
         ("raw files", str(len(files))),
+        *[(f"{k.replace('_N', '')} (N)" if k.endswith("_N") else k,
+           f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in statics.items()],
     ], columns=["item", "value"])
     body = (_table(facts) + "<h3>Manifest</h3><pre>"
             + html.escape(json.dumps(manifest.data, indent=1, default=str)[:20000])
@@ -113,3 +116,32 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
     for k, p in out.items():
         log.info("wrote %s (%s)", p, k)
     return out
+
+
+INGEST_ARTIFACTS = ("conditions.parquet", "modes.parquet", "vehicle.json")
+"""The ingest artifacts whose provenance lists raw files (aerodynamic, structural, vehicle)."""
+
+
+def _ingest_inputs(ingest_dir: Path) -> tuple[dict, dict[str, tuple[str, list[str]]]]:
+    """The aerodynamic ingest's provenance record, and every raw file any ingest artifact
+    read: {file: (sha256, [artifacts])}."""
+    first: dict = {}
+    inputs: dict[str, tuple[str, list[str]]] = {}
+    for art in INGEST_ARTIFACTS:
+        path = ingest_dir / art
+        if not path.exists():
+            continue
+        meta = (read_parquet_meta(path) if art.endswith(".parquet")
+                else json.loads(path.read_text()).get("pipeline_provenance", {}))
+        first = first or meta
+        for f, h in (meta.get("inputs") or {}).items():
+            inputs.setdefault(f, (h, []))[1].append(art)
+    return first, inputs
+
+
+def _statics(ingest_dir: Path) -> dict:
+    """The vehicle's weight, displaced air, buoyancy and heaviness (ingest/vehicle.json)."""
+    try:
+        return dict(json.loads((ingest_dir / "vehicle.json").read_text()).get("statics", {}))
+    except (OSError, ValueError):
+        return {}

@@ -42,6 +42,10 @@ class ThrustLimits:
     f_max_N: float
     mu_min_rad: float = -math.pi
     mu_max_rad: float = math.pi
+    mu_rate_max_rad_s: float | None = None
+    """the vectoring angle's largest rate (rad/s); None: instantaneous (the paper)"""
+    thrust_time_constant_s: float | None = None
+    """the thrust magnitude's first-order lag (s); None: instantaneous (the paper)"""
 
     @property
     def full_circle(self) -> bool:
@@ -137,6 +141,11 @@ class Vehicle:
     (the fit refuses them when they disagree with its nodal recomputation), or
     ``independent`` (a published table such as the paper's Table 1: compared and reported
     only)."""
+    buoyancy_source: str = "volume"
+    """How the buoyancy is set (manifest ``vehicle.buoyancy_source``): ``volume``, the
+    displaced air rho g volume_m3 at the operating point (a real vehicle is rarely exactly
+    neutral: the difference is its heaviness); ``weight``, equal to the weight (a vehicle
+    statically trimmed by assumption, MODEL.md §1)."""
     envelope: dict = field(default_factory=dict)
     """Envelope material (free-form SI numbers: youngs_modulus_Pa, ...), for reports."""
     description: str = ""
@@ -197,6 +206,24 @@ class Vehicle:
     @property
     def weight_N(self) -> float:
         return self.mass_kg * self.atmosphere.gravity_m_s2
+
+    @property
+    def displaced_air_N(self) -> float:
+        """rho g volume_m3 at the operating point (N)."""
+        atm = self.atmosphere
+        return atm.density_kg_m3 * atm.gravity_m_s2 * self.volume_m3
+
+    def buoyancy_N(self, weight_N: float | None = None) -> float:
+        """The buoyancy (N) by ``buoyancy_source``; weight_N: the weight it equals for
+        ``weight`` (default: mass_kg g; the plant passes its own mass source's)."""
+        if self.buoyancy_source == "weight":
+            return self.weight_N if weight_N is None else float(weight_N)
+        return self.displaced_air_N
+
+    def heaviness_N(self, weight_N: float | None = None) -> float:
+        """Weight minus buoyancy (N): positive heavy, negative light."""
+        w = self.weight_N if weight_N is None else float(weight_N)
+        return w - self.buoyancy_N(w)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -294,9 +321,13 @@ def vehicle_from_manifest(manifest) -> Vehicle:
         cg_m=_vec(veh["cg_m"]), inertia_kg_m2=_inertia(veh["inertia_kg_m2"]),
         added_mass=_added_mass(veh["added_mass"]),
         propellers=tuple(Propeller(p["name"], _vec(p["position_m"])) for p in veh["propellers"]),
-        thrust_limits=ThrustLimits(float(lim["f_min_N"]), float(lim["f_max_N"]),
-                                   math.radians(lim["mu_min_deg"]),
-                                   math.radians(lim["mu_max_deg"])),
+        thrust_limits=ThrustLimits(
+            float(lim["f_min_N"]), float(lim["f_max_N"]), math.radians(lim["mu_min_deg"]),
+            math.radians(lim["mu_max_deg"]),
+            None if lim.get("mu_rate_max_deg_s") is None
+            else math.radians(lim["mu_rate_max_deg_s"]),
+            None if lim.get("thrust_time_constant_s") is None
+            else float(lim["thrust_time_constant_s"])),
         atmosphere=Atmosphere(float(atm["density_kg_m3"]), float(atm["gravity_m_s2"]),
                               None if atm.get("altitude_m") is None
                               else float(atm["altitude_m"]),
@@ -308,6 +339,7 @@ def vehicle_from_manifest(manifest) -> Vehicle:
                        for m in data.get("monitors", []) or []),
         mass_model=mass_model,
         mass_properties_source=str(veh.get("mass_properties_source", "mass_model")),
+        buoyancy_source=str(veh.get("buoyancy_source", "volume")),
         envelope={k: float(v) for k, v in (veh.get("envelope") or {}).items()},
         description=str(data.get("description", "")),
         source={"path": str(path), "lines": _vehicle_lines(manifest),
@@ -346,10 +378,15 @@ def _vehicle_lines(manifest) -> dict[str, int]:
 
 
 def write_vehicle(vehicle: Vehicle, target: str | Path, meta: dict[str, Any]) -> Path:
-    """Write ``vehicle.json`` atomically: ``{"vehicle": ..., "pipeline_provenance": ...}``."""
+    """Write ``vehicle.json`` atomically: ``{"vehicle": ..., "statics": ...,
+    "pipeline_provenance": ...}``; ``statics`` reports (never read back) the weight, the
+    displaced air, the buoyancy and the heaviness (N) of the manifest's mass."""
     from .io import write_json
 
-    return write_json({"vehicle": vehicle.to_dict()}, target, meta)
+    statics = {"weight_N": vehicle.weight_N, "displaced_air_N": vehicle.displaced_air_N,
+               "buoyancy_N": vehicle.buoyancy_N(), "heaviness_N": vehicle.heaviness_N(),
+               "buoyancy_source": vehicle.buoyancy_source}
+    return write_json({"vehicle": vehicle.to_dict(), "statics": statics}, target, meta)
 
 
 def load_vehicle(path: str | Path) -> Vehicle:

@@ -120,3 +120,45 @@ def test_the_rate_limited_angle_stays_in_its_sector():
     assert angles[-1] == pytest.approx(1.9, abs=1e-12)
     k = int(np.argmax(angles >= 1.9 - 1e-12))  # reached after 4.3 rad at 30 deg/s
     assert k + 1 == math.ceil(4.3 / (rate * Ts) - 1e-9)
+
+
+def test_the_vehicle_gives_the_actuators_and_a_case_overrides_them(reference_data):
+    """Manifest vehicle.thrust_limits.mu_rate_max_deg_s / thrust_time_constant_s are the
+    vehicle's actuators; a case's actuators override them entry by entry; neither:
+    instantaneous (the paper)."""
+    import dataclasses
+
+    from pipeline.options import ActuatorOptions
+    from pipeline.sim.build import limits_part
+
+    v = reference_data[0]
+    lim = limits_part(v, ActuatorOptions())
+    assert lim.mu_rate_max == np.inf and lim.tau_f == 0.0
+    vv = dataclasses.replace(v, thrust_limits=dataclasses.replace(
+        v.thrust_limits, mu_rate_max_rad_s=math.radians(30.0), thrust_time_constant_s=0.4))
+    lim = limits_part(vv, ActuatorOptions())
+    assert lim.mu_rate_max == pytest.approx(math.radians(30.0)) and lim.tau_f == 0.4
+    lim = limits_part(vv, ActuatorOptions(mu_rate_max_deg_s=90.0))
+    assert lim.mu_rate_max == pytest.approx(math.radians(90.0)) and lim.tau_f == 0.4
+    lim = limits_part(vv, ActuatorOptions(thrust_time_constant_s=0.0))
+    assert lim.tau_f == 0.0 and lim.mu_rate_max == pytest.approx(math.radians(30.0))
+
+
+def test_the_manifest_actuators_reach_the_vehicle(tmp_path):
+    import shutil
+
+    from pipeline.manifest import load_manifest
+    from pipeline.vehicle import vehicle_from_manifest
+
+    from conftest import REPO
+
+    dst = tmp_path / "ref"
+    shutil.copytree(REPO / "data" / "raw" / "reference", dst)
+    text = (dst / "manifest.yaml").read_text()
+    old = "mu_max_deg: 180.0"
+    assert text.count(old) == 1
+    (dst / "manifest.yaml").write_text(text.replace(
+        old, old + ", mu_rate_max_deg_s: 45.0, thrust_time_constant_s: 0.25"))
+    lim = vehicle_from_manifest(load_manifest(dst)).thrust_limits
+    assert lim.mu_rate_max_rad_s == pytest.approx(math.radians(45.0))
+    assert lim.thrust_time_constant_s == 0.25

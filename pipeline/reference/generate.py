@@ -37,6 +37,9 @@ VEHICLE = {
     # Table 1's mass and CG are those of the structure's mass budget (closed to them),
     # its inertia is not (docs/reference_structure.md §3): the fit compares, not refuses
     "mass_properties_source": "independent",
+    # rho g Vol at 20 km is 4.55 kN against a weight of 26.3 kN: the paper's vehicle only
+    # flies statically trimmed, so its buoyancy is its weight (MODEL.md §1)
+    "buoyancy_source": "weight",
     "added_mass": {"m11": 510.0, "m22": 5070.0, "m33": 5070.0, "m44": 6.88e4, "m55": 5.85e5,
                    "m66": 5.85e5, "m26": 1.29e4, "m35": -1.29e4},
     "propellers": [
@@ -58,7 +61,9 @@ HEADER = """\
 # The paper's FSI data are private; this is a documented stand-in
 # (docs/reference_dataset.md). Vehicle data: paper Table 1 (MODEL.md section 1), an
 # independent source of the mass properties: the FE model's inertia differs
-# (docs/reference_structure.md section 3).
+# (docs/reference_structure.md section 3). Buoyancy: the weight (buoyancy_source:
+# weight), as MODEL.md section 1 resolves it: rho g Vol at 20 km is 4.55 kN, the
+# weight 26.3 kN, and the paper's vehicle flies statically trimmed.
 """
 
 

@@ -248,6 +248,7 @@ def vehicle(model) -> dict:
         "mass_kg": round(mass, 3),
         "cg_m": [float(c) for c in p.cg_m],
         "inertia_kg_m2": {k: round(v, 1) + 0.0 for k, v in inertia.items()},
+        "buoyancy_source": "volume",  # neutral by construction: rho Vol is its mass
         "added_mass": {k: round(float(v), 1) + 0.0 for k, v in
                        added_mass(ATMOSPHERE["density_kg_m3"]).items()},
         "propellers": [{"name": f"T{i + 1}", "position_m": list(q)}

@@ -51,6 +51,14 @@ properties:
           they disagree with its nodal recomputation beyond its tolerance; independent
           (a published table, such as the paper's Table 1) the fit only compares them
           and reports every difference
+      buoyancy_source:
+        enum: [volume, weight]
+        description: >
+          how the buoyancy is set: volume (default) the air the hull displaces at the
+          operating point, atmosphere.density_kg_m3 x gravity_m_s2 x volume_m3, so that
+          weight minus buoyancy is the vehicle's heaviness (reported, and a case's
+          heaviness_N overrides it); weight, equal to the weight (a vehicle statically
+          trimmed by assumption, as the paper's; MODEL.md §1)
       inertia_kg_m2:
         type: object
         additionalProperties: false
@@ -94,6 +102,13 @@ properties:
           f_max_N: {$ref: "#/$defs/positive"}
           mu_min_deg: {type: number, minimum: -180, maximum: 180}
           mu_max_deg: {type: number, minimum: -180, maximum: 180}
+          mu_rate_max_deg_s:
+            $ref: "#/$defs/positive"
+            description: the vectoring angle's largest rate, deg/s (omitted - instantaneous, as the paper)
+          thrust_time_constant_s:
+            type: number
+            minimum: 0
+            description: the thrust magnitude's first-order lag, s (omitted or 0 - instantaneous)
       envelope:
         type: object
         additionalProperties: false

@@ -33,7 +33,8 @@ from .allocation import allocation_matrix
 class PlantOptions:
     """Physics switches of the plant (defaults: the full model; the tests switch terms off).
 
-    heaviness_N: weight minus buoyancy (N; buoyancy = weight by default, MODEL.md §1);
+    heaviness_N: weight minus buoyancy (N); None: the vehicle's (Vehicle.buoyancy_N: the
+    displaced air, or the weight for a manifest that says buoyancy_source: weight);
     thrust_model, mount_shapes: the plant's truth at the mounts; mass_model,
     added_mass_source: where M_RB, M_re and M_A come from (pipeline.options.MassSource,
     AddedMassSource); aero, added_mass, elastic, damping: terms on or off;
@@ -43,7 +44,7 @@ class PlantOptions:
     fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
     """
 
-    heaviness_N: float = 0.0
+    heaviness_N: float | None = None
     thrust_model: ThrustModel = ThrustModel.FULL
     mount_shapes: MountShapes = MountShapes.ARM
     mass_model: MassSource = MassSource.FE
@@ -195,7 +196,8 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
     mass = mass_matrices(vehicle, basis, opts)
     m = mass.m  # the weight is the inertial mass's (both from the mass source)
     W = m * g
-    Bf = W - float(opts.heaviness_N)
+    Bf = (vehicle.buoyancy_N(W) if opts.heaviness_N is None
+          else W - float(opts.heaviness_N))
     Ma = mass.M_A
     M = np.zeros((n, n))
     M[:N_RIGID, :N_RIGID] = mass.M_RB + Ma
@@ -296,11 +298,12 @@ def allocation_weights(B0: np.ndarray) -> np.ndarray:
 
 
 def limits_part(vehicle: Vehicle, actuators=None) -> p.Limits:
-    """The Limits part: the vehicle's thrust limits, and its actuators' dynamics as the
-    case gives them (pipeline.options.ActuatorOptions; None: instantaneous)."""
+    """The Limits part: the vehicle's thrust limits and its actuators' dynamics, which the
+    case's (pipeline.options.ActuatorOptions) override entry by entry; neither saying:
+    instantaneous."""
     lim = vehicle.thrust_limits
-    rate = np.inf
-    tau = 0.0
+    rate = np.inf if lim.mu_rate_max_rad_s is None else float(lim.mu_rate_max_rad_s)
+    tau = 0.0 if lim.thrust_time_constant_s is None else float(lim.thrust_time_constant_s)
     if actuators is not None:
         if actuators.mu_rate_max_deg_s is not None:
             rate = np.radians(actuators.mu_rate_max_deg_s)

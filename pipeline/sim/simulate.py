@@ -224,6 +224,7 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
         "rhs_evaluations": int(4 * case.substeps * max(last, 0)), "wall_time_s": wall,
         "status": STATUS[r.status], "completed": int(r.status == OK),
         "guidance": str(case.guidance.type), "stop_reason": "ok",
+        **plant_attrs(s.plant, vehicle),
     })
     _add_metrics(ds, r.metrics, vehicle)
     if X_cmd is not None:
@@ -243,6 +244,14 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
         t_stop = (last + 1) * case.Ts_s
         _flag_stop(ds, case, name, t_stop, stop_reason(r.status, t_stop, r.x, case))
     return ds
+
+
+def plant_attrs(plant, vehicle: Vehicle) -> dict:
+    """What a reader of a case needs to know about the plant's statics: weight, buoyancy
+    and heaviness (N) with where the buoyancy came from."""
+    W, B = float(plant.gravity.W), float(plant.gravity.B)
+    return {"weight_N": W, "buoyancy_N": B, "heaviness_N": W - B,
+            "buoyancy_source": vehicle.buoyancy_source}
 
 
 def _add_metrics(ds: xr.Dataset, values: np.ndarray, vehicle: Vehicle) -> None:

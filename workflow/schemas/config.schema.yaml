@@ -174,7 +174,7 @@ properties:
         model_thrust_model: {enum: [paper, full], description: "the controller's model of the thrust (default: the paper's Delta for ttc and sec*, the plant's for lqr)"}
         model_mount_shapes: {enum: [axis, arm, section], description: "the controller's model of the mount shapes (default: the paper's axis shapes for ttc and sec*, the plant's for lqr)"}
         allocation_rows: {enum: [all, rigid], description: "rows of B the allocation serves: all (the literal Eq. 16a, rigid and modal) or rigid (the six rigid-body rows only)"}
-        heaviness_N: {type: number, minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N)"}
+        heaviness_N: {type: [number, "null"], minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N), overriding the vehicle's (null, the default: the manifest's vehicle.buoyancy_source, ingest/vehicle.json heaviness_N)"}
         mass_model: {enum: [table1, fe], description: "M_RB, M_re and M_ee (MODEL.md section 8): fe (default; all three from the FE model's nodal mass distribution with the concentrated masses and the gas, fit/modal_basis.nc M_RB_fe, M_re_fe, M_ee_fe: M_sys positive definite without added mass) or table1 (the manifest's mass, CG, inertia in kg, m, kg m^2; M_re from the participation factors; M_ee the basis's generalized_mass)"}
         added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (default; Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none"}
         initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
@@ -218,10 +218,10 @@ properties:
         actuators:
           type: object
           additionalProperties: false
-          description: "the propellers' actuators (default instantaneous, as the paper assumes)"
+          description: "the propellers' actuators, overriding the vehicle's (manifest vehicle.thrust_limits.mu_rate_max_deg_s, thrust_time_constant_s; instantaneous when neither says, as the paper assumes)"
           properties:
             mu_rate_max_deg_s: {type: number, exclusiveMinimum: 0, description: "largest vectoring-angle rate (deg/s)"}
-            thrust_time_constant_s: {type: number, exclusiveMinimum: 0, maximum: 100, description: "first-order lag of the thrust magnitude (s)"}
+            thrust_time_constant_s: {type: number, minimum: 0, maximum: 100, description: "first-order lag of the thrust magnitude (s; 0 instantaneous)"}
         guidance:
           type: object
           additionalProperties: false

@@ -3,7 +3,9 @@
 # The paper's FSI data are private; this is a documented stand-in
 # (docs/reference_dataset.md). Vehicle data: paper Table 1 (MODEL.md section 1), an
 # independent source of the mass properties: the FE model's inertia differs
-# (docs/reference_structure.md section 3).
+# (docs/reference_structure.md section 3). Buoyancy: the weight (buoyancy_source:
+# weight), as MODEL.md section 1 resolves it: rho g Vol at 20 km is 4.55 kN, the
+# weight 26.3 kN, and the paper's vehicle flies statically trimmed.
 schema_version: 1
 name: reference
 description: 'Reference stand-in for the paper''s private FSI data: the paper''s airship (50 m x 10 m
@@ -24,6 +26,7 @@ vehicle:
   cg_m: [0.0, 0.0, 1.898]
   inertia_kg_m2: {Ixx: 107000.0, Iyy: 282000.0, Izz: 211000.0, Ixz: 70.0, Ixy: 0.0, Iyz: 0.0}
   mass_properties_source: independent
+  buoyancy_source: weight
   added_mass: {m11: 510.0, m22: 5070.0, m33: 5070.0, m44: 68800.0, m55: 585000.0, m66: 585000.0, m26: 12900.0,
     m35: -12900.0}
   propellers:

@@ -21,6 +21,7 @@ vehicle:
   mass_kg: 953.409
   cg_m: [0.0, 0.0, 1.8]
   inertia_kg_m2: {Ixx: 54399.8, Iyy: 391815.2, Izz: 395461.9, Ixz: 3535.6, Ixy: 0.0, Iyz: 0.0}
+  buoyancy_source: volume
   added_mass: {m11: 56.4, m22: 852.6, m33: 852.6, m44: 0.0, m55: 215119.4, m66: 215119.4, m26: 0.0, m35: 0.0}
   propellers:
   - name: T1
