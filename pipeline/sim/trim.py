@@ -17,10 +17,10 @@ RCOND of its best authority left out). The reached directions are those of the
 undeformed map: a deflection tilts the mounts by a slope of 1e-3 and so gives the
 thrust a sliver of authority in a direction it does not reach (a side force), which
 a least-norm solve would buy with 1e5 N of opposed thrusts; the deformed map is
-therefore solved in the undeformed map's reached directions. The deflection follows from the modal rows, a
-Newton step with K as the Jacobian, iterated until neither moves. What the thrust cannot balance
-(a row it does not reach, such as the side force on a vehicle whose thrust has no y
-component) is left in :attr:`Trim.residual`, which the callers report.
+therefore solved in the undeformed map's reached directions. The deflection follows
+from the modal rows, a Newton step with K as the Jacobian, iterated until neither
+moves. What the thrust cannot balance (a row it does not reach, such as the side force
+on a vehicle whose thrust has no y component) is left in :attr:`Trim.residual`, which the callers report.
 
 The thrust limits are not imposed here: :attr:`Trim.f_max_N` says whether the trim
 needs more than a propeller gives.
