@@ -20,7 +20,8 @@ a least-norm solve would buy with 1e5 N of opposed thrusts; the deformed map is
 therefore solved in the undeformed map's reached directions. The deflection follows
 from the modal rows, a Newton step with K as the Jacobian, iterated until neither
 moves. What the thrust cannot balance (a row it does not reach, such as the side force
-on a vehicle whose thrust has no y component) is left in :attr:`Trim.residual`, which the callers report.
+on a vehicle whose thrust has no y component) is left in :attr:`Trim.residual`, which
+the callers report.
 
 The thrust limits are not imposed here: :attr:`Trim.f_max_N` says whether the trim
 needs more than a propeller gives.
