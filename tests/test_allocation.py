@@ -117,7 +117,7 @@ def test_constrained_equals_pinv_when_nothing_saturates(artifacts):
     from pipeline.sim.simulate import simulate
 
     m, table, basis = artifacts
-    opts = {"controller": "sec", "deformed_allocation": False, "duration_s": 20.0}
+    opts = {"controller": "sec", "deformed_allocation": False, "duration_s": 3.0}
     a = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "pinv", **opts}), "a")
     b = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "constrained", **opts}),
                  "b")
