@@ -63,9 +63,26 @@ def resolve(cfg: dict, name: str) -> dict:
         raise ConfigError(f"sweep {name}: bases {bases} must name cases of config.yaml "
                           f"(missing: {missing}; cases: {sorted(cases)})", "config.yaml",
                           column=f"sweeps.{name}.bases")
+    _check_summary(spec.get("summary") or {}, bases, list(spec.get("parameters", {})), name)
     spec["name"] = name
     spec["cases"] = {b: copy.deepcopy(cases[b]) for b in bases}
     return spec
+
+
+def _check_summary(s: dict, bases: list[str], params: list[str], name: str) -> None:
+    """The summary's x, hue and panels name the sweep's parameters and bases."""
+    key = f"sweeps.{name}.summary"
+    for k in ("x", "hue"):
+        if k in s and s[k] not in params:
+            raise ConfigError(f"sweep {name}: summary {k} {s[k]!r} is not one of its "
+                              f"parameters {params}", "config.yaml", column=f"{key}.{k}")
+    for i, panel in enumerate(s.get("panels") or []):
+        named = ([panel["base"]] if "base" in panel else []) + list(panel.get("ratio", []))
+        bad = [b for b in named if b not in bases]
+        if bad:
+            raise ConfigError(f"sweep {name}: summary panel {i} names {bad}, not among the "
+                              f"sweep's bases {bases}", "config.yaml",
+                              column=f"{key}.panels[{i}]")
 
 
 def enabled_sweeps(cfg: dict, dataset: str) -> list[str]:
@@ -246,6 +263,8 @@ def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
 
     params = list(spec.get("parameters", {}))
     x = spec.get("summary", {}).get("x", params[0] if params else None)
+    if spec.get("summary", {}).get("panels"):
+        return study_figure(df, spec, path)
     bases = spec["bases"]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     title = f"sweep {spec['name']}: {len(df)} cases"
@@ -295,6 +314,103 @@ def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
     return Path(path)
 
 
+def study_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
+    """A parameter study (``summary: {x, hue, panels}``): one panel per entry of
+    ``panels``, each a metric of one base (``{metric, base}``), the ratio of a metric of
+    two bases at the same point (``{metric, ratio: [num, den]}``), or a metric of every
+    base (``{metric}``); against ``x``, one line per value of ``hue`` (the median over
+    any other parameter). Log y where the values are positive and span a decade;
+    failed cases (not completed) are left out and counted in the panel's title."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = spec["summary"]
+    params = list(spec.get("parameters", {}))
+    x = s.get("x", params[0] if params else None)
+    hue = s.get("hue")
+    panels = s["panels"]
+    ncol = min(3, len(panels))
+    nrow = math.ceil(len(panels) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5.2 * ncol, 4.0 * nrow), squeeze=False)
+    hues = sorted(df[hue].dropna().unique()) if hue in df else [None]
+    cmap = plt.get_cmap("viridis")
+    for ax, panel in zip(axes.flat, panels):
+        metric = panel["metric"]
+        series, failed = _panel_series(df, panel, x, hue)
+        styles = ("-", "--", ":", "-.")
+        for j, (base, per_hue) in enumerate(series.items()):
+            for i, h in enumerate(hues):
+                y = per_hue.get(h)
+                if y is None or y.empty:
+                    continue
+                lab = (f"{hue} = {h:g}" if h is not None else "") + (
+                    f" ({base})" if len(series) > 1 else "")
+                ax.plot(y.index, y.values, "o", ls=styles[j % 4], label=lab.strip(),
+                        color=cmap(i / max(len(hues) - 1, 1)))
+        vals = np.concatenate([v.values for d in series.values() for v in d.values()] or
+                              [np.zeros(0)])
+        vals = vals[np.isfinite(vals)]
+        if vals.size and vals.min() > 0 and vals.max() > 10 * vals.min():
+            ax.set_yscale("log")
+        what = (f"{panel['ratio'][0]} / {panel['ratio'][1]}" if "ratio" in panel
+                else panel.get("base", "every base"))
+        ylab = f"{metric} ({_unit(metric)})" if "ratio" not in panel else f"{metric} ratio (1)"
+        if "ratio" in panel:
+            ax.axhline(1.0, color="0.5", lw=0.8)
+        ax.set(xlabel=f"{x} ({_unit(x)})", ylabel=ylab,
+               title=f"{what}" + (f" ({failed} failed cases left out)" if failed else ""))
+        ax.grid(alpha=0.3, which="both")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(f"sweep {spec['name']}: {len(df)} cases" +
+                 (f"; {s['title']}" if s.get("title") else ""))
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def _panel_series(df: pd.DataFrame, panel: dict, x: str, hue: str | None
+                  ) -> tuple[dict[str, dict], int]:
+    """{base: {hue value: median of the panel's quantity per x}} and the number of failed
+    cases left out."""
+    ok = df[df["completed"].astype(bool)] if "completed" in df else df
+    failed = len(df) - len(ok)
+    metric = panel["metric"]
+    if metric not in df:
+        raise ConfigError(f"summary panel metric {metric!r} is not a column of the sweep's "
+                          f"metrics (e.g. {[c for c in df.columns if c.endswith('_m')][:6]}; "
+                          "docs/sweeps.md lists them)", "config.yaml", column="summary.panels")
+    if "ratio" in panel:
+        num, den = panel["ratio"]
+        a = ok[ok.base == num].set_index("point")
+        b = ok[ok.base == den].set_index("point")
+        common = a.index.intersection(b.index)
+        d = a.loc[common, [c for c in (x, hue) if c]].copy()
+        d["y"] = a.loc[common, metric] / b.loc[common, metric].where(
+            b.loc[common, metric] != 0)
+        frames = {f"{num} / {den}": d}
+    else:
+        bases = [panel["base"]] if panel.get("base") else list(dict.fromkeys(ok.base))
+        frames = {}
+        for base in bases:
+            g = ok[ok.base == base]
+            frames[base] = g[[c for c in (x, hue) if c]].assign(y=g[metric].values)
+    out = {}
+    for base, d in frames.items():
+        if hue and hue in d:
+            out[base] = {h: g.groupby(x)["y"].median().sort_index()
+                         for h, g in d.groupby(hue)}
+        else:
+            out[base] = {None: d.groupby(x)["y"].median().sort_index()}
+    return out, failed
+
+
 def _band(ax, x, y, label, scatter: bool, color: str) -> None:
     d = pd.DataFrame({"x": np.asarray(x, float), "y": np.asarray(y, float)}).dropna()
     if d.empty:
@@ -310,7 +426,8 @@ def _band(ax, x, y, label, scatter: bool, color: str) -> None:
 
 def _unit(path: str) -> str:
     last = path.split(".")[-1]
-    for suf, u in (("_m_s", "m/s"), ("_deg", "deg"), ("_m", "m"), ("_N", "N"), ("_s", "s")):
+    for suf, u in (("_N_m", "N m"), ("_m_s", "m/s"), ("_deg", "deg"), ("_rad", "rad"),
+                   ("_m", "m"), ("_N", "N"), ("_s", "s")):
         if last.endswith(suf):
             return u
     return "1"

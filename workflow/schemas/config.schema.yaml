@@ -327,6 +327,24 @@ properties:
           additionalProperties: false
           properties:
             x: {type: string, description: "parameter on the summary figure's x axis (default: the first)"}
+            hue: {type: string, description: "a parameter drawn as one line per value (with panels)"}
+            title: {type: string, description: "added to the figure's title"}
+            panels:
+              description: >
+                a parameter study's panels instead of the default three (docs/sweeps.md): each a
+                metric of one base ({metric, base}), the ratio of a metric of two bases at the
+                same point ({metric, ratio: [numerator base, denominator base]}), or a metric of
+                every base ({metric})
+              type: array
+              minItems: 1
+              items:
+                type: object
+                additionalProperties: false
+                required: [metric]
+                properties:
+                  metric: {type: string}
+                  base: {type: string}
+                  ratio: {type: array, items: {type: string}, minItems: 2, maxItems: 2}
   claims:
     description: >
       How the paper's claims are judged (docs/simulation.md, section Claims;
