@@ -76,6 +76,32 @@ sweeps:
       wind.azimuth_deg: [90.0, 0.0]
     chunk_size: 6
     datasets: [reference]
+  # where the servo-elastic effect matters (issue 17 §6, docs/simulation.md "The
+  # servo-elastic effect"): airspeed (dynamic pressure) against envelope stiffness
+  # (stiffness_scale multiplies K, the damping by its root: a softer, less pressurised
+  # envelope), the paper's SEC and the designed LQR on the full plant beside the TTC
+  # with its rigid rows: the fault SEC's model misses and the displacement ratios
+  # (16 points x 3 bases = 48 cases of 120 s, 2 chunks; seconds)
+  servo_elastic:
+    bases: [ttc_rigid, sec, sec_lqr]
+    overrides: {duration_s: 120.0}
+    sampling: grid
+    parameters:
+      reference_speed_m_s: [5.0, 10.0, 15.0, 20.0]
+      stiffness_scale: [0.03, 0.1, 0.3, 1.0]
+    chunk_size: 24
+    datasets: [reference]
+    summary:
+      x: reference_speed_m_s
+      hue: stiffness_scale
+      title: "fault = thrust wrench the controller's model misses, after 20 s"
+      panels:
+        - {metric: fault_rms_moment_N_m, base: sec}
+        - {metric: fault_rms_moment_N_m, base: sec_lqr}
+        - {metric: fault_rms_force_N, base: sec_lqr}
+        - {metric: rms_disp_mean_m, ratio: [sec, ttc_rigid]}
+        - {metric: rms_disp_mean_m, ratio: [sec_lqr, ttc_rigid]}
+        - {metric: saturation_fraction}
   # Monte Carlo over gust amplitude, direction and length: 500 points x 2 bases = 1000
   # cases of 300 s, 10 chunks (1 min 33 s on 2 cores, docs/sweeps.md). Run it: enabled: true
   robustness_mc:

@@ -379,6 +379,9 @@ def _panel_series(df: pd.DataFrame, panel: dict, x: str, hue: str | None
                   ) -> tuple[dict[str, dict], int]:
     """{base: {hue value: median of the panel's quantity per x}} and the number of failed
     cases left out."""
+    named = ([panel["base"]] if panel.get("base") else []) + list(panel.get("ratio", []))
+    if named:
+        df = df[df.base.isin(named)]
     ok = df[df["completed"].astype(bool)] if "completed" in df else df
     failed = len(df) - len(ok)
     metric = panel["metric"]

@@ -171,3 +171,63 @@ def test_tiny_sweep_through_snakemake(tmp_path, reference_processed):
     assert g[("sec_lqr", 2.0)] > 1.2 * g[("sec_lqr", 0.5)]
     assert np.isfinite(g.to_numpy(float)).all()
     assert (tmp_path / "data/processed/reference/sweeps/tiny/summary.png").is_file()
+
+
+STUDY = {"name": "study", "bases": ["a", "b"], "sampling": "grid",
+         "parameters": {"reference_speed_m_s": [5.0, 10.0], "stiffness_scale": [0.1, 1.0]},
+         "summary": {"x": "reference_speed_m_s", "hue": "stiffness_scale",
+                     "panels": [{"metric": "m_N", "base": "b"},
+                                {"metric": "m_N", "ratio": ["b", "a"]},
+                                {"metric": "m_N"}]}}
+
+
+def _study_table() -> pd.DataFrame:
+    """Two bases on a 2 x 2 grid: b's metric is 3 times a's at every point (speed times
+    the inverse stiffness), one case of b failed."""
+    rows = []
+    for p, (V, s) in enumerate([(5.0, 0.1), (5.0, 1.0), (10.0, 0.1), (10.0, 1.0)]):
+        for base, k in (("a", 1.0), ("b", 3.0)):
+            failed = base == "b" and p == 3
+            rows.append({"case": f"p{p}_{base}", "point": p, "base": base,
+                         "reference_speed_m_s": V, "stiffness_scale": s,
+                         "completed": not failed, "m_N": (999.0 if failed else k * V / s)})
+    return pd.DataFrame(rows)
+
+
+def test_a_study_panel_is_a_base_a_ratio_or_every_base():
+    from pipeline.sweeps import _panel_series
+
+    df = _study_table()
+    series, failed = _panel_series(df, STUDY["summary"]["panels"][0], "reference_speed_m_s",
+                                   "stiffness_scale")
+    assert failed == 1 and list(series) == ["b"]
+    assert series["b"][0.1].to_dict() == {5.0: 150.0, 10.0: 300.0}
+    assert series["b"][1.0].to_dict() == {5.0: 15.0}  # the failed case is left out
+    ratio, failed = _panel_series(df, STUDY["summary"]["panels"][1], "reference_speed_m_s",
+                                  "stiffness_scale")
+    assert failed == 1  # counted among the panel's bases
+    for per_x in ratio["b / a"].values():
+        np.testing.assert_allclose(per_x.values, 3.0)  # paired at the same point
+    every, _ = _panel_series(df, STUDY["summary"]["panels"][2], "reference_speed_m_s",
+                             "stiffness_scale")
+    assert set(every) == {"a", "b"}
+
+
+def test_a_study_figure_is_drawn_and_its_names_are_checked(tmp_path):
+    from pipeline.sweeps import summary_figure
+
+    cfg = {"cases": {"a": {"controller": "ttc"}, "b": {"controller": "sec"}},
+           "sweeps": {"study": {k: v for k, v in STUDY.items() if k != "name"}}}
+    spec = resolve(cfg, "study")
+    out = summary_figure(_study_table(), spec, tmp_path / "s.png")
+    assert out.stat().st_size > 10_000
+    for bad, col in ((dict(hue="zeta"), "summary.hue"),
+                     (dict(panels=[{"metric": "m_N", "ratio": ["b", "c"]}]), "panels[0]")):
+        c = yaml.safe_load(yaml.safe_dump(cfg))
+        c["sweeps"]["study"]["summary"].update(bad)
+        with pytest.raises(ConfigError) as e:
+            resolve(c, "study")
+        assert col in str(e.value)
+    spec["summary"]["panels"] = [{"metric": "not_a_metric"}]
+    with pytest.raises(ConfigError, match="not_a_metric"):
+        summary_figure(_study_table(), spec, tmp_path / "t.png")
