@@ -116,6 +116,23 @@ def _cmd_sim(a: argparse.Namespace) -> None:
     run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out)
 
 
+def _cmd_warm_cache(a: argparse.Namespace) -> None:
+    import json
+
+    import xarray as xr
+
+    from .io import atomic_path
+    from .sim.warm import warm
+    from .vehicle import load_vehicle
+
+    with xr.open_dataset(a.fit_dir / "aero_table.nc") as t, \
+            xr.open_dataset(a.fit_dir / "modal_basis.nc") as b:
+        times = warm(load_vehicle(a.ingest_dir), t.load(), b.load())
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(a.out) as tmp:
+        tmp.write_text(json.dumps({"compiled_paths_s": times}, indent=1) + "\n")
+
+
 def _claims_options(a: argparse.Namespace) -> dict:
     """config.yaml's ``claims`` section: --options JSON (what the rules pass), or the
     configuration file's for the dataset."""
@@ -256,6 +273,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.add_argument("--out", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
     s.set_defaults(func=_cmd_sim)
+
+    s = sub.add_parser("warm-cache", help="compile the simulation once (numba's cache) before "
+                       "parallel jobs would each compile it")
+    s.add_argument("--ingest-dir", required=True, type=Path)
+    s.add_argument("--fit-dir", required=True, type=Path)
+    s.add_argument("--out", required=True, type=Path,
+                   help="a marker (JSON: the time of each compiled path, s)")
+    s.set_defaults(func=_cmd_warm_cache)
 
     s = sub.add_parser("metrics", help="metrics and the paper's claims over the cases")
     s.add_argument("--dataset-dir", required=True, type=Path)

@@ -33,11 +33,12 @@ from conftest import REPO
 BEFORE = pd.read_parquet(REPO / "tests" / "data" / "metrics_3313e02_nonchaotic.parquet")
 CFG = load_config(REPO / "config.yaml")
 LEGACY = {"thrust_model": "paper", "mount_shapes": "axis", "open_loop_thrust": "drag",
-          "mass_model": "table1", "added_mass": "manifest"}
+          "mass_model": "table1", "added_mass": "manifest", "heaviness_N": 0.0}
 """The physics of the previous core, which issues 16 and 17 changed on purpose (the plant's
 truth is the full thrust model on the outrigger shapes; one FE mass model with Lamb's
-added mass; the open loop's thrust is the trim; the LQR has integral action): still
-available, and still the same."""
+added mass; the open loop's thrust is the trim; the LQR has integral action; the buoyancy
+is the manifest's, on skyship_b its displaced air, not the weight): still available, and
+still the same."""
 
 
 def legacy(case: dict) -> dict:

@@ -24,6 +24,7 @@ rule ensembles:
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
+        compiled=f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
     output:
         f"{PROCESSED}/{{dataset}}/metrics/ensembles.parquet",
     log:

@@ -1,9 +1,32 @@
+rule warm_cache:
+    """Compile the simulation once (numba's on-disk cache, keyed by the compiled code's
+    sources) before the parallel sim, ensemble and sweep jobs would each compile it."""
+    input:
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
+        table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
+        basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
+    output:
+        f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
+    log:
+        f"{LOGS}/{{dataset}}/warm_cache.log",
+    params:
+        code=CODE,
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    shell:
+        '"{PY}" -m pipeline --log {log:q} warm-cache --ingest-dir '
+        "{PROCESSED}/{wildcards.dataset}/ingest --fit-dir {PROCESSED}/{wildcards.dataset}/fit "
+        "--out {output:q}"
+
+
 rule sim:
     """One simulation case (config.yaml cases.<case>): plant, controller, observer."""
     input:
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
+        compiled=f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
     output:
         f"{PROCESSED}/{{dataset}}/sim/{{case}}.nc",
     log:

@@ -47,6 +47,7 @@ rule sweep_chunk:
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
+        compiled=f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
     output:
         f"{PROCESSED}/{{dataset}}/sweeps/{{sweep}}/chunks/{{chunk}}.parquet",
     log:
