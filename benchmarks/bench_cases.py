@@ -3,6 +3,10 @@
 On demand::
 
     .venv/bin/python benchmarks/bench_cases.py [--cases sec ttc ...] [--repeat 5] [--duration 300]
+        [--options '{"thrust_model": "paper", ...}']
+
+``--options`` (JSON) is merged into every case: the same physics on an older commit and
+this one (tests/test_behaviour_kept.py's LEGACY options give the physics before issue 17).
 
 Needs the fitted reference artifacts (``data/processed/reference/fit``). Each
 case of ``config.yaml`` named is simulated through :func:`pipeline.sim.simulate.simulate`
@@ -16,6 +20,7 @@ fast one.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -35,14 +40,19 @@ def main() -> None:
     ap.add_argument("--cases", nargs="*", default=list(DEFAULT))
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--duration", type=float, default=300.0)
+    ap.add_argument("--options", default="{}", help="JSON merged into every case")
     a = ap.parse_args()
+    extra = json.loads(a.options)
     cfg = dataset_config(load_config("config.yaml"), "reference")
     m = vehicle_from_manifest(load_manifest("data/raw/reference"))
     table = xr.open_dataset("data/processed/reference/fit/aero_table.nc").load()
     basis = xr.open_dataset("data/processed/reference/fit/modal_basis.nc").load()
     print(f"{'case':24s} {'status':10s} {'loop median':>12s} {'best':>8s} {'per sample':>11s}")
     for name in a.cases:
-        opts = CaseOptions.from_dict({**cfg["cases"][name], "duration_s": a.duration})
+        case = {**extra, **cfg["cases"][name], "duration_s": a.duration}
+        if case.get("controller") == "lqr" and "lqr" in extra:
+            case["lqr"] = {**cfg["cases"][name].get("lqr", {}), **extra["lqr"]}
+        opts = CaseOptions.from_dict(case)
         simulate(m, table, basis, opts, name=name)  # warm-up: the numba cache
         walls, cpus = [], []
         for _ in range(a.repeat):

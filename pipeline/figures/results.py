@@ -165,14 +165,22 @@ def tracking(cases: dict[str, xr.Dataset], target: Path) -> Path:
              ("theta", "deg", 180 / np.pi), ("psi", "deg", 180 / np.pi)]
     for i, (c, u, f) in enumerate(chans):
         ax = fig.add_subplot(gs[i % 3, 1 + i // 3])
-        ax.plot(_t(first), f * first["X_ref"].sel(channel=c), "k--", label="CMD")
+        ax.plot(_t(first), f * _angle(first["X_ref"].sel(channel=c).values, c), "k--",
+                label="CMD")
         for name, ds in cases.items():
-            ax.plot(_t(ds), f * ds["X"].sel(channel=c), label=LABEL.get(name, name))
+            ax.plot(_t(ds), f * _angle(ds["X"].sel(channel=c).values, c),
+                    label=LABEL.get(name, name))
         ax.set_ylabel(f"{c} [{u}]")
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
     fig.suptitle("Trajectory tracking")
     return _save(fig, target)
+
+
+def _angle(v: np.ndarray, channel: str) -> np.ndarray:
+    """The heading unwrapped (a turn through +-180 deg is not a jump); other channels as
+    they are."""
+    return np.unwrap(v) if channel == "psi" else v
 
 
 def elastic(cases: dict[str, xr.Dataset], target: Path, title: str) -> Path:
