@@ -61,8 +61,8 @@ def _options(a: argparse.Namespace) -> dict:
 
 
 def _cmd_fit_aero(a: argparse.Namespace) -> None:
-    from .config import aero_options, steady_options
     from .fit.stage import run_aero
+    from .options import aero_options, steady_options
 
     opts = _options(a)
     out = run_aero(a.ingest_dir, a.out_dir, steady_options(opts.get("steady")),
@@ -72,8 +72,8 @@ def _cmd_fit_aero(a: argparse.Namespace) -> None:
 
 
 def _cmd_fit_modal(a: argparse.Namespace) -> None:
-    from .config import modal_basis_options
     from .fit.stage import run_modal
+    from .options import modal_basis_options
 
     opts = _options(a)
     p = run_modal(a.ingest_dir, a.out_dir, modal_basis_options(opts.get("modal_basis")))

@@ -108,7 +108,7 @@ class ClaimsOptions:
 
     @classmethod
     def from_dict(cls, d: Mapping | None) -> ClaimsOptions:
-        from .config import _from_dict
+        from .options import _from_dict
 
         return _from_dict(cls, dict(d or {}))
 

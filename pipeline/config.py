@@ -1,16 +1,16 @@
-"""Typed stage options, built from the validated configuration.
+"""The configuration: loading, validation against the schema, per-dataset merging.
 
 The package never reads Snakemake's ``config``: a rule turns the relevant part
-of it into JSON (``stage_options``), the CLI parses it back into these frozen
-dataclasses, and the stage functions take them as arguments. Per-dataset
-overrides (``dataset_overrides.<name>``) are merged over the defaults.
+of it into JSON (``stage_options``), the CLI parses it back into the frozen
+dataclasses of :mod:`pipeline.options` (every stage's option types and their
+defaults), and the stage functions take them as arguments. Per-dataset overrides
+(``dataset_overrides.<name>``) are merged over the top-level sections.
 """
 
 from __future__ import annotations
 
 import copy
 import json
-from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -19,55 +19,6 @@ import jsonschema
 import yaml
 
 from .errors import ConfigError, InputError
-
-
-@dataclass(frozen=True)
-class SteadyOptions:
-    """fit.steady: how steady values are taken from the FSI histories."""
-
-    method: str = "auto"
-    tolerance: float = 0.01
-    min_periods: float = 2.5
-    non_converged: str = "exclude"
-
-
-@dataclass(frozen=True)
-class AeroOptions:
-    """fit.aero: the aerodynamic table and its interpolant."""
-
-    method: str = "cubic"
-    symmetry: bool = True
-    out_of_envelope: str = "clamp"
-    cv_methods: tuple[str, ...] = ("linear", "cubic", "pchip", "rbf")
-
-
-def _from_dict(cls, d: dict | None):
-    d = dict(d or {})
-    check_finite(d, f"{cls.__name__} (--options or config.yaml)")
-    names = {f.name for f in fields(cls)}
-    unknown = set(d) - names
-    if unknown:
-        raise ConfigError(f"unknown option(s) {sorted(unknown)} for {cls.__name__}; expected "
-                          f"{sorted(names)}", "config.yaml")
-    for f in fields(cls):
-        if f.name in d and isinstance(d[f.name], list):
-            d[f.name] = tuple(d[f.name])
-    return cls(**d)
-
-
-def steady_options(d: dict | None) -> SteadyOptions:
-    return _from_dict(SteadyOptions, d)
-
-
-def aero_options(d: dict | None) -> AeroOptions:
-    return _from_dict(AeroOptions, d)
-
-
-def modal_basis_options(d: dict | None):
-    """fit.modal_basis as a ModalBasisOptions (pipeline.fit.modal.options)."""
-    from .fit.modal.options import ModalBasisOptions
-
-    return _from_dict(ModalBasisOptions, d)
 
 
 def schema() -> dict:

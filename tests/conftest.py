@@ -141,10 +141,9 @@ def reference_processed(tmp_path_factory) -> Path:
     Tests that need fitted artifacts use this instead of data/processed/, which a fresh
     clone does not have.
     """
-    from pipeline.config import AeroOptions, SteadyOptions
-    from pipeline.fit.modal import ModalBasisOptions
     from pipeline.fit.stage import run_aero, run_modal
     from pipeline.ingest.stage import run as run_ingest
+    from pipeline.options import AeroOptions, ModalBasisOptions, SteadyOptions
 
     ref = REPO / "data" / "raw" / "reference"
     root = tmp_path_factory.getbasetemp() / "reference_processed"
@@ -158,15 +157,10 @@ def reference_processed(tmp_path_factory) -> Path:
 def _process(name: str, root: Path) -> Path:
     """ingest + fit of the shipped dataset ``name`` into ``root`` with the options
     config.yaml gives it (its dataset_overrides merged in)."""
-    from pipeline.config import (
-        aero_options,
-        dataset_config,
-        load_config,
-        modal_basis_options,
-        steady_options,
-    )
+    from pipeline.config import dataset_config, load_config
     from pipeline.fit.stage import run_aero, run_modal
     from pipeline.ingest.stage import run as run_ingest
+    from pipeline.options import aero_options, modal_basis_options, steady_options
 
     raw = REPO / "data" / "raw" / name
     fit = dataset_config(load_config(REPO / "config.yaml"), name).get("fit", {})

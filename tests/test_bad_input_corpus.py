@@ -55,8 +55,8 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.config import AeroOptions, SteadyOptions
 from pipeline.errors import InputError, PipelineError
+from pipeline.options import AeroOptions, SteadyOptions
 
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "data" / "raw" / "reference"
@@ -965,8 +965,8 @@ def run_stage(case: Case, root: Path, work: Path) -> tuple[InputError, list[Path
         return e.value, [ingest_out]
     fit_out = work / "processed" / "fit"
     if case.stage == "fit-modal":
-        from pipeline.fit.modal import ModalBasisOptions
         from pipeline.fit.stage import run_modal
+        from pipeline.options import ModalBasisOptions
 
         run_ingest(root, ingest_out, ("vehicle", "structure"))
         with pytest.raises(PipelineError) as e:

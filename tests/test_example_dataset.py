@@ -20,12 +20,12 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline.config import AeroOptions, SteadyOptions
 from pipeline.errors import InputError
-from pipeline.fit.modal import ModalBasisOptions, ModalBasisWarning
+from pipeline.fit.modal import ModalBasisWarning
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.fit.steady import steady_table
 from pipeline.ingest.stage import run as run_ingest
+from pipeline.options import AeroOptions, ModalBasisOptions, SteadyOptions
 
 from conftest import REPO
 

@@ -16,11 +16,10 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from pipeline.config import AeroOptions, SteadyOptions
 from pipeline.errors import InputError
-from pipeline.fit.modal import ModalBasisOptions
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
+from pipeline.options import AeroOptions, ModalBasisOptions, SteadyOptions
 from pipeline.provenance import read_record
 from pipeline.reference import aero
 from pipeline.reference.structure import build_model

@@ -41,8 +41,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.fit.modal import ModalBasisOptions, build_modal_basis
+from pipeline.fit.modal import build_modal_basis
 from pipeline.fit.modal.mass_sources import coupled_modes
+from pipeline.options import ModalBasisOptions
 from pipeline.reference import second
 from pipeline.reference.structure import build_model
 from pipeline.vehicle import load_vehicle

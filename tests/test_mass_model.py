@@ -29,10 +29,10 @@ import pytest
 import yaml
 
 from pipeline.errors import InputError
-from pipeline.fit.modal import ModalBasisOptions, build_modal_basis
+from pipeline.fit.modal import build_modal_basis
 from pipeline.fit.modal.added_mass import lamb_k_factors
 from pipeline.ingest.stage import ingest
-from pipeline.options import AddedMassSource, MassSource
+from pipeline.options import AddedMassSource, MassSource, ModalBasisOptions
 from pipeline.reference import second
 from pipeline.reference.hull import Hull
 from pipeline.reference.structure import build_model

@@ -21,9 +21,10 @@ import pytest
 import xarray as xr
 
 from pipeline.errors import InputError
-from pipeline.fit.modal import ModalBasisOptions, ModalBasisWarning, build_modal_basis
+from pipeline.fit.modal import ModalBasisWarning, build_modal_basis
 from pipeline.fit.modal.wrench import allocation_matrix_of
 from pipeline.ingest.stage import run as run_ingest
+from pipeline.options import ModalBasisOptions
 from pipeline.reference.structure import build_model
 from pipeline.vehicle import Propeller, load_vehicle
 

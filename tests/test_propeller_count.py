@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.config import dataset_config, load_config, modal_basis_options
+from pipeline.config import dataset_config, load_config
 from pipeline.errors import InputError
 from pipeline.fit.stage import run_modal
 from pipeline.ingest.stage import run as run_ingest
-from pipeline.options import CaseOptions
+from pipeline.options import CaseOptions, modal_basis_options
 from pipeline.sim.loop import NUMERICAL, STATUS
 from pipeline.sim.simulate import SETUP_FAILED, simulate
 

@@ -26,10 +26,10 @@ import xarray as xr
 import yaml
 
 import pipeline
-from pipeline.config import AeroOptions, SteadyOptions, modal_basis_options
 from pipeline.errors import InputError
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
+from pipeline.options import AeroOptions, SteadyOptions, modal_basis_options
 from pipeline.provenance import REQUIRED, chain, read_record, report
 
 from conftest import REPO

@@ -23,14 +23,13 @@ import pytest
 import xarray as xr
 from scipy.spatial.transform import Rotation
 
-from pipeline.config import AeroOptions, SteadyOptions, load_config
+from pipeline.config import load_config
 from pipeline.errors import ConfigError, InputError
-from pipeline.fit.modal import ModalBasisOptions
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.io import write_netcdf
 from pipeline.manifest import load_manifest
-from pipeline.options import CaseOptions
+from pipeline.options import AeroOptions, CaseOptions, ModalBasisOptions, SteadyOptions
 from pipeline.recordings import RecordingOptions, write_recording
 from pipeline.sim.simulate import simulate
 from pipeline.vehicle import Propeller, load_vehicle

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..config import AeroOptions, SteadyOptions
 from ..errors import InputError
 from ..io import provenance, read_parquet_meta, write_netcdf, write_parquet
+from ..options import AeroOptions, SteadyOptions
 from ..provenance import input_record, require
 from ..vehicle import VEHICLE_FILE, load_vehicle
 from .aero_table import AeroInterpolant, FastAero, build_table
@@ -140,7 +140,7 @@ def run_modal(ingest_dir: str | Path, out_dir: str | Path, options) -> Path:
     """The reduced modal basis and allocation matrices, ``fit/modal_basis.nc``.
 
     Reads ``ingest/mode_shapes.parquet``, ``ingest/modes.parquet`` and
-    ``ingest/vehicle.json``; ``options`` is a :class:`pipeline.fit.modal.ModalBasisOptions`.
+    ``ingest/vehicle.json``; ``options`` is a :class:`pipeline.options.ModalBasisOptions`.
     """
     from .modal import build_modal_basis
 

@@ -4,9 +4,10 @@ Turns ingest's nodal mode shapes, modes table and the
 :class:`pipeline.vehicle.Vehicle` into ``fit/modal_basis.nc``: the selected
 coordinates, their shapes at the mounts, monitors and hull stations, the
 generalised matrices, the gravity and buoyancy factors, the allocation matrices
-and their rank. One subject per module:
+and their rank, as :class:`pipeline.options.ModalBasisOptions` chooses. One subject
+per module:
 
-- :mod:`.options`: :class:`ModalBasisOptions`, :class:`ModalBasisWarning`;
+- :mod:`.warning`: :class:`ModalBasisWarning`;
 - :mod:`.shapes`: the nodal shape table as arrays, coordinate fields;
 - :mod:`.axis_fit`: local regression of nodal fields along the hull axis;
 - :mod:`.mass`: the mass model on the mesh, the nodal Gram matrix;
@@ -22,6 +23,6 @@ See ``docs/modal_basis.md``.
 """
 
 from .build import build_modal_basis
-from .options import ModalBasisOptions, ModalBasisWarning
+from .warning import ModalBasisWarning
 
-__all__ = ["ModalBasisOptions", "ModalBasisWarning", "build_modal_basis"]
+__all__ = ["ModalBasisWarning", "build_modal_basis"]

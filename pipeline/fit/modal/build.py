@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ...options import ModalBasisOptions
 from ...vehicle import Vehicle
 from .added_mass import lamb_added_mass
 from .axis_fit import AxisFit, supported_spans
@@ -41,10 +42,10 @@ from .dataset import MassReport, basis_dataset
 from .mass import MassModel, attach_station, resolve_mass_model, vehicle_mass_model
 from .mass_sources import comparison, coupled_modes, system_eigenvalues
 from .matrices import gravity_buoyancy, modal_matrices
-from .options import ModalBasisOptions, ModalBasisWarning
 from .points import check_points, point_shapes, station_shapes, vehicle_points
 from .selection import GAMMA_COLUMNS, modes_table, select_coordinates
 from .shapes import NodalShapes, coordinate_fields, nodal_shapes
+from .warning import ModalBasisWarning
 from .wrench import allocation_rank
 
 SHAPES_SOURCE = "mode_shapes table"

@@ -20,8 +20,8 @@ import pandas as pd
 
 from .axis_fit import AxisFit
 from .mass import MassModel
-from .options import ModalBasisWarning
 from .shapes import NodalShapes
+from .warning import ModalBasisWarning
 
 ENERGY_PARTS = ("axial", "bending_y", "bending_z", "torsion", "residual")
 MAX_HARMONIC = 8

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ...options import ModalBasisOptions
 from ...vehicle import Vehicle
 from .added_mass import LambAddedMass
 from .axis_fit import POINT_METHOD, AxisFit
@@ -26,7 +27,6 @@ from .consistency import ParticipationCheck, RigidMassCheck
 from .mass import MassModel
 from .mass_sources import CASES, COLUMNS, ENTRIES
 from .matrices import DOFS, GravityBuoyancy, ModalMatrices
-from .options import ModalBasisOptions
 from .points import Points, PointShapes, StationShapes
 from .selection import Coordinate
 from .shapes import AXES, NodalShapes

@@ -24,9 +24,9 @@ import pandas as pd
 from ...vehicle import N_RIGID, Vehicle
 from .axis_fit import AxisFit
 from .mass import MassModel, mass_carriers, nodal_gram, rigid_fields
-from .options import ModalBasisWarning
 from .selection import GAMMA_COLUMNS, Coordinate
 from .shapes import NodalShapes
+from .warning import ModalBasisWarning
 
 DOFS = ("x", "y", "z", "rx", "ry", "rz")
 #: participation rows a split coordinate couples through (MODEL.md §3)

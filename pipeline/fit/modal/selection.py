@@ -18,9 +18,10 @@ import numpy as np
 import pandas as pd
 
 from ...errors import InputError
+from ...options import ModalBasisOptions
 from .classify import ModeClass
-from .options import ModalBasisOptions, ModalBasisWarning
 from .shapes import NodalShapes
+from .warning import ModalBasisWarning
 
 GAMMA_COLUMNS = ("gamma_x", "gamma_y", "gamma_z", "gamma_rx", "gamma_ry", "gamma_rz")
 MODE_COLUMNS = ("mode", "label", "kind", "order", "direction", "frequency_hz", "omega_rad_s")
