@@ -23,7 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline.recordings import RecordingOptions, write_recording
+from pipeline.options import RecordingOptions
+from pipeline.recordings import write_recording
 
 
 def main() -> None:

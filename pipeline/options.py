@@ -787,3 +787,55 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         psi_ref_rad=psi_ref, n_steps=int(round(case.duration_s / case.Ts_s)), guided=guided,
         model_thrust_model=mtm, model_mount_shapes=mms)
 
+
+# --------------------------------------------------------------------------------------------
+# recordings
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    """Choices of a recording (config.yaml ``recordings:``; pipeline.recordings,
+    docs/recordings.md).
+
+    Attributes
+    ----------
+    exaggeration : float
+        Factor on the elastic displacements drawn in 3-D (hull mesh, elastic
+        axis, mount positions), > 0. Colours and time series are true values.
+    mesh_rate_hz : float
+        Rate of the 3-D scene (mesh, thrust arrows), Hz, > 0;
+        capped at the simulation's sample rate.
+    max_vertices : int
+        Hull mesh vertices (surface nodes kept), >= 20.
+    arrow_m_per_N : float
+        Drawn arrow length per newton of thrust, m/N, > 0.
+    trajectory_rate_hz : float
+        Sample rate of the static trajectory polylines, Hz, > 0.
+    """
+
+    exaggeration: float = 20.0
+    mesh_rate_hz: float = 10.0
+    max_vertices: int = 600
+    arrow_m_per_N: float = 0.02
+    trajectory_rate_hz: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"recordings.{name} = {v!r}; expected a finite number > 0",
+                                  column=f"recordings.{name}")
+        if int(self.max_vertices) != self.max_vertices or self.max_vertices < 20:
+            raise ConfigError(f"recordings.max_vertices = {self.max_vertices!r}; expected an "
+                              "integer >= 20", column="recordings.max_vertices")
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> RecordingOptions:
+        d = dict(d or {})
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(f"unknown recordings option(s) {unknown}; expected "
+                              f"{sorted(cls.__dataclass_fields__)}", column="recordings")
+        return cls(**d)
+

@@ -29,8 +29,14 @@ from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.io import write_netcdf
 from pipeline.manifest import load_manifest
-from pipeline.options import AeroOptions, CaseOptions, ModalBasisOptions, SteadyOptions
-from pipeline.recordings import RecordingOptions, write_recording
+from pipeline.options import (
+    AeroOptions,
+    CaseOptions,
+    ModalBasisOptions,
+    RecordingOptions,
+    SteadyOptions,
+)
+from pipeline.recordings import write_recording
 from pipeline.sim.simulate import simulate
 from pipeline.vehicle import Propeller, load_vehicle
 

@@ -1,8 +1,9 @@
 """Rerun recordings of the simulated cases (issue 6 §1): one ``.rrd`` per case.
 
-See :mod:`pipeline.recordings.recording` and ``docs/recordings.md``.
+See :mod:`pipeline.recordings.recording` and ``docs/recordings.md``; the options are
+:class:`pipeline.options.RecordingOptions`.
 """
 
-from .recording import RecordingOptions, RecordingSummary, write_recording
+from .recording import RecordingSummary, write_recording
 
-__all__ = ["RecordingOptions", "RecordingSummary", "write_recording"]
+__all__ = ["RecordingSummary", "write_recording"]

@@ -44,8 +44,9 @@ import xarray as xr
 from scipy.spatial import ConvexHull, QhullError
 
 from .. import __version__
-from ..errors import ConfigError, InputError
+from ..errors import InputError
 from ..io import atomic_path, file_sha256
+from ..options import RecordingOptions
 from ..vehicle import Vehicle, load_vehicle
 
 log = logging.getLogger(__name__)
@@ -74,52 +75,6 @@ C_FAULT = (148, 103, 189, 255)
 C_PROP = [(31, 119, 180, 255), (255, 127, 14, 255), (44, 160, 44, 255),
           (214, 39, 40, 255), (148, 103, 189, 255), (140, 86, 75, 255)]
 C_XYZ = [(214, 39, 40, 255), (44, 160, 44, 255), (31, 119, 180, 255)]
-
-
-@dataclass(frozen=True)
-class RecordingOptions:
-    """Choices of a recording (config.yaml ``recordings:``).
-
-    Attributes
-    ----------
-    exaggeration : float
-        Factor on the elastic displacements drawn in 3-D (hull mesh, elastic
-        axis, mount positions), > 0. Colours and time series are true values.
-    mesh_rate_hz : float
-        Rate of the 3-D scene (mesh, thrust arrows), Hz, > 0;
-        capped at the simulation's sample rate.
-    max_vertices : int
-        Hull mesh vertices (surface nodes kept), >= 20.
-    arrow_m_per_N : float
-        Drawn arrow length per newton of thrust, m/N, > 0.
-    trajectory_rate_hz : float
-        Sample rate of the static trajectory polylines, Hz, > 0.
-    """
-
-    exaggeration: float = 20.0
-    mesh_rate_hz: float = 10.0
-    max_vertices: int = 600
-    arrow_m_per_N: float = 0.02
-    trajectory_rate_hz: float = 2.0
-
-    def __post_init__(self) -> None:
-        for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"recordings.{name} = {v!r}; expected a finite number > 0",
-                                  column=f"recordings.{name}")
-        if int(self.max_vertices) != self.max_vertices or self.max_vertices < 20:
-            raise ConfigError(f"recordings.max_vertices = {self.max_vertices!r}; expected an "
-                              "integer >= 20", column="recordings.max_vertices")
-
-    @classmethod
-    def from_dict(cls, d: dict | None) -> RecordingOptions:
-        d = dict(d or {})
-        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ConfigError(f"unknown recordings option(s) {unknown}; expected "
-                              f"{sorted(cls.__dataclass_fields__)}", column="recordings")
-        return cls(**d)
 
 
 @dataclass

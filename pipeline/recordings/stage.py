@@ -5,8 +5,9 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+from ..options import RecordingOptions
 from ..vehicle import load_vehicle
-from .recording import RecordingOptions, RecordingSummary, write_recording
+from .recording import RecordingSummary, write_recording
 
 log = logging.getLogger(__name__)
 
