@@ -94,7 +94,7 @@ sweeps:
 
 # How the paper's claims are judged (docs/simulation.md, section Claims): the chaos probe
 # of the claim cases, ensembles of perturbed starts for the chaotic ones. Keys (defaults in
-# pipeline/claims.py ClaimsOptions): ensemble_size, offset_m, rotation_rad, seed, probe_m,
+# pipeline/options.py ClaimsOptions): ensemble_size, offset_m, rotation_rad, seed, probe_m,
 # probe_rad, chaos_threshold, holds_fraction, min_testable_fraction.
 claims: {}
 

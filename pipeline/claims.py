@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+
+from .options import ClaimsOptions
 
 Run = Mapping[str, object]
 """One run's metrics: a metrics row (pipeline.metrics.case_metrics) or a batch row."""
@@ -75,46 +77,6 @@ TTC_READINGS = {"ttc": "B0 with its modal rows", "ttc_rigid": "B0's rigid rows o
 """TTC's two readings of "the undeformed B" (MODEL.md §8). Claims against TTC are made
 against each reading that was run; ``ttc`` always appears."""
 
-
-
-@dataclass(frozen=True)
-class ClaimsOptions:
-    """config.yaml ``claims``: the ensembles and how their fractions become verdicts.
-
-    The defaults are here and nowhere else (the schema declares none; a test checks that
-    its keys are these fields).
-    """
-
-    ensemble_size: int = 32
-    """perturbed starts per chaotic claim case"""
-    offset_m: float = 1e-3
-    """each start's position moved by exactly this (m), in a random direction"""
-    rotation_rad: float = 1e-3
-    """and its Euler angles by exactly this (rad), in another random direction"""
-    seed: int = 20260317
-    """numpy default_rng seed of the directions"""
-    probe_m: float = 1e-6
-    """the chaos probe: the start moved by this in position (m) ..."""
-    probe_rad: float = 1e-6
-    """... and in attitude (rad); also a thousandth of both (the linearity check)"""
-    chaos_threshold: float = 0.01
-    """a case is chaotic when the probe moves a metric by more than this fraction of its
-    value (or of its floor, pipeline.ensembles.CHAOS_METRICS)"""
-    holds_fraction: float = 0.8
-    """an ensemble claim holds when it holds for at least this fraction of the starts
-    whose precondition holds"""
-    min_testable_fraction: float = 0.5
-    """an ensemble claim is not testable when its precondition holds for fewer starts"""
-
-    @classmethod
-    def from_dict(cls, d: Mapping | None) -> ClaimsOptions:
-        from .options import _from_dict
-
-        return _from_dict(cls, dict(d or {}))
-
-
-def option_fields() -> list[str]:
-    return [f.name for f in fields(ClaimsOptions)]
 
 
 @dataclass(frozen=True)

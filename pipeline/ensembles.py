@@ -47,8 +47,9 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .claims import CLAIM_CASES, ClaimsOptions
+from .claims import CLAIM_CASES
 from .io import machine_record, provenance, write_parquet
+from .options import ClaimsOptions
 
 log = logging.getLogger(__name__)
 

@@ -27,7 +27,6 @@ from .claims import (
     HOLDS,
     NOT_TESTABLE,
     VERDICTS,
-    ClaimsOptions,
     claims_markdown_table,
     claims_table,
     definitions_markdown,
@@ -36,6 +35,7 @@ from .claims import (
     split_ensembles,
 )
 from .io import atomic_path, provenance, write_parquet
+from .options import ClaimsOptions
 
 log = logging.getLogger(__name__)
 STEADY_S = 50.0
@@ -282,7 +282,7 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
 
     ``ensembles``: ensembles.parquet (pipeline.ensembles), optional: without it no case
     counts as probed for chaos and every claim is judged on its single run (the table says
-    so). ``options``: config.yaml ``claims`` (pipeline.claims.ClaimsOptions).
+    so). ``options``: config.yaml ``claims`` (pipeline.options.ClaimsOptions).
     """
     out_dir = Path(out_dir)
     opts = ClaimsOptions.from_dict(options)

@@ -34,6 +34,7 @@ Units are in the field names; frames as in MODEL.md §2.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from enum import StrEnum
 from typing import Any
@@ -839,3 +840,42 @@ class RecordingOptions:
                               f"{sorted(cls.__dataclass_fields__)}", column="recordings")
         return cls(**d)
 
+
+# --------------------------------------------------------------------------------------------
+# claims and ensembles
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ClaimsOptions:
+    """config.yaml ``claims``: the ensembles and how their fractions become verdicts
+    (pipeline.claims, pipeline.ensembles; docs/simulation.md, section Claims).
+
+    The defaults are here and nowhere else (the schema declares none; a test checks that
+    its keys are these fields).
+    """
+
+    ensemble_size: int = 32
+    """perturbed starts per chaotic claim case"""
+    offset_m: float = 1e-3
+    """each start's position moved by exactly this (m), in a random direction"""
+    rotation_rad: float = 1e-3
+    """and its Euler angles by exactly this (rad), in another random direction"""
+    seed: int = 20260317
+    """numpy default_rng seed of the directions"""
+    probe_m: float = 1e-6
+    """the chaos probe: the start moved by this in position (m) ..."""
+    probe_rad: float = 1e-6
+    """... and in attitude (rad); also a thousandth of both (the linearity check)"""
+    chaos_threshold: float = 0.01
+    """a case is chaotic when the probe moves a metric by more than this fraction of its
+    value (or of its floor, pipeline.ensembles.CHAOS_METRICS)"""
+    holds_fraction: float = 0.8
+    """an ensemble claim holds when it holds for at least this fraction of the starts
+    whose precondition holds"""
+    min_testable_fraction: float = 0.5
+    """an ensemble claim is not testable when its precondition holds for fewer starts"""
+
+    @classmethod
+    def from_dict(cls, d: Mapping | None) -> ClaimsOptions:
+        return _from_dict(cls, dict(d or {}))

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.claims import NOT_TESTABLE, VERDICTS, ClaimsOptions, claims_table
+from pipeline.claims import NOT_TESTABLE, VERDICTS, claims_table
 from pipeline.ensembles import (
     CHAOS_METRICS,
     SMALL,
@@ -27,7 +27,7 @@ from pipeline.ensembles import (
     run_stage,
 )
 from pipeline.io import read_parquet_meta
-from pipeline.options import CaseOptions
+from pipeline.options import CaseOptions, ClaimsOptions
 from pipeline.sim.batch import run_batch
 
 from conftest import REPO

@@ -15,9 +15,9 @@ import pytest
 import xarray as xr
 
 from pipeline import claims as cl
-from pipeline.claims import FAILS, HOLDS, NOT_TESTABLE, VERDICTS, ClaimsOptions, claims_table
+from pipeline.claims import FAILS, HOLDS, NOT_TESTABLE, VERDICTS, claims_table
 from pipeline.metrics import case_metrics, claims_markdown, comparison_table, mount_ratios
-from pipeline.options import CaseOptions
+from pipeline.options import CaseOptions, ClaimsOptions, option_fields
 from pipeline.sim.simulate import simulate
 
 PROPS = ("T1", "T2", "T3")
@@ -419,7 +419,7 @@ def test_claims_options_agree_with_the_schema():
 
     s = schema()["properties"]["claims"]
     assert s["additionalProperties"] is False
-    assert sorted(s["properties"]) == sorted(cl.option_fields())
+    assert sorted(s["properties"]) == sorted(option_fields(ClaimsOptions))
     assert not [k for k, v in s["properties"].items() if "default" in v]  # one place
     assert ClaimsOptions.from_dict({"ensemble_size": 4}).ensemble_size == 4
     from pipeline.errors import ConfigError

@@ -332,7 +332,7 @@ properties:
       How the paper's claims are judged (docs/simulation.md, section Claims;
       pipeline/claims.py): the chaos probe of the claim cases and the ensembles of
       perturbed starts that judge the chaotic ones (metrics/ensembles.parquet). The
-      defaults live in pipeline.claims.ClaimsOptions, not here.
+      defaults live in pipeline.options.ClaimsOptions, not here.
     type: object
     additionalProperties: false
     properties:
