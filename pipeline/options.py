@@ -11,7 +11,10 @@ below, by stage:
   :class:`LQRWeights`, :class:`GuidanceOptions` and :class:`ActuatorOptions`, and
   its resolution for a model (:func:`resolve`, :class:`ResolvedCase`);
 - recordings: ``recordings`` :class:`RecordingOptions`;
-- claims and ensembles: ``claims`` :class:`ClaimsOptions`.
+- sweeps: ``sweeps.<name>`` :class:`SweepOptions`;
+- claims and ensembles: ``claims`` :class:`ClaimsOptions`;
+- the workflow's folders: ``raw_root``, ``processed_root``, ``log_root``
+  :class:`PathOptions`.
 
 A case option travels from ``config.yaml`` to the compiled kernel through one
 step each way:
@@ -35,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from enum import StrEnum
 from typing import Any
 
@@ -841,6 +844,70 @@ class RecordingOptions:
         return cls(**d)
 
 
+
+# --------------------------------------------------------------------------------------------
+# sweeps.<name>
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepSummaryOptions:
+    """A sweep's summary figure (config.yaml ``sweeps.<name>.summary``)."""
+
+    x: str | None = None
+    """the parameter on the figure's x axis; None: the first parameter"""
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """A sweep (config.yaml ``sweeps.<name>``; pipeline.sweeps, docs/sweeps.md): the base
+    cases, the overrides applied to them, the parameters that vary and how they are
+    sampled, the chunks. ``bases`` and ``parameters`` have no default: the schema requires
+    them. :func:`pipeline.sweeps.resolve` passes on every field (``to_dict``) with the
+    sweep's ``name`` and its base ``cases``."""
+
+    bases: tuple[str, ...]
+    """base cases (names in ``cases``): every parameter point runs each, the first is the
+    reference of the ratios"""
+    parameters: dict[str, Any]
+    """dotted case-option paths (``wind.amplitude_m_s``, ``heaviness_N``, ...) or
+    ``KP_scale`` / ``KD_scale`` / ``gain_scale``, and their values: grid, a list; random, a
+    list (choice), ``{uniform: [lo, hi]}`` or ``{integers: [lo, hi]}``"""
+    enabled: bool = True
+    """part of the default run"""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """case options applied to every base (e.g. duration_s, wind)"""
+    sampling: str = "grid"
+    """``grid`` (the cartesian product, in declared order) or ``random``"""
+    samples: int | None = None
+    """random: the number of points (required then)"""
+    seed: int = 0
+    """random: the numpy default_rng seed"""
+    chunk_size: int = 50
+    """cases per job"""
+    datasets: tuple[str, ...] | None = None
+    """the datasets the sweep runs on; None: every dataset"""
+    summary: SweepSummaryOptions = field(default_factory=SweepSummaryOptions)
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = "sweeps") -> SweepOptions:
+        """A ``sweeps.<name>`` entry (``where`` names it in messages)."""
+        d = dict(d)
+        missing = [f.name for f in fields(cls)
+                   if f.default is MISSING and f.default_factory is MISSING and f.name not in d]
+        if missing:
+            raise ConfigError(f"{where}: {', '.join(missing)} missing (a sweep needs bases and "
+                              "parameters)", "config.yaml", column=where)
+        summary = d.pop("summary", None)
+        o = _from_dict(cls, d)
+        if summary is not None:
+            o = replace(o, summary=_from_dict(SweepSummaryOptions, summary))
+        return o
+
+    def to_dict(self) -> dict:
+        """Every field as plain JSON-able values (tuples as lists)."""
+        return _plain(asdict(self))
+
 # --------------------------------------------------------------------------------------------
 # claims and ensembles
 # --------------------------------------------------------------------------------------------
@@ -879,3 +946,26 @@ class ClaimsOptions:
     @classmethod
     def from_dict(cls, d: Mapping | None) -> ClaimsOptions:
         return _from_dict(cls, dict(d or {}))
+
+
+# --------------------------------------------------------------------------------------------
+# the workflow's folders: raw_root, processed_root, log_root
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PathOptions:
+    """Where the workflow reads and writes (config.yaml's top-level ``raw_root``,
+    ``processed_root``, ``log_root``; workflow/rules/common.smk)."""
+
+    raw_root: str = "data/raw"
+    """folder holding the dataset folders (``<raw_root>/<dataset>/``)"""
+    processed_root: str = "data/processed"
+    """folder for every stage's artifacts (regenerable, git-ignored)"""
+    log_root: str = "logs"
+    """folder for the per-rule logs"""
+
+    @classmethod
+    def from_config(cls, cfg: Mapping) -> PathOptions:
+        """The folders of a whole configuration (its other keys are other options)."""
+        return cls(**{f.name: cfg[f.name] for f in fields(cls) if f.name in cfg})

@@ -42,56 +42,70 @@ import xarray as xr
 from .config import deep_merge
 from .errors import ConfigError
 from .io import atomic_path, machine_record, provenance, write_parquet
+from .options import SweepOptions
 
 log = logging.getLogger(__name__)
 SCALES = ("KP_scale", "KD_scale", "gain_scale")
 ID_COLUMNS = ("case", "point", "base")
+RESOLVED_KEYS = ("name", "cases")
+"""What :func:`resolve` adds to a sweep's options: its name and its base cases."""
 
 
 def resolve(cfg: dict, name: str) -> dict:
-    """The sweep ``name`` of a dataset's configuration with its base cases embedded
-    (what a chunk job needs, as JSON in the rule's params: a change reruns the sweep)."""
+    """The sweep ``name`` of a dataset's configuration, resolved: every option
+    (:class:`pipeline.options.SweepOptions`, the omitted ones at their defaults), its name
+    and its base cases embedded (what a chunk job needs, as JSON in the rule's params: a
+    change reruns the sweep)."""
     sweeps = cfg.get("sweeps", {})
     if name not in sweeps:
         raise ConfigError(f"no sweep {name!r}; sweeps: {sorted(sweeps)}", "config.yaml",
                           column="sweeps")
-    spec = copy.deepcopy(sweeps[name])
+    opts = SweepOptions.from_dict(copy.deepcopy(sweeps[name]), where=f"sweeps.{name}")
     cases = cfg.get("cases", {})
-    bases = spec.get("bases") or []
+    bases = list(opts.bases)
     missing = [b for b in bases if b not in cases]
     if not bases or missing:
         raise ConfigError(f"sweep {name}: bases {bases} must name cases of config.yaml "
                           f"(missing: {missing}; cases: {sorted(cases)})", "config.yaml",
                           column=f"sweeps.{name}.bases")
+    spec = opts.to_dict()
     spec["name"] = name
     spec["cases"] = {b: copy.deepcopy(cases[b]) for b in bases}
     return spec
+
+
+def sweep_options(spec: dict) -> SweepOptions:
+    """The options of a resolved sweep (or of a ``sweeps.<name>`` entry)."""
+    return SweepOptions.from_dict({k: v for k, v in spec.items() if k not in RESOLVED_KEYS},
+                                  where=f"sweeps.{spec.get('name', '?')}")
 
 
 def enabled_sweeps(cfg: dict, dataset: str) -> list[str]:
     """Sweeps that run for ``dataset`` by default (enabled, dataset listed or none listed)."""
     out = []
     for name, s in sorted(cfg.get("sweeps", {}).items()):
-        if s.get("enabled", True) and dataset in s.get("datasets", [dataset]):
+        o = SweepOptions.from_dict(s, where=f"sweeps.{name}")
+        if o.enabled and (o.datasets is None or dataset in o.datasets):
             out.append(name)
     return out
 
 
 def _points(spec: dict) -> tuple[list[str], list[tuple]]:
-    params = spec.get("parameters", {})
+    o = sweep_options(spec)
+    params = o.parameters
     names = list(params)
     where = f"sweeps.{spec['name']}.parameters"
-    if spec.get("sampling", "grid") == "grid":
+    if o.sampling == "grid":
         for k, v in params.items():
             if not isinstance(v, list) or not v:
                 raise ConfigError(f"{where}.{k}: a grid needs a non-empty list of values",
                                   "config.yaml", column=f"{where}.{k}")
         return names, list(itertools.product(*params.values()))
-    n = int(spec.get("samples", 0))
+    n = int(o.samples or 0)
     if n < 1:
         raise ConfigError(f"sweeps.{spec['name']}: random sampling needs samples >= 1",
                           "config.yaml", column=f"sweeps.{spec['name']}.samples")
-    rng = np.random.default_rng(int(spec.get("seed", 0)))
+    rng = np.random.default_rng(int(o.seed))
     cols = []
     for k, v in params.items():
         if isinstance(v, list) and v:
@@ -142,11 +156,12 @@ def _py(v):
 def expand(spec: dict) -> pd.DataFrame:
     """The sweep's cases: case, point, base, one column per parameter, chunk, options (JSON)."""
     names, points = _points(spec)
-    over = spec.get("overrides", {})
-    size = int(spec.get("chunk_size", 50))
+    o = sweep_options(spec)
+    over = o.overrides
+    size = int(o.chunk_size)
     rows = []
     for p, values in enumerate(points):
-        for base in spec["bases"]:
+        for base in o.bases:
             case = deep_merge(spec["cases"][base], over)
             scales = {}
             for k, v in zip(names, values):
@@ -165,7 +180,7 @@ def expand(spec: dict) -> pd.DataFrame:
 
 def n_chunks(spec: dict) -> int:
     n = len(expand(spec))
-    return max(1, math.ceil(n / int(spec.get("chunk_size", 50))))
+    return max(1, math.ceil(n / int(sweep_options(spec).chunk_size)))
 
 
 def run_chunk(ingest_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: int,
@@ -229,7 +244,7 @@ def gather(chunks: list[str | Path], spec: dict, out_dir: str | Path) -> list[Pa
     up = read_parquet_meta(chunks[0]) if chunks else {}
     meta = provenance("sweep", **input_record({Path(p).name: p for p in chunks}, out_dir),
                       sweep=spec["name"], options=spec, n_cases=len(df),
-                      parameters=list(spec.get("parameters", {})),
+                      parameters=list(sweep_options(spec).parameters),
                       dataset=up.get("dataset"), dataset_sha256=up.get("dataset_sha256"))
     m = write_parquet(df, out_dir / "metrics.parquet", meta)
     f = summary_figure(df, spec, out_dir / "summary.png")
@@ -244,9 +259,10 @@ def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    params = list(spec.get("parameters", {}))
-    x = spec.get("summary", {}).get("x", params[0] if params else None)
-    bases = spec["bases"]
+    o = sweep_options(spec)
+    params = list(o.parameters)
+    x = o.summary.x if o.summary.x is not None else (params[0] if params else None)
+    bases = o.bases
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     title = f"sweep {spec['name']}: {len(df)} cases"
     if x is None or x not in df or not pd.api.types.is_numeric_dtype(df[x]):
@@ -255,7 +271,7 @@ def summary_figure(df: pd.DataFrame, spec: dict, path: str | Path) -> Path:
                     transform=ax.transAxes)
     else:
         xlab = f"{x} ({_unit(x)})"
-        random = spec.get("sampling", "grid") == "random"
+        random = o.sampling == "random"
         ref = df[df.base == bases[0]].set_index("point")
         for i, b in enumerate(bases):
             g = df[df.base == b]

@@ -7,6 +7,7 @@ from pipeline import SOURCE_HASH
 from pipeline.config import check_finite, dataset_config
 from pipeline.figures.stage import FIGURES
 from pipeline.manifest import referenced_files
+from pipeline.options import PathOptions
 from pipeline.report import TABLES as REPORT_TABLES
 
 FIGURE_FILES = list(FIGURES)
@@ -16,9 +17,10 @@ FIGURE_FILES = list(FIGURES)
 check_finite(config, [str(f) for f in workflow.configfiles] or ["config.yaml"])
 
 PY = sys.executable
-RAW = config["raw_root"]
-PROCESSED = config["processed_root"]
-LOGS = config["log_root"]
+FOLDERS = PathOptions.from_config(config)  # the defaults are pipeline.options's, not the schema's
+RAW = FOLDERS.raw_root
+PROCESSED = FOLDERS.processed_root
+LOGS = FOLDERS.log_root
 AERO_TABLES = ["conditions", "coefficient_histories", "monitor_histories"]
 STRUCTURE_TABLES = ["mode_shapes", "modes"]
 INGEST_TABLES = AERO_TABLES + STRUCTURE_TABLES

@@ -3,6 +3,7 @@
 # from pipeline.sweeps.expand (deterministic), so the DAG is known when the workflow starts.
 import math
 
+from pipeline.options import CaseOptions
 from pipeline.sweeps import enabled_sweeps, n_chunks, resolve
 
 
@@ -16,7 +17,8 @@ def sweep_spec(dataset, sweep):
 
 
 def sweep_json(dataset, sweep):
-    """The resolved sweep as JSON (a rule parameter: a change reruns its chunks)."""
+    """The resolved sweep (every option, its base cases) as JSON (a rule parameter: a
+    change reruns its chunks)."""
     return json.dumps(sweep_spec(dataset, sweep), sort_keys=True)
 
 
@@ -37,8 +39,8 @@ def sweep_targets(dataset):
 def _chunk_work(wc):
     """Simulated case-seconds in one chunk (for the resource estimates)."""
     spec = sweep_spec(wc.dataset, wc.sweep)
-    dur = float(spec.get("overrides", {}).get("duration_s", 300.0))
-    return int(spec.get("chunk_size", 50)) * dur
+    dur = float(spec["overrides"].get("duration_s", CaseOptions.duration_s))
+    return int(spec["chunk_size"]) * dur
 
 
 rule sweep_chunk:
@@ -58,7 +60,7 @@ rule sweep_chunk:
     resources:
         # about 1 GB for the process and the shared aerodynamic table, 2 MB per case
         # (its wind series); about 100 us per simulated second and case, compile included
-        mem_mb=lambda wc: 1500 + 2 * int(sweep_spec(wc.dataset, wc.sweep).get("chunk_size", 50)),
+        mem_mb=lambda wc: 1500 + 2 * int(sweep_spec(wc.dataset, wc.sweep)["chunk_size"]),
         runtime=lambda wc: 10 + math.ceil(_chunk_work(wc) * 1e-4 / 60 * 5),
     shell:
         '"{PY}" -m pipeline --log {log:q} sweep-chunk '
