@@ -7,14 +7,15 @@ raw_root: data/raw
 processed_root: data/processed
 log_root: logs
 
-# Fit stage (defaults shown; see workflow/schemas/config.schema.yaml).
+# Fit stage (defaults shown: pipeline/options.py holds them, tests/test_options_schema.py
+# checks these; the keys are in workflow/schemas/config.schema.yaml).
 fit:
   steady: {method: auto, tolerance: 0.01, min_periods: 2.5, non_converged: exclude}
   aero: {method: cubic, symmetry: true, out_of_envelope: clamp}
   modal_basis: {selection: paper, orders: [1, 2], directions: [y, z], zeta: 0.02,
                 allocation_shapes: axis}
 
-# Rerun recordings, one per case (defaults shown; docs/recordings.md).
+# Rerun recordings, one per case (defaults shown, as above; docs/recordings.md).
 recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 600, arrow_m_per_N: 0.02,
              trajectory_rate_hz: 2.0}
 

@@ -1,8 +1,11 @@
 """Every option of every stage, in one module: types, defaults, validation, resolution.
 
-Each block of ``config.yaml`` becomes one frozen dataclass here, with its defaults;
-``workflow/schemas/config.schema.yaml`` checks names, types and ranges. The sections
-below, by stage:
+Each block of ``config.yaml`` becomes one frozen dataclass here, and the defaults live
+in these dataclasses and nowhere else: ``workflow/schemas/config.schema.yaml`` checks
+names, types and ranges but declares no default, so Snakemake's validation fills none
+in and the workflow, the command line and the Python API resolve the same options
+(tests/test_options_schema.py checks that the schema and the dataclasses agree, key
+for key, and that the schema has no default). The sections below, by stage:
 
 - fit: ``fit.steady`` :class:`SteadyOptions`, ``fit.aero`` :class:`AeroOptions`,
   ``fit.modal_basis`` :class:`ModalBasisOptions` (built by :func:`steady_options`,

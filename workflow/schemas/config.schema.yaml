@@ -2,7 +2,11 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: pipeline configuration (config.yaml)
 description: >
   Validated when the workflow starts; unknown keys, wrong types and values out
-  of range stop the run with a message naming the key.
+  of range stop the run with a message naming the key. No default is declared
+  here: an omitted option takes its dataclass field's default (default: see
+  pipeline/options.py), so the workflow and the command line resolve the same
+  options (tests/test_options_schema.py checks that this schema and the
+  dataclasses agree).
 type: object
 additionalProperties: false
 required: [datasets]
@@ -16,25 +20,20 @@ properties:
   raw_root:
     description: folder holding the dataset folders
     type: string
-    default: data/raw
   processed_root:
     description: folder for every stage's artifacts (regenerable, git-ignored)
     type: string
-    default: data/processed
   log_root:
     description: folder for the per-rule logs
     type: string
-    default: logs
   fit:
     description: fit stage (steady coefficients, aerodynamic table, modal basis)
     type: object
     additionalProperties: false
-    default: {}
     properties:
       steady:
         type: object
         additionalProperties: false
-        default: {}
         properties:
           method:
             description: >
@@ -43,51 +42,41 @@ properties:
               damped sinusoid), auto (the paper's when the record holds min_periods
               periods and has settled, else the fit)
             enum: [auto, last_period, damped_fit]
-            default: auto
           tolerance:
             description: convergence tolerance, fraction of each coefficient's range (1)
             type: number
             exclusiveMinimum: 0
             maximum: 0.5
-            default: 0.01
           min_periods:
             description: periods a record must hold for auto to use the paper's average (1)
             type: number
             minimum: 1
             maximum: 20
-            default: 2.5
           non_converged:
             description: a non-converged history is excluded from the table, or stops the run
             enum: [exclude, stop]
-            default: exclude
       aero:
         type: object
         additionalProperties: false
-        default: {}
         properties:
           method:
             description: interpolant the simulation uses (grid methods need a full grid; rbf for scattered conditions)
             enum: [linear, cubic, pchip, rbf]
-            default: cubic
           symmetry:
             description: fill mirrored sideslip from lateral symmetry (cy, cl, cn odd; cx, cz, cm even)
             type: boolean
-            default: true
           out_of_envelope:
             description: outside the table, clamp to its edge (counted) or raise
             enum: [clamp, raise]
-            default: clamp
           cv_methods:
             description: methods to cross-validate (fit/aero_fit_quality.parquet)
             type: array
             minItems: 1
             uniqueItems: true
             items: {enum: [linear, cubic, pchip, rbf]}
-            default: [linear, cubic, pchip, rbf]
       modal_basis:
         type: object
         additionalProperties: false
-        default: {}
         properties:
           selection:
             description: >
@@ -96,33 +85,28 @@ properties:
               auto (one full-shape coordinate per bending order and direction, classified
               from the shapes)
             enum: [paper, modes, auto]
-            default: paper
           modes:
             description: Mechanical mode numbers for selection modes
             type: array
             items: {type: integer, minimum: 1}
             uniqueItems: true
-            default: []
           orders:
             description: bending orders for selection paper/auto
             type: array
             items: {type: integer, minimum: 1, maximum: 10}
             minItems: 1
             uniqueItems: true
-            default: [1, 2]
           directions:
             description: bending planes for selection paper/auto
             type: array
             items: {enum: [y, z]}
             minItems: 1
             uniqueItems: true
-            default: [y, z]
           zeta:
             description: structural damping ratio of every modal coordinate (1)
             type: number
             minimum: 0
             maximum: 1
-            default: 0.02
           allocation_shapes:
             description: >
               shapes at the mounts for allocation and thrust: axis (sampled on the hull
@@ -130,17 +114,16 @@ properties:
               slope-based rotation times the arm) or section (rigid outrigger with the
               section rotation fitted from the nodes)
             enum: [axis, arm, section]
-            default: axis
           n_stations:
             description: stations along the hull axis for shape evaluation (1)
             type: integer
             minimum: 11
             maximum: 2001
-            default: 101
   cases:
     description: >
       simulation cases, one Snakemake job each (data/processed/<dataset>/sim/<case>.nc);
-      keys are case names, values override the case defaults (pipeline/sim/simulate.py)
+      keys are case names, values the case's options (pipeline.options.CaseOptions;
+      default: see pipeline/options.py)
     type: object
     propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
     additionalProperties:
@@ -150,9 +133,9 @@ properties:
         controller:
           description: open_loop (constant trim thrust), ttc, sec, sec_pitch (MODEL.md section 4 gains), lqr (designed gains, pipeline/sim/lqr.py)
           enum: [open_loop, ttc, sec, sec_pitch, lqr]
-        elastic_gains: {type: boolean, description: "modal-channel gains on (default: on for sec*)"}
-        deformed_allocation: {type: boolean, description: "allocate with the deformed B (default: sec*)"}
-        observer: {type: boolean, description: "disturbance observer on (default: sec*)"}
+        elastic_gains: {type: boolean, description: "modal-channel gains on (default: see pipeline/options.py)"}
+        deformed_allocation: {type: boolean, description: "allocate with the deformed B (default: see pipeline/options.py)"}
+        observer: {type: boolean, description: "disturbance observer on (default: see pipeline/options.py)"}
         observer_gain: {type: number, exclusiveMinimum: 0, maximum: 1000, description: "Lambda (1/s), times identity"}
         feedforward:
           description: paper (cancel all modelled forces) or keep_restoring (leave out F_S and the pendulum moment)
@@ -169,14 +152,14 @@ properties:
         duration_s: {type: number, exclusiveMinimum: 0, maximum: 36000, description: "simulated time (s)"}
         Ts_s: {type: number, minimum: 0.001, maximum: 0.1, description: "controller sample time (s)"}
         substeps: {type: integer, minimum: 1, maximum: 100, description: "RK4 steps per sample"}
-        thrust_model: {enum: [paper, full], description: "the plant's thrust model: paper (Eq. 5-7) or full mount rotation (default full: the plant's truth)"}
-        mount_shapes: {enum: [axis, arm, section], description: "the plant's mode shapes at the mounts: axis (the paper's), arm (rigid outrigger, default), section (outrigger turned by the fitted section rotation)"}
-        model_thrust_model: {enum: [paper, full], description: "the controller's model of the thrust (default: the paper's Delta for ttc and sec*, the plant's for lqr)"}
-        model_mount_shapes: {enum: [axis, arm, section], description: "the controller's model of the mount shapes (default: the paper's axis shapes for ttc and sec*, the plant's for lqr)"}
+        thrust_model: {enum: [paper, full], description: "the plant's thrust model: paper (Eq. 5-7) or full mount rotation (default: see pipeline/options.py)"}
+        mount_shapes: {enum: [axis, arm, section], description: "the plant's mode shapes at the mounts: axis (the paper's), arm (rigid outrigger), section (outrigger turned by the fitted section rotation) (default: see pipeline/options.py)"}
+        model_thrust_model: {enum: [paper, full], description: "the controller's model of the thrust: the paper's Delta or the full rotation (default: see pipeline/options.py)"}
+        model_mount_shapes: {enum: [axis, arm, section], description: "the controller's model of the mount shapes (default: see pipeline/options.py)"}
         allocation_rows: {enum: [all, rigid], description: "rows of B the allocation serves: all (the literal Eq. 16a, rigid and modal) or rigid (the six rigid-body rows only)"}
-        heaviness_N: {type: [number, "null"], minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N), overriding the vehicle's (null, the default: the manifest's vehicle.buoyancy_source, ingest/vehicle.json heaviness_N)"}
-        mass_model: {enum: [table1, fe], description: "M_RB, M_re and M_ee (MODEL.md section 8): fe (default; all three from the FE model's nodal mass distribution with the concentrated masses and the gas, fit/modal_basis.nc M_RB_fe, M_re_fe, M_ee_fe: M_sys positive definite without added mass) or table1 (the manifest's mass, CG, inertia in kg, m, kg m^2; M_re from the participation factors; M_ee the basis's generalized_mass)"}
-        added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (default; Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none"}
+        heaviness_N: {type: [number, "null"], minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N), overriding the vehicle's (null: the vehicle's, from the manifest's vehicle.buoyancy_source, ingest/vehicle.json heaviness_N; default: see pipeline/options.py)"}
+        mass_model: {enum: [table1, fe], description: "M_RB, M_re and M_ee (MODEL.md section 8): fe (all three from the FE model's nodal mass distribution with the concentrated masses and the gas, fit/modal_basis.nc M_RB_fe, M_re_fe, M_ee_fe: M_sys positive definite without added mass) or table1 (the manifest's mass, CG, inertia in kg, m, kg m^2; M_re from the participation factors; M_ee the basis's generalized_mass) (default: see pipeline/options.py)"}
+        added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none (default: see pipeline/options.py)"}
         initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
         initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
@@ -211,7 +194,7 @@ properties:
             modal_rate: {type: number, exclusiveMinimum: 0, description: "m kg1/2 s-1"}
             thrust_N: {type: number, exclusiveMinimum: 0}
             clip: {type: number, exclusiveMinimum: 0, description: "errors beyond clip x the excursions are clipped (1)"}
-            schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); default: one design at the reference speed, or with guidance 0.5 to 8 m/s"}
+            schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); empty: one design at the reference speed, or with guidance pipeline.options.DEFAULT_SCHEDULE_M_S and the reference speed (default: see pipeline/options.py)"}
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
             trim: {enum: [equilibrium, drag], description: "the design point: equilibrium (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
@@ -247,31 +230,26 @@ properties:
         description: factor on the elastic displacements drawn in 3-D (1); colours and plots are true values
         type: number
         exclusiveMinimum: 0
-        default: 20.0
       mesh_rate_hz:
         description: rate of the 3-D scene (hull mesh, elastic axis, thrust arrows), Hz
         type: number
         exclusiveMinimum: 0
-        default: 10.0
       max_vertices:
         description: hull-mesh vertices kept from the surface nodes (farthest-point sampling)
         type: integer
         minimum: 20
         maximum: 20000
-        default: 600
       arrow_m_per_N:
         description: drawn thrust-arrow length per newton, m/N
         type: number
         exclusiveMinimum: 0
-        default: 0.02
       trajectory_rate_hz:
         description: sample rate of the static trajectory polylines, Hz
         type: number
         exclusiveMinimum: 0
-        default: 2.0
   run_cases:
     description: >
-      names of the cases (keys of cases) to run; default every case. Typically set per
+      names of the cases (keys of cases) to run; absent: every case. Typically set per
       dataset under dataset_overrides (the merge cannot remove a case from cases)
     type: array
     uniqueItems: true
@@ -288,7 +266,7 @@ properties:
       additionalProperties: false
       required: [bases, parameters]
       properties:
-        enabled: {type: boolean, default: true, description: "part of the default run"}
+        enabled: {type: boolean, description: "part of the default run (default: see pipeline/options.py)"}
         bases:
           description: base cases (names in cases); every parameter point runs each, the first is the reference of the ratios
           type: array
@@ -296,7 +274,7 @@ properties:
           uniqueItems: true
           items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
         overrides: {type: object, description: "case options applied to every base (e.g. duration_s, wind)"}
-        sampling: {enum: [grid, random], default: grid}
+        sampling: {enum: [grid, random], description: "grid (the cartesian product) or random (default: see pipeline/options.py)"}
         samples: {type: integer, minimum: 1, maximum: 1000000, description: "random: number of points"}
         seed: {type: integer, minimum: 0, description: "random: numpy default_rng seed"}
         parameters:
@@ -317,22 +295,22 @@ properties:
                   integers: {type: array, items: {type: integer}, minItems: 2, maxItems: 2}
                 minProperties: 1
                 maxProperties: 1
-        chunk_size: {type: integer, minimum: 1, maximum: 100000, default: 50, description: "cases per job"}
+        chunk_size: {type: integer, minimum: 1, maximum: 100000, description: "cases per job (default: see pipeline/options.py)"}
         datasets:
-          description: datasets the sweep runs on (default every dataset)
+          description: "datasets the sweep runs on (default: see pipeline/options.py)"
           type: array
           items: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}
         summary:
           type: object
           additionalProperties: false
           properties:
-            x: {type: string, description: "parameter on the summary figure's x axis (default: the first)"}
+            x: {type: string, description: "parameter on the summary figure's x axis (default: see pipeline/options.py)"}
   claims:
     description: >
       How the paper's claims are judged (docs/simulation.md, section Claims;
       pipeline/claims.py): the chaos probe of the claim cases and the ensembles of
-      perturbed starts that judge the chaotic ones (metrics/ensembles.parquet). The
-      defaults live in pipeline.options.ClaimsOptions, not here.
+      perturbed starts that judge the chaotic ones (metrics/ensembles.parquet)
+      (default: see pipeline/options.py).
     type: object
     additionalProperties: false
     properties:
