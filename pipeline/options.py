@@ -1,4 +1,23 @@
-"""Every option of a simulation case, in one module: types, defaults, validation, resolution.
+"""Every option of every stage, in one module: types, defaults, validation, resolution.
+
+Each block of ``config.yaml`` becomes one frozen dataclass here, and the defaults live
+in these dataclasses and nowhere else: ``workflow/schemas/config.schema.yaml`` checks
+names, types and ranges but declares no default, so Snakemake's validation fills none
+in and the workflow, the command line and the Python API resolve the same options
+(tests/test_options_schema.py checks that the schema and the dataclasses agree, key
+for key, and that the schema has no default). The sections below, by stage:
+
+- fit: ``fit.steady`` :class:`SteadyOptions`, ``fit.aero`` :class:`AeroOptions`,
+  ``fit.modal_basis`` :class:`ModalBasisOptions` (built by :func:`steady_options`,
+  :func:`aero_options`, :func:`modal_basis_options`);
+- sim: ``cases.<name>`` :class:`CaseOptions` with :class:`WindOptions`,
+  :class:`LQRWeights`, :class:`GuidanceOptions` and :class:`ActuatorOptions`, and
+  its resolution for a model (:func:`resolve`, :class:`ResolvedCase`);
+- recordings: ``recordings`` :class:`RecordingOptions`;
+- sweeps: ``sweeps.<name>`` :class:`SweepOptions`;
+- claims and ensembles: ``claims`` :class:`ClaimsOptions`;
+- the workflow's folders: ``raw_root``, ``processed_root``, ``log_root``
+  :class:`PathOptions`.
 
 A case option travels from ``config.yaml`` to the compiled kernel through one
 step each way:
@@ -6,9 +25,7 @@ step each way:
 1. ``CaseOptions.from_dict(d)``: the dict (a ``cases.<name>`` entry, or the JSON a
    rule passes to ``python -m pipeline sim --options``) is validated once against
    the case schema of ``workflow/schemas/config.schema.yaml`` (unknown keys, types,
-   ranges) and becomes frozen dataclasses whose fields are enums and tuples. The
-   defaults live here, in the dataclasses, and nowhere else (the schema declares
-   none for case options; tests/test_options.py checks that they agree).
+   ranges) and becomes frozen dataclasses whose fields are enums and tuples.
 2. :func:`resolve`: the options of a case with the model's size become a
    :class:`ResolvedCase`: explicit gain vectors over the 6 + nq channels, every
    switch a boolean (elastic gains, deformed allocation, observer), the allocator,
@@ -23,13 +40,224 @@ Units are in the field names; frames as in MODEL.md §2.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from collections.abc import Mapping
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError
+
+# --------------------------------------------------------------------------------------------
+# building options from configuration dicts
+# --------------------------------------------------------------------------------------------
+
+
+def _from_dict(cls, d: dict | None):
+    """``cls`` from a configuration dict: NaN and infinities refused, unknown keys refused
+    (naming the expected ones), lists made tuples; the omitted fields take their defaults."""
+    from .config import check_finite
+
+    d = dict(d or {})
+    check_finite(d, f"{cls.__name__} (--options or config.yaml)")
+    names = {f.name for f in fields(cls)}
+    unknown = set(d) - names
+    if unknown:
+        raise ConfigError(f"unknown option(s) {sorted(unknown)} for {cls.__name__}; expected "
+                          f"{sorted(names)}", "config.yaml")
+    for f in fields(cls):
+        if f.name in d and isinstance(d[f.name], list):
+            d[f.name] = tuple(d[f.name])
+    return cls(**d)
+
+
+def option_fields(cls) -> list[str]:
+    """The field names of an options dataclass (for the schema agreement test)."""
+    return [f.name for f in fields(cls)]
+
+
+# --------------------------------------------------------------------------------------------
+# fit: fit.steady, fit.aero, fit.modal_basis
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SteadyOptions:
+    """fit.steady: how steady values are taken from the FSI histories."""
+
+    method: str = "auto"
+    tolerance: float = 0.01
+    min_periods: float = 2.5
+    non_converged: str = "exclude"
+
+
+@dataclass(frozen=True)
+class AeroOptions:
+    """fit.aero: the aerodynamic table and its interpolant."""
+
+    method: str = "cubic"
+    symmetry: bool = True
+    out_of_envelope: str = "clamp"
+    cv_methods: tuple[str, ...] = ("linear", "cubic", "pchip", "rbf")
+
+
+SELECTIONS = ("paper", "modes", "auto")
+"""The modal basis's selections (ModalBasisOptions.selection)."""
+ALLOCATION_SHAPES = ("axis", "arm", "section")
+"""The shapes its allocation rows can use (ModalBasisOptions.allocation_shapes)."""
+
+
+@dataclass(frozen=True)
+class ModalBasisOptions:
+    """Choices of the reduced modal basis (config.yaml ``fit.modal_basis``,
+    :mod:`pipeline.fit.modal`; docs/modal_basis.md §1 and its option table).
+
+    Which coordinates the basis keeps (MODEL.md §2: the paper's y/z split, listed modes,
+    or modes found by the shape classification), their structural damping (MODEL.md §3),
+    which shapes feed the allocation matrix (MODEL.md §4) and the hull stations; then the
+    numerical knobs of the point fits and the rank analysis and the tolerances of the
+    consistency checks, from ``window_nodes`` on (:data:`PYTHON_ONLY`: the Python API
+    sets them, config.yaml cannot).
+
+    Attributes
+    ----------
+    selection : {"paper", "modes", "auto"}
+        ``paper`` (MODEL.md §2): the bending mode of each order in `orders` and
+        direction in `directions` (from the manifest's mode metadata), one
+        coordinate per (order, direction) keeping only that direction's
+        component of the shape, ordered all y first then z (q1y, q2y, q1z,
+        q2z). ``modes``: the Mechanical mode numbers in `modes`, one coordinate
+        each with the full 3-D shape, named ``m01`` etc. ``auto``: bending modes
+        found by classifying every mode from its shapes, one full-shape
+        coordinate per (order, direction).
+    modes : tuple of int
+        Mechanical mode numbers for ``selection="modes"``.
+    orders : tuple of int
+        Bending orders (1 = first) for ``paper`` and ``auto``.
+    directions : tuple of str
+        Bending directions ("y" lateral, "z" vertical) for ``paper`` and ``auto``.
+    zeta : float
+        Structural damping ratio of every coordinate (MODEL.md §3), >= 0.
+    allocation_shapes : {"axis", "arm", "section"}
+        Shapes used for the modal rows of the allocation matrix (MODEL.md §4).
+        ``axis``: the axis displacement at the mount's x (the paper's Phi_bar;
+        for the split basis no x row). ``arm``: rigid outrigger, axis
+        translation plus the section rotation taken from the slopes
+        (theta_z = d(uy)/dx, theta_y = -d(uz)/dx, theta_x = torsion) times the
+        arm from the axis point to the mount. ``section``: the same with the
+        section rotation fitted from the nodal x displacements (the true rigid
+        rotation of a Timoshenko section, smaller than the slope by the shear
+        angle; for a split coordinate only the kept component contributes).
+    n_stations : int
+        Hull-axis stations (uniform from the tail to the nose node), >= 2.
+    window_nodes : int
+        Nodes in the point-evaluation window (before the level rules), >= 12.
+    n_slices : int
+        Slices in x for the section masses and the buoyancy integral, >= 20.
+    rank_rtol : float
+        Singular values of B0 below ``rank_rtol * max`` count as zero.
+    zero_row_rtol : float
+        A row of B0 is uncontrollable when its norm is below ``zero_row_rtol``
+        times its scale (P rows: the largest P row norm; modal rows:
+        sqrt(n_propellers) times the coordinate's largest nodal displacement).
+    participation_rtol : float
+        Largest |Gamma_jk - Gamma_nodal,jk| / sqrt(M_RB,nodal,kk) accepted between the
+        participation factors and their nodal recomputation (:mod:`pipeline.fit.modal.consistency`;
+        measured: 0.0011 on the 1990-node reference, 0.017 on the 706-node skyship_b,
+        0.13 on the 178-node example; a swapped, sign-flipped or mis-scaled factor of a
+        dominant mode is >= 0.3).
+    origin_rtol : float
+        Largest distance of the point the rotational participation factors are about
+        from the body origin, as a fraction of the hull length (measured: 1e-5 L on the
+        reference, 6e-5 L on skyship_b, 4e-3 L on the example).
+    rigid_mass_rtol : float
+        Largest difference between the manifest's rigid-body mass matrix and the nodal
+        model's, entry by entry relative to sqrt(M_ii M_jj) (measured: 1e-4 on the
+        reference's mass and CG, 0.0023 on skyship_b, 0.0084 on the example).
+    """
+
+    selection: str = "paper"
+    modes: tuple[int, ...] = ()
+    orders: tuple[int, ...] = (1, 2)
+    directions: tuple[str, ...] = ("y", "z")
+    zeta: float = 0.02
+    allocation_shapes: str = "axis"
+    n_stations: int = 101
+    window_nodes: int = 84
+    n_slices: int = 400
+    rank_rtol: float = 1e-6
+    zero_row_rtol: float = 1e-4
+    participation_rtol: float = 0.2
+    origin_rtol: float = 0.01
+    rigid_mass_rtol: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("modes", "orders", "directions"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        if self.selection not in SELECTIONS:
+            raise ConfigError(f"modal basis selection = {self.selection!r}; expected one of "
+                              f"{', '.join(SELECTIONS)}")
+        if self.allocation_shapes not in ALLOCATION_SHAPES:
+            raise ConfigError(f"allocation_shapes = {self.allocation_shapes!r}; expected one "
+                              f"of {', '.join(ALLOCATION_SHAPES)}")
+        if self.selection == "modes":
+            if not self.modes:
+                raise ConfigError("selection = 'modes' needs a non-empty list of Mechanical "
+                                  "mode numbers in `modes`")
+            if len(set(self.modes)) != len(self.modes):
+                raise ConfigError(f"modes = {list(self.modes)} lists a mode twice")
+        else:
+            if not self.orders or any(int(o) != o or o < 1 for o in self.orders):
+                raise ConfigError(f"orders = {list(self.orders)}; expected positive integers")
+            if len(set(self.orders)) != len(self.orders):
+                raise ConfigError(f"orders = {list(self.orders)} lists an order twice")
+            if not self.directions or any(d not in ("y", "z") for d in self.directions):
+                raise ConfigError(f"directions = {list(self.directions)}; expected 'y' "
+                                  "and/or 'z' (bending planes)")
+            if len(set(self.directions)) != len(self.directions):
+                raise ConfigError(f"directions = {list(self.directions)} lists one twice")
+        if not (np.isfinite(self.zeta) and self.zeta >= 0.0):
+            raise ConfigError(f"zeta = {self.zeta}; expected a finite ratio >= 0")
+        if self.n_stations < 2:
+            raise ConfigError(f"n_stations = {self.n_stations}; expected >= 2")
+        if self.window_nodes < 12:
+            raise ConfigError(f"window_nodes = {self.window_nodes}; expected >= 12")
+        if self.n_slices < 20:
+            raise ConfigError(f"n_slices = {self.n_slices}; expected >= 20")
+        for name in ("rank_rtol", "zero_row_rtol", "participation_rtol", "origin_rtol",
+                     "rigid_mass_rtol"):
+            v = getattr(self, name)
+            if not (0.0 < v < 1.0):
+                raise ConfigError(f"{name} = {v}; expected 0 < value < 1")
+
+
+PYTHON_ONLY: dict[type, tuple[str, ...]] = {
+    ModalBasisOptions: ("window_nodes", "n_slices", "rank_rtol", "zero_row_rtol",
+                        "participation_rtol", "origin_rtol", "rigid_mass_rtol"),
+}
+"""Option fields the configuration schema does not list: the Python API sets them,
+config.yaml cannot (the numerical knobs and tolerances of the modal basis)."""
+
+
+def steady_options(d: dict | None) -> SteadyOptions:
+    """config.yaml's ``fit.steady`` (or the rule's JSON of it) as a SteadyOptions."""
+    return _from_dict(SteadyOptions, d)
+
+
+def aero_options(d: dict | None) -> AeroOptions:
+    """config.yaml's ``fit.aero`` as an AeroOptions."""
+    return _from_dict(AeroOptions, d)
+
+
+def modal_basis_options(d: dict | None) -> ModalBasisOptions:
+    """config.yaml's ``fit.modal_basis`` as a ModalBasisOptions."""
+    return _from_dict(ModalBasisOptions, d)
+
+
+# --------------------------------------------------------------------------------------------
+# sim: cases.<name>
+# --------------------------------------------------------------------------------------------
 
 N_RIGID = 6
 """Rigid-body channels x y z phi theta psi (the first six of every gain vector)."""
@@ -567,6 +795,187 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         model_thrust_model=mtm, model_mount_shapes=mms)
 
 
-def option_fields(cls) -> list[str]:
-    """The field names of an options dataclass (for the schema agreement test)."""
-    return [f.name for f in fields(cls)]
+# --------------------------------------------------------------------------------------------
+# recordings
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    """Choices of a recording (config.yaml ``recordings:``; pipeline.recordings,
+    docs/recordings.md).
+
+    Attributes
+    ----------
+    exaggeration : float
+        Factor on the elastic displacements drawn in 3-D (hull mesh, elastic
+        axis, mount positions), > 0. Colours and time series are true values.
+    mesh_rate_hz : float
+        Rate of the 3-D scene (mesh, thrust arrows), Hz, > 0;
+        capped at the simulation's sample rate.
+    max_vertices : int
+        Hull mesh vertices (surface nodes kept), >= 20.
+    arrow_m_per_N : float
+        Drawn arrow length per newton of thrust, m/N, > 0.
+    trajectory_rate_hz : float
+        Sample rate of the static trajectory polylines, Hz, > 0.
+    """
+
+    exaggeration: float = 20.0
+    mesh_rate_hz: float = 10.0
+    max_vertices: int = 600
+    arrow_m_per_N: float = 0.02
+    trajectory_rate_hz: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"recordings.{name} = {v!r}; expected a finite number > 0",
+                                  column=f"recordings.{name}")
+        if int(self.max_vertices) != self.max_vertices or self.max_vertices < 20:
+            raise ConfigError(f"recordings.max_vertices = {self.max_vertices!r}; expected an "
+                              "integer >= 20", column="recordings.max_vertices")
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> RecordingOptions:
+        d = dict(d or {})
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(f"unknown recordings option(s) {unknown}; expected "
+                              f"{sorted(cls.__dataclass_fields__)}", column="recordings")
+        return cls(**d)
+
+
+
+# --------------------------------------------------------------------------------------------
+# sweeps.<name>
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepSummaryOptions:
+    """A sweep's summary figure (config.yaml ``sweeps.<name>.summary``)."""
+
+    x: str | None = None
+    """the parameter on the figure's x axis; None: the first parameter"""
+    hue: str | None = None
+    """a parameter drawn as one line per value (with ``panels``)"""
+    title: str | None = None
+    """added to the figure's title"""
+    panels: tuple[dict, ...] | None = None
+    """a parameter study's panels instead of the default three (pipeline.sweeps.study_figure):
+    each ``{metric, base}``, ``{metric, ratio: [numerator, denominator]}`` or ``{metric}``"""
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """A sweep (config.yaml ``sweeps.<name>``; pipeline.sweeps, docs/sweeps.md): the base
+    cases, the overrides applied to them, the parameters that vary and how they are
+    sampled, the chunks. ``bases`` and ``parameters`` have no default: the schema requires
+    them. :func:`pipeline.sweeps.resolve` passes on every field (``to_dict``) with the
+    sweep's ``name`` and its base ``cases``."""
+
+    bases: tuple[str, ...]
+    """base cases (names in ``cases``): every parameter point runs each, the first is the
+    reference of the ratios"""
+    parameters: dict[str, Any]
+    """dotted case-option paths (``wind.amplitude_m_s``, ``heaviness_N``, ...) or
+    ``KP_scale`` / ``KD_scale`` / ``gain_scale``, and their values: grid, a list; random, a
+    list (choice), ``{uniform: [lo, hi]}`` or ``{integers: [lo, hi]}``"""
+    enabled: bool = True
+    """part of the default run"""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """case options applied to every base (e.g. duration_s, wind)"""
+    sampling: str = "grid"
+    """``grid`` (the cartesian product, in declared order) or ``random``"""
+    samples: int | None = None
+    """random: the number of points (required then)"""
+    seed: int = 0
+    """random: the numpy default_rng seed"""
+    chunk_size: int = 50
+    """cases per job"""
+    datasets: tuple[str, ...] | None = None
+    """the datasets the sweep runs on; None: every dataset"""
+    summary: SweepSummaryOptions = field(default_factory=SweepSummaryOptions)
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = "sweeps") -> SweepOptions:
+        """A ``sweeps.<name>`` entry (``where`` names it in messages)."""
+        d = dict(d)
+        missing = [f.name for f in fields(cls)
+                   if f.default is MISSING and f.default_factory is MISSING and f.name not in d]
+        if missing:
+            raise ConfigError(f"{where}: {', '.join(missing)} missing (a sweep needs bases and "
+                              "parameters)", "config.yaml", column=where)
+        summary = d.pop("summary", None)
+        o = _from_dict(cls, d)
+        if summary is not None:
+            o = replace(o, summary=_from_dict(SweepSummaryOptions, summary))
+        return o
+
+    def to_dict(self) -> dict:
+        """Every field as plain JSON-able values (tuples as lists)."""
+        return _plain(asdict(self))
+
+# --------------------------------------------------------------------------------------------
+# claims and ensembles
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ClaimsOptions:
+    """config.yaml ``claims``: the ensembles and how their fractions become verdicts
+    (pipeline.claims, pipeline.ensembles; docs/simulation.md, section Claims).
+
+    The defaults are here and nowhere else (the schema declares none; a test checks that
+    its keys are these fields).
+    """
+
+    ensemble_size: int = 32
+    """perturbed starts per chaotic claim case"""
+    offset_m: float = 1e-3
+    """each start's position moved by exactly this (m), in a random direction"""
+    rotation_rad: float = 1e-3
+    """and its Euler angles by exactly this (rad), in another random direction"""
+    seed: int = 20260317
+    """numpy default_rng seed of the directions"""
+    probe_m: float = 1e-6
+    """the chaos probe: the start moved by this in position (m) ..."""
+    probe_rad: float = 1e-6
+    """... and in attitude (rad); also a thousandth of both (the linearity check)"""
+    chaos_threshold: float = 0.01
+    """a case is chaotic when the probe moves a metric by more than this fraction of its
+    value (or of its floor, pipeline.ensembles.CHAOS_METRICS)"""
+    holds_fraction: float = 0.8
+    """an ensemble claim holds when it holds for at least this fraction of the starts
+    whose precondition holds"""
+    min_testable_fraction: float = 0.5
+    """an ensemble claim is not testable when its precondition holds for fewer starts"""
+
+    @classmethod
+    def from_dict(cls, d: Mapping | None) -> ClaimsOptions:
+        return _from_dict(cls, dict(d or {}))
+
+
+# --------------------------------------------------------------------------------------------
+# the workflow's folders: raw_root, processed_root, log_root
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PathOptions:
+    """Where the workflow reads and writes (config.yaml's top-level ``raw_root``,
+    ``processed_root``, ``log_root``; workflow/rules/common.smk)."""
+
+    raw_root: str = "data/raw"
+    """folder holding the dataset folders (``<raw_root>/<dataset>/``)"""
+    processed_root: str = "data/processed"
+    """folder for every stage's artifacts (regenerable, git-ignored)"""
+    log_root: str = "logs"
+    """folder for the per-rule logs"""
+
+    @classmethod
+    def from_config(cls, cfg: Mapping) -> PathOptions:
+        """The folders of a whole configuration (its other keys are other options)."""
+        return cls(**{f.name: cfg[f.name] for f in fields(cls) if f.name in cfg})
