@@ -29,12 +29,11 @@ PROVENANCE_KEY = b"pipeline"
 
 
 def file_sha256(path: str | Path, chunk: int = 1 << 20) -> str:
-    """SHA-256 hex digest of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(chunk):
-            h.update(block)
-    return h.hexdigest()
+    """SHA-256 hex digest of a file's bytes (a regular file: opened non-blocking, and an
+    InputError for a named pipe or a device, which would otherwise block or never end)."""
+    from .safety import sha256_regular
+
+    return sha256_regular(path, chunk)
 
 
 def tree_sha256(files: Mapping[str, str]) -> str:
