@@ -20,8 +20,8 @@ node (checked at ingest, which parses them).
 
 from __future__ import annotations
 
-import hashlib
 import math
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path, PurePosixPath
@@ -30,12 +30,21 @@ from typing import Any
 import jsonschema
 import yaml
 
-from .errors import InputError
+from .errors import InputError, quote
+from .safety import (
+    check_regular,
+    inside,
+    limit,
+    limit_hint,
+    not_regular,
+    read_regular,
+    sha256_regular,
+)
 
 MANIFEST_NAME = "manifest.yaml"
 
 
-def load_yaml_with_lines(path: Path, scalars: dict | None = None
+def load_yaml_with_lines(path: Path, scalars: dict | None = None, untrusted: bool = False
                          ) -> tuple[Any, dict[tuple, int]]:
     """Load YAML safely and map each key path to its 1-based line number.
 
@@ -45,6 +54,13 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None
     scalars : dict, optional
         Filled with the source text of each scalar value, by key path (``.NaN``,
         ``1.0e+400``), for messages.
+    untrusted : bool
+        A dataset's manifest (issue 19): the file must be a regular file within
+        ``manifest_bytes``, and one pass over its YAML events, before any document is
+        built, refuses aliases and anchors, more than ``manifest_nodes`` values, a
+        nesting deeper than ``manifest_depth``, a value longer than
+        ``manifest_scalar_chars`` and more entries than ``conditions`` or ``modes``
+        (pipeline.safety.LIMITS), each naming the line.
 
     Returns
     -------
@@ -55,13 +71,22 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None
     """
     from .ingest.text import utf16_note
 
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError("file not found", path,
-                         hint="a dataset folder needs a manifest.yaml") from None
-    except IsADirectoryError:
-        raise InputError("expected a YAML file, found a directory", path) from None
+    if untrusted:
+        try:
+            raw = read_regular(path, "dataset manifest (manifest.yaml)", "manifest_bytes")
+        except InputError as exc:
+            if exc.message.startswith("not found"):
+                raise InputError("file not found", path,
+                                 hint="a dataset folder needs a manifest.yaml") from None
+            raise
+    else:
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            raise InputError("file not found", path,
+                             hint="a dataset folder needs a manifest.yaml") from None
+        except IsADirectoryError:
+            raise InputError("expected a YAML file, found a directory", path) from None
     note = utf16_note(raw)
     if note:
         raise InputError(f"{note}; expected UTF-8 YAML", path, 1,
@@ -75,19 +100,23 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None
         raise InputError(f"not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r})",
                          path, raw[: exc.start].count(b"\n") + 1,
                          hint="save the manifest as UTF-8") from None
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
-    try:
-        node = yaml.compose(text, Loader=loader)
-        data = yaml.load(text, Loader=loader)
+    del raw
+    loader_cls = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
+    anchor = _prescan(text, path, loader_cls) if untrusted else None
+    loader = loader_cls(text)
+    try:  # one parse: the node tree (for the lines), then the document built from it
+        node = loader.get_single_node()
+        data = None if node is None else loader.construct_document(node)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = None if mark is None else mark.line + 1
-        hint = None
-        if isinstance(exc, yaml.constructor.ConstructorError) and "python" in str(exc):
-            hint = ("tags that build Python objects are refused: the manifest is loaded with "
-                    "YAML's safe loader; write plain values")
-        raise InputError(f"invalid YAML: {getattr(exc, 'problem', exc)}", path, line,
-                         hint=hint) from None
+        raise _yaml_error(exc, path) from None
+    finally:
+        loader.dispose()
+    if anchor is not None:  # after the parse, which names a duplicate anchor in full
+        name, line = anchor
+        raise InputError(f"YAML anchor &{quote(name, 40)[1:-1]}: anchors and aliases are "
+                         "refused in a manifest (an alias repeats the anchored value; a "
+                         "few lines of them can expand to billions of values); expected plain "
+                         "values", path, line, hint="write the value out where it is needed")
     lines: dict[tuple, int] = {}
     visited: set[int] = set()  # an alias repeats a node (and may make a cycle)
 
@@ -103,9 +132,10 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None
             for k, v in n.value:
                 if isinstance(k, yaml.ScalarNode) and k.value in first:
                     # safe_load would silently keep the last one
-                    raise InputError(f"{_dotted(key + (k.value,))}: key {k.value!r} appears "
-                                     f"twice in one mapping (first at line {first[k.value]})",
-                                     path, k.start_mark.line + 1, _dotted(key + (k.value,)))
+                    raise InputError(f"{_dotted(key + (k.value,))}: key {quote(k.value)} "
+                                     f"appears twice in one mapping (first at line "
+                                     f"{first[k.value]})", path, k.start_mark.line + 1,
+                                     _dotted(key + (k.value,)))
                 if isinstance(k, yaml.ScalarNode):
                     first[k.value] = k.start_mark.line + 1
                 lines[key + (k.value,)] = k.start_mark.line + 1
@@ -117,6 +147,144 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None
 
     walk(node, ())
     return data, lines
+
+
+def _yaml_error(exc: yaml.YAMLError, path: Path) -> InputError:
+    """The loader's whole explanation, as one message: its context (with its place), the
+    problem and the note of a ``MarkedYAMLError`` (a duplicate anchor reads "found
+    duplicate anchor 'a'; first occurrence at line 3, column 4; second occurrence"), each
+    cut to a bounded length; the line is the problem's."""
+    mark = getattr(exc, "problem_mark", None)
+    line = None if mark is None else mark.line + 1
+    parts = []
+    context, cmark = getattr(exc, "context", None), getattr(exc, "context_mark", None)
+    if context:
+        where = ""
+        if cmark is not None and (mark is None or (cmark.line, cmark.column) !=
+                                  (mark.line, mark.column)):
+            where = f" at line {cmark.line + 1}, column {cmark.column + 1}"
+        parts.append(_cut(context) + where)
+    problem = getattr(exc, "problem", None)
+    if problem:
+        where = "" if mark is None else f" (line {mark.line + 1}, column {mark.column + 1})"
+        parts.append(_cut(problem) + (where if context else ""))
+    note = getattr(exc, "note", None)
+    if note:
+        parts.append(_cut(note))
+    if not parts:
+        parts.append(_cut(str(exc)))
+    hint = None
+    if isinstance(exc, yaml.constructor.ConstructorError) and "python" in str(exc):
+        hint = ("tags that build Python objects are refused: the manifest is loaded with "
+                "YAML's safe loader; write plain values")
+    return InputError(f"invalid YAML: {'; '.join(parts)}", path, line, hint=hint)
+
+
+def _cut(text: str, n: int = 300) -> str:
+    return text if len(text) <= n else f"{text[:n]}... ({len(text)} characters)"
+
+
+_COUNTED = {("aero", "conditions"): "conditions", ("structure", "modes"): "modes"}
+"""The manifest's lists whose length is limited (pipeline.safety.LIMITS)."""
+
+
+def _prescan(text: str, path: Path, loader_cls: type) -> tuple[str, int] | None:
+    """One pass over the manifest's YAML events, before any document is built.
+
+    Refuses (InputError naming the line) an alias, more than ``manifest_nodes`` values, a
+    nesting deeper than ``manifest_depth``, a scalar longer than
+    ``manifest_scalar_chars``, and a list ``aero.conditions`` or ``structure.modes``
+    longer than its limit: libyaml emits the events one at a time, so this pass holds
+    no more than the current path, and a refusal comes as soon as a limit is passed
+    (a manifest of 100,000 conditions is refused at the 10,001st). Returns the first
+    anchor (its name and line), refused by the caller after the parse (which reports a
+    duplicate anchor with the loader's own explanation), or None.
+    """
+    max_nodes, max_depth = limit("manifest_nodes"), limit("manifest_depth")
+    max_chars = limit("manifest_scalar_chars")
+    counted = {k: limit(v) for k, v in _COUNTED.items()}
+    anchors: dict[str, int] = {}
+    first_anchor = None
+    # one frame per open collection: [is_mapping, path, next index or current key,
+    # expecting a key, limit of its length or None]
+    stack: list[list] = []
+    nodes = 0
+    loader = loader_cls(text)
+    try:
+        while True:
+            ev = loader.get_event()
+            if ev is None or isinstance(ev, yaml.StreamEndEvent):
+                break
+            if isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+                stack.pop()
+                if stack and stack[-1][0]:
+                    stack[-1][3] = True  # the value is complete: a key comes next
+                continue
+            if not isinstance(ev, yaml.NodeEvent):
+                continue
+            line = ev.start_mark.line + 1
+            nodes += 1
+            key: tuple = ()
+            is_key = False
+            if stack:
+                top = stack[-1]
+                if top[0]:  # in a mapping
+                    if top[3]:
+                        is_key = True
+                        top[2] = ev.value if isinstance(ev, yaml.ScalarEvent) else "?"
+                        top[3] = False
+                        key = top[1]
+                    else:
+                        key = top[1] + (top[2],)
+                        if not isinstance(ev, yaml.CollectionStartEvent):
+                            top[3] = True
+                else:
+                    key = top[1] + (top[2],)
+                    top[2] += 1
+                    if top[4] is not None and top[2] > top[4]:
+                        name = _COUNTED[top[1]]
+                        raise InputError(f"{_dotted(top[1])}: more than {top[4]} entries (entry "
+                                         f"{top[2]} is at line {line}); the limit is {top[4]} "
+                                         f"{name}", path, line, _dotted(top[1]),
+                                         hint=limit_hint(name))
+            if isinstance(ev, yaml.AliasEvent):
+                name = ev.anchor or ""
+                at = f" (anchored at line {anchors[name]})" if name in anchors else ""
+                raise InputError(f"YAML alias *{quote(name, 40)[1:-1]}{at}: anchors and "
+                                 "aliases are refused in a manifest (an alias repeats the "
+                                 "anchored value; a few lines of them can expand to billions "
+                                 "of values, or refer to themselves); expected plain values",
+                                 path, line, _dotted(key) if key else None,
+                                 hint="write the value out where it is needed")
+            if nodes > max_nodes:
+                raise InputError(f"more than {max_nodes} YAML values (scalars, lists and "
+                                 f"mappings); the limit is {max_nodes}", path, line,
+                                 hint=limit_hint("manifest_nodes"))
+            if ev.anchor is not None:
+                anchors.setdefault(ev.anchor, line)
+                first_anchor = first_anchor or (ev.anchor, line)
+            if isinstance(ev, yaml.ScalarEvent) and len(ev.value) > max_chars:
+                what = "key" if is_key else "value"
+                raise InputError(f"{_dotted(key) if key else '(top level)'}: a {what} of "
+                                 f"{len(ev.value)} characters ({quote(ev.value, 40)}); the "
+                                 f"limit is {max_chars}", path, line,
+                                 _dotted(key) if key else None,
+                                 hint=limit_hint("manifest_scalar_chars"))
+            if isinstance(ev, yaml.CollectionStartEvent):
+                if len(stack) + 1 > max_depth:
+                    raise InputError(f"{_dotted(key)}: nested more than {max_depth} levels "
+                                     f"deep; the limit is {max_depth}", path, line,
+                                     _dotted(key) if key else None,
+                                     hint=limit_hint("manifest_depth"))
+                mapping = isinstance(ev, yaml.MappingStartEvent)
+                path_of = key if not is_key else key + ("?",)
+                cap = None if mapping else counted.get(path_of)
+                stack.append([mapping, path_of, None if mapping else 0, True, cap])
+    except yaml.YAMLError as exc:
+        raise _yaml_error(exc, path) from None
+    finally:
+        loader.dispose()
+    return first_anchor
 
 
 def non_finite(obj: Any, key: tuple = (), strings: bool = False
@@ -263,18 +431,26 @@ class Manifest:
 
 
 def resolve_inside(root: Path, rel: str, manifest: Path, line: int | None, key: str) -> Path:
-    """Resolve ``rel`` against ``root``, refusing absolute paths and escapes."""
+    """Resolve ``rel`` against ``root``: it must stay inside the folder and be a regular
+    file (not a directory, named pipe, device or socket; not a symbolic link loop or a
+    dangling link). Nothing is opened."""
+    shown = quote(rel)
     p = PurePosixPath(rel.replace("\\", "/"))
     if p.is_absolute() or Path(rel).is_absolute() or ".." in p.parts:
-        raise InputError(f"{key} = {rel!r}: paths must be relative and stay inside the dataset "
+        raise InputError(f"{key} = {shown}: paths must be relative and stay inside the dataset "
                          "folder (no absolute paths, no '..')", manifest, line, key)
-    full = (root / Path(*p.parts)).resolve()
-    if not full.is_relative_to(root.resolve()):
-        raise InputError(f"{key} = {rel!r} resolves outside the dataset folder", manifest,
-                         line, key)
-    if not full.is_file():
-        raise InputError(f"{key} = {rel!r}: file not found in {root}", manifest, line, key,
+    full, why = inside(root, root / Path(*p.parts))
+    if full is None:
+        raise InputError(f"{key} = {shown} {why}; expected a file inside the dataset folder",
+                         manifest, line, key)
+    why = not_regular(root / Path(*p.parts))
+    if why == "not found":
+        raise InputError(f"{key} = {shown}: file not found in {root}", manifest, line, key,
                          hint="add the file or correct the manifest")
+    if why is not None:
+        raise InputError(f"{key} = {shown} is {why}; expected a regular file (an export)",
+                         manifest, line, key, hint="a dataset folder holds regular files "
+                                                   "only: replace it by the exported file")
     return full
 
 
@@ -291,8 +467,13 @@ def load_manifest(root: str | Path) -> Manifest:
     if not root.is_dir():
         raise InputError("dataset folder not found", root,
                          hint="data/raw/<dataset>/ must exist and hold manifest.yaml")
+    if os.path.lexists(path):
+        _, why = inside(root, path)
+        if why is not None:
+            raise InputError(f"manifest.yaml {why}; expected the dataset's manifest, a regular "
+                             "file inside the folder", path)
     scalars: dict[tuple, str] = {}
-    data, lines = load_yaml_with_lines(path, scalars)
+    data, lines = load_yaml_with_lines(path, scalars, untrusted=True)
     if not isinstance(data, dict):
         raise InputError("the manifest must be a YAML mapping", path, 1)
     try:
@@ -333,6 +514,7 @@ def load_manifest(root: str | Path) -> Manifest:
         raise InputError("structure.modes needs structure.frequencies_file", path,
                          m.line(("structure",)), "structure.frequencies_file")
     m.raw_files()  # every referenced file exists, inside the folder
+    _check_sizes(m)
     _check_files_distinct(m)
     return m
 
@@ -344,7 +526,7 @@ def _check_unique(m: Manifest) -> None:
         key = ("aero", "conditions", i)
         pt = (float(c["V_m_s"]), float(c["alpha_deg"]), float(c["beta_deg"]))
         if c["id"] in seen_id:
-            raise InputError(f"condition id {c['id']!r} is listed twice (first at line "
+            raise InputError(f"condition id {quote(c['id'])} is listed twice (first at line "
                              f"{m.line(('aero', 'conditions', seen_id[c['id']]))})", m.path,
                              m.line(key), "aero.conditions")
         if pt in seen_pt:
@@ -366,7 +548,7 @@ def _check_unique(m: Manifest) -> None:
         if col in by_col:
             key = ("aero", "coefficients", name, "column")
             first = ("aero", "coefficients", by_col[col], "column")
-            raise InputError(f"{_dotted(key)} = {col!r} is also {_dotted(first)} (line "
+            raise InputError(f"{_dotted(key)} = {quote(col)} is also {_dotted(first)} (line "
                              f"{m.line(first)}): two coefficients would be one column; "
                              "expected each coefficient's own column", m.path, m.line(key),
                              _dotted(key), hint="correct the copy-paste slip; a sign flip "
@@ -390,7 +572,7 @@ def _check_distinct_field(m: Manifest, where: tuple, items: list, field_name: st
         v = it[field_name]
         if v in seen:
             key, first = where + (i, field_name), where + (seen[v], field_name)
-            raise InputError(f"{_dotted(key)} = {v!r} is also {_dotted(first)} (line "
+            raise InputError(f"{_dotted(key)} = {quote(v)} is also {_dotted(first)} (line "
                              f"{m.line(first)}): {why}; expected distinct values", m.path,
                              m.line(key), _dotted(key))
         seen[v] = i
@@ -442,11 +624,29 @@ def _may_share(a: FileRef, b: FileRef) -> bool:
 
 
 def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(1 << 20):
-            h.update(block)
-    return h.hexdigest()
+    return sha256_regular(path)
+
+
+_LIMIT_OF = {"report": "export_bytes", "monitor": "export_bytes", "mode": "export_bytes",
+             "frequencies_file": "table_bytes", "participation_file": "table_bytes",
+             "rst_file": "rst_bytes"}
+"""The size limit (pipeline.safety.LIMITS) of each kind of data file."""
+_SIZE_WHAT = {"report": "Fluent report file", "monitor": "Fluent monitor file",
+              "mode": "Mechanical deformation export", "frequencies_file": "frequency table",
+              "participation_file": "participation-factor table",
+              "rst_file": "MAPDL result file"}
+
+
+def _check_sizes(m: Manifest) -> None:
+    """Every data file within its size limit, before any is read or hashed: a file too
+    large is refused in milliseconds, naming it, its size, the limit and the entry."""
+    for r in file_refs(m):
+        p = m.resolve(r.rel, r.key)
+        try:
+            check_regular(p, _SIZE_WHAT[r.kind], _LIMIT_OF[r.kind])
+        except InputError as exc:
+            raise InputError(f"{exc.message} ({_dotted(r.key)}, {m.path.name} line "
+                             f"{m.line(r.key)})", exc.path, hint=exc.hint) from None
 
 
 def _check_files_distinct(m: Manifest) -> None:
@@ -459,7 +659,7 @@ def _check_files_distinct(m: Manifest) -> None:
     for r in file_refs(m):
         p = m.resolve(r.rel, r.key)
         if p == own:
-            raise InputError(f"{_dotted(r.key)} = {r.rel!r} is the manifest itself; expected "
+            raise InputError(f"{_dotted(r.key)} = {quote(r.rel)} is the manifest itself; expected "
                              f"{_WHAT[r.kind]}", m.path, m.line(r.key), _dotted(r.key))
         h = _sha256(p)
         for other, how in ((by_path.get(p), "is the same file as"),
@@ -469,15 +669,15 @@ def _check_files_distinct(m: Manifest) -> None:
             if how.startswith("has") and other.rel == r.rel:
                 continue
             if {other.kind, r.kind} <= {"report", "monitor"}:
-                why = (f"two flight conditions ({conds[other.owner]['id']!r} and "
-                       f"{conds[r.owner]['id']!r}) would get one history")
+                why = (f"two flight conditions ({quote(conds[other.owner]['id'])} and "
+                       f"{quote(conds[r.owner]['id'])}) would get one history")
             elif other.kind == r.kind:
                 why = f"two entries would read one {_WHAT[r.kind].split(' ', 1)[1]}"
             else:
                 why = f"one file would be read as {_WHAT[other.kind]} and as {_WHAT[r.kind]}"
             sha = f"; SHA-256 {h[:12]}..." if how.startswith("has") else ""
-            raise InputError(f"{_dotted(r.key)} = {r.rel!r} {how} {_dotted(other.key)} = "
-                             f"{other.rel!r} (line {m.line(other.key)}{sha}): {why}; expected "
+            raise InputError(f"{_dotted(r.key)} = {quote(r.rel)} {how} {_dotted(other.key)} = "
+                             f"{quote(other.rel)} (line {m.line(other.key)}{sha}): {why}; expected "
                              "a separate export for each", m.path, m.line(r.key),
                              _dotted(r.key),
                              hint="correct the copy-paste slip in one of the two entries")
