@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .text import parse_float, read_export
+from ..errors import InputError, quote, quote_list
+from .text import ExportBytes, numeric_rows, parse_float, read_export_bytes
 
 STEP_NAMES = ("time step", "iteration", "iter", "timestep", "step")
 TIME_NAMES = ("flow-time", "flow time", "flow_time", "time")
@@ -96,7 +96,8 @@ class ReportFile:
                ) -> np.ndarray:
         """Values of the column ``name``; InputError naming the columns present if absent."""
         if name not in self.columns:
-            raise InputError(f"no column {name!r}; columns present: {self.columns}", self.path,
+            raise InputError(f"no column {quote(name)}; columns present: "
+                             f"{quote_list(self.columns, 40)}", self.path,
                              2 if self.legacy else 3, name, hint=hint)
         return self.values[:, self.columns.index(name)]
 
@@ -150,13 +151,12 @@ def parse_report(path: str | Path) -> ReportFile:
         it; no data rows.
     """
     path = Path(path)
-    text = read_export(path, WHAT, _header_length)
-    lines = text.lines
+    text = read_export_bytes(path, WHAT, _header_length)
     header_end = None
     columns: list[str] | None = None
     legacy = False
     title = ""
-    head = lines[: text.n_header]
+    head = text.head
     for i, ln in enumerate(head):
         s = ln.strip()
         if s.startswith("("):
@@ -181,9 +181,10 @@ def parse_report(path: str | Path) -> ReportFile:
     if head and _QUOTED.findall(head[0]) and len(_QUOTED.findall(head[0])) == 1:
         title = _QUOTED.findall(head[0])[0]
     if len(set(columns)) != len(columns):
-        dup = sorted({c for c in columns if columns.count(c) > 1})
-        raise InputError(f"duplicate column names {dup}", path, header_end)
-    values, src_lines = _data_block(lines, header_end, columns, path)
+        seen: set[str] = set()
+        dup = sorted({c for c in columns if c in seen or seen.add(c)})
+        raise InputError(f"duplicate column names {quote_list(dup)}", path, header_end)
+    values, src_lines = _data_block(text, header_end, columns, path)
     step_col = _find(columns, STEP_NAMES)
     time_col = _find(columns, TIME_NAMES)
     order_col = step_col or time_col
@@ -203,36 +204,42 @@ def _header_length(lines: list[str]) -> int:
     return next((i for i, ln in enumerate(lines) if _is_numeric_row(ln)), len(lines))
 
 
-def _data_block(lines: list[str], start: int, columns: list[str],
+def _data_block(text: ExportBytes, start: int, columns: list[str],
                 path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """The numeric rows after the header, with their 1-based line numbers.
+    """The numeric rows after the header line ``start`` (0-based), with their 1-based line
+    numbers.
 
-    Fast path: every token converted at once by numpy; when the counts do not
-    line up or a token is bad, a line-by-line scan names the place.
+    Fast path: chunks of lines converted by pandas' C parser (`text.numeric_rows`); a
+    chunk it refuses (a bad token, a row of another length) is scanned line by line,
+    strictly, to name the place.
     """
     ncol = len(columns)
-    body = [(i + 1, s) for i, s in enumerate(lines[start:], start=start) if s.strip()]
-    if not body:
-        raise InputError("no data rows after the header", path, start + 1)
-    src = np.fromiter((i for i, _ in body), dtype=np.int64, count=len(body))
-    # numpy's conversion is Python's float(), which also takes '1_000' and non-ASCII
-    # digits: the fast path is for plain ASCII rows only, the scan below is strict
-    if all(s.isascii() and "_" not in s for _, s in body):
-        try:  # ragged rows or a bad token raise ValueError
-            values = np.array([_SPLIT.split(s.strip()) for _, s in body], dtype=float)
-            if values.ndim == 2 and values.shape[1] == ncol and np.isfinite(values).all():
-                return values, src
-        except ValueError:
-            pass
-    rows = []
-    for line, s in body:
+    names = _names(columns)
+
+    def row(line: int, s: str) -> list[float] | None:
         toks = [t for t in _SPLIT.split(s.strip()) if t]
+        if not toks:
+            return None
         if len(toks) != ncol:
-            raise InputError(f"{len(toks)} fields, expected {ncol} ({' '.join(columns)})"
-                             + ("; the file looks truncated" if line == len(lines) else ""),
+            raise InputError(f"{len(toks)} fields, expected {ncol} ({names})"
+                             + ("; the file looks truncated" if line == text.n_lines else ""),
                              path, line)
-        rows.append([parse_float(t, path, line, columns[j]) for j, t in enumerate(toks)])
-    return np.asarray(rows, dtype=float), src
+        return [parse_float(t, path, line, columns[j]) for j, t in enumerate(toks)]
+
+    for i, s in enumerate(text.head[start:], start=start + 1):
+        row(i, s)  # a line between the column line and the rows: refused unless blank
+    values, src = numeric_rows(text, ncol, row, commas=True)
+    if values.shape[0] == 0:
+        raise InputError("no data rows after the header", path, start + 1)
+    return values, src
+
+
+def _names(columns: list[str]) -> str:
+    """The column names for a message: all of them when short, else the first few."""
+    text = " ".join(columns)
+    if len(text) <= 300:
+        return text
+    return " ".join(quote(c, 40) for c in columns[:12]) + f" ... ({len(columns)} columns)"
 
 
 def _resolve_restarts(values: np.ndarray, src: np.ndarray, k: int, path: Path,

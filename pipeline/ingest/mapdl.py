@@ -52,8 +52,9 @@ def read_rst(path: str | Path) -> RstModes:
     except ImportError:
         raise InputError("reading .rst files needs the optional 'mapdl' extra", path,
                          hint="pip install -e '.[mapdl]' (ansys-mapdl-reader)") from None
-    if not path.is_file():
-        raise InputError("MAPDL result file not found", path)
+    from ..safety import check_regular
+
+    check_regular(path, "MAPDL result file", "rst_bytes")  # the reader opens it itself
     try:
         res = pymapdl_reader.read_binary(str(path))
     except Exception as exc:  # the reader raises assorted types on foreign files

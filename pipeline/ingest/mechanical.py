@@ -24,7 +24,6 @@ problem is the file scanned line by line, to name the line and the column.
 
 from __future__ import annotations
 
-import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,8 +31,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
-from .text import parse_float, read_export, read_text
+from ..errors import InputError, quote, quote_list
+from .text import numeric_rows, parse_float, read_export_bytes, read_text
 
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6, "µm": 1e-6, "μm": 1e-6,
                 "in": 0.0254, "ft": 0.3048}
@@ -136,6 +135,7 @@ def check_result_column(name: str, path: Path, direction: str | None = None,
     """
     base = split_unit(name)[0]
     low = _PRESTRESS.sub("", base.lower())
+    shown = quote(name)
     want = ("a Directional Deformation" + (f" along {direction.upper()}" if direction else "")
             + (f" (the manifest's {key})" if key else ""))
     how = ("in Mechanical: Solution > Deformation > Directional, Orientation "
@@ -144,28 +144,28 @@ def check_result_column(name: str, path: Path, direction: str | None = None,
     other = _OTHER_RESULT.search(low)
     if other:
         article = "an" if other.group(0)[0] in "aeiou" else "a"
-        raise InputError(f"the result column {name!r} is {article} {other.group(0)} result, not a "
+        raise InputError(f"the result column {shown} is {article} {other.group(0)} result, not a "
                          f"displacement; expected {want}", path, 1, name, hint=how)
     if _MAGNITUDE.search(low):
-        raise InputError(f"the result column {name!r} is a Total Deformation: the magnitude of "
+        raise InputError(f"the result column {shown} is a Total Deformation: the magnitude of "
                          "the displacement (>= 0, no direction), not one component; expected "
                          f"{want}", path, 1, name, hint=how)
     if not _DISPLACEMENT.search(low):
-        raise InputError(f"no Directional Deformation column: the result column is {name!r}; "
+        raise InputError(f"no Directional Deformation column: the result column is {shown}; "
                          f"expected {want}", path, 1, name, hint=how)
     cs = _CSYS.search(low)
     if cs and "global" not in low:
-        raise InputError(f"the result column {name!r} names the coordinate system "
-                         f"{cs.group(0)!r}; expected {want} in the global coordinate system "
+        raise InputError(f"the result column {shown} names the coordinate system "
+                         f"{quote(cs.group(0))}; expected {want} in the global coordinate system "
                          "(the model frame that structure.to_body maps to the body frame)",
                          path, 1, name, hint=how)
     axes = {m.group(1) for m in _AXIS.finditer(low)}
     if len(axes) > 1:
-        raise InputError(f"the result column {name!r} names several axes {sorted(axes)}; "
+        raise InputError(f"the result column {shown} names several axes {sorted(axes)}; "
                          f"expected {want}", path, 1, name, hint=how)
     axis = axes.pop() if axes else None
     if axis and direction and axis != direction:
-        raise InputError(f"the result column {name!r} is the {axis.upper()} component, but the "
+        raise InputError(f"the result column {shown} is the {axis.upper()} component, but the "
                          f"manifest gives this file as the {direction.upper()} component"
                          + (f" ({key})" if key else "") + f"; expected {want}", path, 1, name,
                          hint="correct the manifest's files entry, or export the "
@@ -194,9 +194,8 @@ def parse_deformation(path: str | Path, direction: str | None = None,
         or non-finite cell, short row, duplicate node number, empty or binary file.
     """
     path = Path(path)
-    ex = read_export(path, "Mechanical text export", lambda lines: 1)
-    header = ex.lines[0]
-    body = "\n".join(ex.lines[1:]) + "\n"
+    ex = read_export_bytes(path, "Mechanical text export", lambda lines: 1)
+    header = ex.head[0]
     sep = _delimiter(header, path)
     names = _cells(header, sep)
     parsed = [split_unit(h) for h in names]
@@ -205,7 +204,7 @@ def parse_deformation(path: str | Path, direction: str | None = None,
     def find(pred, what: str) -> int:
         idx = [i for i, n in enumerate(low) if pred(n)]
         if not idx:
-            raise InputError(f"no {what} column; header has {names}", path, 1, what,
+            raise InputError(f"no {what} column; header has {quote_list(names)}", path, 1, what,
                              hint="export the result with Mechanical's 'Export Text File'")
         return idx[0]
 
@@ -214,12 +213,12 @@ def parse_deformation(path: str | Path, direction: str | None = None,
              for a in "xyz"]
     others = [i for i in range(len(names)) if i not in (i_node, *i_xyz)]
     if not others:
-        raise InputError(f"no result column; header has {names}; expected a Directional "
-                         "Deformation column", path, 1, "Directional Deformation",
+        raise InputError(f"no result column; header has {quote_list(names)}; expected a "
+                         "Directional Deformation column", path, 1, "Directional Deformation",
                          hint="export the result with Mechanical's 'Export Text File'")
     if len(others) > 1:
-        raise InputError(f"{len(others)} result columns {[names[i] for i in others]}; expected "
-                         "one Directional Deformation column (one export per mode and "
+        raise InputError(f"{len(others)} result columns {quote_list([names[i] for i in others])}"
+                         "; expected one Directional Deformation column (one export per mode and "
                          "direction)", path, 1, names[others[1]])
     i_val = others[0]
     axis = check_result_column(names[i_val], path, direction, key)
@@ -227,19 +226,24 @@ def parse_deformation(path: str | Path, direction: str | None = None,
     for i in [*i_xyz, i_val]:
         u = parsed[i][1]
         if u is None or u.lower().replace("μ", "µ") not in LENGTH_UNITS:
-            raise InputError(f"unknown or missing length unit {u!r} in {names[i]!r}; expected "
-                             f"one of {sorted(set(LENGTH_UNITS))}", path, 1, names[i])
+            raise InputError(f"unknown or missing length unit {quote(u)} in {quote(names[i])}; "
+                             f"expected one of {sorted(set(LENGTH_UNITS))}", path, 1, names[i])
         units[names[i]] = u
     ncol = len(names)
-    try:
-        df = pd.read_csv(io.StringIO(body), sep=sep, header=None,
-                         engine="c", dtype=np.float64, na_filter=True,
-                         usecols=range(ncol), skip_blank_lines=True)
-        arr = df.to_numpy()
-        if arr.shape[1] != ncol or not np.isfinite(arr).all():
-            raise ValueError
-    except (ValueError, pd.errors.ParserError):
-        arr = _slow_scan(ex.lines, sep, names, path)
+    shown = ", ".join(names) if len(", ".join(names)) <= 300 else quote_list(names)
+
+    def row(i: int, ln: str) -> list[float] | None:
+        """One data line, strictly (the line-by-line scan names the line and column)."""
+        if not ln.strip():
+            return None
+        cells = _cells(ln, sep)
+        if len(cells) != ncol:
+            raise InputError(f"{len(cells)} fields, expected {ncol} ({shown})"
+                             + ("; the file looks truncated" if i == ex.n_lines else ""),
+                             path, i)
+        return [parse_float(c, path, i, names[j]) for j, c in enumerate(cells)]
+
+    arr, _ = numeric_rows(ex, ncol, row, sep=sep, usecols=True)
     if arr.shape[0] == 0:
         raise InputError("no data rows after the header", path, 2)
     node_f = arr[:, i_node]
@@ -263,21 +267,6 @@ def parse_deformation(path: str | Path, direction: str | None = None,
                              header_encoding=ex.header_encoding)
 
 
-def _slow_scan(lines: list[str], sep: str, names: list[str], path: Path) -> np.ndarray:
-    """Line-by-line parse that names the first bad line and column."""
-    rows = []
-    for i, ln in enumerate(lines[1:], start=2):
-        if not ln.strip():
-            continue
-        cells = _cells(ln, sep)
-        if len(cells) != len(names):
-            raise InputError(f"{len(cells)} fields, expected {len(names)} ({', '.join(names)})"
-                             + ("; the file looks truncated" if i == len(lines) else ""),
-                             path, i)
-        rows.append([parse_float(c, path, i, names[j]) for j, c in enumerate(cells)])
-    return np.asarray(rows, dtype=float).reshape(-1, len(names))
-
-
 def _table(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]], str]:
     lines = read_text(path, what)
     sep = _delimiter(lines[0], path)
@@ -294,7 +283,7 @@ def _table(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]
 def _mode_number(tok: str, path: Path, line: int) -> int:
     v = parse_float(tok, path, line, "Mode")
     if v != int(v) or v < 1:
-        raise InputError(f"mode number {tok!r} is not a positive integer", path, line, "Mode")
+        raise InputError(f"mode number {quote(tok)} is not a positive integer", path, line, "Mode")
     return int(v)
 
 
@@ -303,9 +292,10 @@ def _frequency_column(names: list[str], path: Path) -> tuple[int, float]:
         base, unit = split_unit(n)
         if base.lower() == "frequency":
             if unit is None or unit.lower() not in FREQ_UNITS:
-                raise InputError(f"unknown frequency unit {unit!r}; expected [Hz]", path, 1, n)
+                raise InputError(f"unknown frequency unit {quote(unit)}; expected [Hz]", path, 1, n)
             return i, FREQ_UNITS[unit.lower()]
-    raise InputError(f"no 'Frequency [Hz]' column; header has {names}", path, 1, "Frequency")
+    raise InputError(f"no 'Frequency [Hz]' column; header has {quote_list(names)}", path, 1,
+                     "Frequency")
 
 
 def _rows_aligned(names, rows, path):
@@ -320,7 +310,8 @@ def _rows_aligned(names, rows, path):
         while len(cells) > len(names) and cells[-1] == "":
             cells = cells[:-1]
         if len(cells) != len(names):
-            raise InputError(f"{len(cells)} fields, expected {len(names)} ({names})", path, line)
+            raise InputError(f"{len(cells)} fields, expected {len(names)} ({quote_list(names)})",
+                             path, line)
         out.append((line, cells))
     return names, out
 
@@ -331,7 +322,7 @@ def parse_frequencies(path: str | Path) -> pd.DataFrame:
     names, rows, _ = _table(path, "Mechanical frequency table")
     names, rows = _rows_aligned(names, rows, path)
     if "mode" not in [n.lower() for n in names]:
-        raise InputError(f"no 'Mode' column; header has {names}", path, 1, "Mode")
+        raise InputError(f"no 'Mode' column; header has {quote_list(names)}", path, 1, "Mode")
     i_mode = [n.lower() for n in names].index("mode")
     i_f, fac = _frequency_column(names, path)
     modes, freqs = [], []
@@ -359,7 +350,7 @@ def parse_participation(path: str | Path) -> pd.DataFrame:
     names, rows = _rows_aligned(names, rows, path)
     up = [split_unit(n)[0].upper() for n in names]
     if "MODE" not in up:
-        raise InputError(f"no 'Mode' column; header has {names}", path, 1, "Mode")
+        raise InputError(f"no 'Mode' column; header has {quote_list(names)}", path, 1, "Mode")
     missing = [c for c in PARTICIPATION_COLUMNS if c not in up]
     if missing:
         raise InputError(f"missing columns {missing}; expected Mode, X, Y, Z, ROTX, ROTY, ROTZ",

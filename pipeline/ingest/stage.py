@@ -39,9 +39,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, quote
 from ..io import file_sha256, provenance, tree_sha256, write_parquet
 from ..manifest import Manifest, _dotted, load_manifest
+from ..safety import read_regular
 from ..vehicle import VEHICLE_FILE, Vehicle, vehicle_from_manifest, write_vehicle
 from .fluent import ReportFile, parse_report
 from .mechanical import (
@@ -197,21 +198,24 @@ def _not_the_clock(rep: ReportFile, wanted: list[tuple[tuple, str]], m: Manifest
     clock = {rep.step_column, rep.time_column} - {None}
     for key, col in wanted:
         if col in clock:
-            raise InputError(f"{_dotted(key)} = {col!r} is the step or time column of "
+            raise InputError(f"{_dotted(key)} = {quote(col)} is the step or time column of "
                              f"{rep.path.name}; expected a report definition's column", m.path,
                              m.line(key), _dotted(key),
                              hint=f"columns there: {rep.columns}")
 
 
 def _long_table(parts: list[dict], cat_cols: dict[str, list[str]]) -> pd.DataFrame:
-    """Concatenate per-condition column arrays into one long table (categoricals by code)."""
+    """Concatenate per-condition column arrays into one long table (categoricals by code).
+
+    The parts are emptied as their columns are joined, and the table takes the joined
+    arrays without a copy: the long table (8 columns, a row per step and coefficient)
+    is held about once, not three times (issue 19: memory bounded by the input).
+    """
     cols = {}
-    for key in parts[0]:
-        vals = [p[key] for p in parts]
-        cols[key] = np.concatenate(vals)
-    df = pd.DataFrame({k: (pd.Categorical.from_codes(v, categories=cat_cols[k])
-                           if k in cat_cols else v) for k, v in cols.items()})
-    return df
+    for key in list(parts[0]):
+        cols[key] = np.concatenate([p.pop(key) for p in parts])
+    return pd.DataFrame({k: (pd.Categorical.from_codes(v, categories=cat_cols[k])
+                             if k in cat_cols else v) for k, v in cols.items()}, copy=False)
 
 
 def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, dict]:
@@ -367,7 +371,8 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                     # one export for two components is only harmless when it is all zero
                     k0, rel0 = seen[h]
                     how = "is the same file as" if rel0 == rel else "has the same content as"
-                    raise InputError(f"{_dotted(key)} = {rel!r} {how} {_dotted(k0)} = {rel0!r} "
+                    raise InputError(f"{_dotted(key)} = {quote(rel)} {how} {_dotted(k0)} = "
+                                     f"{quote(rel0)} "
                                      f"(line {m.line(k0)}, SHA-256 {h[:12]}...): two mode-shape "
                                      "components would be one export; expected an export per "
                                      "mode and direction", m.path, m.line(key), _dotted(key),
@@ -457,7 +462,7 @@ def _file_name_axis(rel: str, d: str, key: tuple, m: Manifest) -> None:
     ``-ux``, ``_dz``) than the manifest key it is given under (a copy-paste slip)."""
     hit = _NAME_AXIS.search(Path(rel.replace("\\", "/")).stem)
     if hit and hit.group(1).lower() != d:
-        raise InputError(f"{_dotted(key)} = {rel!r}: the file is named as the "
+        raise InputError(f"{_dotted(key)} = {quote(rel)}: the file is named as the "
                          f"{hit.group(1).upper()} component but given as {d.upper()}; expected "
                          f"the {d.upper()} export under files.{d}", m.path, m.line(key),
                          _dotted(key), hint=f"correct the entry; if the file does hold the "
@@ -481,13 +486,14 @@ def _align(nodes: np.ndarray, ref: np.ndarray, path: Path, ref_path: Path) -> np
 
 
 def _node_line(path: Path, node: int) -> int | None:
-    """1-based line of the row of ``node`` in a Mechanical export (for messages)."""
-    with open(path, encoding="utf-8-sig", errors="replace") as fh:
-        for i, ln in enumerate(fh, start=1):
-            head = ln.split("\t", 1)[0].split(",", 1)[0].strip()
-            if i > 1 and head == str(node):
-                return i
-    return None
+    """1-based line of the row of ``node`` in a Mechanical export (for messages); the file
+    is read as every export is (a regular file within its size limit), and searched as
+    bytes, not split into lines."""
+    raw = read_regular(path, "Mechanical text export", "export_bytes")
+    start = raw.find(b"\n") + 1  # not the header
+    hit = re.compile(rb"(?m)^[ ]*" + str(node).encode() + rb"[ ]*(?:[\t,]|\r?$)").search(raw,
+                                                                                        start)
+    return None if hit is None else raw.count(b"\n", 0, hit.start()) + 1
 
 
 def dataset_hashes(m: Manifest) -> dict[str, str]:
