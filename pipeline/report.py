@@ -109,13 +109,36 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
            f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in statics.items()],
     ], columns=["item", "value"])
     body = (_table(facts) + "<h3>Manifest</h3><pre>"
-            + html.escape(json.dumps(manifest.data, indent=1, default=str)[:20000])
+            + html.escape(bounded_json(manifest.data, MANIFEST_CHARS))
             + "</pre><h3>Raw files</h3>" + _table(files))
     out["provenance"] = out_dir / "provenance.html"
     _write(out["provenance"], _page(f"Provenance: {name}", body))
     for k, p in out.items():
         log.info("wrote %s (%s)", p, k)
     return out
+
+
+MANIFEST_CHARS = 20000
+"""The provenance page shows the manifest up to this many characters."""
+
+
+def bounded_json(obj, limit: int) -> str:
+    """``json.dumps(obj, indent=1)`` cut to ``limit`` characters, built only as far as the
+    cut: the encoder's pieces are joined until the limit is passed, so a large manifest
+    (up to pipeline.safety's limits) costs ``limit`` characters, not its whole text. A
+    value that cannot be serialised (a recursive structure) gives a note instead."""
+    out: list[str] = []
+    n = 0
+    try:
+        for piece in json.JSONEncoder(indent=1, default=str).iterencode(obj):
+            out.append(piece)
+            n += len(piece)
+            if n > limit:
+                return ("".join(out)[:limit]
+                        + f"\n... (cut at {limit} characters; the whole is in manifest.yaml)")
+    except (ValueError, RecursionError) as exc:  # a cycle, or nested too deep
+        return "".join(out)[:limit] + f"\n... (not shown in full: {type(exc).__name__})"
+    return "".join(out)
 
 
 INGEST_ARTIFACTS = ("conditions.parquet", "modes.parquet", "vehicle.json")
