@@ -180,6 +180,12 @@ def _yaml_error(exc: yaml.YAMLError, path: Path) -> InputError:
     return InputError(f"invalid YAML: {'; '.join(parts)}", path, line, hint=hint)
 
 
+def _key_text(key: tuple, n: int = 100) -> str:
+    """A key path for a message, cut to ``n`` characters (a list nested 1000 deep)."""
+    text = _dotted(key)
+    return text if len(text) <= n else f"{text[:n]}..."
+
+
 def _cut(text: str, n: int = 300) -> str:
     return text if len(text) <= n else f"{text[:n]}... ({len(text)} characters)"
 
@@ -244,8 +250,8 @@ def _prescan(text: str, path: Path, loader_cls: type) -> tuple[str, int] | None:
                     if top[4] is not None and top[2] > top[4]:
                         name = _COUNTED[top[1]]
                         raise InputError(f"{_dotted(top[1])}: more than {top[4]} entries (entry "
-                                         f"{top[2]} is at line {line}); the limit is {top[4]} "
-                                         f"{name}", path, line, _dotted(top[1]),
+                                         f"{top[2]} is at line {line}); expected at most "
+                                         f"{top[4]} {name}", path, line, _dotted(top[1]),
                                          hint=limit_hint(name))
             if isinstance(ev, yaml.AliasEvent):
                 name = ev.anchor or ""
@@ -258,23 +264,22 @@ def _prescan(text: str, path: Path, loader_cls: type) -> tuple[str, int] | None:
                                  hint="write the value out where it is needed")
             if nodes > max_nodes:
                 raise InputError(f"more than {max_nodes} YAML values (scalars, lists and "
-                                 f"mappings); the limit is {max_nodes}", path, line,
-                                 hint=limit_hint("manifest_nodes"))
+                                 f"mappings, keys included); expected at most {max_nodes}",
+                                 path, line, hint=limit_hint("manifest_nodes"))
             if ev.anchor is not None:
                 anchors.setdefault(ev.anchor, line)
                 first_anchor = first_anchor or (ev.anchor, line)
             if isinstance(ev, yaml.ScalarEvent) and len(ev.value) > max_chars:
                 what = "key" if is_key else "value"
-                raise InputError(f"{_dotted(key) if key else '(top level)'}: a {what} of "
-                                 f"{len(ev.value)} characters ({quote(ev.value, 40)}); the "
-                                 f"limit is {max_chars}", path, line,
-                                 _dotted(key) if key else None,
+                raise InputError(f"{_key_text(key)}: the {what} {quote(ev.value, 40)} is too "
+                                 f"long; expected at most {max_chars} characters", path, line,
+                                 _key_text(key) if key else None,
                                  hint=limit_hint("manifest_scalar_chars"))
             if isinstance(ev, yaml.CollectionStartEvent):
                 if len(stack) + 1 > max_depth:
-                    raise InputError(f"{_dotted(key)}: nested more than {max_depth} levels "
-                                     f"deep; the limit is {max_depth}", path, line,
-                                     _dotted(key) if key else None,
+                    raise InputError(f"{_key_text(key)}: nested more than {max_depth} levels "
+                                     f"deep; expected at most {max_depth} levels", path, line,
+                                     _key_text(key) if key else None,
                                      hint=limit_hint("manifest_depth"))
                 mapping = isinstance(ev, yaml.MappingStartEvent)
                 path_of = key if not is_key else key + ("?",)
@@ -470,8 +475,8 @@ def load_manifest(root: str | Path) -> Manifest:
     if os.path.lexists(path):
         _, why = inside(root, path)
         if why is not None:
-            raise InputError(f"manifest.yaml {why}; expected the dataset's manifest, a regular "
-                             "file inside the folder", path)
+            raise InputError(f"{why.removeprefix('is ')}; expected the dataset's manifest, a "
+                             "regular file inside the folder", path)
     scalars: dict[tuple, str] = {}
     data, lines = load_yaml_with_lines(path, scalars, untrusted=True)
     if not isinstance(data, dict):

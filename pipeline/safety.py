@@ -85,8 +85,8 @@ def size_text(n: int) -> str:
 
 
 def limit_hint(name: str) -> str:
-    return (f"the limit is {LIMITS[name].what}; if a real study needs more, set the environment "
-            f"variable {env_name(name)} (docs/errors.md, the input-safety contract)")
+    return (f"if a real study needs more, set the environment variable {env_name(name)} "
+            "(docs/errors.md, the input-safety contract)")
 
 
 _KINDS = {stat.S_ISDIR: "a directory", stat.S_ISFIFO: "a named pipe (FIFO)",

@@ -14,7 +14,7 @@ split at form feeds and other control characters.
 
 Bounded memory (issue 19). An export is read once into memory as bytes (a regular
 file within its size limit, pipeline.safety) and never split into a list of line
-strings: the data lines are converted a chunk of lines at a time (8 MiB) by
+strings: the data lines are converted a chunk of lines at a time (2 MiB) by
 pandas' C parser into one preallocated float array; a chunk that parser refuses,
 or that holds any byte but those of numbers and separators, is scanned line by
 line by the strict parser, which names the line and the column. Reading a file
@@ -97,8 +97,9 @@ def decode_header(raw: bytes) -> tuple[str, str]:
 MAX_HEADER_LINES = 1000
 """Header lines looked at (an export has one to three): a file with no data row among
 its first 1000 lines is refused rather than read whole as a header."""
-CHUNK_BYTES = 8 << 20
-"""Data lines are converted this many bytes (whole lines) at a time."""
+CHUNK_BYTES = 2 << 20
+"""Data lines are converted this many bytes (whole lines) at a time: a chunk the C parser
+refuses costs a line-by-line scan of at most this much."""
 
 
 @dataclass(frozen=True)
@@ -222,7 +223,7 @@ def read_export_bytes(path: Path, what: str, header_end: Callable[[list[str]], i
 
 def _check_line_lengths(raw: bytes, path: Path, what: str) -> int:
     """The number of lines; refuses a line longer than the ``line_bytes`` limit, naming it
-    (chunk by chunk: the newline positions of 8 MiB at a time)."""
+    (chunk by chunk: the newline positions of 2 MiB at a time)."""
     cap = limit("line_bytes")
     before, s, n = 0, 0, len(raw)
     buf = np.frombuffer(raw, dtype=np.uint8)
