@@ -2,6 +2,7 @@
 
     .venv/bin/python scripts/error_catalogue.py          # print the table
     .venv/bin/python scripts/error_catalogue.py --write  # replace it in docs/errors.md
+    .venv/bin/python scripts/error_catalogue.py --safety # the input-safety table (below)
 
 The cases are those of tests/test_bad_input_corpus.py (one definition); each is
 built in a temporary folder and run through the same stage functions (ingest, the
@@ -20,6 +21,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 DOC = REPO / "docs" / "errors.md"
 BEGIN, END = "<!-- corpus:begin -->", "<!-- corpus:end -->"
+SAFETY = REPO / "test-artifacts" / "refusal_budget.json"
+S_BEGIN, S_END = "<!-- safety:begin -->", "<!-- safety:end -->"
 
 
 def _cell(text: str) -> str:
@@ -53,23 +56,44 @@ def table(rows) -> str:
     return "\n".join(out)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--write", action="store_true", help=f"replace the table in {DOC}")
-    a = ap.parse_args()
-    t = table(catalogue())
-    if not a.write:
-        print(t)
-        return 0
+def safety_table() -> str:
+    """The input-safety refusals with the time and memory measured by the last run of
+    tests/test_untrusted_input.py (which writes test-artifacts/refusal_budget.json)."""
+    import json
+
+    rows = json.loads(SAFETY.read_text())
+    out = ["| case | what | time (s) | peak memory (MiB) | message |", "|---|---|---|---|---|"]
+    out += [f"| `{cid}` | {_cell(r['what'])} | {r['seconds']:.2f} | {r['peak_MiB']} | "
+            f"`{_cell(r['message'])}` |" for cid, r in rows.items()]
+    return "\n".join(out)
+
+
+def _replace(begin: str, end: str, t: str) -> int:
     text = DOC.read_text()
-    new, n = re.subn(re.escape(BEGIN) + r".*?" + re.escape(END),
-                     lambda _: f"{BEGIN}\n{t}\n{END}", text, flags=re.S)
+    new, n = re.subn(re.escape(begin) + r".*?" + re.escape(end),
+                     lambda _: f"{begin}\n{t}\n{end}", text, flags=re.S)
     if n != 1:
-        print(f"{DOC}: markers {BEGIN} ... {END} not found", file=sys.stderr)
+        print(f"{DOC}: markers {begin} ... {end} not found", file=sys.stderr)
         return 1
     DOC.write_text(new)
     print(f"wrote {len(t.splitlines()) - 2} cases into {DOC}")
     return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help=f"replace the table in {DOC}")
+    ap.add_argument("--safety", action="store_true",
+                    help=f"replace the input-safety table in {DOC} from {SAFETY} (run "
+                         "tests/test_untrusted_input.py first)")
+    a = ap.parse_args()
+    if a.safety:
+        return _replace(S_BEGIN, S_END, safety_table())
+    t = table(catalogue())
+    if not a.write:
+        print(t)
+        return 0
+    return _replace(BEGIN, END, t)
 
 
 if __name__ == "__main__":
