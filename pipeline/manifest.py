@@ -393,6 +393,9 @@ class Manifest:
     root: Path
     data: dict
     lines: dict = field(repr=False, default_factory=dict)
+    _resolved: dict = field(repr=False, compare=False, default_factory=dict)
+    """rel -> resolved path, of the references checked so far (each is resolved once: a
+    manifest of 10,000 conditions is checked in three passes)."""
 
     @property
     def path(self) -> Path:
@@ -404,7 +407,14 @@ class Manifest:
 
     def resolve(self, rel: str, key: tuple = ()) -> Path:
         """Absolute path of a manifest-relative file; it must exist inside the folder."""
-        return resolve_inside(self.root, rel, self.path, _line_for(self.lines, key), _dotted(key))
+        hit = self._resolved.get(rel)
+        if hit is None:
+            if "" not in self._resolved:
+                self._resolved[""] = self.root.resolve()
+            hit = self._resolved[rel] = resolve_inside(
+                self.root, rel, self.path, _line_for(self.lines, key), _dotted(key),
+                self._resolved[""])
+        return hit
 
     def line(self, key: tuple) -> int | None:
         return _line_for(self.lines, key)
@@ -435,7 +445,8 @@ class Manifest:
         return [self.path, *self.referenced().values()]
 
 
-def resolve_inside(root: Path, rel: str, manifest: Path, line: int | None, key: str) -> Path:
+def resolve_inside(root: Path, rel: str, manifest: Path, line: int | None, key: str,
+                   base: Path | None = None) -> Path:
     """Resolve ``rel`` against ``root``: it must stay inside the folder and be a regular
     file (not a directory, named pipe, device or socket; not a symbolic link loop or a
     dangling link). Nothing is opened."""
@@ -444,7 +455,7 @@ def resolve_inside(root: Path, rel: str, manifest: Path, line: int | None, key: 
     if p.is_absolute() or Path(rel).is_absolute() or ".." in p.parts:
         raise InputError(f"{key} = {shown}: paths must be relative and stay inside the dataset "
                          "folder (no absolute paths, no '..')", manifest, line, key)
-    full, why = inside(root, root / Path(*p.parts))
+    full, why = inside(root, root / Path(*p.parts), base)
     if full is None:
         raise InputError(f"{key} = {shown} {why}; expected a file inside the dataset folder",
                          manifest, line, key)
@@ -501,6 +512,9 @@ def load_manifest(root: str | Path) -> Manifest:
         e = errors[0]
         key = tuple(e.absolute_path)
         msg = e.message
+        if len(msg) > 300:  # jsonschema quotes the whole offending value
+            shown = repr(e.instance)
+            msg = msg.replace(shown, f"{shown[:80]}... ({len(shown)} characters)")
         if e.validator == "additionalProperties":
             msg = f"unknown key: {msg}"
             known = set(e.schema.get("properties", {}))

@@ -212,12 +212,14 @@ def sha256_regular(path: str | Path, chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
-def inside(root: Path, path: Path) -> tuple[Path | None, str | None]:
+def inside(root: Path, path: Path, base: Path | None = None
+           ) -> tuple[Path | None, str | None]:
     """``path`` resolved, and None; or None and why it cannot be resolved inside ``root``
-    (a symbolic link loop, a link that leads outside the folder)."""
+    (a symbolic link loop, a link that leads outside the folder). ``base``: ``root``
+    already resolved."""
     try:
         full = path.resolve()
-        base = root.resolve()
+        base = root.resolve() if base is None else base
     except (RuntimeError, OSError) as exc:  # Python 3.11: RuntimeError on a symlink loop
         if isinstance(exc, RuntimeError) or getattr(exc, "errno", None) == errno.ELOOP:
             return None, "is a symbolic link loop"
