@@ -315,6 +315,57 @@ def test_refused_within_budget(case, base, tmp_path, record_property):
     assert r["peak_bytes"] < BUDGET_BYTES, f"{r['peak_bytes'] / 2**20:.0f} MiB"
 
 
+def _blank_lines(rel: str, n: int) -> Callable[[Path], None]:
+    """``n`` blank lines after the first data row (skipped, as before issue 19; they must
+    cost what their bytes cost: a preallocation per line took 3 GB for 50 MB, a Python
+    loop per line 45 s)."""
+    def f(root: Path) -> None:
+        p = root / rel
+        ls = lines_of(p)
+        put(p, "".join(ls[:4]) + "\n" * n + "".join(ls[4:]))
+    return f
+
+
+def _long_history(rel: str, rows: int) -> Callable[[Path], None]:
+    """The report file continued to ``rows`` steps (the same columns, time step 0.02 s)."""
+    def f(root: Path) -> None:
+        import numpy as np
+
+        p = root / rel
+        ls = lines_of(p)
+        k = np.arange(rows)
+        v = np.sin(np.outer(k, np.arange(1, 7)) * 1e-3) * 0.1
+        body = "\n".join(f"{i} " + " ".join(map(repr, r.tolist())) + f" {0.02 * i!r}"
+                         for i, r in zip(k.tolist(), v))
+        put(p, "".join(ls[:3]) + body + "\n")
+    return f
+
+
+ACCEPTED = [
+    ("blank-lines-50M", "50 million blank lines (50 MB) in a Fluent history",
+     _blank_lines(F0, 50_000_000), 1 << 30),
+    ("history-250k-rows", "a Fluent history of 250,000 rows (36 MB)",
+     _long_history(F0, 250_000), 500 << 20),
+]
+
+
+@pytest.mark.parametrize("cid, what, build, peak", ACCEPTED, ids=[a[0] for a in ACCEPTED])
+def test_accepted_in_bounded_memory(cid, what, build, peak, base, tmp_path):
+    """What is valid stays accepted, in memory bounded by its size (ingest of the
+    aerodynamic part): about 3.5 times the history plus the interpreter."""
+    root = tmp_path / "reference"
+    shutil.copytree(base, root, copy_function=os.link)
+    build(root)
+    out = tmp_path / "processed" / "ingest"
+    r = run_limited(["ingest", "--dataset-dir", str(root), "--out-dir", str(out),
+                     "--part", "aero"], {}, tmp_path)
+    print(f"\n{cid}: {r['seconds']:.2f} s, {r['peak_bytes'] / 2**20:.0f} MiB peak (accepted)")
+    assert r["rc"] == 0, r["stderr"][-3000:]
+    assert (out / "coefficient_histories.parquet").is_file()
+    assert r["seconds"] < BUDGET_S, f"{r['seconds']:.1f} s"
+    assert r["peak_bytes"] < peak, f"{r['peak_bytes'] / 2**20:.0f} MiB"
+
+
 def test_write_measurements():
     """The measurements of this run, for the docs (``scripts/error_catalogue.py --safety``)
     and the issue (run after the cases)."""

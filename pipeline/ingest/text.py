@@ -304,7 +304,10 @@ def numeric_rows(ex: ExportBytes, ncol: int, slow_row: Callable[[int, str], list
     import pandas as pd
 
     raw = ex.raw
-    total = max(ex.n_lines - ex.n_header, 0)
+    # a row of ncol numbers takes at least 2 ncol bytes (a digit and a separator each):
+    # blank lines cannot make the array larger than the bytes can fill (50 million blank
+    # lines would otherwise reserve 3 GB for a 50 MB file)
+    total = max(min(ex.n_lines - ex.n_header, (len(raw) - ex.body_start) // (2 * ncol) + 1), 0)
     values = np.empty((total, ncol))
     src = np.empty(total, dtype=np.int64)
     allowed = _NUMBER_BYTES + (b"," if commas or sep == "," else b"")
@@ -323,15 +326,23 @@ def numeric_rows(ex: ExportBytes, ncol: int, slow_row: Callable[[int, str], list
                 chunk = chunk.translate(to_blank)
             try:
                 arr = pd.read_csv(io.BytesIO(chunk), **opts).to_numpy(dtype=np.float64)
-            except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+            except pd.errors.EmptyDataError:  # blank lines only
+                arr = np.empty((0, ncol))
+            except (ValueError, pd.errors.ParserError):
                 arr = None
-            if arr is not None and (arr.shape != (nlines, ncol) or not np.isfinite(arr).all()):
+            if arr is not None and (arr.shape[1:] != (ncol,) or not np.isfinite(arr).all()):
                 arr = None
+            lines = None
+            if arr is not None:  # the parser skips blank lines: which lines are the rows?
+                lines = (np.arange(nlines) if arr.shape[0] == nlines
+                         else _nonblank_lines(chunk))
+                if lines.size != arr.shape[0] or k + lines.size > total:
+                    arr = None
         del chunk
         if arr is not None:
-            values[k:k + nlines] = arr
-            src[k:k + nlines] = np.arange(before + 1, before + nlines + 1)
-            k += nlines
+            values[k:k + arr.shape[0]] = arr
+            src[k:k + arr.shape[0]] = before + 1 + lines
+            k += arr.shape[0]
             continue
         for line, text in ex.data_lines(s, e, before):
             row = slow_row(line, text)
@@ -340,6 +351,18 @@ def numeric_rows(ex: ExportBytes, ncol: int, slow_row: Callable[[int, str], list
                 src[k] = line
                 k += 1
     return values[:k], src[:k]
+
+
+def _nonblank_lines(chunk: bytes) -> np.ndarray:
+    """0-based indexes of the lines of ``chunk`` (whole lines, of number bytes and blanks
+    only) that hold something besides blanks; vectorised, so that a file of millions of
+    blank lines costs what its bytes cost, not a Python loop per line."""
+    b = np.frombuffer(chunk, dtype=np.uint8)
+    ends = np.flatnonzero(b == 10)
+    solid = np.cumsum((b != 32) & (b != 9) & (b != 13) & (b != 10))
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    before = np.where(starts > 0, solid[np.maximum(starts - 1, 0)], 0)
+    return np.flatnonzero(solid[ends] - before > 0)
 
 
 def utf16_note(raw: bytes) -> str | None:
