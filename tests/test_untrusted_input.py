@@ -341,11 +341,29 @@ def _long_history(rel: str, rows: int) -> Callable[[Path], None]:
     return f
 
 
+def _restart_every_5_rows(rel: str, rows: int) -> Callable[[Path], None]:
+    """A history that restarts from its last step every 5 rows (the fewest a restart may
+    have): valid, and resolved in linear time (it was quadratic: 84 s for 200,000 rows)."""
+    def f(root: Path) -> None:
+        p = root / rel
+        ls = lines_of(p)
+        out, step = [], 0
+        while len(out) < rows:
+            for _ in range(5):
+                out.append(f"{step} 0.1 0.1 0.1 0.1 0.1 0.1 {0.02 * step!r}\n")
+                step += 1
+            step -= 1
+        put(p, "".join(ls[:3] + out))
+    return f
+
+
 ACCEPTED = [
     ("blank-lines-50M", "50 million blank lines (50 MB) in a Fluent history",
      _blank_lines(F0, 50_000_000), 1 << 30),
     ("history-250k-rows", "a Fluent history of 250,000 rows (36 MB)",
      _long_history(F0, 250_000), 500 << 20),
+    ("restart-every-5-rows", "200,000 rows restarting every 5 rows (40,000 restarts)",
+     _restart_every_5_rows(F0, 200_000), 500 << 20),
 ]
 
 

@@ -249,24 +249,46 @@ def _resolve_restarts(values: np.ndarray, src: np.ndarray, k: int, path: Path,
 
     With a time column ``t`` (besides the step column ``k``): a restart must rewind the
     flow time with the step, and the kept rows' flow time must increase.
+
+    The kept rows form a stack sorted by step: a restart pops the rows at or after the
+    step it resumes (a binary search) and the rows after it are pushed, so a file of a
+    million rows and a restart every 5 rows takes seconds (dropping the overwritten rows
+    by a scan of every earlier row took time quadratic in the rows: 7.6 s for 60,000,
+    hours for a million; issue 19).
     """
     key = values[:, k]
+    n = len(key)
     back = np.flatnonzero(np.diff(key) <= 0) + 1
-    keep = np.ones(len(key), dtype=bool)
-    if back.size:
-        bounds = np.concatenate([[0], back, [len(key)]])
+    if not back.size:
+        keep = np.arange(n)
+    else:
+        bounds = np.concatenate([[0], back, [n]])
+        short = np.flatnonzero((np.diff(bounds) < MIN_RESTART_ROWS) & (bounds[1:] != n))
+        if short.size:
+            bad = int(bounds[short[0] + 1])
+            raise InputError(f"step {key[bad]:g} follows step {key[bad - 1]:g}: rows out of "
+                             "order (a restart must continue for at least "
+                             f"{MIN_RESTART_ROWS} rows)", path, int(src[bad]),
+                             hint="sort the rows or remove the stray ones")
+        stack = np.empty(n, dtype=np.int64)     # kept rows (indexes), steps increasing
+        skey = np.empty(n)                      # their steps
+        stime = np.empty(n)                     # and flow times (if any)
+        times = values[:, t] if t is not None else key
+        top = 0
         for a, b in itertools.pairwise(bounds):
-            if b - a < MIN_RESTART_ROWS and b != len(key):
-                bad = b if b < len(key) else a
-                raise InputError(f"step {key[bad]:g} follows step {key[bad - 1]:g}: rows out of "
-                                 "order (a restart must continue for at least "
-                                 f"{MIN_RESTART_ROWS} rows)", path, int(src[bad]),
-                                 hint="sort the rows or remove the stray ones")
-        for a in back:
-            if t is not None:
-                _check_restart_time(values, src, keep, int(a), k, t, path, columns)
-            earlier = np.arange(a)
-            keep[earlier[key[:a] >= key[a]]] = False
+            a, b = int(a), int(b)
+            if a:  # a restart at row a: pop the kept rows from its step on
+                j = int(np.searchsorted(skey[:top], key[a], side="left"))
+                if t is not None:
+                    _check_restart_time(values, src, stack[:top], skey[:top], stime[:top], j,
+                                        a, k, t, path, columns)
+                top = j
+            m = b - a
+            stack[top:top + m] = np.arange(a, b)
+            skey[top:top + m] = key[a:b]
+            stime[top:top + m] = times[a:b]
+            top += m
+        keep = stack[:top]
     restarts = [int(src[a]) for a in back]
     values, src = values[keep], src[keep]
     if t is not None:
@@ -285,29 +307,46 @@ def _resolve_restarts(values: np.ndarray, src: np.ndarray, k: int, path: Path,
     return values, src, restarts
 
 
-def _check_restart_time(values: np.ndarray, src: np.ndarray, keep: np.ndarray, a: int, k: int,
-                        t: int, path: Path, columns: list[str]) -> None:
+STEP_DT_WINDOW = 1000
+"""A restart's time step is the median over (at most) this many kept rows before it."""
+
+
+def _step_dt(ps: np.ndarray, pt: np.ndarray) -> float:
+    """The median time per step over the last `STEP_DT_WINDOW` kept rows (computed only
+    when a restart's flow time is not the earlier one's: a restart every few rows of a
+    long file then costs a binary search, not a median)."""
+    w0 = max(0, len(ps) - STEP_DT_WINDOW - 1)
+    dps, dpt = np.diff(ps[w0:]), np.diff(pt[w0:])
+    fwd = (dps > 0) & (dpt > 0)
+    return float(np.median(dpt[fwd] / dps[fwd])) if fwd.any() else 0.0
+
+
+def _check_restart_time(values: np.ndarray, src: np.ndarray, prior: np.ndarray,
+                        ps: np.ndarray, pt: np.ndarray, j: int, a: int, k: int, t: int,
+                        path: Path, columns: list[str]) -> None:
     """A restart at row ``a`` resumes the run at an earlier step: its flow time must be the
     one the earlier rows had at that step (to within half a time step: adaptive time
-    stepping may take another step after a restart), or lie between its neighbours'."""
-    prior = np.flatnonzero(keep[:a])
-    s, ps, pt = values[a, k], values[prior, k], values[prior, t]
-    ta = values[a, t]
-    fwd = (np.diff(ps) > 0) & (np.diff(pt) > 0)
-    step_dt = float(np.median(np.diff(pt)[fwd] / np.diff(ps)[fwd])) if fwd.any() else 0.0
-    same = np.flatnonzero(ps == s)
-    lo, hi = np.flatnonzero(ps < s), np.flatnonzero(ps > s)
+    stepping may take another step after a restart), or lie between its neighbours'.
+
+    ``prior``, ``ps``, ``pt``: the kept rows before ``a`` (indexes, steps increasing, flow
+    times); ``j``: where ``a``'s step falls among them (``ps[j - 1] < s <= ps[j]``). The
+    time step is the median over the `STEP_DT_WINDOW` kept rows nearest before the
+    restart."""
+    s, ta = values[a, k], values[a, t]
     bad = None
-    if same.size:
-        j = prior[same[-1]]
-        if abs(ta - values[j, t]) > 0.5 * step_dt + 2e-6 * abs(ta):
+    if j < len(ps) and ps[j] == s:
+        i = int(prior[j])
+        off = abs(ta - values[i, t])
+        if off > 2e-6 * abs(ta) and off > 0.5 * _step_dt(ps, pt) + 2e-6 * abs(ta):
             bad = (f"the restart at line {src[a]} resumes step {s:g} at {columns[t]} {ta:.9g}, "
-                   f"but line {src[j]} has step {s:g} at {values[j, t]:.9g}")
-    elif (lo.size and ta <= pt[lo[-1]]) or (hi.size and ta >= pt[hi[0]]):
-        bad = (f"the step counter goes back to {s:g} at line {src[a]} (from {values[a - 1, k]:g}),"
-               f" but {columns[t]} {ta:.9g} does not lie between the earlier rows' "
-               f"{pt[lo[-1]] if lo.size else -np.inf:.9g} and "
-               f"{pt[hi[0]] if hi.size else np.inf:.9g}")
+                   f"but line {src[i]} has step {s:g} at {values[i, t]:.9g}")
+    else:
+        lo = pt[j - 1] if j > 0 else -np.inf
+        hi = pt[j] if j < len(ps) else np.inf
+        if ta <= lo or ta >= hi:
+            bad = (f"the step counter goes back to {s:g} at line {src[a]} (from "
+                   f"{values[a - 1, k]:g}), but {columns[t]} {ta:.9g} does not lie between the "
+                   f"earlier rows' {lo:.9g} and {hi:.9g}")
     if bad:
         raise InputError(f"{bad}: not a restart (which rewinds the step and the flow time "
                          "together); expected one run's rows", path, int(src[a]), columns[t],
