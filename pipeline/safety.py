@@ -46,7 +46,7 @@ LIMITS: dict[str, Limit] = {
     "modes": Limit(1_000, "modes (structure.modes)"),
     "export_bytes": Limit(1 * GIB, "size of a Fluent report or monitor file, or of a "
                                    "Mechanical deformation export"),
-    "table_bytes": Limit(64 * MIB, "size of a Mechanical frequency or participation table"),
+    "table_bytes": Limit(16 * MIB, "size of a Mechanical frequency or participation table"),
     "rst_bytes": Limit(16 * GIB, "size of a MAPDL result file (.rst)"),
     "line_bytes": Limit(1 * MIB, "length of one line of a text export, in bytes"),
 }

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, quote_list
 
 VEHICLE_FILE = "vehicle.json"
 """The ingest artifact's file name."""
@@ -286,11 +287,12 @@ def vehicle_from_manifest(manifest) -> Vehicle:
     veh = data["vehicle"]
     path = manifest.path
     names = [p["name"] for p in veh["propellers"]]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    counts = Counter(names)  # names.count(n) per name: 8 s for 30,000 propellers
+    dup = sorted(n for n, c in counts.items() if c > 1)
     if dup:
-        raise InputError(f"propeller name(s) {dup} appear more than once; each propeller "
-                         "needs its own name", path, manifest.line(("vehicle", "propellers")),
-                         "vehicle.propellers")
+        raise InputError(f"propeller name(s) {quote_list(dup)} appear more than once; each "
+                         "propeller needs its own name", path,
+                         manifest.line(("vehicle", "propellers")), "vehicle.propellers")
     lim = veh["thrust_limits"]
     if lim["f_min_N"] > lim["f_max_N"]:
         raise InputError(f"f_min_N {lim['f_min_N']} exceeds f_max_N {lim['f_max_N']}", path,
