@@ -91,7 +91,7 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
         out[key] = out_dir / f"{key}.html"
         _write(out[key], _page(title, f"<p>{intro}</p>" + _table(df)))
 
-    manifest = load_manifest(dataset_dir)  # shown whole below: the dataset's raw index
+    manifest = load_manifest(dataset_dir)  # shown below (to MANIFEST_CHARS): the raw index
     vehicle = load_vehicle(ingest_dir)
     meta, inputs = _ingest_inputs(Path(ingest_dir))
     files = pd.DataFrame([(f, h, ", ".join(arts)) for f, (h, arts) in sorted(inputs.items())],

@@ -31,7 +31,8 @@ rule figures:
 
 rule report_tables:
     """HTML tables for `snakemake --report`: metrics, claims, comparison, provenance (the
-    manifest is shown whole there; the vehicle's description comes from vehicle.json)."""
+    manifest is shown there, up to 20,000 characters; the vehicle's description comes
+    from vehicle.json)."""
     input:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
