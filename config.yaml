@@ -124,6 +124,14 @@ sweeps:
 # probe_rad, chaos_threshold, holds_fraction, min_testable_fraction.
 claims: {}
 
+# Linear closed-loop analysis (docs/analysis.md): each case linearised about its operating point
+# at these airspeeds (its own speed added), eigenvalues, margins at the plant input, singular
+# values, allocation conditioning; predictions against the nonlinear runs. Other keys (defaults
+# in pipeline/analysis/case.py AnalysisOptions): lqr (redesign | as_configured),
+# neutral_growth_1_s, fd_step, frequencies, f_min_hz, saturation_threshold, key_cases.
+analysis:
+  speeds_m_s: [0.5, 2.0, 5.0, 8.0, 12.0]
+
 # The second shipped dataset (docs/second_dataset.md): scattered FSI conditions need the
 # rbf interpolant; a reduced set of cases keeps the default run short.
 dataset_overrides:

@@ -146,6 +146,53 @@ def _cmd_ensembles(a: argparse.Namespace) -> None:
                                    threads=a.threads))
 
 
+def _analysis_cases(a: argparse.Namespace) -> dict:
+    """The cases to analyse: --cases JSON (what the rule passes), else config.yaml's for the
+    dataset (its run_cases when it names them, as the sim stage chooses), narrowed to
+    --case."""
+    from .config import dataset_config, load_config
+    from .errors import ConfigError
+
+    if a.cases is not None:
+        cases = _json_option(a.cases, "--cases")
+    else:
+        cfg = dataset_config(load_config(a.config), a.dataset or _dataset_name(a))
+        allc = cfg.get("cases", {})
+        run = cfg.get("run_cases")
+        cases = {c: allc[c] for c in (run if run is not None else allc) if c in allc}
+    if a.case:
+        missing = sorted(set(a.case) - set(cases))
+        if missing:
+            raise ConfigError(f"no case(s) {missing}; cases: {sorted(cases)}", a.config,
+                              column="cases")
+        cases = {c: cases[c] for c in a.case}
+    return cases
+
+
+def _analysis_options(a: argparse.Namespace) -> dict:
+    from .config import dataset_config, load_config
+
+    if a.options is not None:
+        return _json_option(a.options, "--options")
+    return dataset_config(load_config(a.config), a.dataset or _dataset_name(a)).get(
+        "analysis", {})
+
+
+def _cmd_analysis(a: argparse.Namespace) -> None:
+    from .analysis.stage import run_stage
+
+    for p in run_stage(a.ingest_dir, a.fit_dir, _analysis_cases(a), _analysis_options(a),
+                       a.out_dir):
+        log.info("wrote %s", p)
+
+
+def _cmd_analysis_report(a: argparse.Namespace) -> None:
+    from .analysis.stage import run_report
+
+    run_report(a.ingest_dir, a.fit_dir, a.analysis, a.sim_dir, a.metrics, _analysis_cases(a),
+               _analysis_options(a), a.out, a.figures_dir, a.html)
+
+
 def _cmd_figures(a: argparse.Namespace) -> None:
     from .figures.stage import run_figures
 
@@ -292,6 +339,40 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--sim-dir", required=True, type=Path)
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/figures/")
     s.set_defaults(func=_cmd_figures)
+
+    for name, func, hlp in (
+            ("analysis", _cmd_analysis, "linear closed-loop analysis of every case over "
+             "airspeed: analysis/<case>.nc"),
+            ("analysis-report", _cmd_analysis_report, "linear predictions against the "
+             "nonlinear runs (analysis/predictions.parquet, its HTML page) and the figures")):
+        s = sub.add_parser(name, help=hlp)
+        s.add_argument("--ingest-dir", required=True, type=Path,
+                       help="data/processed/<dataset>/ingest/ (vehicle.json)")
+        s.add_argument("--fit-dir", required=True, type=Path,
+                       help="data/processed/<dataset>/fit/")
+        s.add_argument("--cases", help="the cases to analyse (name -> config.yaml case), as "
+                       "JSON; default: config.yaml's for the dataset (its run_cases)")
+        s.add_argument("--case", action="append", help="only this case (repeatable)")
+        s.add_argument("--options", help="config.yaml's analysis section, as JSON")
+        s.add_argument("--dataset", help="dataset name for config.yaml's overrides (default: "
+                       "the one ingest recorded)")
+        s.add_argument("--config", type=Path, default=Path("config.yaml"))
+        if name == "analysis":
+            s.add_argument("--out-dir", required=True, type=Path,
+                           help="data/processed/<dataset>/analysis/")
+        else:
+            s.add_argument("--analysis", required=True, type=Path, nargs="+",
+                           help="analysis/<case>.nc files")
+            s.add_argument("--sim-dir", required=True, type=Path,
+                           help="data/processed/<dataset>/sim/")
+            s.add_argument("--metrics", required=True, type=Path, help="metrics/metrics.parquet")
+            s.add_argument("--out", required=True, type=Path,
+                           help="data/processed/<dataset>/analysis/predictions.parquet")
+            s.add_argument("--figures-dir", required=True, type=Path,
+                           help="data/processed/<dataset>/figures/")
+            s.add_argument("--html", required=True, type=Path,
+                           help="data/processed/<dataset>/report/predictions.html")
+        s.set_defaults(func=func)
 
     s = sub.add_parser("report-tables", help="HTML tables for the Snakemake report")
     s.add_argument("--dataset-dir", required=True, type=Path)

@@ -400,6 +400,58 @@ properties:
         type: number
         exclusiveMinimum: 0
         maximum: 1
+  analysis:
+    description: >
+      The linear closed-loop analysis (docs/analysis.md, pipeline/analysis/): every case
+      linearised about its operating point at each speed, eigenvalues, margins at the plant
+      input, singular-value responses, the allocation's conditioning, and the prediction
+      against the nonlinear run. The defaults live in pipeline.analysis.case.AnalysisOptions.
+    type: object
+    additionalProperties: false
+    properties:
+      speeds_m_s:
+        description: airspeeds of the analysis (m/s); each case's own speed is added
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0, maximum: 60}
+      lqr:
+        description: >
+          an unguided LQR at each speed: redesign (designed there: what the design achieves)
+          or as_configured (its configured gains and trims; a guided case always keeps its
+          gain schedule, interpolated at the speed)
+        enum: [redesign, as_configured]
+      neutral_growth_1_s:
+        description: a growth rate within this of zero (1/s) is neutral, neither stable nor unstable
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+      fd_step:
+        description: central-difference step, relative to max(1, |value|) (1)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.01
+      frequencies:
+        description: points of the stored frequency grid (log-spaced, f_min_hz to Nyquist)
+        type: integer
+        minimum: 10
+        maximum: 5000
+      f_min_hz:
+        description: lowest frequency of the responses (Hz)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+      saturation_threshold:
+        description: >
+          predictions: a nonlinear run with some propeller at a limit in more than this
+          fraction of its samples is outside the linear model (1)
+        type: number
+        minimum: 0
+        maximum: 1
+      key_cases:
+        description: cases the Campbell and singular-value figures show (those configured)
+        type: array
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   dataset_overrides:
     description: per-dataset configuration merged over the above, keyed by dataset name
     type: object
