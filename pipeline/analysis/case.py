@@ -256,6 +256,7 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
     P = op0.plant
     Mee = np.diag(P.inertia.M[N_RIGID:, N_RIGID:])
     f_modes = np.sqrt(np.maximum(np.diag(P.structure.K), 0) / Mee) / (2 * math.pi)
+    f_coupled, coupled_of = coupled_frequencies(P, op0.modes)
 
     def v(dims, data, units, long_name, **kw):
         return (dims, data, {"units": units, "long_name": long_name, **kw})
@@ -349,7 +350,12 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
                                "of the nonlinear one-sample loop (RK4 plant) against the "
                                "assembled linear loop (ZOH plant)"),
         "mode_frequency_hz": v(("mode",), f_modes, "Hz", "in-vacuo frequency of each modal "
-                               "coordinate sqrt(K_jj / M_ee,jj) / (2 pi)"),
+                               "coordinate sqrt(K_jj / M_ee,jj) / (2 pi) (hull clamped)"),
+        "coupled_frequency_hz": v(("coupled_mode",), f_coupled, "Hz", "free-free elastic "
+                                  "frequencies of the plant (M_sys with the added mass, rigid "
+                                  "body free): what the loop's elastic poles start from"),
+        "coupled_mode_label": v(("coupled_mode",), np.asarray(coupled_of, dtype=str), "1",
+                                "the modal coordinate each free-free mode moves most"),
     }
     coords = {
         "speed": ("speed", np.asarray(speeds, float), {"units": "m s-1",
@@ -363,6 +369,7 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
         "propeller": ("propeller", [f"T{i + 1}" for i in range(n_prop)]),
         "mode": ("mode", op0.modes),
         "sv_gust": ("sv_gust", np.arange(3)), "sv_modal": ("sv_modal", np.arange(nq)),
+        "coupled_mode": ("coupled_mode", np.arange(nq)),
         "alloc_sv": ("alloc_sv", np.arange(n_alloc)),
     }
     ds = xr.Dataset(data, coords=coords)
@@ -390,6 +397,24 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
         "Conventions": "CF-1.8",
     })
     return ds
+
+
+def coupled_frequencies(plant, modes: list[str]) -> tuple[np.ndarray, list[str]]:
+    """Free-free elastic frequencies (Hz) of the plant's M_sys and K (rigid body free) and the
+    modal coordinate each moves most."""
+    import scipy.linalg as sla
+
+    nq = len(modes)
+    if nq == 0:
+        return np.zeros(0), []
+    M = plant.inertia.M
+    K = np.zeros_like(M)
+    K[N_RIGID:, N_RIGID:] = plant.structure.K
+    w2, V = sla.eigh(K, M)
+    k = np.argsort(w2)[-nq:]
+    f = np.sqrt(np.maximum(w2[k], 0.0)) / (2 * math.pi)
+    lab = [modes[int(np.argmax(np.abs(V[N_RIGID:, j])))] for j in k]
+    return f, lab
 
 
 def _worst(vals: np.ndarray) -> float:

@@ -70,9 +70,10 @@ def campbell(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
                 h = axes[2, j].scatter(v, g[k, i], marker="o" if osc else "x", **{
                     **kw, "edgecolors": kw["edgecolors"] if osc else None})
                 seen.setdefault(lab[k, i], h)
-        for fm, mname in zip(a["mode_frequency_hz"].values, a["mode"].values):
+        for fm, mname in zip(a["coupled_frequency_hz"].values,
+                             a["coupled_mode_label"].values.astype(str)):
             axes[0, j].axhline(fm, color="0.6", lw=0.7, ls=":")
-            axes[0, j].text(V.max(), fm, f" {mname}", fontsize=7, va="center", color="0.4")
+            axes[0, j].text(V.max(), fm, f" {mname}", fontsize=7, va="bottom", color="0.4")
         axes[0, j].set_yscale("log")
         axes[0, j].set_title(f"{name}\n(first unstable: " + (
             f"{a.attrs['crossing_speed_m_s']:.3g} m/s)" if np.isfinite(
@@ -88,7 +89,7 @@ def campbell(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
     fig.legend(list(seen.values()), list(seen.keys()), loc="outside right upper",
                title="moves most", fontsize=8)
     fig.suptitle("Closed-loop eigenvalues against airspeed (o oscillatory, x real; red edge: "
-                 "unstable; dotted: in-vacuo modal frequencies)", fontsize=11)
+                 "unstable; dotted: the plant's free-free elastic frequencies)", fontsize=11)
     return _save(fig, target)
 
 
@@ -105,29 +106,33 @@ def margins(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
               ("mimo_disk_margin", "MIMO disk margin alpha (1)", axes[0, 1]),
               ("min_gain_margin_upper_db", "loop-at-a-time gain margin (dB)", axes[1, 0]),
               ("min_phase_margin_deg", "loop-at-a-time phase margin (deg)", axes[1, 1])]
-    cmap = plt.get_cmap("tab20")
-    any_line = False
-    for i, name in enumerate(cases):
+    cmap = plt.get_cmap("tab10")
+    never = []
+    drawn = 0
+    for name in cases:
         a = analysis[name]
         V = a["speed"].values
+        if not np.isfinite(a["min_disk_margin"].values.astype(float)).any():
+            never.append(name)
+            continue
         bold = name in key_cases
+        color = cmap(drawn % 10)
+        ls = "-" if drawn < 10 else "--"
+        drawn += 1
         for var, _, ax in panels:
             y = a[var].values.astype(float)
-            y = np.where(np.isinf(y), np.nan, y)
-            if np.isfinite(y).any():
-                any_line = True
-            ax.plot(V, y, "o-", color=cmap(i % 20), lw=2.2 if bold else 1.0,
+            top = np.isinf(y)
+            y = np.where(top, np.nan, y)
+            ax.plot(V, y, "o", ls=ls, color=color, lw=2.2 if bold else 1.2,
                     ms=5 if bold else 3, label=name if var == "min_disk_margin" else None)
-    for _, lab, ax in panels:
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-    for ax in axes[1]:
-        ax.set_xlabel("airspeed (m/s)")
-    axes[0, 0].set_yscale("log")
-    axes[0, 1].set_yscale("log")
-    if not any_line:
-        axes[0, 0].text(0.5, 0.5, "no case is stable at any analysed speed", ha="center",
-                        transform=axes[0, 0].transAxes)
+            if top.any():  # an infinite gain margin: a triangle at the top
+                ax.plot(V[top], np.full(top.sum(), 1.0), "^", color=color, ms=6,
+                        transform=ax.get_xaxis_transform(), clip_on=False)
+    if never:
+        axes[0, 0].text(0.02, 0.02, "no stable speed (no margins):\n" + "\n".join(
+            ", ".join(never[i:i + 3]) for i in range(0, len(never), 3)), fontsize=7,
+            transform=axes[0, 0].transAxes, va="bottom",
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
     fig.legend(loc="outside right upper", fontsize=8, title="case (stable speeds only)")
     fig.suptitle("Stability margins at the plant input (infinite gain margins not drawn)",
                  fontsize=11)
@@ -136,8 +141,8 @@ def margins(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
 
 def sigma(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
     """At each key case's own speed: sigma_max of gust -> mount displacement and of a thrust
-    disturbance -> modal coordinates (closed loop; the open plant dashed), and of the input
-    sensitivity, with the in-vacuo modal frequencies marked."""
+    disturbance -> modal coordinates (closed loop; the open plant dotted), and of the input
+    sensitivity, with the plant's free-free elastic frequencies marked."""
     cases = _shown(analysis, key_cases)
     fig, axes = plt.subplots(1, 3, figsize=(16, 5), constrained_layout=True)
     cmap = plt.get_cmap("tab10")
@@ -156,7 +161,8 @@ def sigma(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
         axes[2].loglog(f, a["sensitivity_sv_max"].values[k], ls, color=cmap(i), label=lab)
     a = analysis[cases[0]]
     for ax in axes:
-        for fm, mname in zip(a["mode_frequency_hz"].values, a["mode"].values):
+        for fm, mname in zip(a["coupled_frequency_hz"].values,
+                             a["coupled_mode_label"].values.astype(str)):
             ax.axvline(fm, color="0.6", lw=0.7, ls=":")
             ax.text(fm, 1.0, mname, transform=ax.get_xaxis_transform(), fontsize=7,
                     rotation=90, va="top", ha="right", color="0.4")
@@ -181,13 +187,18 @@ def allocation(runs: dict[str, dict], analysis: dict[str, xr.Dataset], key_cases
     cmap = plt.get_cmap("tab10")
     for i, (name, r) in enumerate(runs.items()):
         t, sv = r["t"], r["sv"]
+        kept = sv > r["tol"][:, None]  # what the pseudo-inverse inverts
         for j in range(sv.shape[1]):
-            axes[0].semilogy(t, sv[:, j], color=cmap(i), lw=0.9,
+            if not kept[:, j].any():
+                continue
+            axes[0].semilogy(t, np.where(kept[:, j], sv[:, j], np.nan), color=cmap(i),
+                             lw=1.6 - 0.6 * i / max(len(runs), 1), ls=["-", "--", ":"][i % 3],
                              label=f"{name} ({r['kind']})" if j == 0 else None)
         axes[1].semilogy(t, r["gain"], color=cmap(i), label=name)
     axes[0].set_xlabel("time (s)")
     axes[0].set_ylabel("singular values of B (mixed: N, N m, modal force per N)")
-    axes[0].set_title("the allocation matrix along the run", fontsize=10)
+    axes[0].set_title("the allocation matrix along the run (singular values the "
+                      "pseudo-inverse inverts)", fontsize=10)
     axes[0].legend(fontsize=7)
     axes[1].set_xlabel("time (s)")
     axes[1].set_ylabel("pseudo-inverse gain |B^+| (N per unit demand)")
@@ -220,12 +231,13 @@ def allocation_along_run(sim: xr.Dataset, mounts, deformed: bool, rows: int,
     q = sim["q"].values
     k = max(int(round(step_s / float(t[1] - t[0]))), 1) if t.size > 1 else 1
     idx = np.arange(0, t.size, k)
-    svs, gains = [], []
+    svs, gains, tols = [], [], []
     for i in idx:
         B = allocation_matrix(mounts, np.ascontiguousarray(q[i]), 1 if deformed else 0)[:rows]
         s = np.linalg.svd(B, compute_uv=False)
         tol = max(B.shape) * np.finfo(float).eps * s[0]
         svs.append(s)
+        tols.append(tol)
         gains.append(1.0 / s[s > tol][-1] if np.any(s > tol) else math.nan)
-    return {"t": t[idx], "sv": np.array(svs), "gain": np.array(gains),
+    return {"t": t[idx], "sv": np.array(svs), "gain": np.array(gains), "tol": np.array(tols),
             "kind": "deformed B" if deformed else "undeformed B0"}

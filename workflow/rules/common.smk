@@ -88,5 +88,6 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
         out += sweep_targets(ds)  # workflow/rules/sweeps.smk
+        out += analysis_targets(ds)  # workflow/rules/analysis.smk
     out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
     return out
