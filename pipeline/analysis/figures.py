@@ -126,16 +126,25 @@ def margins(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
             ax.plot(V, y, "o", ls=ls, color=color, lw=2.2 if bold else 1.2,
                     ms=5 if bold else 3, label=name if var == "min_disk_margin" else None)
             if top.any():  # an infinite gain margin: a triangle at the top
-                ax.plot(V[top], np.full(top.sum(), 1.0), "^", color=color, ms=6,
+                ax.plot(V[top], np.full(top.sum(), 0.98), "^", color=color, ms=6,
                         transform=ax.get_xaxis_transform(), clip_on=False)
+    for _, lab, ax in panels:
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes[1]:
+        ax.set_xlabel("airspeed (m/s)")
+    for ax in axes[0]:
+        if ax.has_data():
+            ax.set_yscale("log")
     if never:
         axes[0, 0].text(0.02, 0.02, "no stable speed (no margins):\n" + "\n".join(
             ", ".join(never[i:i + 3]) for i in range(0, len(never), 3)), fontsize=7,
             transform=axes[0, 0].transAxes, va="bottom",
-            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
-    fig.legend(loc="outside right upper", fontsize=8, title="case (stable speeds only)")
-    fig.suptitle("Stability margins at the plant input (infinite gain margins not drawn)",
-                 fontsize=11)
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7"})
+    if drawn:
+        fig.legend(loc="outside right upper", fontsize=8, title="case (stable speeds)")
+    fig.suptitle("Stability margins at the plant input against airspeed\n(the smallest over the "
+                 "thrust channels; triangles at the top: an infinite gain margin)", fontsize=11)
     return _save(fig, target)
 
 
@@ -185,16 +194,18 @@ def allocation(runs: dict[str, dict], analysis: dict[str, xr.Dataset], key_cases
     gain of its pseudo-inverse, beside the loop's sensitivity peak against speed."""
     fig, axes = plt.subplots(1, 3, figsize=(16, 5), constrained_layout=True)
     cmap = plt.get_cmap("tab10")
+    shown = _shown(analysis, key_cases)
+    color = {n: cmap(k) for k, n in enumerate(shown)}
     for i, (name, r) in enumerate(runs.items()):
         t, sv = r["t"], r["sv"]
         kept = sv > r["tol"][:, None]  # what the pseudo-inverse inverts
         for j in range(sv.shape[1]):
             if not kept[:, j].any():
                 continue
-            axes[0].semilogy(t, np.where(kept[:, j], sv[:, j], np.nan), color=cmap(i),
+            axes[0].semilogy(t, np.where(kept[:, j], sv[:, j], np.nan), color=color.get(name),
                              lw=1.6 - 0.6 * i / max(len(runs), 1), ls=["-", "--", ":"][i % 3],
                              label=f"{name} ({r['kind']})" if j == 0 else None)
-        axes[1].semilogy(t, r["gain"], color=cmap(i), label=name)
+        axes[1].semilogy(t, r["gain"], color=color.get(name), label=name)
     axes[0].set_xlabel("time (s)")
     axes[0].set_ylabel("singular values of B (mixed: N, N m, modal force per N)")
     axes[0].set_title("the allocation matrix along the run (singular values the "
@@ -204,13 +215,13 @@ def allocation(runs: dict[str, dict], analysis: dict[str, xr.Dataset], key_cases
     axes[1].set_ylabel("pseudo-inverse gain |B^+| (N per unit demand)")
     axes[1].set_title("what the pseudo-inverse multiplies the demand by", fontsize=10)
     axes[1].legend(fontsize=7)
-    for i, name in enumerate(_shown(analysis, key_cases)):
+    for name in shown:
         a = analysis[name]
         peak = np.nanmax(a["sensitivity_sv_max"].values, axis=1)
         ok = a["stability"].values.astype(str) != "unstable"
         V = a["speed"].values
-        axes[2].semilogy(V, np.where(ok, peak, np.nan), "o-", color=cmap(i), label=name)
-        axes[2].semilogy(V, np.where(~ok, peak, np.nan), "x--", color=cmap(i))
+        axes[2].semilogy(V, np.where(ok, peak, np.nan), "o-", color=color[name], label=name)
+        axes[2].semilogy(V, np.where(~ok, peak, np.nan), "x--", color=color[name])
     axes[2].set_xlabel("airspeed (m/s)")
     axes[2].set_ylabel("max over frequency of sigma_max(S) (1)")
     axes[2].set_title("input sensitivity peak (x: unstable loop)", fontsize=10)

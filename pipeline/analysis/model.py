@@ -322,8 +322,18 @@ def _steps(v: np.ndarray, h: float) -> np.ndarray:
     return h * np.maximum(1.0, np.abs(v))
 
 
+GUST_STEP_M_S = 0.05
+"""The wind step of Bw's central differences (m/s): a small gust's scale. The plant's centre
+of pressure x_cp = (-M Fz + N Fy) / (Fy^2 + Fz^2) is 0/0 at zero lift and side force (the
+trim), so the modal aerodynamic force is not differentiable there: below about 1e-3 m/s of
+wind its local slope differs from the one a gust sees (above about 0.01 m/s they agree).
+The closed-loop eigenvalues do not depend on it (they move by less than 1e-4 relative for
+steps of 1e-7 to 1e-4)."""
+
+
 def plant_jacobians(op: Operating, x: np.ndarray, u: np.ndarray, h: float):
-    """(A, B, Bw) of the plant at (x, u) by central differences (inertial positions)."""
+    """(A, B, Bw) of the plant at (x, u) by central differences (inertial positions; the
+    wind over +-GUST_STEP_M_S)."""
     nq = op.nq
     z = state_of(op.plant, x)
     n = z.size
@@ -341,7 +351,7 @@ def plant_jacobians(op: Operating, x: np.ndarray, u: np.ndarray, h: float):
         d[j] = du[j]
         B[:, j] = (zdot(op.plant, nq, z, u + d, x) - zdot(op.plant, nq, z, u - d, x)) / (2 * du[j])
     Bw = np.empty((n, 3))
-    dw = 1e-3
+    dw = GUST_STEP_M_S
     for j in range(3):
         w = np.zeros(3)
         w[j] = dw
