@@ -54,22 +54,27 @@ def campbell(analysis: dict[str, xr.Dataset], key_cases, target: Path) -> Path:
                        a["growth_rate"].values)
         lab = a["eigen_label"].values.astype(str)
         nyq = 0.5 / float(a.attrs["Ts_s"])
-        for k, v in enumerate(V):
-            for i in range(lab.shape[1]):
-                if not np.isfinite(g[k, i]) or g[k, i] < -50:
-                    continue  # deadbeat or sampling-fast states
-                c = col.get(lab[k, i], "#333333")
-                unstable = g[k, i] > float(a.attrs["neutral_growth_1_s"])
-                kw = dict(color=c, s=22, edgecolors="red" if unstable else "none",
-                          linewidths=1.2, zorder=3)
-                osc = 1e-3 < fr[k, i] < 0.45 * nyq
-                if osc:
-                    h = axes[0, j].scatter(v, fr[k, i], **kw)
-                    axes[1, j].scatter(v, zeta[k, i], **kw)
-                    seen.setdefault(lab[k, i], h)
-                h = axes[2, j].scatter(v, g[k, i], marker="o" if osc else "x", **{
-                    **kw, "edgecolors": kw["edgecolors"] if osc else None})
-                seen.setdefault(lab[k, i], h)
+        neutral = float(a.attrs["neutral_growth_1_s"])
+        VV = np.broadcast_to(V[:, None], g.shape)
+        keep = np.isfinite(g) & (g >= -50)  # deadbeat or sampling-fast states left out
+        osc = keep & (fr > 1e-3) & (fr < 0.45 * nyq)
+        for lb in np.unique(lab[keep]):
+            for unstable in (False, True):
+                m = keep & (lab == lb) & ((g > neutral) == unstable)
+                if not m.any():
+                    continue
+                kw = dict(color=col.get(lb, "#333333"), s=22, linewidths=1.2, zorder=3,
+                          edgecolors="red" if unstable else "none")
+                mo, mr = m & osc, m & ~osc
+                if mo.any():
+                    h = axes[0, j].scatter(VV[mo], fr[mo], **kw)
+                    axes[1, j].scatter(VV[mo], zeta[mo], **kw)
+                    axes[2, j].scatter(VV[mo], g[mo], marker="o", **kw)
+                    seen.setdefault(lb, h)
+                if mr.any():
+                    h = axes[2, j].scatter(VV[mr], g[mr], marker="X" if unstable else "x",
+                                           **{**kw, "edgecolors": "red" if unstable else None})
+                    seen.setdefault(lb, h)
         for fm, mname in zip(a["coupled_frequency_hz"].values,
                              a["coupled_mode_label"].values.astype(str)):
             axes[0, j].axhline(fm, color="0.6", lw=0.7, ls=":")

@@ -6,18 +6,19 @@ oscillation: the least damped oscillatory eigenvalue) beside what the simulation
 (status, saturation, chaos; the growth rate of the envelope and the dominant frequency
 of the spectrum of the channel the linear model names).
 
-Measured on the run (``sim/<case>.nc``), on the channel of the linear model's dominant
-oscillation (the worst eigenvalue's channel when nothing oscillates): the error against
-the track in the track frame for x, y, z (along, across, down), the attitude error for
-phi, theta, psi, the modal coordinate for a mode, the position error's norm for a
-controller state.
+Measured on the run (``sim/<case>.nc``), on the channel a linear label names: the error
+against the track in the track frame for x, y, z (along, across, down), the attitude
+error for phi, theta, psi, the modal coordinate for a mode, the position error's norm for
+a controller state.
 
-- envelope: the RMS of the channel about its mean in windows of two periods of the
-  linear frequency (1 s to 10 s); growth rate: the least-squares slope of ln(envelope)
-  from the first window to the largest (the growth phase; over the whole run when the
-  largest is among the first two: a decay);
-- dominant frequency: the peak of the Hann-windowed spectrum of the detrended channel
-  over the run after the first second (above 2 / duration).
+- growth rate, on the worst eigenvalue's channel: its envelope (the RMS about the window
+  mean in windows of one linear period, 0.1 s to 10 s; for a real eigenvalue the largest
+  departure from the start in 5 s windows), the least-squares slope of ln(envelope) from
+  the first window to the first at half the peak (the growth phase; over the whole run
+  when that is among the first two windows: a decay);
+- dominant frequency, on the dominant oscillation's channel: the peak of the
+  Hann-windowed spectrum of the detrended channel after the first second (above 2 /
+  duration).
 
 Verdict: a run saturated for more than ``saturation_threshold`` of its samples is
 outside the linear model ("saturation makes the linear model meaningless"), and the
@@ -48,7 +49,8 @@ COLUMNS = [
     "crossing_speed_m_s", "equilibrium_converged", "saturated_at_equilibrium",
     "feedback_culprit", "growth_without_culprit_1_s", "fd_step_consistency",
     "initial", "sim_status", "sim_completed", "sim_stopped_at_s", "saturation_fraction", "chaotic",
-    "sim_channel", "sim_growth_rate_1_s", "sim_growth_window", "sim_dominant_frequency_hz",
+    "sim_channel", "sim_growth_rate_1_s", "sim_growth_window", "sim_frequency_channel",
+    "sim_dominant_frequency_hz",
     "frequency_match", "verdict", "note",
 ]
 
@@ -113,19 +115,24 @@ def channel_signal(sim: xr.Dataset, label: str) -> tuple[np.ndarray, np.ndarray,
     return t, e, "position error norm (m)"
 
 
-def envelope_growth(t: np.ndarray, y: np.ndarray, f_hint: float) -> tuple[float, str]:
-    """(growth rate 1/s, which part of the run it was fitted on): module docstring."""
+def envelope_growth(t: np.ndarray, y: np.ndarray, f_hint: float,
+                    oscillatory: bool = True) -> tuple[float, str]:
+    """(growth rate 1/s, which part of the run it was fitted on): module docstring; a
+    non-oscillatory channel's envelope is its largest departure from its start per window."""
     if t.size < 20:
         return math.nan, "too short"
     Ts = float(t[1] - t[0])
-    W = 1.0 / f_hint if np.isfinite(f_hint) and f_hint > 0 else 5.0
+    W = 1.0 / f_hint if oscillatory and np.isfinite(f_hint) and f_hint > 0 else 5.0
     W = min(max(W, 0.1), 10.0)
     nw = max(int(round(W / Ts)), 2)
     k = y.size // nw
     if k < 3:
         return math.nan, "too short"
     blocks = y[:k * nw].reshape(k, nw)
-    env = np.sqrt(np.mean((blocks - blocks.mean(axis=1, keepdims=True)) ** 2, axis=1))
+    if oscillatory:
+        env = np.sqrt(np.mean((blocks - blocks.mean(axis=1, keepdims=True)) ** 2, axis=1))
+    else:
+        env = np.abs(blocks - y[0]).max(axis=1)
     tc = t[:k * nw].reshape(k, nw).mean(axis=1)
     good = env > 0
     if good.sum() < 3:
@@ -159,11 +166,20 @@ def dominant_frequency(t: np.ndarray, y: np.ndarray) -> float:
     return float(f[ok][np.argmax(P[ok])])
 
 
-def measured(sim: xr.Dataset, label: str, f_hint: float) -> dict:
-    t, y, what = channel_signal(sim, label)
-    g, window = envelope_growth(t, y, f_hint)
+def measured(sim: xr.Dataset, row: dict) -> dict:
+    """The run's growth rate on the channel of the worst eigenvalue (its envelope if that
+    oscillates, else its departure), its dominant frequency on the channel of the
+    dominant oscillation."""
+    worst = row.get("linear_worst_label") or "x"
+    fw = row.get("linear_worst_frequency_hz", math.nan)
+    osc = bool(np.isfinite(fw) and fw > 1e-3)
+    t, y, what = channel_signal(sim, worst)
+    g, window = envelope_growth(t, y, fw, osc)
+    dom = row.get("linear_dominant_label") or worst
+    t2, y2, what2 = channel_signal(sim, dom)
     return {"sim_channel": what, "sim_growth_rate_1_s": g, "sim_growth_window": window,
-            "sim_dominant_frequency_hz": dominant_frequency(t, y)}
+            "sim_frequency_channel": what2, "sim_dominant_frequency_hz":
+            dominant_frequency(t2, y2)}
 
 
 def verdict(row: dict, threshold: float) -> tuple[str, str]:
@@ -242,11 +258,9 @@ def predictions(analysis: dict[str, xr.Dataset], sims: dict[str, Path],
                        sim_stopped_at_s=float(mr.get("stopped_at_s", math.nan)),
                        saturation_fraction=float(mr.get("saturation_fraction", math.nan)),
                        chaotic=str(mr.get("chaotic", "")))
-        if name in sims and Path(sims[name]).is_file():
-            label = row.get("linear_dominant_label") or row.get("linear_worst_label", "x")
+        if name in sims and Path(sims[name]).is_file() and "linear_worst_label" in row:
             with xr.open_dataset(sims[name]) as sim:
-                row.update(measured(sim.load(), label,
-                                    row.get("linear_dominant_frequency_hz", math.nan)))
+                row.update(measured(sim[["X", "X_ref", "q"]].load(), row))
         row["verdict"], row["note"] = verdict(row, threshold)
         rows.append(row)
     df = pd.DataFrame(rows)

@@ -126,7 +126,7 @@ def run_report(ingest_dir: str | Path, fit_dir: str | Path, analysis_files: list
             continue
         s = prepare(vehicle, table, basis, co.replace(duration_s=1.0))
         with xr.open_dataset(sims[name]) as sim:
-            runs[name] = fg.allocation_along_run(sim.load(), s.ctrl.model.mounts,
+            runs[name] = fg.allocation_along_run(sim[["q"]].load(), s.ctrl.model.mounts,
                                                  bool(s.ctrl.allocator.deformed),
                                                  int(s.ctrl.allocator.rows))
     out.append(fg.allocation(runs, analysis, key, figures_dir / "analysis_allocation.png"))

@@ -26,13 +26,16 @@ def analysis_files(dataset):
 
 
 def analysis_targets(dataset):
+    """The analysis artifacts of a dataset (none when it has no cases)."""
+    if not case_names(dataset):
+        return []
     return [*analysis_files(dataset), f"{PROCESSED}/{dataset}/analysis/predictions.parquet",
             f"{PROCESSED}/{dataset}/report/predictions.html",
             *[f"{PROCESSED}/{dataset}/figures/{f}" for f in ANALYSIS_FIGURES]]
 
 
 # one rule per dataset: its outputs, one NetCDF per case, depend on the dataset's case list
-for _ds in config["datasets"]:
+for _ds in [d for d in config["datasets"] if case_names(d)]:
 
     rule:
         name:
