@@ -959,6 +959,50 @@ class ClaimsOptions:
 
 
 # --------------------------------------------------------------------------------------------
+# the linear analysis
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """config.yaml ``analysis:`` (workflow/schemas/config.schema.yaml; docs/analysis.md)."""
+
+    speeds_m_s: tuple[float, ...] = (0.5, 2.0, 5.0, 8.0, 12.0)
+    """airspeeds of the analysis (m/s); each case's own speed is added"""
+    lqr: str = "redesign"
+    """an unguided LQR at each speed: ``redesign`` (designed there) or ``as_configured``
+    (its configured gains; a guided case always keeps its schedule)"""
+    neutral_growth_1_s: float = 1e-3
+    """|growth rate| below this (1/s) is neutral: neither stable nor unstable"""
+    fd_step: float = 1e-6
+    """central-difference step, relative to max(1, |value|)"""
+    frequencies: int = 160
+    """points of the stored frequency grid (log-spaced from f_min_hz to Nyquist)"""
+    f_min_hz: float = 1e-3
+    saturation_threshold: float = 0.25
+    """predictions: a nonlinear run saturated for more than this fraction of its samples is
+    outside the linear model"""
+    key_cases: tuple[str, ...] = ("open_loop_low", "ttc", "sec", "sec_lqr")
+    """the cases the Campbell and singular-value figures show"""
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> AnalysisOptions:
+        d = dict(d or {})
+        names = set(cls.__dataclass_fields__)
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ConfigError(f"unknown analysis option(s) {unknown}; expected {sorted(names)}",
+                              "config.yaml", column="analysis")
+        for k in ("speeds_m_s", "key_cases"):
+            if k in d:
+                d[k] = tuple(d[k])
+        if d.get("lqr", "redesign") not in ("redesign", "as_configured"):
+            raise ConfigError(f"analysis.lqr = {d['lqr']!r}; expected redesign or as_configured",
+                              "config.yaml", column="analysis.lqr")
+        return cls(**d)
+
+
+# --------------------------------------------------------------------------------------------
 # the workflow's folders: raw_root, processed_root, log_root
 # --------------------------------------------------------------------------------------------
 

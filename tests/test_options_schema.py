@@ -39,6 +39,7 @@ BLOCKS: dict[str, type] = {
     "sweeps.*": opt.SweepOptions,
     "sweeps.*.summary": opt.SweepSummaryOptions,
     "claims": opt.ClaimsOptions,
+    "analysis": opt.AnalysisOptions,
 }
 """Each block of config.yaml (dotted; ``*`` is any case or sweep name) and its dataclass."""
 
