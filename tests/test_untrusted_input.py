@@ -12,7 +12,7 @@ refusal must
   and what was expected, no traceback, and a bounded stderr;
 - leave the output folder empty;
 - stay within the contract's budget, measured here: the wall-clock time, and the
-  child's peak resident memory (``ru_maxrss`` of that child alone, from ``os.wait4``).
+  child's peak resident memory (``ru_maxrss`` of that child alone, from a small launcher).
 
 The measurements are printed (``pytest -s``) and written to
 ``test-artifacts/refusal_budget.json``.
@@ -247,9 +247,26 @@ def base(tmp_path_factory) -> Path:
     return _private_copy(tmp_path_factory.mktemp("untrusted") / "reference", KEEP_CONDITIONS)
 
 
+LAUNCHER = """
+import json, os, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.executable, [sys.executable, "-m", "pipeline", *sys.argv[2:]])
+_, status, usage = os.wait4(pid, 0)
+code = os.waitstatus_to_exitcode(status)
+with open(sys.argv[1], "w") as f:
+    json.dump({"maxrss_kib": usage.ru_maxrss, "rc": code}, f)
+sys.exit(code if code >= 0 else 128 - code)
+"""
+"""A small process that runs the pipeline as its own child and reports that child's
+rusage: forked from this small launcher, the child's peak is its own (a child forked from
+the test process itself would count this process's copy before its exec)."""
+
+
 def run_limited(args: list[str], env: dict, cwd: Path) -> dict:
     """Run ``python -m pipeline <args>`` under RLIMIT_AS and a timeout; the child's own
-    wall time and peak resident memory (``os.wait4``'s rusage of that child alone)."""
+    wall time and peak resident memory (the rusage of that child alone, through
+    :data:`LAUNCHER`)."""
     def limit_memory() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE, ADDRESS_SPACE))
 
@@ -257,26 +274,25 @@ def run_limited(args: list[str], env: dict, cwd: Path) -> dict:
                 "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO),
                                                             os.environ.get("PYTHONPATH")]))}
     err_path = cwd / "stderr.txt"
+    usage_path = cwd / "usage.json"
+    usage_path.unlink(missing_ok=True)
     with open(err_path, "wb") as err:
         t0 = time.perf_counter()
-        p = subprocess.Popen([sys.executable, "-m", "pipeline", *args], stdout=err,
-                             stderr=err, env=full_env, cwd=cwd, preexec_fn=limit_memory,
-                             start_new_session=True)
+        p = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(usage_path), *args],
+                             stdout=err, stderr=err, env=full_env, cwd=cwd,
+                             preexec_fn=limit_memory, start_new_session=True)
         timed_out = False
-        while True:
-            pid, status, usage = os.wait4(p.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.perf_counter() - t0 > TIMEOUT_S:
-                os.killpg(p.pid, signal.SIGKILL)
-                pid, status, usage = os.wait4(p.pid, 0)
-                timed_out = True
-                break
-            time.sleep(0.01)
+        try:
+            p.wait(timeout=TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            timed_out = True
         seconds = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)  # reaped here: Popen must not wait
-    return {"rc": p.returncode, "stderr": err_path.read_text(errors="replace"),
-            "seconds": seconds, "peak_bytes": usage.ru_maxrss * 1024, "timed_out": timed_out}
+    rec = json.loads(usage_path.read_text()) if usage_path.is_file() else {}
+    return {"rc": rec.get("rc", p.returncode), "stderr": err_path.read_text(errors="replace"),
+            "seconds": seconds, "peak_bytes": rec.get("maxrss_kib", 0) * 1024,
+            "timed_out": timed_out}
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
