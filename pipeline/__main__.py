@@ -119,15 +119,11 @@ def _cmd_sim(a: argparse.Namespace) -> None:
 def _cmd_warm_cache(a: argparse.Namespace) -> None:
     import json
 
-    import xarray as xr
-
     from .io import atomic_path
+    from .sim.stage import load_inputs
     from .sim.warm import warm
-    from .vehicle import load_vehicle
 
-    with xr.open_dataset(a.fit_dir / "aero_table.nc") as t, \
-            xr.open_dataset(a.fit_dir / "modal_basis.nc") as b:
-        times = warm(load_vehicle(a.ingest_dir), t.load(), b.load())
+    times = warm(*load_inputs(a.ingest_dir, a.fit_dir))
     a.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(a.out) as tmp:
         tmp.write_text(json.dumps({"compiled_paths_s": times}, indent=1) + "\n")

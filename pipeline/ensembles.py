@@ -254,18 +254,13 @@ def run_stage(ingest_dir: str | Path, fit_dir: str | Path, cases: Mapping[str, d
     """
     from .options import CaseOptions
     from .provenance import input_record
-    from .vehicle import VEHICLE_FILE, load_vehicle
+    from .sim.stage import input_files, load_inputs
 
     o = ClaimsOptions.from_dict(options)
-    fit_dir = Path(fit_dir)
-    vpath = Path(ingest_dir) / VEHICLE_FILE
-    paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
     chosen = {n: CaseOptions.from_dict(d, where=f"cases.{n}")
               for n, d in claim_cases(cases).items()}
     if chosen:
-        vehicle = load_vehicle(vpath)
-        with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
-            table, basis = t.load(), b.load()
+        vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
         df = run_ensembles(vehicle, table, basis, chosen, o, threads)
         up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     else:
@@ -275,7 +270,7 @@ def run_stage(ingest_dir: str | Path, fit_dir: str | Path, cases: Mapping[str, d
                                    "completed", "chaos_rel", "chaos_rel_small",
                                    "chaos_metric", "status_changed", "linear", "chaotic"])
         up = {}
-    meta = provenance("ensembles", **input_record({p.name: p for p in [*paths, vpath]},
+    meta = provenance("ensembles", **input_record(input_files(ingest_dir, fit_dir),
                                                   Path(out).parent),
                       options={"claims": asdict(o), "cases": {n: c.to_dict()
                                                             for n, c in chosen.items()}},

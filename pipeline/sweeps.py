@@ -37,7 +37,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import xarray as xr
 
 from .config import deep_merge
 from .errors import ConfigError
@@ -205,7 +204,7 @@ def run_chunk(ingest_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: in
     """Simulate one chunk of a sweep (batched) and write its metrics table."""
     from .options import CaseOptions
     from .sim.batch import run_batch
-    from .vehicle import VEHICLE_FILE, load_vehicle
+    from .sim.stage import input_files, load_inputs
 
     cases = expand(spec)
     rows = cases[cases.chunk == chunk]
@@ -213,12 +212,7 @@ def run_chunk(ingest_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: in
         raise ConfigError(f"sweep {spec['name']} has no chunk {chunk} (chunks 0.."
                           f"{int(cases.chunk.max())})", "config.yaml",
                           column=f"sweeps.{spec['name']}")
-    fit_dir = Path(fit_dir)
-    vpath = Path(ingest_dir) / VEHICLE_FILE
-    vehicle = load_vehicle(vpath)
-    paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
-    with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
-        table, basis = t.load(), b.load()
+    vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     opts = [CaseOptions.from_dict(json.loads(o), where=f"sweeps.{spec['name']} case {c}")
             for c, o in zip(rows.case, rows.options)]
     df = run_batch(vehicle, table, basis, opts, list(rows.case), threads=threads)
@@ -231,7 +225,7 @@ def run_chunk(ingest_dir: str | Path, fit_dir: str | Path, spec: dict, chunk: in
 
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sweep-chunk", **input_record(
-        {p.name: p for p in [*paths, vpath]}, Path(out).parent),
+        input_files(ingest_dir, fit_dir), Path(out).parent),
         sweep=spec["name"], chunk=chunk, options=spec,
         dataset=up.get("dataset", vehicle.name), dataset_sha256=up.get("dataset_sha256"),
         machine=machine_record())

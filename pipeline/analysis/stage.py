@@ -12,8 +12,8 @@ from pathlib import Path
 import xarray as xr
 
 from ..io import provenance, write_netcdf
-from ..provenance import input_record, require
-from ..vehicle import VEHICLE_FILE, load_vehicle
+from ..provenance import input_record
+from ..sim.stage import input_files, load_inputs
 from .case import AnalysisOptions, analyse_case
 from .model import analysis_key
 
@@ -24,17 +24,11 @@ def run_stage(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str, dict
               options: dict | None, out_dir: str | Path) -> list[Path]:
     """Analyse ``cases`` (name -> config dict) and write one NetCDF per case into
     ``out_dir``. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
-    fit_dir, out_dir = Path(fit_dir), Path(out_dir)
+    out_dir = Path(out_dir)
     opts = AnalysisOptions.from_dict(options)
-    vpath = Path(ingest_dir) / VEHICLE_FILE
-    paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
-    require([vpath], "run ingest first")
-    require(paths, "run fit-aero and fit-modal first")
-    vehicle = load_vehicle(vpath)
-    with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
-        table, basis = t.load(), b.load()
+    vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
-    inputs = input_record({p.name: p for p in [*paths, vpath]}, out_dir)
+    inputs = input_record(input_files(ingest_dir, fit_dir), out_dir)
     cache: dict = {}
     done: dict[str, tuple[str, xr.Dataset]] = {}
     written = []
@@ -112,11 +106,7 @@ def run_report(ingest_dir: str | Path, fit_dir: str | Path, analysis_files: list
     out.append(fg.campbell(analysis, key, figures_dir / "analysis_campbell.png"))
     out.append(fg.margins(analysis, key, figures_dir / "analysis_margins.png"))
     out.append(fg.sigma(analysis, key, figures_dir / "analysis_sigma.png"))
-    vehicle = load_vehicle(Path(ingest_dir) / VEHICLE_FILE)
-    fit_dir = Path(fit_dir)
-    with xr.open_dataset(fit_dir / "aero_table.nc") as t, \
-            xr.open_dataset(fit_dir / "modal_basis.nc") as b:
-        table, basis = t.load(), b.load()
+    vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     runs = {}
     for name in key:
         if name not in cases or not sims[name].is_file():

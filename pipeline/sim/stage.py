@@ -17,24 +17,38 @@ from .simulate import simulate
 log = logging.getLogger(__name__)
 
 
+def input_files(ingest_dir: str | Path, fit_dir: str | Path) -> dict[str, Path]:
+    """The artifacts a simulation reads, by file name (for the provenance record):
+    fit/aero_table.nc, fit/modal_basis.nc, ingest/vehicle.json."""
+    fit_dir = Path(fit_dir)
+    paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc",
+             Path(ingest_dir) / VEHICLE_FILE]
+    return {p.name: p for p in paths}
+
+
+def load_inputs(ingest_dir: str | Path, fit_dir: str | Path):
+    """(Vehicle, aero table, modal basis) of a dataset's ingest and fit artifacts, each
+    required to exist (the message says which stage to run)."""
+    files = input_files(ingest_dir, fit_dir)
+    require([files[VEHICLE_FILE]], "run ingest first")
+    require([files["aero_table.nc"], files["modal_basis.nc"]],
+            "run fit-aero and fit-modal first")
+    vehicle = load_vehicle(files[VEHICLE_FILE])
+    with xr.open_dataset(files["aero_table.nc"]) as t, \
+            xr.open_dataset(files["modal_basis.nc"]) as b:
+        return vehicle, t.load(), b.load()
+
+
 def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
              out: str | Path) -> Path:
     """Simulate the case ``name`` (its config dict, validated here) and write its NetCDF
     artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
-    fit_dir = Path(fit_dir)
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
-    vpath = Path(ingest_dir) / VEHICLE_FILE
-    paths = [fit_dir / "aero_table.nc", fit_dir / "modal_basis.nc"]
-    require([vpath], "run ingest first")
-    require(paths, "run fit-aero and fit-modal first")
-    vehicle = load_vehicle(vpath)
-    with xr.open_dataset(paths[0]) as t, xr.open_dataset(paths[1]) as b:
-        table, basis = t.load(), b.load()
+    vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
     ds = simulate(vehicle, table, basis, opts, name=name)
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
-    meta = provenance("sim", **input_record({p.name: p for p in [*paths, vpath]},
-                                            Path(out).parent),
+    meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),
                       dataset_sha256=up.get("dataset_sha256"), machine=machine_record())
     p = write_netcdf(ds, out, meta)
