@@ -67,18 +67,13 @@ def _override(cfg: dict) -> dict:
 def _warm_numba_cache(reference_processed) -> None:
     """Compile (or load) the simulation's compiled code once, in this process, into the
     numba cache the workflow's jobs share (NUMBA_CACHE_DIR is inherited): otherwise
-    the first two parallel sim jobs would each compile it when this test runs first."""
-    from pipeline.options import CaseOptions
-    from pipeline.sim.batch import run_batch
-    from pipeline.sim.simulate import simulate
+    the first two parallel sim jobs would each compile it when this test runs first (the
+    workflow's warm_cache job, the same function, then finds it loaded)."""
+    from pipeline.sim.warm import warm
 
     from conftest import _load
 
-    m, table, basis = _load(reference_processed, "reference")
-    case = CaseOptions.from_dict({"controller": "lqr", "allocation": "constrained",
-                                  "duration_s": 0.05})
-    simulate(m, table, basis, case)
-    run_batch(m, table, basis, [case], threads=1)
+    warm(*_load(reference_processed, "reference"))
 
 
 @pytest.mark.slow
