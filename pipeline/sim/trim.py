@@ -100,13 +100,10 @@ def reached_directions(Br0: np.ndarray, length: float) -> np.ndarray:
 
 
 def _least_norm(Br: np.ndarray, f: np.ndarray, length: float,
-                reached: np.ndarray | None = None) -> np.ndarray:
-    """The least-norm T with Br T = f in the reached directions (least squares in the
-    others), the rows weighted (:func:`_weights`); ``reached`` (6, r): the directions to
-    balance (default: those Br itself reaches)."""
+                reached: np.ndarray) -> np.ndarray:
+    """The least-norm T with Br T = f in the directions ``reached`` (6, r; least squares
+    in them), the rows weighted (:func:`_weights`)."""
     w = _weights(length)
-    if reached is None:
-        return np.linalg.lstsq(w[:, None] * Br, w * f, rcond=RCOND)[0]
     return np.linalg.lstsq(reached.T @ (w[:, None] * Br), reached.T @ (w * f),
                            rcond=RCOND)[0]
 
