@@ -18,7 +18,7 @@ import pandas as pd
 from . import SOURCE_HASH, __version__
 from .io import atomic_path, read_parquet_meta
 from .manifest import load_manifest
-from .vehicle import load_vehicle
+from .vehicle import load_vehicle, statics
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +96,6 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
     meta, inputs = _ingest_inputs(Path(ingest_dir))
     files = pd.DataFrame([(f, h, ", ".join(arts)) for f, (h, arts) in sorted(inputs.items())],
                          columns=["raw file", "sha256", "read into"])
-    statics = _statics(Path(ingest_dir))
     facts = pd.DataFrame([
         ("dataset", name),
         ("dataset content hash (sha256)", meta.get("dataset_sha256", "")),
@@ -106,7 +105,7 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
         ("code (source hash)", SOURCE_HASH),
         ("raw files", str(len(files))),
         *[(f"{k.replace('_N', '')} (N)" if k.endswith("_N") else k,
-           f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in statics.items()],
+           f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in statics(vehicle).items()],
     ], columns=["item", "value"])
     body = (_table(facts) + "<h3>Manifest</h3><pre>"
             + html.escape(bounded_json(manifest.data, MANIFEST_CHARS))
@@ -161,10 +160,3 @@ def _ingest_inputs(ingest_dir: Path) -> tuple[dict, dict[str, tuple[str, list[st
             inputs.setdefault(f, (h, []))[1].append(art)
     return first, inputs
 
-
-def _statics(ingest_dir: Path) -> dict:
-    """The vehicle's weight, displaced air, buoyancy and heaviness (ingest/vehicle.json)."""
-    try:
-        return dict(json.loads((ingest_dir / "vehicle.json").read_text()).get("statics", {}))
-    except (OSError, ValueError):
-        return {}

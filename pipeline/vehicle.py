@@ -385,10 +385,16 @@ def write_vehicle(vehicle: Vehicle, target: str | Path, meta: dict[str, Any]) ->
     displaced air, the buoyancy and the heaviness (N) of the manifest's mass."""
     from .io import write_json
 
-    statics = {"weight_N": vehicle.weight_N, "displaced_air_N": vehicle.displaced_air_N,
-               "buoyancy_N": vehicle.buoyancy_N(), "heaviness_N": vehicle.heaviness_N(),
-               "buoyancy_source": vehicle.buoyancy_source}
-    return write_json({"vehicle": vehicle.to_dict(), "statics": statics}, target, meta)
+    return write_json({"vehicle": vehicle.to_dict(), "statics": statics(vehicle)}, target,
+                      meta)
+
+
+def statics(vehicle: Vehicle) -> dict[str, Any]:
+    """The weight, displaced air, buoyancy and heaviness (N) of the manifest's mass, and
+    where the buoyancy came from."""
+    return {"weight_N": vehicle.weight_N, "displaced_air_N": vehicle.displaced_air_N,
+            "buoyancy_N": vehicle.buoyancy_N(), "heaviness_N": vehicle.heaviness_N(),
+            "buoyancy_source": vehicle.buoyancy_source}
 
 
 def load_vehicle(path: str | Path) -> Vehicle:
