@@ -20,7 +20,7 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.ingest.stage import ingest, write_ingest
-from pipeline.reference.generate import generate
+from airship_datasets.generate import generate
 
 
 def main() -> None:

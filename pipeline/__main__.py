@@ -28,14 +28,6 @@ def _cmd_ingest(a: argparse.Namespace) -> None:
     log.info("ingest of %s done in %.2f s", a.dataset_dir, time.perf_counter() - t0)
 
 
-def _cmd_generate_reference(a: argparse.Namespace) -> None:
-    from .reference.generate import generate
-
-    t0 = time.perf_counter()
-    generate(Path(a.out_dir), n_nodes=a.nodes, seed=a.seed, name=a.name)
-    log.info("reference dataset written to %s in %.1f s", a.out_dir, time.perf_counter() - t0)
-
-
 def _dataset_name(a: argparse.Namespace) -> str:
     """The dataset a stage runs on (to pick config.yaml's options for it): its raw folder's
     name (--dataset-dir), else the name ingest recorded in its artifacts, else the name of
@@ -450,14 +442,6 @@ def build_parser() -> argparse.ArgumentParser:
                            help="data/processed/<dataset>/sweeps/<sweep>/")
         s.set_defaults(func=func)
 
-    s = sub.add_parser("generate-reference",
-                       help="(re)generate the shipped reference FSI dataset")
-    s.add_argument("--out-dir", type=Path, default=Path("data/raw/reference"))
-    s.add_argument("--nodes", type=int, default=2000,
-                   help="surface-mesh nodes (the paper's mesh: 31664)")
-    s.add_argument("--seed", type=int, default=20260313)
-    s.add_argument("--name", default="reference", help="dataset name in the manifest")
-    s.set_defaults(func=_cmd_generate_reference)
     return p
 
 

@@ -6,7 +6,7 @@ The example is what a user of another airship would put into ``data/raw/<name>/`
 a 30 m x 7.5 m airship ("skylark") at 1000 m, three Fluent FSI runs, a Mechanical
 modal analysis exported mode by mode, written the way a Windows workstation with
 Mechanical set to millimetres writes them. The physics is the reference
-generator's (``pipeline/reference``: hull, Timoshenko beam with membrane
+generator's (``airship_datasets``: hull, Timoshenko beam with membrane
 breathing, semi-empirical aerodynamics), with this vehicle's inputs; the files
 differ from the shipped datasets where users' exports differ:
 
@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.reference.aero import (
+from airship_datasets.aero import (
     COEFFICIENTS,
     AeroParams,
     Fin,
@@ -42,9 +42,9 @@ from pipeline.reference.aero import (
     lamb_k_factors,
     monitor_history,
 )
-from pipeline.reference.generate import _plain
-from pipeline.reference.hull import Hull
-from pipeline.reference.structure import (
+from airship_datasets.generate import _plain
+from airship_datasets.hull import Hull
+from airship_datasets.structure import (
     StructureParameters,
     build_model,
     format_frequency,

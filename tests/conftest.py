@@ -201,30 +201,47 @@ def skyship_b_data(skyship_b_processed):
     return _load(skyship_b_processed, "skyship_b")
 
 
-NUM = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+"""A number wherever it stands: between blanks, in a YAML flow list (``[2.06, 0.5]``), in
+a quoted string. The text between numbers is compared exactly."""
+
+DATASET_RTOL = 2e-4
+"""Relative tolerance of a regenerated dataset's numbers (docs/testing.md, tolerance
+policy): a last-digit flip of the 5 significant digits Mechanical prints."""
+DATASET_ATOL = 1e-9
+"""Absolute tolerance as a fraction of the largest number on the same line: the
+generator's values differ between an Intel Xeon and an AMD EPYC by at most 7.5e-12 of
+it (measured on both shipped datasets: Fluent histories 3.1e-12, Mechanical exports
+7.5e-12, monitors 1.3e-12, manifests 8.6e-16), so 1e-9 is 130 times what another CPU
+gives; per line, so that a manifest's small numbers are not judged against its inertia."""
 
 
-def _tokens(path):
-    text = path.read_bytes().decode()
-    return text, re.split(r"[ \t]+|\r?\n", text)
+def _numbers(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """The numbers of a text and, for each, the largest magnitude on its line."""
+    vals: list[float] = []
+    scales: list[float] = []
+    for line in text.splitlines():
+        v = [float(t) for t in NUMBER.findall(line)]
+        vals += v
+        scales += [max(map(abs, v))] * len(v) if v else []
+    return np.array(vals), np.array(scales)
 
 
 def assert_same_file(a: Path, b: Path) -> None:
-    """Same text except numbers, which agree to the precision they are printed with (5
-    significant digits in the Mechanical exports: a last-digit flip is allowed)."""
-    ta, xa = _tokens(a)
-    tb, xb = _tokens(b)
+    """Same text except numbers, which agree within DATASET_RTOL and DATASET_ATOL (the
+    tolerance policy of docs/testing.md: printed precision and the measured difference
+    between CPUs); line endings and the text between the numbers must be identical."""
+    ta, tb = a.read_bytes().decode(), b.read_bytes().decode()
     assert ("\r\n" in ta) == ("\r\n" in tb), f"{a.name}: line endings differ"
-    assert len(xa) == len(xb), f"{a.name}: {len(xa)} vs {len(xb)} tokens"
-    na = np.array([float(t) if NUM.match(t) else np.nan for t in xa])
-    nb = np.array([float(t) if NUM.match(t) else np.nan for t in xb])
-    text_a = [t for t, v in zip(xa, na) if np.isnan(v)]
-    text_b = [t for t, v in zip(xb, nb) if np.isnan(v)]
-    assert text_a == text_b, f"{a.name}: non-numeric text differs"
-    ok = ~np.isnan(na)
-    assert np.array_equal(ok, ~np.isnan(nb)), f"{a.name}: numbers at different places"
-    scale = np.nanmax(np.abs(na)) if ok.any() else 1.0
-    np.testing.assert_allclose(na[ok], nb[ok], rtol=2e-4, atol=1e-9 * scale, err_msg=a.name)
+    assert NUMBER.sub("#", ta) == NUMBER.sub("#", tb), f"{a.name}: non-numeric text differs"
+    na, scale = _numbers(ta)
+    nb, _ = _numbers(tb)
+    assert na.size == nb.size, f"{a.name}: {na.size} vs {nb.size} numbers"
+    bad = np.abs(nb - na) > DATASET_RTOL * np.abs(na) + DATASET_ATOL * scale
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise AssertionError(f"{a.name}: {int(bad.sum())} numbers differ beyond the tolerance "
+                             f"(docs/testing.md), the first {na[i]!r} against {nb[i]!r}")
 
 
 def assert_same_dataset(committed: Path, new: Path) -> None:

@@ -21,8 +21,8 @@ from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.options import AeroOptions, ModalBasisOptions, SteadyOptions
 from pipeline.provenance import read_record
-from pipeline.reference import aero
-from pipeline.reference.structure import build_model
+from airship_datasets import aero
+from airship_datasets.structure import build_model
 
 from conftest import REPO, make_tiny, write_fluent
 

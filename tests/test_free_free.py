@@ -44,8 +44,8 @@ import pytest
 from pipeline.fit.modal import build_modal_basis
 from pipeline.fit.modal.mass_sources import coupled_modes
 from pipeline.options import ModalBasisOptions
-from pipeline.reference import second
-from pipeline.reference.structure import build_model
+from airship_datasets import second
+from airship_datasets.structure import build_model
 from pipeline.vehicle import load_vehicle
 
 FAMILIES = [("bending", "y"), ("bending", "z"), ("torsion", "x"), ("axial", "x")]
@@ -78,7 +78,7 @@ def test_craig_bampton_with_every_clamped_mode_is_the_free_free_analysis(case):
     (2e-5 of the frequencies here)."""
     import scipy.linalg as sla
 
-    from pipeline.reference.structure import rigid_body_field
+    from airship_datasets.structure import rigid_body_field
 
     _, model, _, _ = case
     ff = model.free_free()

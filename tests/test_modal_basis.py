@@ -1,6 +1,6 @@
 """Reduced modal basis (pipeline.fit.modal) on the shipped reference dataset.
 
-Truth comes from the reference generator (`pipeline.reference.structure.build_model`):
+Truth comes from the reference generator (`airship_datasets.structure.build_model`):
 `axis_shape` (axis displacement and centreline slope), `section_rotation` and
 `point_shapes` (rigidly attached points). The exported shapes carry 5
 significant digits, so tolerances are stated relative to each mode's largest
@@ -25,7 +25,7 @@ from pipeline.fit.modal import ModalBasisWarning, build_modal_basis
 from pipeline.fit.modal.wrench import allocation_matrix_of
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.options import ModalBasisOptions
-from pipeline.reference.structure import build_model
+from airship_datasets.structure import build_model
 from pipeline.vehicle import Propeller, load_vehicle
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""Physics and format checks of the reference aerodynamic generator (pipeline/reference/aero.py)."""
+"""Physics and format checks of the reference aerodynamic generator (airship_datasets/aero.py)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.reference import aero
-from pipeline.reference.hull import Hull
+from airship_datasets import aero
+from airship_datasets.hull import Hull
 
 GRID_V = (5.0, 10.0, 15.0, 20.0)
 GRID_A = (-20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from pipeline.ingest.stage import ingest
-from pipeline.reference.generate import generate
+from airship_datasets.generate import generate
 
 from conftest import REPO, assert_same_dataset
 
@@ -13,7 +13,7 @@ REF = REPO / "data" / "raw" / "reference"
 @pytest.mark.slow
 def test_regenerated_dataset_equals_committed(tmp_path):
     if not REF.is_dir():
-        pytest.fail("data/raw/reference is missing: run python -m pipeline generate-reference")
+        pytest.fail("data/raw/reference is missing: run python -m airship_datasets reference")
     assert_same_dataset(REF, generate(tmp_path / "reference"))
 
 

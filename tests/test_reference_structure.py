@@ -1,4 +1,4 @@
-"""Physics checks of the reference structural model (pipeline/reference/structure.py).
+"""Physics checks of the reference structural model (airship_datasets/structure.py).
 
 Textbook cases for the elements (Euler-Bernoulli cantilever and free-free
 beams, the inflated-beam cantilever deflection of Fichter / Le van & Wielgosz,
@@ -17,8 +17,8 @@ import pandas as pd
 import pytest
 import scipy.linalg as sla
 
-from pipeline.reference import structure as st
-from pipeline.reference.hull import Hull
+from airship_datasets import structure as st
+from airship_datasets.hull import Hull
 
 # beta_k L of a clamped-free and a free-free Euler-Bernoulli beam (Blevins, Table 8-1)
 BETA_CANTILEVER = (1.87510407, 4.69409113, 7.85475744)

@@ -38,10 +38,10 @@ def processed(skyship_b_processed):
 
 @pytest.mark.slow
 def test_regenerated_dataset_equals_committed(tmp_path):
-    """The committed data/raw/skyship_b equals what pipeline/reference/second.py writes
+    """The committed data/raw/skyship_b equals what airship_datasets/second.py writes
     today (issue 16 §5; the reference has the same test), numbers to their printed
     precision."""
-    from pipeline.reference.second import generate
+    from airship_datasets.second import generate
 
     assert_same_dataset(RAW, generate(tmp_path / "skyship_b"))
 

@@ -80,7 +80,7 @@ def _generator(text: str) -> Callable[[Path], dict]:
     """Insert ``text`` (lines, two-space indented) at the top of the free-form generator:
     section; the expected line is that of the line holding ``*`` (an alias), or the first."""
     def f(root: Path) -> dict:
-        k = insert_manifest_line(root, "  program: pipeline.reference.generate", text)
+        k = insert_manifest_line(root, "  program: airship_datasets.generate", text)
         rows = text.split("\n")
         alias = next((i for i, r in enumerate(rows) if "*" in r), 0)
         return {"line": k + alias}

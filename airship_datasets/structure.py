@@ -47,7 +47,7 @@ import scipy.linalg as sla
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from pipeline.reference.hull import (
+from .hull import (
     Hull,
     SurfaceMesh,
     ring_layout_for,

@@ -228,7 +228,7 @@ class AeroParams:
     Attributes
     ----------
     hull : Hull
-        Hull geometry (pipeline.reference.hull).
+        Hull geometry (airship_datasets.hull).
     volume_m3 : float
         Volume defining S_ref = Vol^(2/3) and l_ref = Vol^(1/3), m^3.
     density_kg_m3, temperature_kelvin : float
