@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.ingest.stage import ingest, write_ingest
 from airship_datasets.generate import generate
+from pipeline.ingest.stage import ingest, write_ingest
 
 
 def main() -> None:

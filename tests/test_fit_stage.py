@@ -16,13 +16,13 @@ import pandas as pd
 import pytest
 import xarray as xr
 
+from airship_datasets import aero
+from airship_datasets.structure import build_model
 from pipeline.errors import InputError
 from pipeline.fit.stage import run_aero, run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.options import AeroOptions, ModalBasisOptions, SteadyOptions
 from pipeline.provenance import read_record
-from airship_datasets import aero
-from airship_datasets.structure import build_model
 
 from conftest import REPO, make_tiny, write_fluent
 

@@ -41,11 +41,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from airship_datasets import second
+from airship_datasets.structure import build_model
 from pipeline.fit.modal import build_modal_basis
 from pipeline.fit.modal.mass_sources import coupled_modes
 from pipeline.options import ModalBasisOptions
-from airship_datasets import second
-from airship_datasets.structure import build_model
 from pipeline.vehicle import load_vehicle
 
 FAMILIES = [("bending", "y"), ("bending", "z"), ("torsion", "x"), ("axial", "x")]

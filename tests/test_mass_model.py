@@ -28,14 +28,14 @@ import pandas as pd
 import pytest
 import yaml
 
+from airship_datasets import second
+from airship_datasets.hull import Hull
+from airship_datasets.structure import build_model
 from pipeline.errors import InputError
 from pipeline.fit.modal import build_modal_basis
 from pipeline.fit.modal.added_mass import lamb_k_factors
 from pipeline.ingest.stage import ingest
 from pipeline.options import AddedMassSource, MassSource, ModalBasisOptions
-from airship_datasets import second
-from airship_datasets.hull import Hull
-from airship_datasets.structure import build_model
 from pipeline.sim.build import PlantOptions, build_plant
 
 from conftest import REPO, mech_num

@@ -20,12 +20,12 @@ import pandas as pd
 import pytest
 import xarray as xr
 
+from airship_datasets.structure import build_model
 from pipeline.errors import InputError
 from pipeline.fit.modal import ModalBasisWarning, build_modal_basis
 from pipeline.fit.modal.wrench import allocation_matrix_of
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.options import ModalBasisOptions
-from airship_datasets.structure import build_model
 from pipeline.vehicle import Propeller, load_vehicle
 
 REPO = Path(__file__).resolve().parents[1]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.ingest.stage import ingest
 from airship_datasets.generate import generate
+from pipeline.ingest.stage import ingest
 
 from conftest import REPO, assert_same_dataset
 
