@@ -55,7 +55,12 @@ def _numba_cache_dir() -> None:
         # inherited from a pipeline process (Snakemake -> its jobs): key its base, not a
         # nested folder per generation (which would compile again in every job tree)
         base = os.path.dirname(os.path.normpath(base))
-    os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, "numba-" + _source_hash(compiled_only=True))
+    # LLVM's optimisation level (pipeline.sim.jit): 1 compiles 1.5 times faster than numba's
+    # default 3 for an equally fast loop; a different level is other machine code, so it
+    # keys the cache folder too
+    opt = os.environ.setdefault("NUMBA_OPT", "1")
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(
+        base, f"numba-{_source_hash(compiled_only=True)}-o{opt}")
 
 
 _numba_cache_dir()

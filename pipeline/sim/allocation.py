@@ -33,13 +33,13 @@ import numpy as np
 
 from ..vehicle import N_RIGID
 from .forces import modal_sum
-from .jit import inline, kernel, wrapper
+from .jit import helper, kernel, wrapper
 from .limits import project_into, saturate_into, within_limits
 from .linalg import jacobi_into, matvec_into, minnorm_into, pinv_solve_into
 from .parts import CONSTRAINED, PRIORITIZED
 
 
-@inline
+@helper
 def allocation_matrix_into(mounts, q, qo, deformed, B):
     """B (6 + nq, 2 n_prop) into B: rows [Fx Fy Fz L M N Q...], columns [T_1x..T_nx,
     T_1z..T_nz], at the modal coordinates ``q[qo:qo + nq]`` (deformed 1) or undeformed.
@@ -91,7 +91,7 @@ def allocation_matrix(mounts, q, deformed):
     return B
 
 
-@inline
+@helper
 def pinv_into(B, f, out, als):
     """out = B^+ f: the QR of B's nonzero rows when they have full row rank, else the
     warm Jacobi SVD (als.V carried between calls); a failed SVD sets als.status[0]."""
@@ -102,7 +102,7 @@ def pinv_into(B, f, out, als):
         pinv_solve_into(als.G, als.sig, als.V, tol, scale, f, out, als.act)
 
 
-@inline
+@helper
 def _pinv_cold(B, f, out, V, G, sig, act):
     """out = B^+ f by the Jacobi SVD from the identity (V reset); returns the status and
     leaves the factors in V, G, sig for the caller (the prioritized allocation's
@@ -116,7 +116,7 @@ def _pinv_cold(B, f, out, V, G, sig, act):
     return status, tol
 
 
-@inline
+@helper
 def prioritized_into(B, F, out, als):
     """Rigid rows first, modal rows in their null space (module docstring), into out."""
     m = B.shape[1]
@@ -164,7 +164,7 @@ def prioritized_into(B, F, out, als):
         als.status[0] = min(s1, s2)
 
 
-@inline
+@helper
 def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
     """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2 over the feasible sets, from the warm start T0
     (2 n_prop), into out; active (n_prop) 1 where a limit binds at the solution. B (r, m),
@@ -268,7 +268,7 @@ def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
     return used
 
 
-@inline
+@helper
 def pinv_rigid_into(B, f, out, als):
     """out = B_r^+ f_r for the six rigid-body rows B_r = B[:6] (the warm Jacobi SVD of the
     rigid rows carried in als.Vr between calls)."""
@@ -281,7 +281,7 @@ def pinv_rigid_into(B, f, out, als):
         pinv_solve_into(als.Gr, als.sr, als.Vr, tol, scale, fr, out, als.ar)
 
 
-@inline
+@helper
 def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
     """The allocator's thrust for the demand Fc: the command Tcmd (2 n_prop, before the
     limits; the pseudo-inverse's for the constrained allocation) and the applied thrust

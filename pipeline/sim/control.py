@@ -25,7 +25,7 @@ import math
 from ..vehicle import N_RIGID
 from .allocation import allocate_into, allocation_matrix_into
 from .forces import generalized_forces_into
-from .jit import inline, kernel, wrapper
+from .jit import helper, kernel, wrapper
 from .limits import actuate_into, saturate_into
 from .linalg import matvec_into
 from .observer import estimate_into
@@ -48,12 +48,12 @@ YAW = 5
 """The heading channel psi of X (wrapped to (-pi, pi] in errors)."""
 
 
-@inline
+@helper
 def _wrap(a):
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-@inline
+@helper
 def reference_into(reference, t, Xc, Xcd, Xca):
     """X_c, X_c_dot, X_c_ddot at time t, into the three (6 + nq) arrays."""
     n = Xc.size
@@ -78,7 +78,7 @@ def reference_into(reference, t, Xc, Xcd, Xca):
     Xc[YAW] = reference.psi
 
 
-@inline
+@helper
 def measured_into(x, nq, X, Xd, R, T):
     """X (6 + nq), X_dot, R_BI and the Euler-rate matrix T of the plant state, in place."""
     quat_to_R_into(x, 3, R)
@@ -96,7 +96,7 @@ def measured_into(x, nq, X, Xd, R, T):
         Xd[N_RIGID + j] = x[MODES + nq + j]
 
 
-@inline
+@helper
 def open_loop_into(law, cs):
     """The constant trim thrust as the command (no feedback); F_c = 0."""
     n_prop = law.trim_T.shape[0]
@@ -107,7 +107,7 @@ def open_loop_into(law, cs):
         cs.Fc[r] = 0.0
 
 
-@inline
+@helper
 def computed_torque_into(law, model, t, x, cs):
     """F_c = M_sys nu_dot_d - F_com - D (MODEL.md §4): the PD law on the tracked channels,
     the desired accelerations mapped to body and modal ones with the J_dot nu terms,
@@ -144,7 +144,7 @@ def computed_torque_into(law, model, t, x, cs):
         cs.Fc[r] = U[r] - Fcom[r] - cs.D[r]
 
 
-@inline
+@helper
 def _schedule(speeds, speed):
     """(j, a): the gains at ``speed`` are (1 - a) K_j + a K_{j+1}; a < 0 means K_j alone."""
     ns = speeds.size
@@ -158,7 +158,7 @@ def _schedule(speeds, speed):
     return j, (speed - speeds[j]) / (speeds[j + 1] - speeds[j])
 
 
-@inline
+@helper
 def lqr_into(law, reference, x, nq, cs):
     """F_c = B (T_trim + K s (z_ref - z)) - D (pipeline.sim.lqr): the gains and trims of the
     schedule interpolated on the command speed; the error turned into the heading the

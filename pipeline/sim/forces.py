@@ -26,7 +26,7 @@ import numpy as np
 
 from ..fit.aero_table import search_left, trilinear6
 from ..vehicle import N_RIGID
-from .jit import inline, kernel, wrapper
+from .jit import helper, kernel, wrapper
 from .parts import (
     AERODYNAMIC,
     FAULT,
@@ -44,7 +44,7 @@ from .parts import (
 from .rigid import quat_to_R_into
 
 
-@inline
+@helper
 def modal_sum(A, i, a, q, qo, nq):
     """sum_j A[i, a, j] q[qo + j]: a point's displacement or slope component."""
     acc = 0.0
@@ -53,7 +53,7 @@ def modal_sum(A, i, a, q, qo, nq):
     return acc
 
 
-@inline
+@helper
 def _cross_add(out, o, a0, a1, a2, b0, b1, b2, sign):
     """out[o:o+3] += sign * (a x b)."""
     out[o] += sign * (a1 * b2 - a2 * b1)
@@ -61,7 +61,7 @@ def _cross_add(out, o, a0, a1, a2, b0, b1, b2, sign):
     out[o + 2] += sign * (a0 * b1 - a1 * b0)
 
 
-@inline
+@helper
 def inertial_into(inertia, x, nq, F):
     """F_I: Kirchhoff's equations, F_v = -omega x p, F_omega = -omega x h - v x p, with the
     momentum p = m (v + omega x r_G) + M_re,t q_dot, h = m r_G x v + I_0 omega + M_re,r
@@ -105,7 +105,7 @@ def inertial_into(inertia, x, nq, F):
     _cross_add(F, 3, v0, v1, v2, p0, p1, p2, -1.0)
 
 
-@inline
+@helper
 def gravity_loads_into(gravity, R, nq, F):
     """F_G + F_B without their moments: the net force (W - B) e_b at the body origin and
     the modal loads Q_G + Q_B = g e_b . grav_f - B e_b . buoy_f (MODEL.md §3), e_b = R^T
@@ -124,7 +124,7 @@ def gravity_loads_into(gravity, R, nq, F):
                            - Bf * (e0 * bf[0, j] + e1 * bf[1, j] + e2 * bf[2, j]))
 
 
-@inline
+@helper
 def gravity_moments_into(gravity, inertia, R, x, nq, F):
     """The restoring moments of weight and buoyancy on the deformed distributions:
     (m r_G + grav_f q) x (g e_b) - (buoy_f q) x (B e_b) (buoyancy at the centre of
@@ -149,7 +149,7 @@ def gravity_moments_into(gravity, inertia, R, x, nq, F):
     _cross_add(F, 3, bb0, bb1, bb2, Bf * e0, Bf * e1, Bf * e2, -1.0)
 
 
-@inline
+@helper
 def structural_into(structure, x, nq, F):
     """F_S = -K q - C q_dot on the modal rows (MODEL.md §3)."""
     K = structure.K
@@ -162,7 +162,7 @@ def structural_into(structure, x, nq, F):
         F[N_RIGID + j] -= acc
 
 
-@inline
+@helper
 def wind_at(wind, t):
     """Inertial wind velocity at time t (m/s), a 3-tuple: linear between samples, held
     outside the series."""
@@ -190,7 +190,7 @@ def wind_at(wind, t):
             wv[i, 2] * (1 - f) + wv[i + 1, 2] * f)
 
 
-@inline
+@helper
 def aerodynamic_into(aero, wind, x, R, t, nq, ps, F):
     """F_A (MODEL.md §3): q_dyn S [cx cy cz], q_dyn S l [cl cm cn] from the table at the
     air-relative (V, alpha, beta), alpha = atan2(w_r, u_r), beta = asin(v_r / V); the
@@ -245,7 +245,7 @@ def aerodynamic_into(aero, wind, x, R, t, nq, ps, F):
     return V, alpha, beta, xcp
 
 
-@inline
+@helper
 def mount_force(model, s_y, s_z, tx, tz):
     """The thrust [T_x, 0, T_z] of the mount's vectoring plane turned by the mount's
     rotation (MODEL.md §3): ``paper`` (Eq. 5-7) scales x by cos eps (eps = s_y, the
@@ -269,7 +269,7 @@ def mount_force(model, s_y, s_z, tx, tz):
     return r00 * tx + r02 * tz, r10 * tx + r12 * tz, r20 * tx + r22 * tz
 
 
-@inline
+@helper
 def thrust_into(mounts, model, q, qo, Tv, nq, w, Q, eps):
     """F_T (MODEL.md §3): f_T = sum R_i T_i, M_T = sum (r_i + d_i) x R_i T_i, Q_T = sum
     Phi_i^T R_i T_i, d_i = Phi_i q, for the per-propeller [T_x, T_z] rows Tv (n_prop, 2).
@@ -301,7 +301,7 @@ def thrust_into(mounts, model, q, qo, Tv, nq, w, Q, eps):
             Q[j] += F0 * phi[i, 0, j] + F1 * phi[i, 1, j] + F2 * phi[i, 2, j]
 
 
-@inline
+@helper
 def generalized_forces_into(plant, t, x, Tv, terms, F, ps):
     """F (6 + nq) = the sum of the terms of MODEL.md §3 the bit mask ``terms`` selects
     (pipeline.sim.parts: INERTIAL, GRAVITY_LOADS, GRAVITY_MOMENTS, STRUCTURAL,
@@ -313,7 +313,7 @@ def generalized_forces_into(plant, t, x, Tv, terms, F, ps):
     add_forces_into(plant, t, x, Tv, terms, F, ps)
 
 
-@inline
+@helper
 def add_forces_into(plant, t, x, Tv, terms, F, ps):
     """F += the terms ``terms`` (see :func:`generalized_forces_into`): how the loop adds
     the thrust to the modelled forces it computed once for the observer."""

@@ -25,18 +25,18 @@ import math
 
 import numpy as np
 
-from .jit import inline, kernel, wrapper
+from .jit import helper, kernel, wrapper
 
 TWO_PI = 2.0 * math.pi
 
 
-@inline
+@helper
 def _wrap(a):
     """a wrapped to [-pi, pi)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@inline
+@helper
 def _angle_outside(limits, mu):
     """0 when mu is inside [mu_min, mu_max] (angles compared on the circle), else the
     bound nearer to mu."""
@@ -56,7 +56,7 @@ def _angle_outside(limits, mu):
     return 1, (lo if to_lo <= to_hi else hi)
 
 
-@inline
+@helper
 def saturate_into(limits, T, Tv, sat):
     """Tv (n_prop, 2) [T_x, T_z] and flags sat (n_prop) from the command T_xz (2 n_prop):
     the angle clipped to its range keeping f, then f to [f_min, f_max] keeping mu."""
@@ -83,7 +83,7 @@ def saturate_into(limits, T, Tv, sat):
             sat[i] = 1.0
 
 
-@inline
+@helper
 def _ray_point(px, pz, mu, f_min, f_max):
     """The point of the ray segment {rho (cos mu, sin mu): f_min <= rho <= f_max} nearest
     to (px, pz), and its squared distance."""
@@ -93,7 +93,7 @@ def _ray_point(px, pz, mu, f_min, f_max):
     return qx, qz, (px - qx) ** 2 + (pz - qz) ** 2
 
 
-@inline
+@helper
 def project_into(limits, T, active):
     """Each propeller's (T_x, T_z) of T_xz (2 n_prop), in place, onto its feasible set (the
     nearest point); active (n_prop) 1 where it moved. Exact: inside the angular range the
@@ -129,7 +129,7 @@ def project_into(limits, T, active):
             active[i] = 1.0
 
 
-@inline
+@helper
 def within_limits(limits, T):
     """Whether every propeller's (T_x, T_z) of T_xz (2 n_prop) is feasible (to 1e-12)."""
     n_prop = T.size // 2
@@ -146,7 +146,7 @@ def within_limits(limits, T):
     return True
 
 
-@inline
+@helper
 def actuate_into(limits, Tv, Ta, Ts, first):
     """The actuators' response, in place in Tv (n_prop, 2: [T_x, T_z], the commanded and
     limited thrust on entry, what the plant gets on exit), from their previous state Ta

@@ -38,7 +38,7 @@ import math
 import numba
 import numpy as np
 
-from .jit import JIT, inline, kernel
+from .jit import JIT, helper, kernel
 
 EPS = 2.220446049250313e-16
 """Machine epsilon of float64."""
@@ -67,7 +67,7 @@ def matvec(A, x):
     return out
 
 
-@inline
+@helper
 def _row_nonzero(B, k):
     """Whether row k of B has a nonzero entry."""
     for i in range(B.shape[1]):
@@ -76,7 +76,7 @@ def _row_nonzero(B, k):
     return False
 
 
-@inline
+@helper
 def pow2_scale(B):
     """(scale, ok): the power of two that brings max |B_ij| into [0.5, 1) (1 for a zero
     matrix; clamped to 2^+-1000), and whether every entry of B is finite."""

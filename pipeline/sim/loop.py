@@ -34,7 +34,7 @@ import numpy as np
 from ..vehicle import N_RIGID
 from .control import control_step_into
 from .forces import aerodynamic_into, generalized_forces_into, thrust_into
-from .jit import JIT, inline, kernel
+from .jit import JIT, helper, kernel
 from .observer import observer_init, observer_step_into
 from .parts import (
     MODELLED,
@@ -94,7 +94,7 @@ array (pipeline.sim.run_metrics), the status code, the last good sample, the sta
 run stopped in (the rejected one after a stop)."""
 
 
-@inline
+@helper
 def _all_finite(a):
     """Whether every entry of the 1-d array a is finite."""
     for i in range(a.size):
@@ -103,7 +103,7 @@ def _all_finite(a):
     return True
 
 
-@inline
+@helper
 def _all_finite2(a):
     """Whether every entry of the 2-d array a is finite."""
     for i in range(a.shape[0]):
@@ -113,7 +113,7 @@ def _all_finite2(a):
     return True
 
 
-@inline
+@helper
 def control_failure(cs, als):
     """OK, or why the sample's controller output cannot be applied: the allocation
     reported a failure (als.status[0] < 0), or D, F_c, T_xz or the applied thrust is not
@@ -131,7 +131,7 @@ def control_failure(cs, als):
     return OK
 
 
-@inline
+@helper
 def check(reference, x, t, bounds, nq):
     """Status of the state x at time t: OK, or why the run stops (module docstring).
     bounds: |p - track| (m), |v| (m/s), |omega| (rad/s), |q| (modal units)."""
@@ -156,7 +156,7 @@ def check(reference, x, t, bounds, nq):
     return OK
 
 
-@inline
+@helper
 def thrust_diagnostics_into(plant, x, cs, ps, zq, W, slopes):
     """The thrust's wrenches at a sample, from the plant's truth, into W (3, 6 + nq): the
     applied wrench, the theoretical fault (applied minus B T_sat with the B allocated
@@ -186,7 +186,7 @@ def thrust_diagnostics_into(plant, x, cs, ps, zq, W, slopes):
         W[2, r] = u - W[0, r]
 
 
-@inline
+@helper
 def record_into(H, k, plant, x, cs, ps, W, slopes, t):
     """Sample k into the histories: state, controller outputs, and the diagnostics of
     :func:`thrust_diagnostics_into` (W, slopes: this sample's), the air data. Uses ps.R,

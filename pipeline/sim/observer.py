@@ -22,12 +22,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..vehicle import N_RIGID
-from .jit import inline, wrapper
+from .jit import helper, wrapper
 from .linalg import matvec_into
 from .parts import ESO, MODES, NO_OBSERVER, PAPER_OBSERVER, VEL, observer_scratch
 
 
-@inline
+@helper
 def nu_into(x, nq, nu):
     """nu = [v, omega, q_dot] (6 + nq) of the plant state."""
     for r in range(N_RIGID):
@@ -36,7 +36,7 @@ def nu_into(x, nq, nu):
         nu[N_RIGID + j] = x[MODES + nq + j]
 
 
-@inline
+@helper
 def _lam_momentum_into(observer, M, x, nq, nu, Mnu, out):
     """out = Lambda (M nu); nu, Mnu scratch."""
     nu_into(x, nq, nu)
@@ -44,7 +44,7 @@ def _lam_momentum_into(observer, M, x, nq, nu, Mnu, out):
     matvec_into(observer.Lam, Mnu, out)
 
 
-@inline
+@helper
 def estimate_into(observer, M, x, xi, nq, D, nu, Mnu):
     """The estimate D (6 + nq) from the observer state xi at the plant state x."""
     n = N_RIGID + nq
@@ -60,7 +60,7 @@ def estimate_into(observer, M, x, xi, nq, D, nu, Mnu):
             D[r] = xi[n + r]
 
 
-@inline
+@helper
 def observer_step_into(observer, M, x, xi, Ts, Fo, B, Tv, os):
     """The observer state after one sample, in place in xi, under the sample's B (the one
     allocated with), applied thrust Tv (n_prop, 2) and modelled forces Fo (6 + nq; the

@@ -17,12 +17,12 @@ import numpy as np
 
 from ..vehicle import N_RIGID
 from .forces import add_forces_into, generalized_forces_into
-from .jit import inline, kernel, wrapper
+from .jit import helper, kernel, wrapper
 from .parts import FAULT, MODES, POS, QUAT, RATE, THRUST, TRUTH, VEL, plant_scratch
 from .rigid import quat_to_R
 
 
-@inline
+@helper
 def state_rate_into(plant, x, F, dx, ps):
     """dx/dt from the generalised force F (6 + nq) and the attitude ps.R of x:
     nu_dot = M_sys^-1 F; p_dot = R_BI v; quaternion rate 1/2 q (x) [0, omega];

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 from .forces import modal_sum
-from .jit import inline
+from .jit import helper
 from .parts import MODES
 
 FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_error_last100s_m",
@@ -68,35 +68,35 @@ def names(propellers: list[str], modes: list[str]) -> list[str]:
             *[f"max_abs_{m}" for m in modes]]
 
 
-@inline
+@helper
 def n_metrics(n_prop, nq):
     return NF + 2 * n_prop + 2 * nq
 
 
-@inline
+@helper
 def n_accumulators(n_prop, nq):
     return NA + 2 * n_prop + 2 * nq
 
 
-@inline
+@helper
 def ring_size(Ts):
     return int(LAST_S / Ts) + 3
 
 
-@inline
+@helper
 def transient_s(duration_s):
     """Start of the wrench window of a run planned for duration_s (s)."""
     return min(TRANSIENT_S, 0.5 * duration_s)
 
 
-@inline
+@helper
 def metrics_start(acc, z0, duration_s):
     acc[A_Z0] = z0
     acc[A_ZL] = z0
     acc[A_TW] = transient_s(duration_s)
 
 
-@inline
+@helper
 def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq, W, D):
     """Add sample k (time t; measured channels X, plant state x, applied thrust Tv and its
     flags sat) to the accumulators; phi (n_prop, 3, nq): the plant's mount shapes; W (3,
@@ -157,7 +157,7 @@ def metrics_update(acc, ring, k, t, reference, X, x, Tv, sat, phi, nq, W, D):
     acc[A_LAST] = k
 
 
-@inline
+@helper
 def metrics_final(acc, ring, Ts, n_prop, nq, out):
     """The metrics array (FIXED, then per mount RMS and largest |d_i|, per mode RMS and
     largest |q|) from the accumulators, into out."""
