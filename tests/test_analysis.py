@@ -203,7 +203,21 @@ def test_mass_spring_damper_under_pd_control():
     # the same discrete loop through python-control
     gm_pc, pm_pc, _, _, _, _ = control.stability_margins(loop.control_ss())
     assert ch["pm_deg"] == pytest.approx(pm_pc, abs=0.2)
-    assert ch["gm_upper_db"] == pytest.approx(20 * math.log10(gm_pc), rel=0.01)
+    # the gain margin of a PD loop behind a zero-order hold sits at the Nyquist frequency,
+    # where L(e^{j pi}) = L(-1) is real: the analytic margin is -20 log10(-L(-1)), and a
+    # closed-loop pole reaches z = -1 when the gain grows by it. Here it is 62.5 dB: beyond
+    # UNBOUNDED_DB, so unbounded (python-control's stability_margins finds this crossing on
+    # one CPU and not on another, and at Ts = 20 ms, 36.5 dB, on none)
+    assert -20 * math.log10(-control.evalfr(loop.control_ss(), -1.0).real) > lin.UNBOUNDED_DB
+    assert ch["gm_upper_db"] == math.inf
+    for ts in (0.02, 0.05):
+        slow = _msd_loop(m, k, c, kp, kd, ts)
+        exact = -20 * math.log10(-control.evalfr(slow.control_ss(), -1.0).real)
+        got = lin.loop_margins(slow, slow.closed_loop(), True).channel[0]["gm_upper_db"]
+        # the crossing is a grid point (Nyquist): only rounding separates the two
+        assert got == pytest.approx(exact, rel=1e-9), ts
+        poles = np.linalg.eigvals(slow.Ad + slow.Bd @ slow.Kx * 10 ** (exact / 20))
+        assert np.min(np.abs(poles + 1)) < 1e-9  # a pole at z = -1: the margin is real
     dm, _, _ = control.disk_margins(loop.control_ss(), mg.omega)
     assert ch["disk_alpha"] == pytest.approx(dm, rel=0.01)
     assert mg.mimo_alpha == pytest.approx(dm, rel=0.01)  # SISO: the two coincide

@@ -203,13 +203,24 @@ def margin_grid(Ts: float, pole_s: np.ndarray, n: int = 800, f_min_hz: float = 1
     return np.unique(np.asarray(w))
 
 
+UNBOUNDED_DB = 60.0
+"""A gain margin beyond this (dB, a factor of 1000 on the loop gain) is reported as
+unbounded (+-inf): so far out, whether a -180 deg crossing is found at all depends on the
+rounding of a response that is 1e-3 of unity (a PD loop sampled at 1 ms gave 62.5 dB on
+one CPU and no crossing, inf, on another; docs/testing.md, tolerance policy)."""
+
+
 def siso_margins(L: np.ndarray, omega: np.ndarray) -> dict:
     """Classical and disk margins of a SISO loop from its response L(omega) (omega ascending,
     rad/s): gm_upper_db (>= 0, the loop gain may grow this much), gm_lower_db (<= 0, may
     shrink this much; -inf when it may shrink to zero), pm_deg, the crossover frequencies,
     disk_alpha, disk_gm_db, disk_pm_deg (module docstring). Infinite when there is no
-    crossover."""
-    re, im = L.real, L.imag
+    crossover, and a gain margin beyond :data:`UNBOUNDED_DB` is infinite too."""
+    re, im = L.real, L.imag.copy()
+    # a response that is real to rounding is real: at the Nyquist frequency a sampled loop's
+    # L(e^{j pi}) = L(-1) is real, and its imaginary part's sign there is rounding noise
+    # (the gain margin of a PD loop with a zero-order hold is often exactly there)
+    im[np.abs(im) <= 1e-12 * np.abs(L)] = 0.0
     up, low, w_pc = math.inf, -math.inf, math.nan
     sgn = np.sign(im)
     idx = np.nonzero(sgn[:-1] * sgn[1:] <= 0)[0]
@@ -241,6 +252,10 @@ def siso_margins(L: np.ndarray, omega: np.ndarray) -> dict:
     with np.errstate(divide="ignore", invalid="ignore"):
         S = 1.0 / (1.0 + L)
     peak = float(np.nanmax(np.abs(S - 0.5))) if S.size else math.nan
+    if up > UNBOUNDED_DB:
+        up, w_pc = math.inf, math.nan
+    if low < -UNBOUNDED_DB:
+        low = -math.inf
     return {"gm_upper_db": up, "gm_lower_db": low, "pm_deg": pm, "w_pc": w_pc, "w_gc": w_gc,
             **disk(1.0 / peak if peak > 0 else math.inf)}
 
