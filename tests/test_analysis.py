@@ -201,7 +201,7 @@ def test_mass_spring_damper_under_pd_control():
     _, pm_c, _, _, wgc_c, _ = control.stability_margins(Lc)
     assert ch["pm_deg"] == pytest.approx(pm_c - math.degrees(wgc_c * Ts / 2), abs=0.3)
     # the same discrete loop through python-control
-    gm_pc, pm_pc, _, _, _, _ = control.stability_margins(loop.control_ss())
+    _, pm_pc, _, _, _, _ = control.stability_margins(loop.control_ss())
     assert ch["pm_deg"] == pytest.approx(pm_pc, abs=0.2)
     # the gain margin of a PD loop behind a zero-order hold sits at the Nyquist frequency,
     # where L(e^{j pi}) = L(-1) is real: the analytic margin is -20 log10(-L(-1)), and a
