@@ -1,19 +1,20 @@
-"""The restructured core keeps the behaviour of the one it replaced (issue 15).
+"""The default physics keeps its behaviour across restructurings, on any CPU (issue 22).
 
-``tests/data/metrics_3313e02_nonchaotic.parquet`` holds the metrics of every configured
-case of both shipped datasets, 300 s each, computed by the previous implementation of
-the compiled core (commit 3313e02: flat positional tuples, the allocations outside the
-kernel, metrics computed twice) on the same fit artifacts, for the cases that are not
-chaotic: those whose metrics moved by less than 1e-3 relative when the start was moved
-by 1 um (the ``chaos_rel`` column; the saturated SEC presets move by 2e-2 to 5e3 and
-are left out, since their single trajectory is not a reproducible quantity,
-docs/simulation.md). The new core must give the same numbers to 1e-9 (relative, or
-absolute in SI units for quantities that are zero up to rounding, such as the
-theoretical fault of the paper's thrust model).
+``tests/data/behaviour_default.parquet`` (scripts/behaviour_reference.py) holds the
+metrics of every case both shipped datasets run, 300 s each through the batch, with the
+default physics, and each metric's measured sensitivity: the largest change it shows when
+the start is moved at the rounding level (1e-9 m, 1e-9 rad) or the code runs under the
+second rounding configuration (tests/other_cpu.py). It is a regression reference (what a
+restructuring must keep), not an oracle of the physics: the physics is checked by the
+tests that compare with closed forms, conservation and independent implementations.
 
-The reference is another implementation's output, not this code's own: a regression
-check of the restructuring. It runs every case with the previous core's mass model
-(``mass_model: table1, added_mass: manifest``), which is no longer the default.
+Tolerance (docs/testing.md, the policy): 100 sensitivities, at least 1e-8 of the value
+and 1e-12 absolute. The factor was measured: between an Intel Xeon and an AMD EPYC the
+metrics of the previous physics differed by up to 35 sensitivities (skyship_b sec_lqr)
+and 12.5 (open_loop_low). A case whose RMS position error has a relative sensitivity
+above 1e-4 is chaotic (the saturated SEC presets, the tumbling sec_lqr_actuators): its
+single trajectory is not a reproducible quantity and its statuses only are compared
+(the ensembles judge it); so is, per metric, a metric as sensitive as that.
 """
 
 from __future__ import annotations
@@ -30,47 +31,57 @@ from pipeline.sim.batch import run_batch
 
 from conftest import REPO
 
-BEFORE = pd.read_parquet(REPO / "tests" / "data" / "metrics_3313e02_nonchaotic.parquet")
+REFERENCE = pd.read_parquet(REPO / "tests" / "data" / "behaviour_default.parquet")
 CFG = load_config(REPO / "config.yaml")
-LEGACY = {"thrust_model": "paper", "mount_shapes": "axis", "open_loop_thrust": "drag",
-          "mass_model": "table1", "added_mass": "manifest", "heaviness_N": 0.0}
-"""The physics of the previous core, which issues 16 and 17 changed on purpose (the plant's
-truth is the full thrust model on the outrigger shapes; one FE mass model with Lamb's
-added mass; the open loop's thrust is the trim; the LQR has integral action; the buoyancy
-is the manifest's, on skyship_b its displaced air, not the weight): still available, and
-still the same."""
+FACTOR = 100.0
+REL_FLOOR = 1e-8
+ABS_FLOOR = 1e-12
+UNREPRODUCIBLE = 1e-4
 
 
-def legacy(case: dict) -> dict:
-    """A configured case with the previous core's physics and laws."""
-    out = {**LEGACY, **case}
-    if case.get("controller") == "lqr":
-        out["lqr"] = {**case.get("lqr", {}), "integral_time_s": 0.0, "trim": "drag"}
-    return out
-LOOP = ["simulated_s", "rms_position_error_m", "rms_position_error_last100s_m",
-        "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
-        "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad", "altitude_change_m",
-        "max_altitude_change_m", "saturation_fraction", "saturation_fraction_per_propeller",
-        "thrust_effort_N", "rms_disp_mean_m", "final_disp_mean_m"]
+def tolerance(value: np.ndarray, sensitivity: np.ndarray) -> np.ndarray:
+    """The policy's tolerance of a stored metric (module docstring)."""
+    return np.maximum(FACTOR * sensitivity, REL_FLOOR * np.abs(value)) + ABS_FLOOR
 
 
-@pytest.mark.parametrize("dataset", sorted(BEFORE.dataset.unique()))
-def test_non_chaotic_cases_keep_their_metrics(dataset, reference_data, skyship_b_data):
+@pytest.mark.numeric
+@pytest.mark.parametrize("dataset", sorted(REFERENCE.dataset.unique()))
+def test_every_case_keeps_its_metrics(dataset, reference_data, skyship_b_data, record_property):
     vehicle, table, basis = {"reference": reference_data, "skyship_b": skyship_b_data}[dataset]
-    before = BEFORE[BEFORE.dataset == dataset].set_index("case")
+    ref = REFERENCE[REFERENCE.dataset == dataset]
     cases = dataset_config(CFG, dataset)["cases"]
-    names = list(before.index)
-    opts = [CaseOptions.from_dict(legacy(cases[n])) for n in names]
-    got = run_batch(vehicle, table, basis, opts, names, threads=2).set_index("case")
-    cols = [c for c in LOOP if c in before.columns]  # (the old single case had no maxima)
-    cols += [c for c in before.columns if c.startswith(("rms_disp_T", "rms_q"))]
-    assert len(cols) >= 20
-    bad = []
-    for n in names:
-        assert got.loc[n, "status"] == before.loc[n, "status"], n
-        for c in cols:
-            a, b = float(before.loc[n, c]), float(got.loc[n, c])
-            if not abs(a - b) <= 1e-9 * abs(a) + 1e-9:
-                bad.append((n, c, a, b))
+    names = sorted(ref.case.unique())
+    got = run_batch(vehicle, table, basis, [CaseOptions.from_dict(cases[n]) for n in names],
+                    names, threads=2).set_index("case")
+    bad, worst, compared = [], (0.0, ""), 0
+    for n, g in ref.groupby("case"):
+        assert got.loc[n, "status"] == g.status.iloc[0], n
+        if g.chaotic.iloc[0]:
+            continue
+        rel = g.sensitivity / np.maximum(np.abs(g.value), 1e-300)
+        keep = g[(rel <= UNREPRODUCIBLE) | (np.abs(g.value) <= ABS_FLOOR)]
+        new = got.loc[n, keep.metric].to_numpy(float)
+        old = keep.value.to_numpy(float)
+        tol = tolerance(old, keep.sensitivity.to_numpy(float))
+        with np.errstate(invalid="ignore"):
+            ok = (np.abs(new - old) <= tol) | (np.isnan(new) & np.isnan(old))
+        compared += len(keep)
+        for m, a, b, t, y in zip(keep.metric, old, new, tol, ok):
+            if not y:
+                bad.append((n, m, a, b, t))
+            elif np.isfinite(a) and abs(a) > ABS_FLOOR and abs(b - a) / abs(a) > worst[0]:
+                worst = (abs(b - a) / abs(a), f"{n} {m}")
+    print(f"{dataset}: {compared} metrics of {ref.case.nunique()} cases compared; largest "
+          f"relative difference from the stored reference {worst[0]:.3g} ({worst[1]})")
+    record_property("largest_relative_difference", float(worst[0]))
+    assert compared >= 100, compared
     assert not bad, json.dumps(bad[:10])
-    assert len(names) >= 10 and np.isfinite(got[cols].to_numpy(float)).all()
+
+
+def test_the_reference_names_every_case_the_datasets_run():
+    """A case added to config.yaml's run lists is added to the reference (rerun the script)."""
+    for ds in ("reference", "skyship_b"):
+        c = dataset_config(CFG, ds)
+        names = set(c.get("run_cases") or c["cases"])
+        assert names == set(REFERENCE[REFERENCE.dataset == ds].case), (
+            f"{ds}: run scripts/behaviour_reference.py after changing the cases")
