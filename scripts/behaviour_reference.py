@@ -19,7 +19,7 @@ not reproducible: the ensembles judge it) and is marked so; so is, per metric, o
 own relative sensitivity is above it.
 
     .venv/bin/python scripts/behaviour_reference.py            # about 2 minutes
-    .venv/bin/python scripts/behaviour_reference.py --physics legacy --compare tests/data/metrics_3313e02_nonchaotic.parquet
+    .venv/bin/python scripts/behaviour_reference.py --physics legacy --compare other.parquet
 """
 
 from __future__ import annotations
@@ -186,7 +186,8 @@ def main() -> None:
                           r.metric))
         worst.sort(reverse=True)
         for w in worst[:15]:
-            print("other/this: %.3g sensitivities (diff %.3g, sensitivity %.3g) %s %s %s" % w)
+            print("other/this: {:.3g} sensitivities (diff {:.3g}, sensitivity {:.3g}) "
+                  "{} {} {}".format(*w))
         return
     from pipeline import SOURCE_HASH
 

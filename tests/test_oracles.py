@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import numpy as np
+import oracle_rhs
 import pytest
 
 from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
@@ -42,7 +42,6 @@ from pipeline.sim.parts import alloc_scratch, control_scratch, sizes
 from pipeline.sim.rigid import euler_rate_matrix, euler_to_quat, quat_to_R
 from pipeline.sim.simulate import prepare
 
-import oracle_rhs
 from conftest import REPO
 
 pytestmark = pytest.mark.numeric
