@@ -252,3 +252,19 @@ def assert_same_dataset(committed: Path, new: Path) -> None:
     assert files_ref == files_new
     for rel in files_ref:
         assert_same_file(committed / rel, new / rel)
+
+
+NUMERIC_MODULES = {
+    "test_analysis", "test_behaviour_kept", "test_oracles", "test_reference_dataset",
+    "test_linalg", "test_loop", "test_python_rhs", "test_lqr", "test_aero_table",
+    "test_fit_steady", "test_allocation", "test_limits", "test_modal_basis",
+}
+"""Modules whose every test compares floats with stored or independently computed numbers:
+marked ``numeric``, so tests/test_other_cpu.py runs them again under the second rounding
+configuration (docs/testing.md). Single tests elsewhere carry the mark themselves."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.module.__name__.rsplit(".", 1)[-1] in NUMERIC_MODULES:
+            item.add_marker(pytest.mark.numeric)

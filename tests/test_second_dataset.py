@@ -37,6 +37,7 @@ def processed(skyship_b_processed):
 
 
 @pytest.mark.slow
+@pytest.mark.numeric
 def test_regenerated_dataset_equals_committed(tmp_path):
     """The committed data/raw/skyship_b equals what airship_datasets/second.py writes
     today (issue 16 §5; the reference has the same test), numbers to their printed

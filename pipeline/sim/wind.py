@@ -18,7 +18,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 from ..options import WindOptions, WindType
 
@@ -47,6 +46,8 @@ def wind_series(w: WindOptions, duration_s: float, dt: float, airspeed_m_s: floa
         mag = np.where((tau >= 0) & (tau <= 1), 0.5 * A * (1 - np.cos(2 * np.pi * tau)), 0.0)
         return t, mag[:, None] * u[None, :]
     sig = np.broadcast_to(np.asarray(w.sigma_m_s, float), (3,))
+    from scipy import signal  # here: 0.6 s of import every simulation job paid for nothing
+
     L = np.broadcast_to(np.asarray(w.turbulence_length_m, float), (3,))
     rng = np.random.default_rng(int(w.seed))
     comps = []
