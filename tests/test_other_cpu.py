@@ -19,9 +19,9 @@ import signal
 import subprocess
 import sys
 
+import other_cpu
 import pytest
 
-import other_cpu
 from conftest import REPO
 
 GUARD_S = 600
