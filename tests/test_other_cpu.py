@@ -44,7 +44,7 @@ def test_numeric_tests_pass_where_rounding_differs():
         pytest.fail(f"the numeric tests under the second configuration exceeded {GUARD_S} s:\n"
                     f"{out[-3000:]}")
     print(f"second configuration: {other_cpu.describe(env)}")
-    diffs = re.findall(r"^(\w+): \d+ metrics of \d+ cases compared; largest relative "
+    diffs = re.findall(r"(\w+): \d+ metrics of \d+ cases compared; largest relative "
                        r"difference from the stored reference (\S+) \(([^)]*)\)", out, re.M)
     for ds, d, where in diffs:
         print(f"  {ds}: largest relative difference it causes on a stored metric {d} ({where})")
