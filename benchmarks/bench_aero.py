@@ -21,7 +21,8 @@ import numpy as np
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 
-from pipeline.fit.aero_table import COEFFICIENTS, AeroInterpolant, FastAero, trilinear6
+from pipeline.core.table import trilinear6
+from pipeline.fit.aero_table import COEFFICIENTS, AeroInterpolant, FastAero
 
 
 @numba.njit(cache=True)

@@ -18,11 +18,13 @@ import numba
 import numpy as np
 import xarray as xr
 
+from pipeline.core.geometry import allocation_matrix
+from pipeline.core.parts import Allocator, sizes
 from pipeline.manifest import load_manifest
 from pipeline.options import Allocation
-from pipeline.sim import parts
-from pipeline.sim.allocation import allocate_into, allocation_matrix
+from pipeline.sim.allocation import allocate_into
 from pipeline.sim.build import allocation_weights, build_plant, limits_part
+from pipeline.sim.scratch import alloc_scratch
 from pipeline.vehicle import vehicle_from_manifest
 
 
@@ -42,7 +44,7 @@ def main() -> None:
     table = xr.open_dataset("data/processed/reference/fit/aero_table.nc").load()
     basis = xr.open_dataset("data/processed/reference/fit/modal_basis.nc").load()
     P, _ = build_plant(v, table, basis)
-    nq, n_prop = parts.sizes(P)
+    nq, n_prop = sizes(P)
     rng = np.random.default_rng(0)
     B = allocation_matrix(P.mounts, rng.normal(0, 0.2, nq), 1)
     B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
@@ -53,11 +55,11 @@ def main() -> None:
     Fs = base[None, :] * (1 + 0.3 * np.sin(0.5 * t))[:, None] \
         + (B @ rng.normal(0, 200, 2 * n_prop))[None, :] * np.cos(0.2 * t)[:, None]
     for kind in Allocation:
-        allocator = parts.Allocator(kind=kind.code, deformed=1, rows=B.shape[0],
+        allocator = Allocator(kind=kind.code, deformed=1, rows=B.shape[0],
                                     B0_pinv=np.linalg.pinv(B0),
                                     W=allocation_weights(B0), qp_iter=300, qp_tol=1e-7)
-        _run(allocator, limits, B, Fs[:10], parts.alloc_scratch(nq, n_prop))
-        als = parts.alloc_scratch(nq, n_prop)
+        _run(allocator, limits, B, Fs[:10], alloc_scratch(nq, n_prop))
+        als = alloc_scratch(nq, n_prop)
         t0 = time.perf_counter()
         _run(allocator, limits, B, Fs, als)
         dt = (time.perf_counter() - t0) / n

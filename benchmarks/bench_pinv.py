@@ -29,10 +29,10 @@ import numba
 import numpy as np
 import xarray as xr
 
+from pipeline.core.geometry import allocation_matrix
+from pipeline.core.linalg import jacobi_into, minnorm_into, pinv_solve_into
 from pipeline.manifest import load_manifest
-from pipeline.sim.allocation import allocation_matrix
 from pipeline.sim.build import build_plant
-from pipeline.sim.linalg import jacobi_into, minnorm_into, pinv_solve_into
 from pipeline.vehicle import vehicle_from_manifest
 
 

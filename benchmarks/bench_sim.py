@@ -56,14 +56,16 @@ import numpy as np
 import xarray as xr
 from scipy.integrate import solve_ivp
 
+from pipeline.core.codes import MODELLED
+from pipeline.core.parts import sizes
 from pipeline.manifest import load_manifest
 from pipeline.options import CaseOptions
-from pipeline.sim import parts
 from pipeline.sim.control import control_step
 from pipeline.sim.forces import generalized_forces
 from pipeline.sim.loop import OK, drive
 from pipeline.sim.observer import observer_init, observer_step
 from pipeline.sim.plant import rhs, rk4_step
+from pipeline.sim.scratch import alloc_scratch, control_scratch
 from pipeline.sim.simulate import prepare, simulate
 from pipeline.vehicle import vehicle_from_manifest
 
@@ -105,15 +107,15 @@ def python_loop(P, C, x0, Ts: float, n_steps: int, integrate) -> np.ndarray:
     X = np.zeros((n_steps + 1, x0.size))
     x = x0.copy()
     xi = observer_init(C.observer, P.inertia.M, x0)
-    nq, n_prop = parts.sizes(P)
-    cs, als = parts.control_scratch(nq, n_prop), parts.alloc_scratch(nq, n_prop)
+    nq, n_prop = sizes(P)
+    cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     for k in range(n_steps + 1):
         t = k * Ts
         X[k] = x
         if k == n_steps:
             break
         _tc, tv, _s, _fc, B, _D, _xc, _xm = control_step(C, t, x, xi, cs, als)
-        Fo = generalized_forces(P, t, x, tv, parts.MODELLED)
+        Fo = generalized_forces(P, t, x, tv, MODELLED)
         xi = observer_step(C.observer, P.inertia.M, x, xi, Ts, Fo, B, tv)
         x = integrate(t, x, tv, Ts)
     return X
@@ -198,7 +200,7 @@ def time_pipeline(manifest, table, basis, case: CaseOptions, repeat: int):
 
 def accuracy(P, C, x0, n_sub, bounds, Ts, a) -> tuple[float, float]:
     """Print the errors of RK4 and the RK45 ladder; return the chosen (rtol, atol)."""
-    nq = parts.sizes(P)[0]
+    nq = sizes(P)[0]
     names = list(groups(nq))
     head = "    " + " " * 28 + "".join(f"{n[:18]:>19s}" for n in names)
 

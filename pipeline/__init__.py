@@ -15,9 +15,10 @@ __version__ = "0.1.0"
 
 def _source_hash(compiled_only: bool = False) -> str:
     """SHA-256 (16 hex digits) of the package's sources (.py and .yaml); with
-    ``compiled_only``, of the compiled code: the modules that import numba or the
-    compilation decorators of ``pipeline.sim.jit`` (a kernel's inlined helpers live in
-    modules that never name numba)."""
+    ``compiled_only``, of the compiled code: every module of the compiled floor
+    (pipeline/core: its kernel codes and constants are compiled in) and every other module
+    that imports numba or the compilation decorators of ``pipeline.core.jit`` (a kernel's
+    helpers live in modules that never name numba)."""
     import hashlib
     from pathlib import Path
 
@@ -25,7 +26,8 @@ def _source_hash(compiled_only: bool = False) -> str:
     h = hashlib.sha256()
     for p in sorted([*root.rglob("*.py"), *root.rglob("*.yaml")]):
         data = p.read_bytes()
-        compiled = b"import numba" in data or b"jit import" in data
+        compiled = (b"import numba" in data or b"jit import" in data
+                    or (p.parent.name == "core" and p.parent.parent == root))
         if compiled_only and ((p.name == "__init__.py" and p.parent == root) or not compiled):
             continue
         h.update(p.relative_to(root).as_posix().encode())

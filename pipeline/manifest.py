@@ -39,6 +39,7 @@ from .safety import (
     not_regular,
     read_regular,
     sha256_regular,
+    utf16_note,
 )
 
 MANIFEST_NAME = "manifest.yaml"
@@ -69,8 +70,6 @@ def load_yaml_with_lines(path: Path, scalars: dict | None = None, untrusted: boo
     lines : dict
         ``{("aero", "conditions", 3, "file"): 57, ...}``.
     """
-    from .ingest.text import utf16_note
-
     if untrusted:
         try:
             raw = read_regular(path, "dataset manifest (manifest.yaml)", "manifest_bytes")

@@ -30,9 +30,10 @@ step each way:
    :class:`ResolvedCase`: explicit gain vectors over the 6 + nq channels, every
    switch a boolean (elastic gains, deformed allocation, observer), the allocator,
    the observer type, the thrust model, the feedforward terms.
-3. The enums' ``code`` (their position in the declaration) is the integer the
-   compiled kernels switch on (``pipeline.sim.parts`` reads them from here), so
-   there is one numbering.
+3. The enums the compiled kernels switch on (ThrustModel, Allocation, LawKind,
+   ObserverKind) give their integer as ``code``: pipeline.core.codes's table entry for
+   the member's value, so the numbering is written once, in the compiled floor, and no
+   reordering of an enum can change it.
 
 Units are in the field names; frames as in MODEL.md §2.
 """
@@ -47,6 +48,8 @@ from typing import Any
 
 import numpy as np
 
+from .core import codes
+from .core.codes import N_RIGID
 from .errors import ConfigError
 
 # --------------------------------------------------------------------------------------------
@@ -259,18 +262,15 @@ def modal_basis_options(d: dict | None) -> ModalBasisOptions:
 # sim: cases.<name>
 # --------------------------------------------------------------------------------------------
 
-N_RIGID = 6
-"""Rigid-body channels x y z phi theta psi (the first six of every gain vector)."""
-
-
 class _Coded(StrEnum):
     @property
     def code(self) -> int:
-        """The integer the compiled kernels use: the member's position in the class."""
-        return list(type(self)).index(self)
+        """The integer the compiled kernels use for this member: pipeline.core.codes's,
+        looked up by the class's name and the member's value (never its position)."""
+        return codes.code(type(self).__name__, str(self.value))
 
 
-class Controller(_Coded):
+class Controller(StrEnum):
     """Control law of a case (MODEL.md §4, §7)."""
 
     OPEN_LOOP = "open_loop"
@@ -289,7 +289,7 @@ class Allocation(_Coded):
     CONSTRAINED = "constrained"
 
 
-class Feedforward(_Coded):
+class Feedforward(StrEnum):
     """What the controller's model F_com holds (MODEL.md §4): all modelled forces
     (``paper``), or all but the structural and pendulum restoring terms."""
 
@@ -297,7 +297,7 @@ class Feedforward(_Coded):
     KEEP_RESTORING = "keep_restoring"
 
 
-class ObserverType(_Coded):
+class ObserverType(StrEnum):
     """The disturbance observer: the paper's first-order one (Eq. 19-23) or a
     third-order extended-state observer on the generalised momentum."""
 
@@ -313,7 +313,7 @@ class ThrustModel(_Coded):
     FULL = "full"
 
 
-class MassSource(_Coded):
+class MassSource(StrEnum):
     """Where M_RB and M_re come from (MODEL.md §8): ``fe``, the nodal mass distribution of
     the FE model with the manifest's concentrated masses and the gas (one consistent
     model, pipeline.fit.modal); ``table1``, the manifest's vehicle mass, CG and inertia
@@ -323,7 +323,7 @@ class MassSource(_Coded):
     FE = "fe"
 
 
-class AddedMassSource(_Coded):
+class AddedMassSource(StrEnum):
     """The added mass M_A: ``manifest`` (the paper's Table 1 values), ``lamb`` (from the
     hull geometry at the flight density: Lamb's k-factors of the equivalent prolate
     spheroid, pipeline.fit.modal), or ``none``."""
@@ -333,7 +333,7 @@ class AddedMassSource(_Coded):
     NONE = "none"
 
 
-class MountShapes(_Coded):
+class MountShapes(StrEnum):
     """The mode shapes at the propeller mounts (pipeline.fit.modal): ``axis``, sampled on the
     hull axis at the mount's x (the paper's Phi_bar: no x component from lateral bending);
     ``arm``, the mount on a rigid outrigger from the hull section (the axis translation
@@ -346,7 +346,7 @@ class MountShapes(_Coded):
     SECTION = "section"
 
 
-class AllocationRows(_Coded):
+class AllocationRows(StrEnum):
     """Which rows of B an allocator serves: ``all`` (the rigid wrench and the modal rows,
     the literal reading of the paper's Eq. 16a) or ``rigid`` (the six rigid-body rows
     only: the modal demand is left to the structure)."""
@@ -355,22 +355,22 @@ class AllocationRows(_Coded):
     RIGID = "rigid"
 
 
-class Initial(_Coded):
+class Initial(StrEnum):
     ON_TRACK = "on_track"
     REST = "rest"
 
 
-class OnDivergence(_Coded):
+class OnDivergence(StrEnum):
     TRUNCATE = "truncate"
     FAIL = "fail"
 
 
-class GuidanceType(_Coded):
+class GuidanceType(StrEnum):
     NONE = "none"
     LINE_OF_SIGHT = "line_of_sight"
 
 
-class WindType(_Coded):
+class WindType(StrEnum):
     NONE = "none"
     STEADY = "steady"
     GUST = "gust"

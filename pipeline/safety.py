@@ -227,3 +227,18 @@ def inside(root: Path, path: Path, base: Path | None = None
     if not full.is_relative_to(base):
         return None, "resolves outside the dataset folder"
     return full, None
+
+
+def utf16_note(raw: bytes) -> str | None:
+    """'UTF-16 text (...)' if ``raw`` looks like UTF-16 or UTF-32 (a byte-order mark, or a
+    NUL in every other byte of ASCII text), else None."""
+    boms = ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+            (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
+    for bom, name in boms:
+        if raw.startswith(bom):
+            return f"{name} text (byte-order mark {bom.hex(' ')})"
+    head = raw[:512]
+    if len(head) >= 8 and (head[1::2].count(0) >= 0.9 * len(head[1::2])
+                           or head[0::2].count(0) >= 0.9 * len(head[0::2])):
+        return "UTF-16 text without a byte-order mark (every other byte is NUL)"
+    return None

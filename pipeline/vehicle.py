@@ -24,12 +24,11 @@ from typing import Any
 
 import numpy as np
 
+from .core.codes import N_RIGID
 from .errors import InputError, quote_list
 
 VEHICLE_FILE = "vehicle.json"
 """The ingest artifact's file name."""
-N_RIGID = 6
-"""Rigid-body degrees of freedom: surge, sway, heave, roll, pitch, yaw."""
 
 
 @dataclass(frozen=True)

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pipeline.core.geometry import allocation_matrix
+from pipeline.core.parts import Allocator, Limits, sizes
 from pipeline.options import Allocation
-from pipeline.sim import parts
-from pipeline.sim.allocation import allocate, allocation_matrix
+from pipeline.sim.allocation import allocate
 from pipeline.sim.build import allocation_weights, build_plant
+from pipeline.sim.scratch import alloc_scratch
 
 FMAX = 500.0
 
@@ -22,7 +24,7 @@ def artifacts(reference_data):
 def matrices(artifacts):
     v, table, basis = artifacts
     P, _ = build_plant(v, table, basis)
-    nq, _ = parts.sizes(P)
+    nq, _ = sizes(P)
     rng = np.random.default_rng(5)
     B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
     Bd = allocation_matrix(P.mounts, rng.normal(0, 0.1, nq), 1)
@@ -31,12 +33,12 @@ def matrices(artifacts):
 
 def _limits(f_max=FMAX, f_min=0.0, mu=(-np.pi, np.pi)):
     full = mu[1] - mu[0] >= 2 * np.pi - 1e-12
-    return parts.Limits(f_min=f_min, f_max=f_max, mu_min=mu[0], mu_max=mu[1],
+    return Limits(f_min=f_min, f_max=f_max, mu_min=mu[0], mu_max=mu[1],
                         full_circle=1 if full else 0, mu_rate_max=np.inf, tau_f=0.0)
 
 
 def _allocator(kind, B, W=None, qp_iter=3000, qp_tol=1e-10):
-    return parts.Allocator(kind=kind.code, deformed=1, rows=B.shape[0], B0_pinv=np.linalg.pinv(B),
+    return Allocator(kind=kind.code, deformed=1, rows=B.shape[0], B0_pinv=np.linalg.pinv(B),
                            W=allocation_weights(B) if W is None else W, qp_iter=qp_iter,
                            qp_tol=qp_tol)
 
@@ -45,7 +47,7 @@ def prioritized(B, F):
     """The prioritized allocation's command (before any limit)."""
     nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
     Tcmd, _, _, status = allocate(_allocator(Allocation.PRIORITIZED, B), _limits(np.inf), B, F,
-                                  np.zeros((n_prop, 2)), parts.alloc_scratch(nq, n_prop))
+                                  np.zeros((n_prop, 2)), alloc_scratch(nq, n_prop))
     assert status == 0
     return Tcmd
 
@@ -55,7 +57,7 @@ def constrained(B, F, W, f_max, limits=None):
     nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
     _, Tv, sat, _ = allocate(_allocator(Allocation.CONSTRAINED, B, W),
                              limits or _limits(f_max), B, F, np.zeros((n_prop, 2)),
-                             parts.alloc_scratch(nq, n_prop))
+                             alloc_scratch(nq, n_prop))
     return np.r_[Tv[:, 0], Tv[:, 1]], sat
 
 

@@ -15,9 +15,10 @@ import math
 import numpy as np
 import pytest
 
+from pipeline.core.layout import MODES
+from pipeline.core.parts import sizes
 from pipeline.manifest import load_manifest
 from pipeline.sim.build import PlantOptions, build_plant
-from pipeline.sim.parts import MODES, sizes
 from pipeline.sim.trim import thrust_map, trim
 from pipeline.vehicle import vehicle_from_manifest
 

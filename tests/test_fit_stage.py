@@ -59,8 +59,26 @@ def test_steady_values_match_the_generator_truth(ref_fit, ref_ingest):
 
 def test_table_attributes_and_fit_quality(ref_fit):
     t = xr.open_dataset(ref_fit / "aero_table.nc")
-    assert set(t.dims) == {"V", "alpha", "beta"}
-    assert t.attrs["n_fsi"] == 112 and t.attrs["n_symmetry"] == 84
+    assert set(t.dims) == {"V", "alpha", "beta", "V_tab", "alpha_tab", "beta_tab",
+                           "coefficient"}
+    # the simulation's look-up grid is the table's interpolant sampled on a refined grid
+    # that holds the FSI grid (scipy's cubic spline, an iterative sparse solve by default,
+    # meets the nodes to 5.9e-5 of a coefficient's range, measured on cx: not to rounding)
+    from pipeline.fit.aero_table import AeroInterpolant
+
+    interp = AeroInterpolant(t, method=t.attrs["method"])
+    tab = t["tabulated"].transpose("V_tab", "alpha_tab", "beta_tab", "coefficient")
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        i, j, k = (int(rng.integers(tab.sizes[d])) for d in tab.dims[:3])
+        got = tab.values[i, j, k]
+        want = interp(t["V_tab"].values[i], t["alpha_tab"].values[j], t["beta_tab"].values[k])
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+    on_grid = tab.sel(V_tab=t["V"].values, alpha_tab=t["alpha"].values,
+                      beta_tab=t["beta"].values)
+    for c in ("cx", "cz", "cm"):
+        np.testing.assert_allclose(on_grid.sel(coefficient=c).values, t[c].values, rtol=0,
+                                   atol=1e-4 * float(np.ptp(t[c].values)))
     assert t["cy"].attrs["units"] == "1" and t["alpha"].attrs["units"] == "rad"
     assert t.attrs["fast_path_tabulation_error"] < 1e-3
     np.testing.assert_allclose(t.attrs["reference_area_m2"], 5219.0 ** (2 / 3))

@@ -7,14 +7,16 @@ import math
 import numpy as np
 import pytest
 
+from pipeline.core.codes import LQR
+from pipeline.core.geometry import allocation_matrix
+from pipeline.core.parts import Law, sizes
+from pipeline.core.rigid import euler_to_quat
 from pipeline.metrics import case_metrics
 from pipeline.options import CaseOptions, GuidanceOptions
-from pipeline.sim import lqr, parts
-from pipeline.sim.allocation import allocation_matrix
+from pipeline.sim import lqr
 from pipeline.sim.build import build_plant
 from pipeline.sim.control import scheduled_gains
 from pipeline.sim.guidance import limits, line_of_sight
-from pipeline.sim.rigid import euler_to_quat
 from pipeline.sim.simulate import simulate
 
 
@@ -73,7 +75,7 @@ def test_from_rest_the_virtual_vehicle_is_feasible_and_reaches_the_track():
 def test_guidance_limits_scale_with_the_propellers(artifacts):
     m, table, basis = artifacts
     P, _ = build_plant(m, table, basis)
-    nq, n_prop = parts.sizes(P)
+    nq, n_prop = sizes(P)
     B0 = allocation_matrix(P.mounts, np.zeros(nq), 0)
     M = P.inertia.M
     a1, r1 = limits(M, B0, 500.0, 0.3)
@@ -86,7 +88,7 @@ def test_guidance_limits_scale_with_the_propellers(artifacts):
 def test_gain_schedule_interpolates_between_designs(artifacts):
     m, table, basis = artifacts
     P, _ = build_plant(m, table, basis)
-    nq, _ = parts.sizes(P)
+    nq, _ = sizes(P)
     designs = lqr.design_schedule(P, (2.0, 5.0, 3.0), PSI)
     speeds = [float(d.z_trim[6 + nq]) for d in designs]  # the trim's surge speed
     assert speeds == [2.0, 3.0, 5.0] == [d.speed for d in designs]
@@ -95,7 +97,7 @@ def test_gain_schedule_interpolates_between_designs(artifacts):
     K = np.stack([d.K for d in designs])
     Z = np.stack([d.z_trim for d in designs])
     T = np.stack([d.T_trim for d in designs])
-    C = parts.Law(kind=parts.LQR, KP=np.zeros(1), KD=np.zeros(1), feedforward=0,
+    C = Law(kind=LQR, KP=np.zeros(1), KD=np.zeros(1), feedforward=0,
                   trim_T=np.zeros((1, 2)), K=K, z_trim=Z, T_trim=T, e_clip=np.zeros(1),
                   speeds=np.array(speeds), i_clip=np.zeros(3))
     k, z, tt = scheduled_gains(C, 3.0)

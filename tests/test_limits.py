@@ -14,8 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pipeline.core.parts import Limits
 from pipeline.sim.limits import actuate, project, saturate
-from pipeline.sim.parts import Limits
 
 
 def limits(f_min=0.0, f_max=500.0, mu=(-math.pi, math.pi), rate=np.inf, tau=0.0):

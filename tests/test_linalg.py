@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipeline.sim.linalg import (
+from pipeline.core.linalg import (
     EPS,
     SVD_NONFINITE,
     jacobi_into,
@@ -190,8 +190,8 @@ def test_near_null_column_does_not_underflow_into_a_division_by_zero():
 def failing_trajectory(reference_data):
     """The deformed B and the demands F_c of every sample of 300 s of
     ``sec_no_elastic_gains``, the case that raised ZeroDivisionError on an AMD EPYC."""
+    from pipeline.core.geometry import allocation_matrix
     from pipeline.options import CaseOptions
-    from pipeline.sim.allocation import allocation_matrix
     from pipeline.sim.build import build_plant
     from pipeline.sim.simulate import simulate
 
@@ -233,8 +233,8 @@ def test_the_undeformed_allocation_matrix_converges_without_a_shrinking_null_col
     some CPUs, its squared norm underflowed to zero before its inner products did. Now
     the column is null once it reaches the rank tolerance: a few sweeps, and no
     singular value below it but the null ones, which stay where they were."""
+    from pipeline.core.geometry import allocation_matrix
     from pipeline.options import MountShapes
-    from pipeline.sim.allocation import allocation_matrix
     from pipeline.sim.build import PlantOptions, build_plant
 
     v, table, basis = reference_data

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from pipeline.core.codes import MODELLED
+from pipeline.core.parts import sizes
 from pipeline.options import (
     AddedMassSource,
     CaseOptions,
@@ -14,11 +16,11 @@ from pipeline.options import (
     ThrustModel,
     resolve,
 )
-from pipeline.sim import parts
 from pipeline.sim.build import PlantOptions, build_controller, build_plant
 from pipeline.sim.control import control_step
 from pipeline.sim.loop import drive
 from pipeline.sim.plant import rhs
+from pipeline.sim.scratch import alloc_scratch, control_scratch
 from pipeline.sim.simulate import initial_state, prepare, simulate
 
 BOUNDS = np.array([1e4, 1e3, 1e3, 1e6])
@@ -96,10 +98,10 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts, plant,
     P, _ = build_plant(v, table, basis, PlantOptions(
         mass_model=MassSource.TABLE1, added_mass_source=AddedMassSource.MANIFEST, **plant))
     C, x0 = _setup(v, basis, P, controller="ttc", allocation_rows=rows)
-    nq, n_prop = parts.sizes(P)
+    nq, n_prop = sizes(P)
     n, Ts = 500, 0.01
     x, xi = x0.copy(), np.zeros(3 * (6 + nq))
-    cs, als = parts.control_scratch(nq, n_prop), parts.alloc_scratch(nq, n_prop)
+    cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     for k in range(n):
         t = k * Ts
         tv = control_step(C, t, x, xi, cs, als)[1]
@@ -165,12 +167,12 @@ def test_compiled_loop_equals_the_public_steps(artifacts, opts):
     case = CaseOptions.from_dict({"duration_s": 2.0, **opts})
     s = prepare(v, table, basis, case, {})
     P, C, Ts = s.plant, s.ctrl, case.Ts_s
-    nq, n_prop = parts.sizes(P)
+    nq, n_prop = sizes(P)
     r = drive(P, C, s.x0, Ts, s.resolved.n_steps, 1, s.bounds, 1, 1)
     X, Tsat = r.history.X, r.history.T_applied
     assert r.last == s.resolved.n_steps
     x, xi = s.x0.copy(), observer_init(C.observer, P.inertia.M, s.x0)
-    cs, als = parts.control_scratch(nq, n_prop), parts.alloc_scratch(nq, n_prop)
+    cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     saturated = 0
     for k in range(s.resolved.n_steps):
         t = k * Ts
@@ -182,7 +184,7 @@ def test_compiled_loop_equals_the_public_steps(artifacts, opts):
                                    atol=1e-9 * 500, err_msg=str(k))
         tv = Tsat[k].reshape(2, -1).T.copy()
         cs.Tv[:] = tv
-        Fo = generalized_forces(P, t, x, tv, parts.MODELLED)
+        Fo = generalized_forces(P, t, x, tv, MODELLED)
         xi = observer_step(C.observer, P.inertia.M, x, xi, Ts, Fo, B, tv)
         x = rk4_step(P, t, x, tv, Ts)
     if opts["controller"] == "sec":

@@ -24,11 +24,11 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from pipeline.core.rigid import euler_rate_matrix, quat_to_R
 from pipeline.fit.aero_table import COEFFICIENTS, ODD_IN_BETA
 from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
 from pipeline.sim.build import PlantOptions, build_controller, build_plant
 from pipeline.sim.loop import drive
-from pipeline.sim.rigid import euler_rate_matrix, quat_to_R
 from pipeline.sim.simulate import initial_state, simulate
 
 TRACK = {"reference_start_m": [0.0, 0.0, 0.0], "reference_velocity_m_s": [5.0, 0.0, 0.0],

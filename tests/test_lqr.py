@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from pipeline.core.parts import sizes
 from pipeline.options import AddedMassSource, MassSource
 from pipeline.sim import lqr
 from pipeline.sim.build import PlantOptions, build_plant
-from pipeline.sim.parts import sizes
 
 PSI = np.arctan2(4.0, 3.0)
 

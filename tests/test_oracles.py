@@ -31,15 +31,16 @@ import numpy as np
 import oracle_rhs
 import pytest
 
+from pipeline.core.geometry import allocation_matrix
+from pipeline.core.layout import MODES, N_KINEMATIC, QUAT, RATE, VEL
+from pipeline.core.parts import sizes
+from pipeline.core.rigid import euler_rate_matrix, euler_to_quat, quat_to_R
 from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
-from pipeline.sim import parts as p
-from pipeline.sim.allocation import allocation_matrix
 from pipeline.sim.build import PlantOptions, build_plant
 from pipeline.sim.control import control_step
 from pipeline.sim.forces import thrust_wrench
 from pipeline.sim.observer import observer_init
-from pipeline.sim.parts import alloc_scratch, control_scratch, sizes
-from pipeline.sim.rigid import euler_rate_matrix, euler_to_quat, quat_to_R
+from pipeline.sim.scratch import alloc_scratch, control_scratch
 from pipeline.sim.simulate import prepare
 
 from conftest import REPO
@@ -59,7 +60,7 @@ def _modal_draw(mt, nq, rng, slope=0.08):
 
 def _expected_B(mt, q, deformed: bool) -> np.ndarray:
     n_prop, _, nq = mt.phi.shape
-    E = np.zeros((p.N_KINEMATIC - 7 + nq, 2 * n_prop))
+    E = np.zeros((N_KINEMATIC - 7 + nq, 2 * n_prop))
     for i in range(n_prop):
         d = mt.phi[i] @ q if deformed else np.zeros(3)
         ce = math.cos(float(mt.slope[i, 1] @ q)) if deformed else 1.0
@@ -141,26 +142,26 @@ def _perturbed(x0, nq, rng, scale=1.0):
     x = x0.copy()
     x[:3] += rng.normal(0, 0.5, 3) * scale
     e = rng.normal(0, 0.02, 3) * scale
-    from pipeline.sim.rigid import quat_to_euler
+    from pipeline.core.rigid import quat_to_euler
 
-    th = quat_to_euler(x0[p.QUAT:p.QUAT + 4]) + e
-    x[p.QUAT:p.QUAT + 4] = euler_to_quat(*th)
-    x[p.VEL:p.VEL + 3] += rng.normal(0, 0.1, 3) * scale
-    x[p.RATE:p.RATE + 3] += rng.normal(0, 0.005, 3) * scale
-    x[p.MODES:p.MODES + nq] += rng.normal(0, 0.01, nq) * scale
-    x[p.MODES + nq:] += rng.normal(0, 0.01, nq) * scale
+    th = quat_to_euler(x0[QUAT:QUAT + 4]) + e
+    x[QUAT:QUAT + 4] = euler_to_quat(*th)
+    x[VEL:VEL + 3] += rng.normal(0, 0.1, 3) * scale
+    x[RATE:RATE + 3] += rng.normal(0, 0.005, 3) * scale
+    x[MODES:MODES + nq] += rng.normal(0, 0.01, nq) * scale
+    x[MODES + nq:] += rng.normal(0, 0.01, nq) * scale
     return x
 
 
 def _measured(x, nq):
-    from pipeline.sim.rigid import quat_to_euler
+    from pipeline.core.rigid import quat_to_euler
 
-    R = quat_to_R(x[p.QUAT:p.QUAT + 4])
-    th = quat_to_euler(x[p.QUAT:p.QUAT + 4])
-    v, om = x[p.VEL:p.VEL + 3], x[p.RATE:p.RATE + 3]
-    X = np.concatenate([x[:3], th, x[p.MODES:p.MODES + nq]])
+    R = quat_to_R(x[QUAT:QUAT + 4])
+    th = quat_to_euler(x[QUAT:QUAT + 4])
+    v, om = x[VEL:VEL + 3], x[RATE:RATE + 3]
+    X = np.concatenate([x[:3], th, x[MODES:MODES + nq]])
     Xd = np.concatenate([R @ v, euler_rate_matrix(th[0], th[1]) @ om,
-                         x[p.MODES + nq:]])
+                         x[MODES + nq:]])
     return X, Xd, R, th, v, om
 
 
@@ -228,7 +229,7 @@ def test_lqr_applies_its_designed_gain(reference_data):
     out = control_step(ctrl, 0.0, x, xi, cs, als)
     Fc, B = out[3], out[4]
     X, _, _, th, _, _ = _measured(x, nq)
-    z = np.concatenate([X, x[p.VEL:p.RATE + 3], x[p.MODES + nq:]])
+    z = np.concatenate([X, x[VEL:RATE + 3], x[MODES + nq:]])
     zr = d.z_trim.copy()
     zr[:3] = ctrl.reference.p0
     e = zr - z
@@ -239,7 +240,7 @@ def test_lqr_applies_its_designed_gain(reference_data):
     assert np.all(np.abs(e) < d.e_clip)  # the clip does not act
     integral = ctrl.reference.Ts * e[:3]
     T = d.T_trim + d.K[:, :2 * n] @ e + d.K[:, 2 * n:] @ integral
-    np.testing.assert_allclose(B, allocation_matrix(model.mounts, x[p.MODES:p.MODES + nq], 1),
+    np.testing.assert_allclose(B, allocation_matrix(model.mounts, x[MODES:MODES + nq], 1),
                                rtol=SAME_ARITHMETIC, atol=1e-12)
     expected = B @ T
     np.testing.assert_allclose(Fc, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())

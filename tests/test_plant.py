@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from pipeline.core.geometry import allocation_matrix
+from pipeline.core.layout import MODES, QUAT, VEL, n_state
+from pipeline.core.parts import sizes
+from pipeline.core.rigid import euler_to_quat, quat_to_R
 from pipeline.options import AddedMassSource, MassSource
-from pipeline.sim.allocation import allocation_matrix
 from pipeline.sim.build import PlantOptions, build_plant
 from pipeline.sim.forces import thrust_wrench
-from pipeline.sim.parts import MODES, QUAT, VEL, n_state, sizes
 from pipeline.sim.plant import energy, rhs, rk4_step
-from pipeline.sim.rigid import euler_to_quat, quat_to_R
 
 
 @pytest.fixture(scope="module")

@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 from oracle_rhs import aero, generalised_force, rhs_python, thrust
 
+from pipeline.core.codes import AERODYNAMIC, MODELLED
+from pipeline.core.layout import n_state
+from pipeline.core.parts import sizes
+from pipeline.core.rigid import quat_to_R
 from pipeline.options import ThrustModel
 from pipeline.sim.build import PlantOptions, build_plant
 from pipeline.sim.forces import generalized_forces, thrust_wrench
-from pipeline.sim.parts import AERODYNAMIC, MODELLED, n_state, sizes
 from pipeline.sim.plant import rhs
-from pipeline.sim.rigid import quat_to_R
 
 RTOL = 1e-10
 

@@ -13,8 +13,9 @@ import math
 import numpy as np
 import pytest
 
+from pipeline.core.layout import MODES, VEL
+from pipeline.core.parts import sizes
 from pipeline.sim.build import PlantOptions, build_plant, trim_thrust
-from pipeline.sim.parts import MODES, VEL, sizes
 from pipeline.sim.plant import rhs
 from pipeline.sim.trim import level_state, thrust_map, trim
 
@@ -57,8 +58,8 @@ def test_the_trim_is_an_equilibrium(data, heaviness, theta):
 def _aero_lift(P, t):
     """The aerodynamic force up (N) at the trim: total modelled force minus weight,
     buoyancy and thrust, from the residual (zero) balance."""
+    from pipeline.core.codes import AERODYNAMIC as AERO
     from pipeline.sim.forces import generalized_forces
-    from pipeline.sim.parts import AERODYNAMIC as AERO
 
     _nq, n_prop = sizes(P)
     F = generalized_forces(P, 0.0, t.x, np.zeros((n_prop, 2)), AERO)

@@ -241,7 +241,7 @@ def allocation_along_run(sim: xr.Dataset, mounts, deformed: bool, rows: int,
                          step_s: float = 1.0) -> dict:
     """Singular values of the controller's B at the run's modal coordinates every step_s
     (its own model of the mounts; undeformed when it allocates with B0), and |B^+|."""
-    from ..sim.allocation import allocation_matrix
+    from ..core.geometry import allocation_matrix
 
     t = sim["time"].values
     q = sim["q"].values

@@ -44,18 +44,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.codes import ESO, LQR, MODELLED, PAPER_OBSERVER
+from ..core.geometry import allocation_matrix
+from ..core.layout import MODES, VEL
+from ..core.parts import Controller, Plant, Wind
+from ..core.rigid import euler_rate_matrix
 from ..errors import NumericalError
 from ..options import CaseOptions, GuidanceOptions, Initial, LawKind
 from ..options import WindOptions as _Wind
-from ..sim import parts as p
-from ..sim.allocation import allocation_matrix
 from ..sim.build import build_controller
 from ..sim.control import control_step
 from ..sim.forces import generalized_forces
 from ..sim.lqr import _z_to_x, state_of
 from ..sim.observer import observer_init, observer_step
 from ..sim.plant import rhs, rk4_step
-from ..sim.rigid import euler_rate_matrix
+from ..sim.scratch import alloc_scratch, control_scratch
 from ..sim.simulate import prepare
 from ..sim.trim import trim as plant_trim
 from ..vehicle import N_RIGID
@@ -100,13 +103,13 @@ def controller_layout(ctrl, modes: list[str]) -> ControllerLayout:
     n_prop = ctrl.model.mounts.r.shape[0]
     kind = ctrl.observer.kind
     rows = ["Fx", "Fy", "Fz", "L", "M", "N", *[f"Q{m}" for m in modes]]
-    if kind == p.PAPER_OBSERVER:
+    if kind == PAPER_OBSERVER:
         obs = [f"D_{r}" for r in rows]
-    elif kind == p.ESO:
+    elif kind == ESO:
         obs = [f"{k}_{r}" for k in ("p_hat", "D_hat", "D_dot_hat") for r in rows]
     else:
         obs = []
-    integ = ([f"int_{a}" for a in "xyz"] if ctrl.law.kind == p.LQR
+    integ = ([f"int_{a}" for a in "xyz"] if ctrl.law.kind == LQR
              and float(np.max(ctrl.law.i_clip)) > 0 else [])
     act = ([f"Ta_T{i + 1}{a}" for a in "xz" for i in range(n_prop)]
            if ctrl.limits.tau_f > 0 else [])
@@ -121,8 +124,8 @@ class Operating:
     """A case flown at one speed, ready to be linearised (module docstring)."""
 
     speed: float
-    plant: p.Plant
-    ctrl: p.Controller
+    plant: Plant
+    ctrl: Controller
     law: str
     Ts: float
     n_sub: int
@@ -242,7 +245,7 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     ctrl = op.ctrl
     xi, zi, ta = _unpack_c(op, c)
     if op.scratch is None:
-        op.scratch = (p.control_scratch(nq, n_prop), p.alloc_scratch(nq, n_prop))
+        op.scratch = (control_scratch(nq, n_prop), alloc_scratch(nq, n_prop))
     cs, als = op.scratch
     # what a sample reads from the previous one: the integral, the actuators' state, the
     # saturation flags, the warm starts (the pseudo-inverse's from the identity)
@@ -261,7 +264,7 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
         cs.Tv[:, 1] = op.T_trim[n_prop:]
     out = control_step(ctrl, T_LIN, x, xi, cs, als)
     Tv = out[1]
-    Fo = generalized_forces(ctrl.model, T_LIN, x, Tv, p.MODELLED)
+    Fo = generalized_forces(ctrl.model, T_LIN, x, Tv, MODELLED)
     xin = observer_step(ctrl.observer, ctrl.model.inertia.M, x, xi, op.Ts, Fo, out[4], Tv)
     lay = op.layout
     cn = np.concatenate([xin[:lay.n_obs], cs.zi.copy()[:lay.n_int],
@@ -305,7 +308,7 @@ def zdot(plant, nq: int, z: np.ndarray, u: np.ndarray, xt: np.ndarray,
     """dz/dt of the plant at the state z (lqr layout), T_xz u, inertial wind ``wind``."""
     n_prop = plant.mounts.r.shape[0]
     if wind is not None:
-        plant = plant._replace(wind=p.Wind(t=np.zeros(1), v=np.asarray(wind, float)[None, :]))
+        plant = plant._replace(wind=Wind(t=np.zeros(1), v=np.asarray(wind, float)[None, :]))
     x = _z_to_x(nq, z, xt)
     dx = rhs(plant, T_LIN, x, np.column_stack([u[:n_prop], u[n_prop:]]))
     n = N_RIGID + nq
@@ -313,8 +316,8 @@ def zdot(plant, nq: int, z: np.ndarray, u: np.ndarray, xt: np.ndarray,
     out[:3] = dx[:3]
     out[3:6] = euler_rate_matrix(z[3], z[4]) @ z[n + 3:n + 6]
     out[N_RIGID:n] = z[n + N_RIGID:]
-    out[n:n + N_RIGID] = dx[p.VEL:p.VEL + N_RIGID]
-    out[n + N_RIGID:] = dx[p.MODES + nq:]
+    out[n:n + N_RIGID] = dx[VEL:VEL + N_RIGID]
+    out[n + N_RIGID:] = dx[MODES + nq:]
     return out
 
 

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 import pandas as pd
 import xarray as xr
 from scipy.interpolate import RBFInterpolator, RegularGridInterpolator
 
+from ..core.table import trilinear6
 from ..errors import InputError
 from ..vehicle import AeroReference
 
@@ -203,55 +203,30 @@ class AeroInterpolant:
         return out.reshape(*shape, 6)
 
 
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def search_left(ax, x):
-    """np.searchsorted(ax, x) (side left) for a sorted 1-d ax; inlined into the compiled
-    loop (a call passing an array costs numba an atomic reference count)."""
-    lo, hi = 0, ax.size
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if ax[mid] < x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
+TABULATION = ("V_tab", "alpha_tab", "beta_tab")
+"""The dimensions of the tabulated interpolant in ``fit/aero_table.nc``."""
 
 
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def _locate(ax: np.ndarray, x: float) -> tuple[int, float, bool]:
-    """(i, f, clamped): x between ax[i] and ax[i + 1] at fraction f (clamped to the
-    axis; a NaN x gives the first cell, flagged). ax has at least two increasing values
-    (FastAero's grid); a repeated value gives f = 0 rather than a division by zero."""
-    n = ax.size
-    if not x == x:  # NaN: the caller's state is not finite; the loop stops on it
-        return 0, 0.0, True
-    if x <= ax[0]:
-        return 0, 0.0, x < ax[0]
-    if x >= ax[n - 1]:
-        return n - 2, 1.0, x > ax[n - 1]
-    i = search_left(ax, x) - 1
-    d = ax[i + 1] - ax[i]
-    return i, (x - ax[i]) / d if d > 0.0 else 0.0, False
-
-
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def trilinear6(vax, aax, bax, table, V, alpha, beta, out):
-    """All six coefficients by trilinear look-up on a rectilinear grid (clamped).
-
-    ``table`` is (nV, nalpha, nbeta, 6); returns True when any axis was clamped.
-    """
-    i, fi, ci = _locate(vax, V)
-    j, fj, cj = _locate(aax, alpha)
-    k, fk, ck = _locate(bax, beta)
-    for c in range(table.shape[3]):  # the six coefficients cx cy cz cl cm cn
-        c00 = table[i, j, k, c] * (1 - fi) + table[i + 1, j, k, c] * fi
-        c01 = table[i, j, k + 1, c] * (1 - fi) + table[i + 1, j, k + 1, c] * fi
-        c10 = table[i, j + 1, k, c] * (1 - fi) + table[i + 1, j + 1, k, c] * fi
-        c11 = table[i, j + 1, k + 1, c] * (1 - fi) + table[i + 1, j + 1, k + 1, c] * fi
-        c0 = c00 * (1 - fj) + c10 * fj
-        c1 = c01 * (1 - fj) + c11 * fj
-        out[c] = c0 * (1 - fk) + c1 * fk
-    return ci or cj or ck
+def with_tabulation(table: xr.Dataset, fast: FastAero) -> xr.Dataset:
+    """The table with the simulation's look-up grid added: ``tabulated`` (V_tab, alpha_tab,
+    beta_tab, coefficient), the chosen interpolant sampled on the refined grid that the
+    compiled loop interpolates trilinearly (pipeline.core.table), so that a simulation
+    reads it instead of building the interpolant again (and needs no fit code)."""
+    out = table.copy()
+    out = out.assign_coords({
+        "V_tab": ("V_tab", fast.V, {"units": "m s-1", "long_name": "airspeed of the "
+                                    "simulation's look-up grid"}),
+        "alpha_tab": ("alpha_tab", fast.alpha, {"units": "rad", "long_name": "angle of attack "
+                                                "of the simulation's look-up grid"}),
+        "beta_tab": ("beta_tab", fast.beta, {"units": "rad", "long_name": "sideslip of the "
+                                             "simulation's look-up grid"}),
+        "coefficient": ("coefficient", list(COEFFICIENTS)),
+    })
+    out["tabulated"] = ((*TABULATION, "coefficient"), fast.values, {
+        "units": "1", "long_name": f"the {table.attrs.get('method', '')} interpolant "
+        "tabulated for the simulation's trilinear look-up",
+        "tabulation_error": fast.tabulation_error})
+    return out
 
 
 @dataclass

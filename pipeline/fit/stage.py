@@ -32,7 +32,7 @@ from ..io import provenance, read_parquet_meta, write_netcdf, write_parquet
 from ..options import AeroOptions, SteadyOptions
 from ..provenance import input_record, require
 from ..vehicle import VEHICLE_FILE, load_vehicle
-from .aero_table import AeroInterpolant, FastAero, build_table
+from .aero_table import AeroInterpolant, FastAero, build_table, with_tabulation
 from .cross_validation import cross_validate
 from .steady import MIN_SAMPLES, steady_table
 
@@ -118,6 +118,7 @@ def run_aero(ingest_dir: str | Path, out_dir: str | Path, steady: SteadyOptions,
     interp = AeroInterpolant(table, method=aero.method, out_of_envelope=aero.out_of_envelope)
     fast = FastAero.from_interpolant(interp)
     table.attrs["fast_path_tabulation_error"] = fast.tabulation_error
+    table = with_tabulation(table, fast)
     quality, points = cross_validate(table, tuple(aero.cv_methods))
     meta = provenance("fit", **input_record({p.name: p for p in (hist_path, cond_path,
                                                                   veh_path)}, out_dir),

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, quote
-from ..safety import limit, limit_hint, read_regular
+from ..safety import limit, limit_hint, read_regular, utf16_note
 
 HEADER_ENCODINGS = ("utf-8", "cp1252", "latin-1")
 """Tried in this order for header lines; Latin-1 decodes any byte sequence."""
@@ -363,21 +363,6 @@ def _nonblank_lines(chunk: bytes) -> np.ndarray:
     starts = np.concatenate([[0], ends[:-1] + 1])
     before = np.where(starts > 0, solid[np.maximum(starts - 1, 0)], 0)
     return np.flatnonzero(solid[ends] - before > 0)
-
-
-def utf16_note(raw: bytes) -> str | None:
-    """'UTF-16 text (...)' if ``raw`` looks like UTF-16 or UTF-32 (a byte-order mark, or a
-    NUL in every other byte of ASCII text), else None."""
-    boms = ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
-            (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
-    for bom, name in boms:
-        if raw.startswith(bom):
-            return f"{name} text (byte-order mark {bom.hex(' ')})"
-    head = raw[:512]
-    if len(head) >= 8 and (head[1::2].count(0) >= 0.9 * len(head[1::2])
-                           or head[0::2].count(0) >= 0.9 * len(head[0::2])):
-        return "UTF-16 text without a byte-order mark (every other byte is NUL)"
-    return None
 
 
 def parse_float(tok: str, path: Path, line: int, column: str) -> float:

@@ -14,8 +14,25 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from ..core.codes import FEEDFORWARD, MODELLED
+from ..core.geometry import allocation_matrix
+from ..core.parts import (
+    Aero,
+    Allocator,
+    Controller,
+    Fault,
+    Gravity,
+    Inertia,
+    Law,
+    Limits,
+    Mounts,
+    Observer,
+    Plant,
+    Reference,
+    Structure,
+    Wind,
+)
 from ..errors import ConfigError, InputError
-from ..fit.aero_table import AeroInterpolant, FastAero
 from ..options import (
     AddedMassSource,
     AllocationRows,
@@ -25,8 +42,6 @@ from ..options import (
     ThrustModel,
 )
 from ..vehicle import N_RIGID, Vehicle
-from . import parts as p
-from .allocation import allocation_matrix
 
 
 @dataclass(frozen=True)
@@ -62,6 +77,33 @@ class PlantOptions:
 
 def _c(a) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float)
+
+
+@dataclass(frozen=True)
+class TabulatedAero:
+    """The aerodynamic look-up grid of ``fit/aero_table.nc`` (pipeline.fit.aero_table
+    .with_tabulation): axes V (m/s), alpha, beta (rad) and values (nV, na, nb, 6), the
+    fit's interpolant sampled where the loop interpolates trilinearly, with its
+    tabulation error (relative to each coefficient's range)."""
+
+    V: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    values: np.ndarray
+    tabulation_error: float
+
+
+def tabulated_aero(table: xr.Dataset) -> TabulatedAero:
+    """The look-up grid of an aerodynamic table artifact (InputError naming it when the
+    artifact predates it)."""
+    if "tabulated" not in table:
+        raise InputError("the aerodynamic table has no tabulated look-up grid (written by an "
+                         "older version)", table.encoding.get("source", "fit/aero_table.nc"),
+                         hint="rerun fit-aero")
+    v = table["tabulated"].transpose("V_tab", "alpha_tab", "beta_tab", "coefficient")
+    return TabulatedAero(V=_c(table["V_tab"].values), alpha=_c(table["alpha_tab"].values),
+                         beta=_c(table["beta_tab"].values), values=_c(v.values),
+                         tabulation_error=float(v.attrs.get("tabulation_error", np.nan)))
 
 
 SHAPE_VARIABLES = {MountShapes.AXIS: "phi_axis", MountShapes.ARM: "phi_arm",
@@ -188,8 +230,8 @@ def mass_matrices(vehicle: Vehicle, basis: xr.Dataset, opts: PlantOptions) -> Ma
 
 def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
                 opts: PlantOptions = DEFAULT_PLANT, wind_t: np.ndarray | None = None,
-                wind_v: np.ndarray | None = None) -> tuple[p.Plant, FastAero]:
-    """The Plant of a case, and the fast aerodynamic look-up it uses."""
+                wind_v: np.ndarray | None = None) -> tuple[Plant, TabulatedAero]:
+    """The Plant of a case, and the tabulated aerodynamic look-up it uses."""
     nq = basis.sizes["mode"] if opts.elastic else 0
     n = N_RIGID + nq
     g = vehicle.atmosphere.gravity_m_s2
@@ -240,34 +282,33 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
             "them side by side)", path, line, "vehicle.inertia_kg_m2",
             hint="use mass_model: fe (one mass model, positive definite by construction), "
                  "or check vehicle.inertia_kg_m2 against the modal model")
-    method = table.attrs.get("method", "cubic")
-    fast = FastAero.from_interpolant(AeroInterpolant(table, method=method))
+    fast = tabulated_aero(table)
     if wind_t is None:
         wind_t, wind_v = np.zeros(0), np.zeros((0, 3))
     atm = vehicle.atmosphere
     ref = vehicle.aero_reference
-    plant = p.Plant(
-        inertia=p.Inertia(M=_c(M), Minv=_c(np.linalg.inv(M)), m=float(m),
+    plant = Plant(
+        inertia=Inertia(M=_c(M), Minv=_c(np.linalg.inv(M)), m=float(m),
                           rG=_c(mass.r_G), I0=_c(mass.I_0), Mre=_c(Mre),
                           Ma_cor=_c(Ma) if opts.added_mass_coriolis
                           else np.zeros((N_RIGID, N_RIGID))),
-        gravity=p.Gravity(W=float(W), B=float(Bf), g=float(g), grav_f=_c(grav),
+        gravity=Gravity(W=float(W), B=float(Bf), g=float(g), grav_f=_c(grav),
                           buoy_f=_c(buoy)),
-        structure=p.Structure(K=_c(K), C=_c(Cm)),
-        aero=p.Aero(on=1 if opts.aero else 0, rho=float(atm.density_kg_m3),
+        structure=Structure(K=_c(K), C=_c(Cm)),
+        aero=Aero(on=1 if opts.aero else 0, rho=float(atm.density_kg_m3),
                     S=float(ref.area_m2), l=float(ref.length_m), V=fast.V, alpha=fast.alpha,
                     beta=fast.beta, table=fast.values, st_x=_c(st_x), phi_st=_c(phi_st)),
-        mounts=p.Mounts(r=_c(vehicle.propeller_positions()), phi=phi, slope=slope,
+        mounts=Mounts(r=_c(vehicle.propeller_positions()), phi=phi, slope=slope,
                         model=int(opts.thrust_model.code)),
-        wind=p.Wind(t=_c(wind_t), v=_c(np.asarray(wind_v).reshape(-1, 3))),
-        fault=p.Fault(F=np.zeros(n) if opts.fault is None else _c(opts.fault),
+        wind=Wind(t=_c(wind_t), v=_c(np.asarray(wind_v).reshape(-1, 3))),
+        fault=Fault(F=np.zeros(n) if opts.fault is None else _c(opts.fault),
                       w=float(opts.fault_omega_rad_s)),
     )
     return plant, fast
 
 
-def model_of(plant: p.Plant, vehicle: Vehicle, basis: xr.Dataset, shapes: MountShapes,
-             thrust_model: ThrustModel) -> p.Plant:
+def model_of(plant: Plant, vehicle: Vehicle, basis: xr.Dataset, shapes: MountShapes,
+             thrust_model: ThrustModel) -> Plant:
     """The controller's model of the plant: the plant with the mounts as the controller
     models them (its shapes and thrust model); every other part is the plant's own
     object, so its modelled forces equal the plant's (the loop computes them once)."""
@@ -280,14 +321,14 @@ def model_of(plant: p.Plant, vehicle: Vehicle, basis: xr.Dataset, shapes: MountS
             and int(thrust_model.code) == plant.mounts.model)
     if same:
         return plant
-    return plant._replace(mounts=p.Mounts(r=plant.mounts.r, phi=phi, slope=slope,
+    return plant._replace(mounts=Mounts(r=plant.mounts.r, phi=phi, slope=slope,
                                           model=int(thrust_model.code)))
 
 
-def shares_forces(model: p.Plant, plant: p.Plant) -> int:
+def shares_forces(model: Plant, plant: Plant) -> int:
     """1 when the controller's model and the plant differ at most in their mounts, so that
     their modelled forces (no thrust) are the same numbers."""
-    return int(all(getattr(model, f) is getattr(plant, f) for f in p.Plant._fields
+    return int(all(getattr(model, f) is getattr(plant, f) for f in Plant._fields
                    if f != "mounts"))
 
 
@@ -297,7 +338,7 @@ def allocation_weights(B0: np.ndarray) -> np.ndarray:
     return np.where(norms > 1e-12 * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
 
 
-def limits_part(vehicle: Vehicle, actuators=None) -> p.Limits:
+def limits_part(vehicle: Vehicle, actuators=None) -> Limits:
     """The Limits part: the vehicle's thrust limits and its actuators' dynamics, which the
     case's (pipeline.options.ActuatorOptions) override entry by entry; neither saying:
     instantaneous."""
@@ -309,13 +350,13 @@ def limits_part(vehicle: Vehicle, actuators=None) -> p.Limits:
             rate = np.radians(actuators.mu_rate_max_deg_s)
         if actuators.thrust_time_constant_s is not None:
             tau = float(actuators.thrust_time_constant_s)
-    return p.Limits(f_min=float(lim.f_min_N), f_max=float(lim.f_max_N),
+    return Limits(f_min=float(lim.f_min_N), f_max=float(lim.f_max_N),
                     mu_min=float(lim.mu_min_rad), mu_max=float(lim.mu_max_rad),
                     full_circle=1 if lim.full_circle else 0, mu_rate_max=float(rate),
                     tau_f=tau)
 
 
-def trim_thrust(plant: p.Plant, V: float, psi: float, kind: str = "trim") -> np.ndarray:
+def trim_thrust(plant: Plant, V: float, psi: float, kind: str = "trim") -> np.ndarray:
     """Open-loop thrust (n_prop, 2) at V (m/s) on the heading psi: ``trim``, the trim of
     level flight (pipeline.sim.trim: the least-norm thrust balancing the drag, the
     heaviness and every moment at the static deflection; for a neutral, symmetric vehicle
@@ -328,16 +369,16 @@ def trim_thrust(plant: p.Plant, V: float, psi: float, kind: str = "trim") -> np.
         return trim(plant, V, psi).Tv
     n_prop = plant.mounts.r.shape[0]
     F = generalized_forces(plant, 0.0, level_state(plant, V, psi), np.zeros((n_prop, 2)),
-                           p.MODELLED)
+                           MODELLED)
     T = np.zeros((n_prop, 2))
     T[:, 0] = max(-F[0], 0.0) / n_prop
     return T
 
 
-def build_controller(plant: p.Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: np.ndarray,
+def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: np.ndarray,
                      lqr: list | None = None, guidance: np.ndarray | None = None,
                      qp_iter: int = 300, qp_tol: float = 1e-7,
-                     model: p.Plant | None = None) -> p.Controller:
+                     model: Plant | None = None) -> Controller:
     """The Controller of a resolved case. ``model``: the controller's model of the plant
     (default the plant itself); ``lqr``: the gain schedule's designs in ascending speed
     (pipeline.sim.lqr.design_schedule); ``guidance``: the sampled command (N, 12)."""
@@ -351,9 +392,9 @@ def build_controller(plant: p.Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T:
     B0r = B0.copy()
     B0r[rows:] = 0.0  # the rows not served (none, or the modal rows)
     w = float(o.observer_bandwidth_rad_s)
-    law = p.Law(
+    law = Law(
         kind=rc.law.code, KP=_c(rc.KP), KD=_c(rc.KD),
-        feedforward=int(p.FEEDFORWARD_TERMS[rc.feedforward]), trim_T=_c(trim_T),
+        feedforward=int(FEEDFORWARD[str(rc.feedforward)]), trim_T=_c(trim_T),
         K=np.zeros((1, 2 * n_prop, 2 * n + 3)) if not lqr
         else _c(np.stack([d.K for d in lqr])),
         z_trim=np.zeros((1, 2 * n)) if not lqr else _c(np.stack([d.z_trim for d in lqr])),
@@ -362,18 +403,18 @@ def build_controller(plant: p.Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T:
         speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float),
         i_clip=np.zeros(3) if not lqr or not lqr[0].integral else np.full(
             3, o.lqr.clip * o.lqr.position_m * o.lqr.integral_time_s))
-    return p.Controller(
+    return Controller(
         model=model,
-        reference=p.Reference(p0=_c(o.reference_start_m), v=_c(rc.reference_velocity_m_s),
+        reference=Reference(p0=_c(o.reference_start_m), v=_c(rc.reference_velocity_m_s),
                               psi=float(rc.psi_ref_rad), guided=int(guidance is not None),
                               G=np.zeros((1, 12)) if guidance is None else _c(guidance),
                               Ts=float(o.Ts_s)),
         law=law,
-        allocator=p.Allocator(kind=rc.allocation.code, deformed=int(rc.deformed_allocation),
+        allocator=Allocator(kind=rc.allocation.code, deformed=int(rc.deformed_allocation),
                               rows=int(rows), B0_pinv=_c(np.linalg.pinv(B0r)),
                               W=_c(allocation_weights(B0)),
                               qp_iter=int(qp_iter), qp_tol=float(qp_tol)),
-        observer=p.Observer(kind=rc.observer.code, Lam=float(o.observer_gain) * np.eye(n),
+        observer=Observer(kind=rc.observer.code, Lam=float(o.observer_gain) * np.eye(n),
                             L=np.array([3 * w, 3 * w * w, w**3])),
         limits=limits_part(vehicle, o.actuators),
     )

@@ -22,27 +22,22 @@ from __future__ import annotations
 
 import math
 
-from ..vehicle import N_RIGID
-from .allocation import allocate_into, allocation_matrix_into
-from .forces import generalized_forces_into
-from .jit import helper, kernel, wrapper
-from .limits import actuate_into, saturate_into
-from .linalg import matvec_into
-from .observer import estimate_into
-from .parts import (
-    COMPUTED_TORQUE,
-    LQR,
-    MODES,
-    OPEN_LOOP,
-    RATE,
-    VEL,
-)
-from .rigid import (
+from ..core.codes import COMPUTED_TORQUE, LQR, OPEN_LOOP
+from ..core.geometry import allocation_matrix_into
+from ..core.jit import helper, kernel, wrapper
+from ..core.layout import MODES, RATE, VEL
+from ..core.linalg import matvec_into
+from ..core.rigid import (
     euler_rate_matrix_dot_into,
     euler_rate_matrix_into,
     quat_to_euler3,
     quat_to_R_into,
 )
+from ..vehicle import N_RIGID
+from .allocation import allocate_into
+from .forces import generalized_forces_into
+from .limits import actuate_into, saturate_into
+from .observer import estimate_into
 
 YAW = 5
 """The heading channel psi of X (wrapped to (-pi, pi] in errors)."""

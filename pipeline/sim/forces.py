@@ -24,33 +24,23 @@ import math
 
 import numpy as np
 
-from ..fit.aero_table import search_left, trilinear6
-from ..vehicle import N_RIGID
-from .jit import helper, kernel, wrapper
-from .parts import (
+from ..core.codes import (
     AERODYNAMIC,
     FAULT,
     GRAVITY_LOADS,
     GRAVITY_MOMENTS,
     INERTIAL,
-    MODES,
     PAPER_THRUST,
-    RATE,
     STRUCTURAL,
     THRUST,
-    VEL,
-    plant_scratch,
 )
-from .rigid import quat_to_R_into
-
-
-@helper
-def modal_sum(A, i, a, q, qo, nq):
-    """sum_j A[i, a, j] q[qo + j]: a point's displacement or slope component."""
-    acc = 0.0
-    for j in range(nq):
-        acc += A[i, a, j] * q[qo + j]
-    return acc
+from ..core.geometry import modal_sum
+from ..core.jit import helper, kernel, wrapper
+from ..core.layout import MODES, RATE, VEL
+from ..core.rigid import quat_to_R_into
+from ..core.table import search_left, trilinear6
+from ..sim.scratch import plant_scratch
+from ..vehicle import N_RIGID
 
 
 @helper

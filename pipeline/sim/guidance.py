@@ -73,7 +73,7 @@ def line_of_sight(x0: np.ndarray, p0, v_ref, duration: float, Ts: float,
     ``x0`` is the plant's initial state (position, quaternion, body velocity,
     rates), ``p0``/``v_ref`` the track (m, m/s).
     """
-    from .rigid import quat_to_euler
+    from ..core.rigid import quat_to_euler
 
     p0 = np.asarray(p0, float)
     v_ref = np.asarray(v_ref, float)

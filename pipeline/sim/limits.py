@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .jit import helper, kernel, wrapper
+from ..core.jit import helper, kernel, wrapper
 
 TWO_PI = 2.0 * math.pi
 

@@ -31,25 +31,16 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from ..core.codes import MODELLED, PAPER_THRUST
+from ..core.jit import JIT, helper, kernel
+from ..core.layout import MODES, QUAT, RATE, VEL
+from ..core.rigid import quat_to_R_into
+from ..sim.scratch import alloc_scratch, control_scratch, observer_scratch, plant_scratch
 from ..vehicle import N_RIGID
 from .control import control_step_into
 from .forces import aerodynamic_into, generalized_forces_into, thrust_into
-from .jit import JIT, helper, kernel
 from .observer import observer_init, observer_step_into
-from .parts import (
-    MODELLED,
-    MODES,
-    PAPER_THRUST,
-    QUAT,
-    RATE,
-    VEL,
-    alloc_scratch,
-    control_scratch,
-    observer_scratch,
-    plant_scratch,
-)
 from .plant import rk4_step_into
-from .rigid import quat_to_R_into
 from .run_metrics import (
     A_LAST,
     A_STATUS,

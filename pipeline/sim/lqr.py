@@ -20,11 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..core.layout import MODES, QUAT, RATE, VEL
+from ..core.parts import sizes
+from ..core.rigid import euler_rate_matrix, euler_to_quat, quat_to_euler
 from ..options import LQRWeights
 from ..vehicle import N_RIGID
-from .parts import MODES, QUAT, RATE, VEL, sizes
 from .plant import rhs
-from .rigid import euler_rate_matrix, euler_to_quat, quat_to_euler
 from .trim import trim as trim_level
 
 
@@ -38,9 +39,9 @@ def trim(plant, speed: float, psi: float, kind: str = "equilibrium"
     if kind == "equilibrium":
         t = trim_level(plant, speed, psi)
         return t.x, t.Tv
+    from ..core.codes import MODELLED
     from .build import trim_thrust
     from .forces import generalized_forces, thrust_wrench
-    from .parts import MODELLED
     from .trim import level_state
 
     nq, _ = sizes(plant)
@@ -170,7 +171,7 @@ def hold_undeformed(plant, zt, Tt) -> tuple[np.ndarray, np.ndarray]:
     rows whose modal forces cancel K q_trim (what the weight, buoyancy and thrust
     distributions load the modes with at the trim); modes the thrust cannot reach (zero
     rows) keep what is left."""
-    from .allocation import allocation_matrix
+    from ..core.geometry import allocation_matrix
 
     nq, _ = sizes(plant)
     if nq == 0:

@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.codes import ESO, NO_OBSERVER, PAPER_OBSERVER
+from ..core.jit import helper, wrapper
+from ..core.layout import MODES, VEL
+from ..core.linalg import matvec_into
+from ..sim.scratch import observer_scratch
 from ..vehicle import N_RIGID
-from .jit import helper, wrapper
-from .linalg import matvec_into
-from .parts import ESO, MODES, NO_OBSERVER, PAPER_OBSERVER, VEL, observer_scratch
 
 
 @helper

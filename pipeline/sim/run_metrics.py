@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import math
 
-from .forces import modal_sum
-from .jit import helper
-from .parts import MODES
+from ..core.geometry import modal_sum
+from ..core.jit import helper
+from ..core.layout import MODES
 
 FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_error_last100s_m",
          "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",

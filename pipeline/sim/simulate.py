@@ -26,6 +26,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import xarray as xr
 
+from ..core.geometry import allocation_matrix
+from ..core.layout import MODES, POS, QUAT, RATE, VEL, n_state
+from ..core.parts import Controller, Plant, Wind, sizes
+from ..core.rigid import euler_to_quat, quat_to_euler
 from ..errors import NumericalError, PipelineError
 from ..options import (
     DEFAULT_SCHEDULE_M_S,
@@ -39,8 +43,6 @@ from ..options import (
 )
 from ..options import _plain as plain
 from ..vehicle import N_RIGID, Vehicle
-from . import parts as p
-from .allocation import allocation_matrix
 from .build import (
     PlantOptions,
     build_controller,
@@ -50,7 +52,6 @@ from .build import (
     trim_thrust,
 )
 from .loop import ALLOCATION, NUMERICAL, OK, STATUS, drive
-from .rigid import euler_to_quat, quat_to_euler
 from .run_metrics import names as metric_names
 from .wind import wind_series
 
@@ -63,15 +64,15 @@ def initial_state(rc: ResolvedCase, nq: int) -> np.ndarray:
     """x(0): on the track at t = 0 (position, heading, the track's speed forward,
     undeformed), or at rest at the origin."""
     o = rc.options
-    x = np.zeros(p.n_state(nq))
+    x = np.zeros(n_state(nq))
     d_phi, d_theta, d_psi = o.initial_rotation_rad
     if o.initial == Initial.ON_TRACK:
-        x[p.POS:p.POS + 3] = o.reference_start_m
-        x[p.QUAT:p.QUAT + 4] = euler_to_quat(d_phi, d_theta, rc.psi_ref_rad + d_psi)
-        x[p.VEL] = rc.speed_m_s
+        x[POS:POS + 3] = o.reference_start_m
+        x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, rc.psi_ref_rad + d_psi)
+        x[VEL] = rc.speed_m_s
     else:
-        x[p.QUAT:p.QUAT + 4] = euler_to_quat(d_phi, d_theta, d_psi)
-    x[p.POS:p.POS + 3] += np.asarray(o.initial_offset_m, float)
+        x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, d_psi)
+    x[POS:POS + 3] += np.asarray(o.initial_offset_m, float)
     return x
 
 
@@ -80,8 +81,8 @@ class CaseSetup:
     """What the compiled loop needs for one case, and what the Dataset records of it."""
 
     resolved: ResolvedCase
-    plant: p.Plant
-    ctrl: p.Controller
+    plant: Plant
+    ctrl: Controller
     x0: np.ndarray
     bounds: np.ndarray
     designs: list | None
@@ -120,7 +121,7 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     pkey = ("plant", popts)
     if cache is not None and pkey in cache:
         plant, fast = cache[pkey]
-        plant = plant._replace(wind=p.Wind(t=np.ascontiguousarray(wt, dtype=float),
+        plant = plant._replace(wind=Wind(t=np.ascontiguousarray(wt, dtype=float),
                                            v=np.ascontiguousarray(wv, dtype=float)))
     else:
         plant, fast = build_plant(vehicle, table, basis, popts, wt, wv)
@@ -174,12 +175,12 @@ def stop_reason(status: int, t_stop: float, x: np.ndarray, case: CaseOptions) ->
     if status == OK:
         return "ok"
     msg = f"{STATUS[status]} at t = {t_stop:.2f} s"
-    if np.all(np.isfinite(x[:p.MODES])):
-        th = quat_to_euler(x[p.QUAT:p.QUAT + 4] / max(float(np.linalg.norm(x[3:7])), 1e-300))
+    if np.all(np.isfinite(x[:MODES])):
+        th = quat_to_euler(x[QUAT:QUAT + 4] / max(float(np.linalg.norm(x[3:7])), 1e-300))
         msg += (f": position {np.round(x[:3], 2).tolist()} m, Euler "
                 f"{np.round(np.degrees(th), 1).tolist()} deg, v "
-                f"{np.round(x[p.VEL:p.VEL + 3], 2).tolist()} m/s, omega "
-                f"{np.round(x[p.RATE:p.RATE + 3], 3).tolist()} rad/s")
+                f"{np.round(x[VEL:VEL + 3], 2).tolist()} m/s, omega "
+                f"{np.round(x[RATE:RATE + 3], 3).tolist()} rad/s")
     if status in NUMERICAL:  # an observer that blows up shows first in any output
         lam_ts = case.observer_gain * case.Ts_s
         eso = case.observer_bandwidth_rad_s * case.Ts_s / 4
@@ -298,14 +299,14 @@ def _setup_failure(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case:
     """The Dataset of a case whose setup failed numerically: its initial state alone,
     no thrust, flagged with the reason (the job and the run go on)."""
     plant, _ = build_plant(vehicle, table, basis, plant_options(case))
-    nq, n_prop = p.sizes(plant)
+    nq, n_prop = sizes(plant)
     rc = resolve(case, nq)
     x0 = initial_state(rc, nq)
     n = N_RIGID + nq
     z = np.zeros
     Xm = z((1, n))
     Xm[0, :3] = x0[:3]
-    Xm[0, 3:6] = quat_to_euler(x0[p.QUAT:p.QUAT + 4])
+    Xm[0, 3:6] = quat_to_euler(x0[QUAT:QUAT + 4])
     Xref = z((1, n))
     Xref[0, :3] = case.reference_start_m
     Xref[0, 5] = rc.psi_ref_rad
@@ -322,16 +323,16 @@ def _setup_failure(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case:
     return ds
 
 
-def _dataset(plant: p.Plant, vehicle: Vehicle, basis: xr.Dataset, H, k: int,
+def _dataset(plant: Plant, vehicle: Vehicle, basis: xr.Dataset, H, k: int,
              Ts: float) -> xr.Dataset:
     """The Dataset of the first k samples of the histories H (pipeline.sim.loop.History)."""
-    nq, n_prop = p.sizes(plant)
+    nq, n_prop = sizes(plant)
     X = H.X[:k]
     t = np.arange(k) * Ts
     modes = [str(m) for m in basis["mode"].values][:nq]
     channels = ["x", "y", "z", "phi", "theta", "psi", *modes]
     rows = ["Fx", "Fy", "Fz", "L", "M", "N", *modes]
-    q = X[:, p.MODES:p.MODES + nq]
+    q = X[:, MODES:MODES + nq]
     d = np.einsum("iam,km->kia", plant.mounts.phi, q)
     Tcmd, Tsat = H.T_cmd[:k], H.T_applied[:k]
     f_cmd = np.hypot(Tcmd[:, :n_prop], Tcmd[:, n_prop:])
@@ -349,14 +350,14 @@ def _dataset(plant: p.Plant, vehicle: Vehicle, basis: xr.Dataset, H, k: int,
         {
             "position": v(X[:, :3], ("time", "axis"), "m", "position, inertial (north, east, "
                           "down)"),
-            "quaternion": v(X[:, p.QUAT:p.QUAT + 4], ("time", "quat"), "1",
+            "quaternion": v(X[:, QUAT:QUAT + 4], ("time", "quat"), "1",
                             "attitude quaternion [w x y z], body to inertial"),
-            "velocity": v(X[:, p.VEL:p.VEL + 3], ("time", "axis"), "m s-1",
+            "velocity": v(X[:, VEL:VEL + 3], ("time", "axis"), "m s-1",
                           "body velocity [u v w]"),
-            "angular_rate": v(X[:, p.RATE:p.RATE + 3], ("time", "axis"), "rad s-1",
+            "angular_rate": v(X[:, RATE:RATE + 3], ("time", "axis"), "rad s-1",
                               "body rates [p q r]"),
             "q": v(q, ("time", "mode"), qu, "modal coordinates"),
-            "q_dot": v(X[:, p.MODES + nq:], ("time", "mode"), "m kg1/2 s-1",
+            "q_dot": v(X[:, MODES + nq:], ("time", "mode"), "m kg1/2 s-1",
                        "modal velocities"),
             "X": v(H.X_meas[:k], ("time", "channel"), "m, rad, m kg1/2",
                    "tracked channels [x y z phi theta psi q...]"),

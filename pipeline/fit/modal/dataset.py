@@ -28,8 +28,7 @@ from .mass import MassModel
 from .mass_sources import CASES, COLUMNS, ENTRIES
 from .matrices import DOFS, GravityBuoyancy, ModalMatrices
 from .points import Points, PointShapes, StationShapes
-from .selection import Coordinate
-from .shapes import AXES, NodalShapes
+from .shapes import AXES, Coordinate, NodalShapes
 from .wrench import WRENCH, AllocationRank
 
 

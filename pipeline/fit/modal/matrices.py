@@ -24,8 +24,8 @@ import pandas as pd
 from ...vehicle import N_RIGID, Vehicle
 from .axis_fit import AxisFit
 from .mass import MassModel, mass_carriers, nodal_gram, rigid_fields
-from .selection import GAMMA_COLUMNS, Coordinate
-from .shapes import NodalShapes
+from .selection import GAMMA_COLUMNS
+from .shapes import Coordinate, NodalShapes
 from .warning import ModalBasisWarning
 
 DOFS = ("x", "y", "z", "rx", "ry", "rz")

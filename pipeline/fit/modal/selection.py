@@ -12,7 +12,6 @@ full 3-D shapes (``m01``...), or bending modes found by the shape classification
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -20,33 +19,11 @@ import pandas as pd
 from ...errors import InputError
 from ...options import ModalBasisOptions
 from .classify import ModeClass
-from .shapes import NodalShapes
+from .shapes import Coordinate, NodalShapes
 from .warning import ModalBasisWarning
 
 GAMMA_COLUMNS = ("gamma_x", "gamma_y", "gamma_z", "gamma_rx", "gamma_ry", "gamma_rz")
 MODE_COLUMNS = ("mode", "label", "kind", "order", "direction", "frequency_hz", "omega_rad_s")
-
-
-@dataclass(frozen=True)
-class Coordinate:
-    """One generalised coordinate of the reduced basis.
-
-    Attributes
-    ----------
-    name : str
-        Coordinate name (q1y, m04, ...).
-    source_mode : int
-        Mechanical mode number.
-    component : {"x", "y", "z", "xyz"}
-        Shape components kept (one for the paper's split, all for full shapes).
-    index : int
-        Position of the source mode in `NodalShapes.modes`.
-    """
-
-    name: str
-    source_mode: int
-    component: str
-    index: int
 
 
 def modes_table(modes: pd.DataFrame, ns: NodalShapes, source: str) -> pd.DataFrame:

@@ -12,18 +12,36 @@ all three). See ``docs/modal_basis.md`` §1.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from ...errors import InputError
 
-if TYPE_CHECKING:
-    from .selection import Coordinate
-
 AXES = ("x", "y", "z")
 SHAPE_COLUMNS = ("node", "mode", "x", "y", "z", "ux", "uy", "uz")
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """One generalised coordinate of the reduced basis.
+
+    Attributes
+    ----------
+    name : str
+        Coordinate name (q1y, m04, ...).
+    source_mode : int
+        Mechanical mode number.
+    component : {"x", "y", "z", "xyz"}
+        Shape components kept (one for the paper's split, all for full shapes).
+    index : int
+        Position of the source mode in `NodalShapes.modes`.
+    """
+
+    name: str
+    source_mode: int
+    component: str
+    index: int
 
 
 @dataclass(frozen=True)

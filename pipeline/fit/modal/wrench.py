@@ -27,12 +27,12 @@ WRENCH = ("Fx", "Fy", "Fz", "L", "M", "N")
 def allocation_matrix_of(positions: np.ndarray, phi_mounts: np.ndarray) -> np.ndarray:
     """B0 (6 + q, 2p) = [P; modal rows] of T_xz at the mounts ``positions`` (p, 3, m, body
     frame) with the mount shapes ``phi_mounts`` (p, 3, q, kg^-1/2): built by the one
-    function the simulation builds B with (pipeline.sim.allocation.allocation_matrix),
+    function the simulation builds B with (pipeline.core.geometry.allocation_matrix),
     undeformed. P: Fx = [1..1 | 0], Fy = 0, Fz = [0 | 1..1], L = [0 | y_i],
     M = [z_i | -x_i], N = [-y_i | 0] (MODEL.md §4); the modal rows are the generalised
     forces Q_j = sum_i phi_j(mount_i) . [T_ix, 0, T_iz]."""
-    from ...sim.allocation import allocation_matrix
-    from ...sim.parts import Mounts
+    from ...core.geometry import allocation_matrix
+    from ...core.parts import Mounts
 
     r = np.ascontiguousarray(positions, dtype=float).reshape(-1, 3)
     phi = np.ascontiguousarray(phi_mounts, dtype=float).reshape(len(r), 3, -1)
