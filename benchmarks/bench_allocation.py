@@ -24,19 +24,24 @@ from pipeline.manifest import load_manifest
 from pipeline.options import Allocation
 from pipeline.sim.allocation import allocate_into
 from pipeline.sim.build import allocation_weights, build_plant, limits_part
-from pipeline.sim.scratch import alloc_scratch
+from pipeline.sim.scratch import alloc_scratch, controller_state
 from pipeline.vehicle import vehicle_from_manifest
 
 
 @numba.njit(cache=True)
-def _run(allocator, limits, B, Fs, als):
+def _run(allocator, limits, B, Fs, state, als):
     n_prop = B.shape[1] // 2
     Tcmd = np.zeros(2 * n_prop)
     Tv = np.zeros((n_prop, 2))
     sat = np.zeros(n_prop)
     for k in range(Fs.shape[0]):
-        allocate_into(allocator, limits, B, Fs[k], Tv, Tcmd, Tv, sat, als)
+        allocate_into(allocator, limits, B, Fs[k], state, Tcmd, Tv, sat, als)
+        state.T[:] = Tv  # the next sample's warm start, as the loop carries it
     return Tv
+
+
+def _state(nq, n_prop):
+    return controller_state(np.zeros(3 * (6 + nq)), nq, n_prop, 0)
 
 
 def main() -> None:
@@ -58,10 +63,10 @@ def main() -> None:
         allocator = Allocator(kind=kind.code, deformed=1, rows=B.shape[0],
                                     B0_pinv=np.linalg.pinv(B0),
                                     W=allocation_weights(B0), qp_iter=300, qp_tol=1e-7)
-        _run(allocator, limits, B, Fs[:10], alloc_scratch(nq, n_prop))
+        _run(allocator, limits, B, Fs[:10], _state(nq, n_prop), alloc_scratch(nq, n_prop))
         als = alloc_scratch(nq, n_prop)
         t0 = time.perf_counter()
-        _run(allocator, limits, B, Fs, als)
+        _run(allocator, limits, B, Fs, _state(nq, n_prop), als)
         dt = (time.perf_counter() - t0) / n
         print(f"{kind!s:28s} {dt * 1e6:8.2f} us per call (warm, as the loop calls it)")
 

@@ -60,10 +60,10 @@ from pipeline.core.codes import MODELLED
 from pipeline.core.parts import sizes
 from pipeline.manifest import load_manifest
 from pipeline.options import CaseOptions
-from pipeline.sim.control import control_step
+from pipeline.sim.control import control_step, start_state
 from pipeline.sim.forces import generalized_forces
 from pipeline.sim.loop import OK, drive
-from pipeline.sim.observer import observer_init, observer_step
+from pipeline.sim.observer import observer_step
 from pipeline.sim.plant import rhs, rk4_step
 from pipeline.sim.scratch import alloc_scratch, control_scratch
 from pipeline.sim.simulate import prepare, simulate
@@ -106,7 +106,7 @@ def python_loop(P, C, x0, Ts: float, n_steps: int, integrate) -> np.ndarray:
     States at the samples (N, nx)."""
     X = np.zeros((n_steps + 1, x0.size))
     x = x0.copy()
-    xi = observer_init(C.observer, P.inertia.M, x0)
+    state = start_state(C, x0)
     nq, n_prop = sizes(P)
     cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     for k in range(n_steps + 1):
@@ -114,9 +114,10 @@ def python_loop(P, C, x0, Ts: float, n_steps: int, integrate) -> np.ndarray:
         X[k] = x
         if k == n_steps:
             break
-        _tc, tv, _s, _fc, B, _D, _xc, _xm = control_step(C, t, x, xi, cs, als)
+        out = control_step(C, t, x, state, cs, als)
+        tv = out.Tv
         Fo = generalized_forces(P, t, x, tv, MODELLED)
-        xi = observer_step(C.observer, P.inertia.M, x, xi, Ts, Fo, B, tv)
+        state.xi[:] = observer_step(C.observer, P.inertia.M, x, state.xi, Ts, Fo, out.B, tv)
         x = integrate(t, x, tv, Ts)
     return X
 

@@ -10,7 +10,7 @@ from pipeline.core.parts import Allocator, Limits, sizes
 from pipeline.options import Allocation
 from pipeline.sim.allocation import allocate
 from pipeline.sim.build import allocation_weights, build_plant
-from pipeline.sim.scratch import alloc_scratch
+from pipeline.sim.scratch import alloc_scratch, controller_state
 
 FMAX = 500.0
 
@@ -43,11 +43,16 @@ def _allocator(kind, B, W=None, qp_iter=3000, qp_tol=1e-10):
                            qp_tol=qp_tol)
 
 
+def _state(nq, n_prop):
+    """A controller's state from rest (no previous thrust, identity warm starts)."""
+    return controller_state(np.zeros(3 * (6 + nq)), nq, n_prop, 0)
+
+
 def prioritized(B, F):
     """The prioritized allocation's command (before any limit)."""
     nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
     Tcmd, _, _, status = allocate(_allocator(Allocation.PRIORITIZED, B), _limits(np.inf), B, F,
-                                  np.zeros((n_prop, 2)), alloc_scratch(nq, n_prop))
+                                  _state(nq, n_prop), alloc_scratch(nq, n_prop))
     assert status == 0
     return Tcmd
 
@@ -56,7 +61,7 @@ def constrained(B, F, W, f_max, limits=None):
     """The constrained allocation's applied thrust T_xz and active set, from rest."""
     nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
     _, Tv, sat, _ = allocate(_allocator(Allocation.CONSTRAINED, B, W),
-                             limits or _limits(f_max), B, F, np.zeros((n_prop, 2)),
+                             limits or _limits(f_max), B, F, _state(nq, n_prop),
                              alloc_scratch(nq, n_prop))
     return np.r_[Tv[:, 0], Tv[:, 1]], sat
 

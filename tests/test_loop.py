@@ -17,10 +17,10 @@ from pipeline.options import (
     resolve,
 )
 from pipeline.sim.build import PlantOptions, build_controller, build_plant
-from pipeline.sim.control import control_step
+from pipeline.sim.control import control_step, start_state
 from pipeline.sim.loop import drive
 from pipeline.sim.plant import rhs
-from pipeline.sim.scratch import alloc_scratch, control_scratch
+from pipeline.sim.scratch import alloc_scratch, control_scratch, controller_state
 from pipeline.sim.simulate import initial_state, prepare, simulate
 
 BOUNDS = np.array([1e4, 1e3, 1e3, 1e6])
@@ -100,11 +100,11 @@ def test_sampled_loop_matches_tight_solve_ivp_of_the_same_loop(artifacts, plant,
     C, x0 = _setup(v, basis, P, controller="ttc", allocation_rows=rows)
     nq, n_prop = sizes(P)
     n, Ts = 500, 0.01
-    x, xi = x0.copy(), np.zeros(3 * (6 + nq))
+    x, state = x0.copy(), controller_state(np.zeros(3 * (6 + nq)), nq, n_prop, 0)
     cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     for k in range(n):
         t = k * Ts
-        tv = control_step(C, t, x, xi, cs, als)[1]
+        tv = control_step(C, t, x, state, cs, als).Tv
         sol = solve_ivp(lambda tt, y, tv=tv: rhs(P, tt, y, tv), (t, t + Ts), x, method="DOP853",
                         rtol=1e-11, atol=1e-12)
         x = sol.y[:, -1]
@@ -160,7 +160,7 @@ def test_compiled_loop_equals_the_public_steps(artifacts, opts):
     relative) even for a saturated, chaotic case, and does not depend on two compiled
     functions giving the same last bits on this CPU (issue 14 §5)."""
     from pipeline.sim.forces import generalized_forces
-    from pipeline.sim.observer import observer_init, observer_step
+    from pipeline.sim.observer import observer_step
     from pipeline.sim.plant import rk4_step
 
     v, table, basis = artifacts
@@ -171,21 +171,22 @@ def test_compiled_loop_equals_the_public_steps(artifacts, opts):
     r = drive(P, C, s.x0, Ts, s.resolved.n_steps, 1, s.bounds, 1, 1)
     X, Tsat = r.history.X, r.history.T_applied
     assert r.last == s.resolved.n_steps
-    x, xi = s.x0.copy(), observer_init(C.observer, P.inertia.M, s.x0)
+    x, state = s.x0.copy(), start_state(C, s.x0)
     cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     saturated = 0
     for k in range(s.resolved.n_steps):
         t = k * Ts
         np.testing.assert_allclose(X[k], x, rtol=1e-12, atol=1e-12, err_msg=str(k))
         x = X[k].copy()  # the loop's state: one step's difference, never a chaotic growth
-        _, tv, sat, _, B, _, _, _ = control_step(C, t, x, xi, cs, als)
+        out = control_step(C, t, x, state, cs, als)
+        tv, sat, B = out.Tv, out.sat, out.B
         saturated += sat.any()
         np.testing.assert_allclose(Tsat[k], np.r_[tv[:, 0], tv[:, 1]], rtol=1e-9,
                                    atol=1e-9 * 500, err_msg=str(k))
         tv = Tsat[k].reshape(2, -1).T.copy()
-        cs.Tv[:] = tv
+        state.T[:] = tv
         Fo = generalized_forces(P, t, x, tv, MODELLED)
-        xi = observer_step(C.observer, P.inertia.M, x, xi, Ts, Fo, B, tv)
+        state.xi[:] = observer_step(C.observer, P.inertia.M, x, state.xi, Ts, Fo, B, tv)
         x = rk4_step(P, t, x, tv, Ts)
     if opts["controller"] == "sec":
         assert saturated > 0  # the paper's SEC saturates: the clipping path is covered

@@ -25,7 +25,13 @@ import pytest
 from scipy.linalg import expm
 
 from pipeline.core.rigid import euler_rate_matrix, quat_to_R
-from pipeline.fit.aero_table import COEFFICIENTS, ODD_IN_BETA
+from pipeline.fit.aero_table import (
+    COEFFICIENTS,
+    ODD_IN_BETA,
+    AeroInterpolant,
+    FastAero,
+    with_tabulation,
+)
 from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
 from pipeline.sim.build import PlantOptions, build_controller, build_plant
 from pipeline.sim.loop import drive
@@ -110,7 +116,9 @@ def _symmetric_table(table, asymmetry: float = 0.0):
         m = a[..., ::-1]  # beta mirrored (the grid is symmetric: checked below)
         sym = 0.5 * (a - m) if c in ODD_IN_BETA else 0.5 * (a + m)
         out[c].values[...] = sym + asymmetry * (a - sym)
-    return out
+    # the simulation reads the table's tabulated look-up grid: tabulate the new table
+    fast = FastAero.from_interpolant(AeroInterpolant(out, method=out.attrs["method"]))
+    return with_tabulation(out, fast)
 
 
 def _symmetric_basis(basis, sq):

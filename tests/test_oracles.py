@@ -37,9 +37,8 @@ from pipeline.core.parts import sizes
 from pipeline.core.rigid import euler_rate_matrix, euler_to_quat, quat_to_R
 from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
 from pipeline.sim.build import PlantOptions, build_plant
-from pipeline.sim.control import control_step
+from pipeline.sim.control import control_step, start_state
 from pipeline.sim.forces import thrust_wrench
-from pipeline.sim.observer import observer_init
 from pipeline.sim.scratch import alloc_scratch, control_scratch
 from pipeline.sim.simulate import prepare
 
@@ -133,9 +132,9 @@ def test_gain_presets_are_model_md_section_4():
         assert (m.group(1), m.group(2)) == MODEL_MD_GAINS[c], label
 
 
-def _observer_at(ctrl, x):
-    """The observer state with D = 0 at the state x."""
-    return observer_init(ctrl.observer, ctrl.model.inertia.M, x)
+def _state_at(ctrl, x):
+    """The controller's state with D = 0 at the plant state x."""
+    return start_state(ctrl, x)
 
 
 def _perturbed(x0, nq, rng, scale=1.0):
@@ -181,10 +180,9 @@ def test_computed_torque_on_every_channel(reference_data, controller):
     assert (KP[[3, 5]] > 0).all() and KP[6 + 2] == 70.0  # roll, yaw and q1z are tracked
     for t in (0.0, 3.7):
         x = _perturbed(s.x0, nq, rng)
-        xi = _observer_at(ctrl, x)
         cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
-        out = control_step(ctrl, t, x, xi, cs, als)
-        Fc, D = out[3], out[5]
+        out = control_step(ctrl, t, x, _state_at(ctrl, x), cs, als)
+        Fc, D = out.Fc, out.D
         np.testing.assert_allclose(D, 0.0, atol=1e-9 * np.abs(Fc).max())
         X, Xd, R, th, v, om = _measured(x, nq)
         ref = ctrl.reference
@@ -224,10 +222,9 @@ def test_lqr_applies_its_designed_gain(reference_data):
     n = 6 + nq
     rng = np.random.default_rng(5)
     x = _perturbed(s.x0, nq, rng, scale=0.05)  # well inside the error clip
-    xi = _observer_at(ctrl, x)
     cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
-    out = control_step(ctrl, 0.0, x, xi, cs, als)
-    Fc, B = out[3], out[4]
+    out = control_step(ctrl, 0.0, x, _state_at(ctrl, x), cs, als)
+    Fc, B = out.Fc, out.B
     X, _, _, th, _, _ = _measured(x, nq)
     z = np.concatenate([X, x[VEL:RATE + 3], x[MODES + nq:]])
     zr = d.z_trim.copy()

@@ -22,9 +22,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import xarray as xr
 
+from ..core.codes import N_RIGID
 from ..errors import NumericalError
 from ..options import AnalysisOptions, CaseOptions, resolve
-from ..vehicle import N_RIGID
 from . import linear as lin
 from . import model as mdl
 

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.codes import ESO, LQR, MODELLED, PAPER_OBSERVER
+from ..core.codes import ESO, LQR, MODELLED, N_RIGID, PAPER_OBSERVER
 from ..core.geometry import allocation_matrix
 from ..core.layout import MODES, VEL
 from ..core.parts import Controller, Plant, Wind
@@ -58,10 +58,9 @@ from ..sim.forces import generalized_forces
 from ..sim.lqr import _z_to_x, state_of
 from ..sim.observer import observer_init, observer_step
 from ..sim.plant import rhs, rk4_step
-from ..sim.scratch import alloc_scratch, control_scratch
+from ..sim.scratch import alloc_scratch, control_scratch, controller_state
 from ..sim.simulate import prepare
 from ..sim.trim import trim as plant_trim
-from ..vehicle import N_RIGID
 from .linear import SampledLoop, zoh
 
 T_LIN = 1.0
@@ -247,29 +246,27 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     if op.scratch is None:
         op.scratch = (control_scratch(nq, n_prop), alloc_scratch(nq, n_prop))
     cs, als = op.scratch
-    # what a sample reads from the previous one: the integral, the actuators' state, the
-    # saturation flags, the warm starts (the pseudo-inverse's from the identity)
-    cs.zi[:] = zi if zi.size else 0.0
-    cs.Ta[:] = 0.0
+    # the controller's state the sample starts from: the observer's, the integral, the
+    # actuators', the previous sample's thrust and saturation flags, identity warm starts
+    state = controller_state(xi, nq, n_prop, 0)
+    state.zi[:] = zi if zi.size else 0.0
     if ta.size:
-        cs.Ta[:, 0] = ta[:n_prop]
-        cs.Ta[:, 1] = ta[n_prop:]
-    cs.sat[:] = op.sat if op.sat.size else 0.0
-    for V in (als.V, als.Vr, als.Vm):
-        V[:] = np.eye(V.shape[0])
+        state.Ta[:, 0] = ta[:n_prop]
+        state.Ta[:, 1] = ta[n_prop:]
+    state.sat[:] = op.sat if op.sat.size else 0.0
     if op.warm.size:
-        cs.Tv[:] = op.warm
+        state.T[:] = op.warm
     else:
-        cs.Tv[:, 0] = op.T_trim[:n_prop]
-        cs.Tv[:, 1] = op.T_trim[n_prop:]
-    out = control_step(ctrl, T_LIN, x, xi, cs, als)
-    Tv = out[1]
+        state.T[:, 0] = op.T_trim[:n_prop]
+        state.T[:, 1] = op.T_trim[n_prop:]
+    out = control_step(ctrl, T_LIN, x, state, cs, als)
+    Tv = out.Tv
     Fo = generalized_forces(ctrl.model, T_LIN, x, Tv, MODELLED)
-    xin = observer_step(ctrl.observer, ctrl.model.inertia.M, x, xi, op.Ts, Fo, out[4], Tv)
+    xin = observer_step(ctrl.observer, ctrl.model.inertia.M, x, xi, op.Ts, Fo, out.B, Tv)
     lay = op.layout
-    cn = np.concatenate([xin[:lay.n_obs], cs.zi.copy()[:lay.n_int],
-                         cs.Ta[:, 0].copy() if lay.n_act else [],
-                         cs.Ta[:, 1].copy() if lay.n_act else []])
+    cn = np.concatenate([xin[:lay.n_obs], state.zi[:lay.n_int],
+                         state.Ta[:, 0] if lay.n_act else [],
+                         state.Ta[:, 1] if lay.n_act else []])
     return np.concatenate([Tv[:, 0], Tv[:, 1]]), cn, out, float(als.status[0])
 
 
@@ -551,7 +548,7 @@ def equilibrium(op: Operating, h: float, max_iter: int = 12, tol: float = 1e-9) 
     drift = resid(e, c) / op.Ts
     still = float(np.max(np.abs(drift[:n]), initial=0.0)) < DRIFT_TOL
     return Equilibrium(e=e, c=c, converged=bool(norm < tol and still), residual=norm,
-                       iterations=it, drift=drift, u=u, sat=out[2], alloc_status=status,
+                       iterations=it, drift=drift, u=u, sat=out.sat, alloc_status=status,
                        J=J + np.eye(n + nc))
 
 
@@ -617,7 +614,7 @@ def linearize(op: Operating, h: float = 1e-6) -> LinearModel:
     rows = int(op.ctrl.allocator.rows)
     B0 = allocation_matrix(op.ctrl.model.mounts, np.zeros(nq), 0)[:rows]
     _, _, out, _ = controller_eval(op, x, eq.c)
-    Beq = np.asarray(out[4])[:rows]
+    Beq = np.asarray(out.B)[:rows]
     return LinearModel(op=op, eq=eq, loop=loop, A=P @ A @ Pt, B=P @ B, Bw=P @ Bw, Bwd=P @ Bwd,
                        C_mount=C_mount, C_modes=C_modes, J_map=J, B_alloc_0=B0,
                        B_alloc_eq=Beq, W_alloc=np.asarray(op.ctrl.allocator.W)[:rows],

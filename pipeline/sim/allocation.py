@@ -28,25 +28,33 @@ none allocates, so the loop never leaves its compiled kernel.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
-from ..core.codes import CONSTRAINED, PRIORITIZED
+from ..core.codes import CONSTRAINED, N_RIGID, PRIORITIZED
 from ..core.jit import helper, kernel, wrapper
 from ..core.linalg import jacobi_into, matvec_into, minnorm_into, pinv_solve_into
-from ..vehicle import N_RIGID
 from .limits import project_into, saturate_into, within_limits
+
+AllocationResult = namedtuple("AllocationResult", ["Tcmd", "Tv", "sat", "status"])
+"""What :func:`allocate` returns: the command T_xz (2 n_prop, N, before the limits), the
+applied thrust (n_prop, 2: [T_x, T_z], N), the saturation flags (n_prop) and the status of
+the pseudo-inverse's SVD (< 0: it failed)."""
 
 
 @helper
-def pinv_into(B, f, out, als):
+def pinv_warm_into(B, f, out, V, G, sig, act, als):
     """out = B^+ f: the QR of B's nonzero rows when they have full row rank, else the
-    warm Jacobi SVD (als.V carried between calls); a failed SVD sets als.status[0]."""
+    Jacobi SVD warm-started from V (the controller's state: the previous sample's right
+    singular vectors, updated in place), with G, sig, act its scratch; a failed SVD sets
+    als.status[0]. The one body of both pseudo-inverses the loop runs (all rows of B, or
+    its rigid-body rows)."""
     if not minnorm_into(B, f, out, als.qa, als.qp, als.qb, als.qy, als.act):
-        status, tol, scale = jacobi_into(B, als.V, als.G, als.sig, als.act, 30)
+        status, tol, scale = jacobi_into(B, V, G, sig, act, 30)
         if status < 0:
             als.status[0] = status
-        pinv_solve_into(als.G, als.sig, als.V, tol, scale, f, out, als.act)
+        pinv_solve_into(G, sig, V, tol, scale, f, out, act)
 
 
 @helper
@@ -70,7 +78,7 @@ def prioritized_into(B, F, out, als):
     nq = B.shape[0] - N_RIGID
     Br = B[:N_RIGID]
     Tr, N, res = als.Tr, als.N, als.res
-    s1, tol = _pinv_cold(Br, F[:N_RIGID], Tr, als.Vr, als.Gr, als.sr, als.ar)
+    s1, tol = _pinv_cold(Br, F[:N_RIGID], Tr, als.Vp, als.Gr, als.sr, als.ar)
     # N = I - B_r^+ B_r = I - sum_j u_j u_j^T over the kept singular vectors u_j = G_j / s_j
     for a in range(m):
         for b in range(m):
@@ -216,24 +224,12 @@ def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
 
 
 @helper
-def pinv_rigid_into(B, f, out, als):
-    """out = B_r^+ f_r for the six rigid-body rows B_r = B[:6] (the warm Jacobi SVD of the
-    rigid rows carried in als.Vr between calls)."""
-    Br = B[:N_RIGID]
-    fr = f[:N_RIGID]
-    if not minnorm_into(Br, fr, out, als.qa, als.qp, als.qb, als.qy, als.act):
-        status, tol, scale = jacobi_into(Br, als.Vr, als.Gr, als.sr, als.ar, 30)
-        if status < 0:
-            als.status[0] = status
-        pinv_solve_into(als.Gr, als.sr, als.Vr, tol, scale, fr, out, als.ar)
-
-
-@helper
-def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
+def allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
     """The allocator's thrust for the demand Fc: the command Tcmd (2 n_prop, before the
     limits; the pseudo-inverse's for the constrained allocation) and the applied thrust
-    Tv (n_prop, 2) with its saturation flags sat (n_prop). Tprev (n_prop, 2): the previous
-    sample's applied thrust, the constrained allocation's warm start. With
+    Tv (n_prop, 2) with its saturation flags sat (n_prop). From the controller's ``state``
+    (pipeline.sim.scratch.ControllerState): T, the previous sample's applied thrust (the
+    constrained allocation's warm start), V and Vr, the pseudo-inverses'. With
     ``allocator.rows`` = 6 only the rigid-body rows of B and Fc are served. A failure of
     a pseudo-inverse is left in als.status[0] (the loop stops the case on it)."""
     n_prop = Tv.shape[0]
@@ -245,14 +241,14 @@ def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
     if allocator.deformed == 0:
         matvec_into(allocator.B0_pinv, Fc, Tcmd)  # (the rigid-rows pseudo-inverse if rigid)
     elif rigid:
-        pinv_rigid_into(B, Fc, Tcmd, als)
+        pinv_warm_into(B[:N_RIGID], Fc[:N_RIGID], Tcmd, state.Vr, als.Gr, als.sr, als.ar, als)
     else:
-        pinv_into(B, Fc, Tcmd, als)
+        pinv_warm_into(B, Fc, Tcmd, state.V, als.G, als.sig, als.act, als)
     if allocator.kind == CONSTRAINED and not within_limits(limits, Tcmd):
         T0, Tq = als.T0, als.Tr
         for i in range(n_prop):
-            T0[i] = Tprev[i, 0]
-            T0[n_prop + i] = Tprev[i, 1]
+            T0[i] = state.T[i, 0]
+            T0[n_prop + i] = state.T[i, 1]
         r = allocator.rows
         constrained_into(allocator, limits, B[:r], Fc[:r], allocator.W[:r], T0, Tq, sat, als)
         for i in range(n_prop):
@@ -263,19 +259,23 @@ def allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
 
 
 @kernel
-def _allocate_kernel(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als):
-    allocate_into(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als)
+def _allocate_kernel(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
+    allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als)
+    for i in range(Tv.shape[0]):  # the next call's warm start, as the loop carries it
+        state.T[i, 0], state.T[i, 1] = Tv[i, 0], Tv[i, 1]
 
 
 @wrapper
-def allocate(allocator, limits, B, Fc, Tprev, als):
-    """(Tcmd (2 n_prop), Tv (n_prop, 2), sat (n_prop), status) of one allocation, for
-    Python callers (the benchmark, the tests); ``als`` (pipeline.sim.parts.alloc_scratch)
-    carries the warm starts from call to call."""
+def allocate(allocator, limits, B, Fc, state, als):
+    """One allocation for Python callers (the benchmark, the tests): an
+    :data:`AllocationResult`: the command Tcmd (2 n_prop), the applied thrust Tv (n_prop, 2),
+    the saturation flags sat (n_prop) and the status (< 0: a failed SVD). ``state``
+    (pipeline.sim.scratch.ControllerState) carries the warm starts from call to call, as
+    in the loop (its T becomes this call's Tv); ``als`` is scratch."""
     n_prop = B.shape[1] // 2
     Tcmd = np.zeros(2 * n_prop)
     Tv = np.zeros((n_prop, 2))
     sat = np.zeros(n_prop)
     als.status[0] = 0.0
-    _allocate_kernel(allocator, limits, B, Fc, Tprev, Tcmd, Tv, sat, als)
-    return Tcmd, Tv, sat, als.status[0]
+    _allocate_kernel(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als)
+    return AllocationResult(Tcmd, Tv, sat, als.status[0])

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from ..core.codes import FEEDFORWARD, MODELLED
+from ..core.codes import FEEDFORWARD, MODELLED, N_RIGID
 from ..core.geometry import allocation_matrix
 from ..core.parts import (
     Aero,
@@ -41,7 +41,7 @@ from ..options import (
     ResolvedCase,
     ThrustModel,
 )
-from ..vehicle import N_RIGID, Vehicle
+from ..vehicle import Vehicle
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,9 @@ truth may differ from it.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
-from ..core.codes import COMPUTED_TORQUE, LQR, OPEN_LOOP
+from ..core.codes import COMPUTED_TORQUE, LQR, N_RIGID, OPEN_LOOP
 from ..core.geometry import allocation_matrix_into
 from ..core.jit import helper, kernel, wrapper
 from ..core.layout import MODES, RATE, VEL
@@ -33,11 +34,11 @@ from ..core.rigid import (
     quat_to_euler3,
     quat_to_R_into,
 )
-from ..vehicle import N_RIGID
 from .allocation import allocate_into
 from .forces import generalized_forces_into
 from .limits import actuate_into, saturate_into
-from .observer import estimate_into
+from .observer import estimate_into, observer_init
+from .scratch import controller_state
 
 YAW = 5
 """The heading channel psi of X (wrapped to (-pi, pi] in errors)."""
@@ -154,12 +155,14 @@ def _schedule(speeds, speed):
 
 
 @helper
-def lqr_into(law, reference, x, nq, cs):
+def lqr_into(law, reference, x, nq, state, cs):
     """F_c = B (T_trim + K s (z_ref - z)) - D (pipeline.sim.lqr): the gains and trims of the
     schedule interpolated on the command speed; the error turned into the heading the
     design was made at (the dynamics are invariant under a rotation about the vertical)
     and scaled as a whole so that its largest component relative to its clip is at most
-    1 (the direction of the correction is kept)."""
+    1 (the direction of the correction is kept). The integral of the position error is
+    the controller's state (``state.zi``), held while a propeller saturated at the previous
+    sample (``state.sat``)."""
     X, Xc, Xcd = cs.X, cs.Xc, cs.Xcd
     z, zr, e, Tl, Tt, B = cs.z, cs.zr, cs.e, cs.Tl, cs.Tt, cs.B
     n = N_RIGID + nq
@@ -202,11 +205,11 @@ def lqr_into(law, reference, x, nq, cs):
     e[1] = sd * ex + cd * ey
     # integral of the position error (the design frame), held while a propeller saturated
     # at the previous sample (conditional integration: no wind-up) and within i_clip
-    zi = cs.zi
+    zi = state.zi
     i_clip = law.i_clip
     free = True
-    for i in range(cs.sat.size):
-        if cs.sat[i] != 0.0:
+    for i in range(state.sat.size):
+        if state.sat[i] != 0.0:
             free = False
     for i in range(3):
         if i_clip[i] > 0.0 and free:
@@ -239,18 +242,20 @@ def lqr_into(law, reference, x, nq, cs):
 
 
 @kernel
-def control_step_into(ctrl, t, x, xi, cs, als):
-    """One controller sample into the scratch ``cs``: Tcmd (2 n_prop) the commanded T_xz,
-    Tv (n_prop, 2) the applied thrust and sat its saturation flags, Fc (6 + nq), B the
-    allocation matrix used, D the observer's estimate, Xc the reference, X the measured
-    channels. On entry cs.Tv holds the previous sample's applied thrust (the constrained
-    allocation's warm start) and als the pseudo-inverse's warm start; an allocation
-    failure is left in als.status[0] (the loop stops the case on it)."""
+def control_step_into(ctrl, t, x, state, cs, als):
+    """One controller sample at time t (s) and plant state x, into the scratch ``cs``: Tcmd
+    (2 n_prop) the commanded T_xz, Tv (n_prop, 2) the applied thrust and sat its saturation
+    flags, Fc (6 + nq), B the allocation matrix used, D the observer's estimate, Xc the
+    reference, X the measured channels. The controller's ``state``
+    (pipeline.sim.scratch.ControllerState) is read and advanced in place: the observer's
+    state it estimates D from, the LQR's integral, the warm starts, the actuators'
+    state; it ends holding this sample's applied thrust and saturation flags. An
+    allocation failure is left in als.status[0] (the loop stops the case on it)."""
     model = ctrl.model
     nq = model.structure.K.shape[0]
     measured_into(x, nq, cs.X, cs.Xd, cs.R, cs.T)
     reference_into(ctrl.reference, t, cs.Xc, cs.Xcd, cs.Xca)
-    estimate_into(ctrl.observer, model.inertia.M, x, xi, nq, cs.D, cs.nu, cs.Mnu)
+    estimate_into(ctrl.observer, model.inertia.M, x, state.xi, nq, cs.D, cs.nu, cs.Mnu)
     allocation_matrix_into(model.mounts, x, MODES, ctrl.allocator.deformed, cs.B)
     law = ctrl.law
     if law.kind == OPEN_LOOP:  # the trim is not allocated: only the limits apply
@@ -260,22 +265,42 @@ def control_step_into(ctrl, t, x, xi, cs, als):
         if law.kind == COMPUTED_TORQUE:
             computed_torque_into(law, model, t, x, cs)
         elif law.kind == LQR:
-            lqr_into(law, ctrl.reference, x, nq, cs)
-        # cs.Tv is both the warm start (read first) and the result
-        allocate_into(ctrl.allocator, ctrl.limits, cs.B, cs.Fc, cs.Tv, cs.Tcmd, cs.Tv, cs.sat,
+            lqr_into(law, ctrl.reference, x, nq, state, cs)
+        allocate_into(ctrl.allocator, ctrl.limits, cs.B, cs.Fc, state, cs.Tcmd, cs.Tv, cs.sat,
                       als)
-    actuate_into(ctrl.limits, cs.Tv, cs.Ta, ctrl.reference.Ts, 1 if t == 0.0 else 0)
+    actuate_into(ctrl.limits, cs.Tv, state.Ta, ctrl.reference.Ts, 1 if t == 0.0 else 0)
+    n_prop = cs.Tv.shape[0]
+    for i in range(n_prop):
+        state.T[i, 0], state.T[i, 1] = cs.Tv[i, 0], cs.Tv[i, 1]
+        state.sat[i] = cs.sat[i]
+
+
+def start_state(ctrl, x0):
+    """The controller's state at t = 0 for the plant state x0 (pipeline.sim.scratch
+    .ControllerState): the observer started with D(0) = 0, no integral, no thrust, no
+    saturation, identity warm starts, the filters at rest (what the loop starts from)."""
+    nq = ctrl.model.structure.K.shape[0]
+    xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)
+    return controller_state(xi, nq, ctrl.model.mounts.r.shape[0], 0)
+
+
+ControlStep = namedtuple("ControlStep", ["Tcmd", "Tv", "sat", "Fc", "B", "D", "Xc", "X"])
+"""What :func:`control_step` returns, copies: the command T_xz (2 n_prop, N), the applied
+thrust (n_prop, 2: [T_x, T_z], N), the saturation flags (n_prop), the demand F_c
+(6 + nq: N, N m, N kg^-1/2), the allocation matrix B (6 + nq, 2 n_prop), the observer's
+estimate D (6 + nq), the reference X_c and the measured channels X (6 + nq: m, rad,
+m kg^1/2)."""
 
 
 @wrapper
-def control_step(ctrl, t, x, xi, cs, als):
-    """One controller sample for Python callers (the tests): returns copies of (Tcmd, Tv,
-    sat, Fc, B, D, Xc, X). ``cs`` and ``als`` (pipeline.sim.parts.control_scratch,
-    alloc_scratch) carry the warm starts from call to call, as in the loop."""
+def control_step(ctrl, t, x, state, cs, als):
+    """One controller sample for Python callers (the tests, the linear analysis): a
+    :data:`ControlStep`. ``state`` (pipeline.sim.scratch.ControllerState) is advanced in
+    place, as in the loop; ``cs`` and ``als`` are scratch."""
     als.status[0] = 0.0
-    control_step_into(ctrl, t, x, xi, cs, als)
-    return (cs.Tcmd.copy(), cs.Tv.copy(), cs.sat.copy(), cs.Fc.copy(), cs.B.copy(),
-            cs.D.copy(), cs.Xc.copy(), cs.X.copy())
+    control_step_into(ctrl, t, x, state, cs, als)
+    return ControlStep(cs.Tcmd.copy(), cs.Tv.copy(), cs.sat.copy(), cs.Fc.copy(), cs.B.copy(),
+                       cs.D.copy(), cs.Xc.copy(), cs.X.copy())
 
 
 @wrapper

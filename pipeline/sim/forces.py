@@ -30,6 +30,7 @@ from ..core.codes import (
     GRAVITY_LOADS,
     GRAVITY_MOMENTS,
     INERTIAL,
+    N_RIGID,
     PAPER_THRUST,
     STRUCTURAL,
     THRUST,
@@ -39,8 +40,7 @@ from ..core.jit import helper, kernel, wrapper
 from ..core.layout import MODES, RATE, VEL
 from ..core.rigid import quat_to_R_into
 from ..core.table import search_left, trilinear6
-from ..sim.scratch import plant_scratch
-from ..vehicle import N_RIGID
+from .scratch import plant_scratch
 
 
 @helper

@@ -41,8 +41,8 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..core.codes import N_RIGID
 from ..options import GuidanceOptions
-from ..vehicle import N_RIGID
 
 G_COLUMNS = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "psi", "r", "r_dot")
 """Columns of the sampled guidance reference (inertial, m, m/s, m/s^2, rad, rad/s, rad/s^2)."""

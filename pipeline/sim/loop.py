@@ -31,12 +31,10 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-from ..core.codes import MODELLED, PAPER_THRUST
+from ..core.codes import MODELLED, N_RIGID, PAPER_THRUST
 from ..core.jit import JIT, helper, kernel
 from ..core.layout import MODES, QUAT, RATE, VEL
 from ..core.rigid import quat_to_R_into
-from ..sim.scratch import alloc_scratch, control_scratch, observer_scratch, plant_scratch
-from ..vehicle import N_RIGID
 from .control import control_step_into
 from .forces import aerodynamic_into, generalized_forces_into, thrust_into
 from .observer import observer_init, observer_step_into
@@ -50,6 +48,13 @@ from .run_metrics import (
     n_accumulators,
     n_metrics,
     ring_size,
+)
+from .scratch import (
+    alloc_scratch,
+    control_scratch,
+    controller_state,
+    observer_scratch,
+    plant_scratch,
 )
 
 # status codes: why a run stopped (OK: it ran to the end)
@@ -79,10 +84,11 @@ applied T_xz (2 n_prop); saturation flags (n_prop); F_c, D, the theoretical faul
 correction (thrust wrench without deformation minus with), the applied thrust wrench
 (6 + nq); the lateral mount slopes (n_prop); (V, alpha, beta, x_cp) of the air."""
 
-Run = namedtuple("Run", ["history", "metrics", "status", "last", "x"])
+Run = namedtuple("Run", ["history", "metrics", "status", "last", "x", "controller"])
 """What :func:`drive` returns: the History (one row each when not recorded), the metrics
-array (pipeline.sim.run_metrics), the status code, the last good sample, the state the
-run stopped in (the rejected one after a stop)."""
+array (pipeline.sim.run_metrics), the status code, the last good sample, the plant state
+the run stopped in (the rejected one after a stop) and the controller's state then
+(pipeline.sim.scratch.ControllerState)."""
 
 
 @helper
@@ -208,9 +214,10 @@ def record_into(H, k, plant, x, cs, ps, W, slopes, t):
 
 
 @kernel
-def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc, ring, ps,
+def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, state, H, acc, ring, ps,
                 cs, als, os, zq, W, slopes):
-    """Samples 0 .. N - 1 of the loop (module docstring), in place in x, xi, the histories
+    """Samples 0 .. N - 1 of the loop (module docstring), in place in x, the controller's
+    state (pipeline.sim.scratch.ControllerState), the histories
     H (when ``record``) and the metric accumulators acc, ring; ``shared`` 1: the
     controller's model is the plant, so the modelled forces at the sample serve both the
     observer and the first RK4 stage."""
@@ -221,7 +228,7 @@ def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc
     for k in range(N):
         t = k * Ts
         als.status[0] = 0.0
-        control_step_into(ctrl, t, x, xi, cs, als)
+        control_step_into(ctrl, t, x, state, cs, als)
         status = control_failure(cs, als)
         if status != OK:  # the thrust of sample k cannot be applied: the run ends at k - 1
             acc[A_STATUS] = status
@@ -243,13 +250,13 @@ def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc
         Fo = os.Fo
         generalized_forces_into(plant, t, x, cs.Tv, MODELLED, Fo, ps)
         if shared == 1:
-            observer_step_into(ctrl.observer, ctrl.model.inertia.M, x, xi, Ts, Fo, cs.B,
+            observer_step_into(ctrl.observer, ctrl.model.inertia.M, x, state.xi, Ts, Fo, cs.B,
                                cs.Tv, os)
         else:  # the observer's model forces are the controller's model's
             generalized_forces_into(ctrl.model, t, x, cs.Tv, MODELLED, os.Fm, cs.ps)
-            observer_step_into(ctrl.observer, ctrl.model.inertia.M, x, xi, Ts, os.Fm, cs.B,
+            observer_step_into(ctrl.observer, ctrl.model.inertia.M, x, state.xi, Ts, os.Fm, cs.B,
                                cs.Tv, os)
-        if not _all_finite(xi):
+        if not _all_finite(state.xi):
             acc[A_STATUS] = OBSERVER
             break
         for j in range(n_sub):
@@ -277,6 +284,7 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
                 np.zeros((Hn, n)), np.zeros((Hn, n_prop)), np.zeros((Hn, 4)))
     x = x0.copy()
     xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)  # D(0) = 0
+    state = controller_state(xi, nq, n_prop, 0)
     acc = np.zeros(n_accumulators(n_prop, nq))
     metrics_start(acc, x0[2], n_steps * Ts)
     ring = np.zeros(ring_size(Ts))
@@ -287,9 +295,9 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
     zq = np.zeros(nq)
     W = np.zeros((3, n))
     slopes = np.zeros(n_prop)
-    run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, xi, H, acc, ring, ps,
+    run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, state, H, acc, ring, ps,
                 cs, als, os, zq, W, slopes)
     out = np.zeros(n_metrics(n_prop, nq))
     metrics_final(acc, ring, Ts, n_prop, nq, out)
-    return Run(H, out, int(acc[A_STATUS]), int(acc[A_LAST]), x)
+    return Run(H, out, int(acc[A_STATUS]), int(acc[A_LAST]), x, state)
 

@@ -20,11 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..core.codes import N_RIGID
 from ..core.layout import MODES, QUAT, RATE, VEL
 from ..core.parts import sizes
 from ..core.rigid import euler_rate_matrix, euler_to_quat, quat_to_euler
 from ..options import LQRWeights
-from ..vehicle import N_RIGID
 from .plant import rhs
 from .trim import trim as trim_level
 

@@ -21,12 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.codes import ESO, NO_OBSERVER, PAPER_OBSERVER
+from ..core.codes import ESO, N_RIGID, NO_OBSERVER, PAPER_OBSERVER
 from ..core.jit import helper, wrapper
 from ..core.layout import MODES, VEL
 from ..core.linalg import matvec_into
-from ..sim.scratch import observer_scratch
-from ..vehicle import N_RIGID
+from .scratch import observer_scratch
 
 
 @helper

@@ -15,13 +15,12 @@ import math
 
 import numpy as np
 
-from ..core.codes import FAULT, THRUST, TRUTH
+from ..core.codes import FAULT, N_RIGID, THRUST, TRUTH
 from ..core.jit import helper, kernel, wrapper
 from ..core.layout import MODES, POS, QUAT, RATE, VEL
 from ..core.rigid import quat_to_R
-from ..sim.scratch import plant_scratch
-from ..vehicle import N_RIGID
 from .forces import add_forces_into, generalized_forces_into
+from .scratch import plant_scratch
 
 
 @helper

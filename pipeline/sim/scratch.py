@@ -26,25 +26,24 @@ xs (nx) the stage state."""
 
 ControlScratch = namedtuple("ControlScratch", [
     "R", "T", "Td", "X", "Xd", "Xc", "Xcd", "Xca", "a", "nud", "U", "Fcom", "Fc", "D",
-    "B", "z", "zr", "e", "Tl", "Tt", "Tcmd", "Tv", "sat", "nu", "Mnu", "ps", "zi", "Ta"])
+    "B", "z", "zr", "e", "Tl", "Tt", "Tcmd", "Tv", "sat", "nu", "Mnu", "ps"])
 """What the controller writes: attitude R, Euler-rate matrix T and its rate Td (3, 3);
 measured X, X_dot, reference X_c and its rates (6 + nq); the law's a_d, nu_dot_d, U,
 F_com, F_c; the observer's D; B (6 + nq, 2 n_prop) allocated with; the LQR's z, z_ref,
 error (2 (6 + nq)) and thrusts Tl, Tt (2 n_prop); the command Tcmd (2 n_prop), the
-applied thrust Tv (n_prop, 2) and saturation flags sat (n_prop); nu, Mnu (6 + nq); the
-plant scratch ps its model's forces use; zi (3): the LQR's integral of the position
-error, carried from sample to sample; Ta (n_prop, 2): the actuators' thrust of the
-previous sample (their state, when they have dynamics)."""
+applied thrust Tv (n_prop, 2) and saturation flags sat (n_prop) of this sample; nu, Mnu
+(6 + nq); the plant scratch ps its model's forces use."""
 
 AllocScratch = namedtuple("AllocScratch", [
-    "V", "G", "sig", "act", "qa", "qp", "qb", "qy", "status",
-    "Vr", "Gr", "sr", "ar", "N", "Bm", "Vm", "Gm", "sm", "am", "Tr", "res",
+    "G", "sig", "act", "qa", "qp", "qb", "qy", "status",
+    "Vp", "Gr", "sr", "ar", "N", "Bm", "Vm", "Gm", "sm", "am", "Tr", "res",
     "WB", "H", "pv", "pw", "WF", "g0", "x", "y", "xn", "T0"])
-"""The allocators' scratch. Pseudo-inverse: V (n, n) the right singular vectors carried
-from sample to sample (the Jacobi SVD's warm start), G (2 n_prop, n), sig, act (n); the
-QR's qa (n 2 n_prop), qp, qb, qy (n); status (1) the last SVD's. Prioritized: the rigid
-rows' factors Vr, Gr, sr, ar (6), the null-space projector N (2 n_prop, 2 n_prop), the
-modal rows Bm and their projected factors Vm, Gm, sm, am (nq), Tr (2 n_prop), res (n).
+"""The allocators' scratch. Pseudo-inverse: G (2 n_prop, n), sig, act (n) of the Jacobi
+SVD (its right singular vectors, the warm start, are the controller's state); the QR's qa
+(n 2 n_prop), qp, qb, qy (n); status (1) the last SVD's; the rigid rows' G, sig: Gr, sr,
+ar (6). Prioritized: the rigid rows' vectors Vp (6, 6, from the identity each sample),
+the null-space projector N (2 n_prop, 2 n_prop), the modal rows Bm and their projected
+factors Vm, Gm, sm, am (nq), Tr (2 n_prop), res (n).
 Constrained: WB, H, pv, pw, WF, g0, x, y, xn, T0 of the projected-gradient QP."""
 
 ObserverScratch = namedtuple("ObserverScratch", ["Fo", "Fm", "Ft", "nu", "Mnu", "s"])
@@ -72,7 +71,7 @@ def control_scratch(nq, n_prop):
         np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, m)), np.zeros(2 * n),
         np.zeros(2 * n), np.zeros(2 * n), np.zeros(m), np.zeros(m), np.zeros(m),
         np.zeros((n_prop, 2)), np.zeros(n_prop), np.zeros(n), np.zeros(n),
-        plant_scratch(nq, n_prop), np.zeros(3), np.zeros((n_prop, 2)))
+        plant_scratch(nq, n_prop))
 
 
 @wrapper
@@ -80,7 +79,7 @@ def alloc_scratch(nq, n_prop):
     n = N_RIGID + nq
     m = 2 * n_prop
     return AllocScratch(
-        np.eye(n), np.zeros((m, n)), np.zeros(n), np.zeros(n), np.zeros(n * m), np.zeros(n),
+        np.zeros((m, n)), np.zeros(n), np.zeros(n), np.zeros(n * m), np.zeros(n),
         np.zeros(n), np.zeros(n), np.zeros(1),
         np.eye(N_RIGID), np.zeros((m, N_RIGID)), np.zeros(N_RIGID), np.zeros(N_RIGID),
         np.zeros((m, m)), np.zeros((nq, m)), np.eye(nq), np.zeros((m, nq)), np.zeros(nq),
@@ -94,3 +93,29 @@ def observer_scratch(nq):
     n = N_RIGID + nq
     return ObserverScratch(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
                            np.zeros(n))
+
+
+# --- the controller's state, carried from sample to sample --------------------------------
+
+ControllerState = namedtuple("ControllerState", ["xi", "zi", "Ta", "T", "sat", "V", "Vr",
+                                                 "filt"])
+"""What the sampled controller carries from one sample to the next, and nothing else:
+xi (3 (6 + nq)) the observer's state (pipeline.sim.observer); zi (3) the LQR's integral of
+the position error (m s); Ta (n_prop, 2) the actuators' thrust [T_x, T_z] (N, their state
+when they have dynamics); T (n_prop, 2) the applied thrust of the previous sample (the
+constrained allocation's warm start); sat (n_prop) its saturation flags (the LQR's
+conditional integration); V (6 + nq, 6 + nq) and Vr (6, 6) the right singular vectors of
+the last Jacobi SVD of B and of its rigid rows (the pseudo-inverses' warm starts); filt
+(n_sections, 2) the structural filters' states. The loop (pipeline.sim.loop) creates it
+at t = 0, updates it in place and returns it with the run; a linearisation or a restart
+sets it, never the scratch."""
+
+
+@wrapper
+def controller_state(xi, nq, n_prop, n_sections):
+    """The controller's state at t = 0 with the observer state ``xi`` (pipeline.sim.observer
+    .observer_init): no integral, no thrust, no saturation, identity warm starts."""
+    n = N_RIGID + nq
+    return ControllerState(xi.copy(), np.zeros(3), np.zeros((n_prop, 2)), np.zeros((n_prop, 2)),
+                           np.zeros(n_prop), np.eye(n), np.eye(N_RIGID),
+                           np.zeros((n_sections, 2)))

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import xarray as xr
 
+from ..core.codes import N_RIGID
 from ..core.geometry import allocation_matrix
 from ..core.layout import MODES, POS, QUAT, RATE, VEL, n_state
 from ..core.parts import Controller, Plant, Wind, sizes
@@ -42,7 +43,7 @@ from ..options import (
     resolve,
 )
 from ..options import _plain as plain
-from ..vehicle import N_RIGID, Vehicle
+from ..vehicle import Vehicle
 from .build import (
     PlantOptions,
     build_controller,

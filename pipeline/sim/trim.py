@@ -34,12 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.codes import MODELLED
+from ..core.codes import MODELLED, N_RIGID
 from ..core.layout import MODES, QUAT, VEL, n_state
 from ..core.parts import sizes
 from ..core.rigid import euler_to_quat
 from ..errors import NumericalError
-from ..vehicle import N_RIGID
 from .forces import generalized_forces, thrust_wrench
 
 

@@ -33,7 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...vehicle import N_RIGID, skew
+from ...core.codes import N_RIGID
+from ...vehicle import skew
 from .axis_fit import AxisFit
 from .mass import MassModel
 

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from ...core.codes import N_RIGID
 from ...errors import InputError
-from ...vehicle import N_RIGID, PointMass, Vehicle
 from ...vehicle import MassModel as VehicleMassModel
+from ...vehicle import PointMass, Vehicle
 from .axis_fit import AxisFit, check_station, rotations
 
 MASS_MODEL_KEY = "structure.mass_model"

@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...vehicle import N_RIGID, Vehicle
+from ...core.codes import N_RIGID
+from ...vehicle import Vehicle
 from .consistency import rigid_parts
 
 MASS_SOURCES = ("table1", "fe")

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ...vehicle import N_RIGID, Vehicle
+from ...core.codes import N_RIGID
+from ...vehicle import Vehicle
 from .axis_fit import AxisFit
 from .mass import MassModel, mass_carriers, nodal_gram, rigid_fields
 from .selection import GAMMA_COLUMNS

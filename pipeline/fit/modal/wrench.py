@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...vehicle import N_RIGID
+from ...core.codes import N_RIGID
 
 WRENCH = ("Fx", "Fy", "Fz", "L", "M", "N")
 
