@@ -53,11 +53,11 @@ def main() -> None:
         if case.get("controller") == "lqr" and "lqr" in extra:
             case["lqr"] = {**cfg["cases"][name].get("lqr", {}), **extra["lqr"]}
         opts = CaseOptions.from_dict(case)
-        simulate(m, table, basis, opts, name=name)  # warm-up: the numba cache
+        simulate(m, table, basis, opts, name=name).to_xarray()  # warm-up: the numba cache
         walls, cpus = [], []
         for _ in range(a.repeat):
             c0 = time.process_time()
-            ds = simulate(m, table, basis, opts, name=name)
+            ds = simulate(m, table, basis, opts, name=name).to_xarray()
             cpus.append(time.process_time() - c0)
             walls.append(float(ds.attrs["wall_time_s"]))
         n = ds.sizes["time"]

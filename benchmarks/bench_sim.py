@@ -5,7 +5,7 @@ On demand (not a test)::
     .venv/bin/python benchmarks/bench_sim.py [--duration 300] [--baseline-duration 300]
 
 1. The pipeline: ``simulate(vehicle, table, basis, CaseOptions(controller="sec",
-   duration_s=...))`` end to end (plant build, compiled loop, Dataset), best of
+   duration_s=...)).to_xarray()`` end to end (plant build, compiled loop, Dataset), best of
    ``--repeat`` after a warm-up call that loads (or compiles) the numba cache;
    and the compiled loop alone (``ds.attrs["wall_time_s"]``).
 2. Accuracy match. The same sampled-data loop (compiled ``control_step`` and
@@ -188,12 +188,12 @@ def row(label: str, e: dict, extra: str = "") -> str:
 
 
 def time_pipeline(manifest, table, basis, case: CaseOptions, repeat: int):
-    simulate(manifest, table, basis, case)  # warm-up: loads (or compiles) the numba cache
+    simulate(manifest, table, basis, case).to_xarray()  # warm-up: loads the numba cache
     # (manifest: the Vehicle)
     best, best_loop = np.inf, np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        ds = simulate(manifest, table, basis, case)
+        ds = simulate(manifest, table, basis, case).to_xarray()
         best = min(best, time.perf_counter() - t0)
         best_loop = min(best_loop, float(ds.attrs["wall_time_s"]))
     return best, best_loop, ds
@@ -307,7 +307,7 @@ def main() -> None:
     t_pipe, t_loop, ds = time_pipeline(manifest, table, basis, case, a.repeat)
     print(f"pipeline: SEC case, {a.duration:g} s simulated, status {ds.attrs['status']!r}, "
           f"{ds.attrs['integrator']}, {ds.attrs['rhs_evaluations']} rhs evaluations")
-    print(f"  simulate() end to end (plant build, compiled loop, Dataset), best of {a.repeat}: "
+    print(f"  simulate().to_xarray() end to end (build, loop, Dataset), best of {a.repeat}: "
           f"{t_pipe:.3f} s")
     print(f"  compiled loop alone (wall_time_s), best of {a.repeat}: {t_loop:.3f} s")
 

@@ -36,23 +36,16 @@ from .claims import (
 )
 from .io import atomic_path, provenance, write_parquet
 from .options import ClaimsOptions
+from .sim.run_metrics import FIXED, M_RMS_POS, M_WRENCH, WRENCH_NAMES
 
 log = logging.getLogger(__name__)
 STEADY_S = 50.0
 
 
-LOOP_METRICS = ("rms_position_error_m", "rms_position_error_last100s_m",
-                "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
-                "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad",
-                "altitude_change_m", "max_altitude_change_m", "saturation_fraction",
-                "saturation_fraction_per_propeller", "thrust_effort_N", "rms_disp_mean_m",
-                "final_disp_mean_m", "max_disp_m")
+LOOP_METRICS = FIXED[M_RMS_POS:M_WRENCH]
 """The run-wide metrics the compiled loop accumulates (pipeline.sim.run_metrics): the
 single case reads them from its Dataset's ``loop_metrics``, the batch computes the same."""
-WRENCH_METRICS = ("applied_rms_force_N", "applied_rms_moment_N_m", "applied_rms_modal",
-                  "fault_rms_force_N", "fault_rms_moment_N_m", "fault_rms_modal",
-                  "observer_rms_error_force_N", "observer_rms_error_moment_N_m",
-                  "observer_rms_error_modal")
+WRENCH_METRICS = WRENCH_NAMES
 """The loop's wrench metrics after its transient (pipeline.sim.run_metrics.TRANSIENT_S)."""
 
 

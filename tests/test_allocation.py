@@ -125,9 +125,10 @@ def test_constrained_equals_pinv_when_nothing_saturates(artifacts):
 
     m, table, basis = artifacts
     opts = {"controller": "sec", "deformed_allocation": False, "duration_s": 3.0}
-    a = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "pinv", **opts}), "a")
+    a = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "pinv", **opts}),
+                 "a").to_xarray()
     b = simulate(m, table, basis, CaseOptions.from_dict({"allocation": "constrained", **opts}),
-                 "b")
+                 "b").to_xarray()
     unsat = a["saturated"].values.sum(axis=1) == 0
     assert unsat.sum() > 10  # the first samples do not saturate
     k = int(np.argmax(~unsat)) if (~unsat).any() else unsat.size

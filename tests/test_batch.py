@@ -97,7 +97,7 @@ def both(data):
     m, table, basis = data
     opts = [CaseOptions.from_dict(d) for d in CASES.values()]
     batch = run_batch(m, table, basis, opts, list(CASES), threads=2).set_index("case")
-    single = {n: simulate(m, table, basis, o, name=n) for n, o in zip(CASES, opts)}
+    single = {n: simulate(m, table, basis, o, name=n).to_xarray() for n, o in zip(CASES, opts)}
     return batch, single
 
 

@@ -128,7 +128,7 @@ def test_skyship_b_case_records_its_statics(skyship_b_data):
 
     v, table, basis = skyship_b_data
     ds = simulate(v, table, basis, CaseOptions.from_dict({"controller": "sec",
-                                                         "duration_s": 1.0}), name="b")
+                                                         "duration_s": 1.0}), name="b").to_xarray()
     assert ds.attrs["buoyancy_source"] == "volume"
     assert ds.attrs["buoyancy_N"] == pytest.approx(v.displaced_air_N, rel=1e-12)
     assert ds.attrs["heaviness_N"] == pytest.approx(ds.attrs["weight_N"] - ds.attrs["buoyancy_N"])

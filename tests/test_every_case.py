@@ -43,7 +43,7 @@ def test_every_configured_case_runs(datasets, dataset, case):
     m, table, basis = datasets[dataset]
     opts = dict(dataset_config(CFG, dataset)["cases"][case])
     opts["duration_s"] = SMOKE_S
-    ds = simulate(m, table, basis, CaseOptions.from_dict(opts), name=case)
+    ds = simulate(m, table, basis, CaseOptions.from_dict(opts), name=case).to_xarray()
     assert ds.attrs["status"] not in FAILED, ds.attrs["stop_reason"]
     for name, v in ds.data_vars.items():
         assert np.isfinite(v.values).all(), name

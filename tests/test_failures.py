@@ -60,7 +60,7 @@ def _assert_clean(ds: xr.Dataset) -> None:
 
 def test_an_unstable_observer_is_a_flagged_stop_with_a_hint(data):
     m, table, basis = data
-    ds = simulate(m, table, basis, CaseOptions.from_dict(UNSTABLE_OBSERVER), name="bad")
+    ds = simulate(m, table, basis, CaseOptions.from_dict(UNSTABLE_OBSERVER), name="bad").to_xarray()
     assert ds.attrs["completed"] == 0
     assert ds.attrs["status"].startswith("numerical failure")
     t_stop = ds.attrs["stopped_at_s"]
@@ -111,7 +111,7 @@ def test_injected_numerical_failures_end_the_case_flagged(data, monkeypatch, inj
     monkeypatch.setattr(sim_mod, "build_plant", plant)
     monkeypatch.setattr(sim_mod, "build_controller", controller)
     ds = simulate(m, table, basis, CaseOptions.from_dict({"controller": "sec", "duration_s": 2.0}),
-                  name=inject)
+                  name=inject).to_xarray()
     assert ds.attrs["completed"] == 0
     assert status in ds.attrs["status"], ds.attrs["stop_reason"]
     assert ds.sizes["time"] >= 1
@@ -142,7 +142,7 @@ def test_a_setup_failure_gives_the_initial_state_and_the_reason(data, monkeypatc
     m, table, basis = data
     _fail_lqr_design_when_thrust_n_is(monkeypatch, 151.0)
     case = CaseOptions.from_dict({**LQR, "lqr": {"thrust_N": 151.0}})
-    ds = simulate(m, table, basis, case, name="no_design")
+    ds = simulate(m, table, basis, case, name="no_design").to_xarray()
     assert ds.attrs["status"] == SETUP_FAILED and ds.attrs["completed"] == 0
     assert "LQR design at 5.0 m/s failed" in ds.attrs["stop_reason"]
     assert ds.sizes["time"] == 1
@@ -167,7 +167,8 @@ def test_one_failing_case_does_not_take_the_batch_down(data, monkeypatch):
     df = run_batch(m, table, basis, opts, names, threads=2).set_index("case")
     assert list(df.index) == names
     for n in good:
-        ref = case_metrics(simulate(m, table, basis, CaseOptions.from_dict(good[n]), name=n))
+        ref = case_metrics(simulate(m, table, basis, CaseOptions.from_dict(good[n]),
+                                    name=n).to_xarray())
         row = df.loc[n]
         assert row["completed"] and row["stop_reason"] == "ok"
         for c in ("simulated_s", "rms_position_error_m", "final_position_error_m",
@@ -179,7 +180,7 @@ def test_one_failing_case_does_not_take_the_batch_down(data, monkeypatch):
     assert np.array_equal(alone.loc["sec", num].to_numpy(float),
                           df.loc["sec", num].to_numpy(float), equal_nan=True)
     obs = df.loc["observer"]
-    single = simulate(m, table, basis, opts[1], name="observer")
+    single = simulate(m, table, basis, opts[1], name="observer").to_xarray()
     assert not obs["completed"] and obs["status"].startswith("numerical failure")
     assert obs["stopped_at_s"] == pytest.approx(single.attrs["stopped_at_s"])
     assert obs["stop_reason"] == single.attrs["stop_reason"]

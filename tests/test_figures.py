@@ -20,8 +20,8 @@ def sim_dir(reference_data, tmp_path_factory):
     m, table, basis = reference_data
     d = tmp_path_factory.mktemp("sim")
     for name, ctrl in (("ttc", "ttc"), ("sec", "sec"), ("open_loop_low", "open_loop")):
-        ds = simulate(m, table, basis,
-                      CaseOptions.from_dict({"controller": ctrl, "duration_s": 10.0}), name=name)
+        ds = simulate(m, table, basis, CaseOptions.from_dict(
+            {"controller": ctrl, "duration_s": 10.0}), name=name).to_xarray()
         write_netcdf(ds, d / f"{name}.nc", {"stage": "test"})
     return d
 

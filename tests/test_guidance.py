@@ -124,7 +124,7 @@ def test_guided_lqr_from_rest_regains_the_track(artifacts):
                 initial="rest", mass_model="table1", added_mass="manifest")
     guided = simulate(m, table, basis,
                       CaseOptions.from_dict({**opts, "guidance": {"type": "line_of_sight"}}),
-                      name="guided")
+                      name="guided").to_xarray()
     assert guided.attrs["completed"] == 1
     r = case_metrics(guided)
     assert r["rms_position_error_last100s_m"] < 1.0
@@ -134,7 +134,7 @@ def test_guided_lqr_from_rest_regains_the_track(artifacts):
     assert np.linalg.norm(guided["X_command"].values[0, :3]) < 1e-9
     # the same controller without guidance does not regain the track
     plain = simulate(m, table, basis, CaseOptions.from_dict({**opts, "duration_s": 150.0}),
-                     name="plain")
+                     name="plain").to_xarray()
     tp = plain["time"].values
     err = np.linalg.norm((plain["X_ref"] - plain["X"]).values[:, :3], axis=1)
     assert err[tp >= 100].mean() > 10.0

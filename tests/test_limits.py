@@ -91,10 +91,10 @@ def test_actuators_in_the_loop_bound_the_angle_rate(reference_data):
     v, table, basis = reference_data
     base = {"controller": "lqr", "allocation": "constrained", "feedforward": "keep_restoring",
             "duration_s": 20.0, "initial": "rest", "guidance": {"type": "line_of_sight"}}
-    fast = simulate(v, table, basis, CaseOptions.from_dict(base), "fast")
+    fast = simulate(v, table, basis, CaseOptions.from_dict(base), "fast").to_xarray()
     slow = simulate(v, table, basis, CaseOptions.from_dict(
         {**base, "actuators": {"mu_rate_max_deg_s": 5.0, "thrust_time_constant_s": 1.0}}),
-        "slow")
+        "slow").to_xarray()
     dmu = np.angle(np.exp(1j * np.diff(slow["mu"].values, axis=0)))
     on = (slow["f"].values[1:] > 1.0) & (slow["f"].values[:-1] > 1.0)
     assert np.abs(dmu[on]).max() <= math.radians(5.0) * 0.01 * (1 + 1e-9)

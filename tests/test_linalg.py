@@ -197,7 +197,7 @@ def failing_trajectory(reference_data):
 
     v, table, basis = reference_data
     case = CaseOptions.from_dict({"controller": "sec", "elastic_gains": False})
-    ds = simulate(v, table, basis, case, "sec_neg")
+    ds = simulate(v, table, basis, case, "sec_neg").to_xarray()
     P = build_plant(v, table, basis)[0]
     q = ds["q"].values
     Bs = np.stack([allocation_matrix(P.mounts, qk, 1) for qk in q])

@@ -128,7 +128,7 @@ def test_diverging_case_is_cut_and_flagged_without_nan(artifacts):
     # mass and Lamb's (24x smaller) added mass it completes the 200 s
     case = CaseOptions.from_dict({"controller": "ttc", "duration_s": 200.0, "initial": "rest",
                                   "mass_model": "table1", "added_mass": "manifest"})
-    ds = simulate(v, table, basis, case, name="rest_ttc")
+    ds = simulate(v, table, basis, case, name="rest_ttc").to_xarray()
     assert ds.attrs["completed"] == 0
     assert "stopped_at_s" in ds.attrs and ds.attrs["stopped_at_s"] < 200.0
     assert "at t =" in ds.attrs["stop_reason"]

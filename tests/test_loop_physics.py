@@ -163,7 +163,7 @@ def _mirror_residuals(a, b, perm, sq):
 
 def _mirrored_pair(vehicle, table, basis, opts, s):
     runs = [simulate(vehicle, table, basis, CaseOptions.from_dict({**TRACK, **opts,
-                                                                   **_start(s, side)}))
+                                                                   **_start(s, side)})).to_xarray()
             for side in (1, -1)]
     for ds in runs:
         assert ds.attrs["status"] == "ok"
@@ -273,7 +273,7 @@ def test_substeps_converge_at_fourth_order(data, case, subs):
     vehicle, table, basis = data
     opts, s = CASES[case]
     g = {n: _groups(simulate(vehicle, table, basis, CaseOptions.from_dict(
-        {**TRACK, **opts, **_start(s, 1), "substeps": n}))) for n in subs}
+        {**TRACK, **opts, **_start(s, 1), "substeps": n})).to_xarray()) for n in subs}
     for key in g[1]:
         d = np.array([np.abs(g[m][key] - g[n][key]).max() for m, n in pairwise(subs)])
         scale = np.abs(g[subs[-1]][key]).max()
@@ -295,7 +295,7 @@ def test_sampling_period_converges_at_first_order(data):
     g = {}
     for Ts in Tss:
         ds = simulate(vehicle, table, basis, CaseOptions.from_dict(
-            {**TRACK, **opts, **_start(s, 1), "Ts_s": Ts}))
+            {**TRACK, **opts, **_start(s, 1), "Ts_s": Ts})).to_xarray()
         assert ds.attrs["status"] == "ok" and not ds["saturated"].values.any()
         g[Ts] = _groups(ds, int(round(Tss[0] / Ts)))
     for key in g[Tss[0]]:
@@ -329,7 +329,7 @@ def test_sampling_period_converges_with_the_constrained_allocation(data):
     opts, s = CASES["sec_lqr"]
     Tss = (0.01, 0.005, 0.0025)
     g = {Ts: _groups(simulate(vehicle, table, basis, CaseOptions.from_dict(
-        {**TRACK, **opts, **_start(s, 1), "Ts_s": Ts})), int(round(Tss[0] / Ts)))
+        {**TRACK, **opts, **_start(s, 1), "Ts_s": Ts})).to_xarray(), int(round(Tss[0] / Ts)))
         for Ts in Tss}
     d = [np.abs(g[a]["thrust"] - g[b]["thrust"]).max() for a, b in pairwise(Tss)]
     assert d[0] / d[1] > 1.5, d

@@ -31,7 +31,7 @@ def short_cases(reference_data):
     for name, ctrl in (("ttc", "ttc"), ("sec", "sec")):
         out[name] = simulate(m, table, basis,
                              CaseOptions.from_dict({"controller": ctrl, "duration_s": 30.0}),
-                             name=name)
+                             name=name).to_xarray()
     return out, basis
 
 

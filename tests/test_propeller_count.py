@@ -68,7 +68,7 @@ def test_the_vehicle_and_basis_have_the_count(vehicle_data):
 def test_every_controller_runs(vehicle_data, case):
     n, (vehicle, table, basis) = vehicle_data
     opts = CaseOptions.from_dict({**CFG["cases"][case], "duration_s": 3.0})
-    ds = simulate(vehicle, table, basis, opts, name=case)
+    ds = simulate(vehicle, table, basis, opts, name=case).to_xarray()
     assert ds.attrs["status"] not in FAILED, ds.attrs["stop_reason"]
     assert ds.sizes["propeller"] == n and ds["f"].shape[1] == n
     for name, v in ds.data_vars.items():

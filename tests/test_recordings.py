@@ -67,7 +67,7 @@ def recording(tmp_path_factory):
                       CaseOptions.from_dict({"controller": "sec", "duration_s": DURATION_S,
                                              # the paper's plant: the arrows drop y
                                              "thrust_model": "paper", "mount_shapes": "axis"}),
-                      name="sec")
+                      name="sec").to_xarray()
         write_netcdf(ds, sim_nc, {"stage": "test"})
     opts = RecordingOptions(max_vertices=300)
     out = root / "recordings" / "sec.rrd"

@@ -30,17 +30,51 @@ from ..core.geometry import modal_sum
 from ..core.jit import helper
 from ..core.layout import MODES
 
-FIXED = ("status_code", "last_index", "rms_position_error_m", "rms_position_error_last100s_m",
-         "final_position_error_m", "max_position_error_m", "rms_yaw_error_rad",
-         "final_yaw_error_rad", "final_pitch_rad", "max_abs_pitch_rad", "altitude_change_m",
-         "max_altitude_change_m", "saturation_fraction", "saturation_fraction_per_propeller",
-         "thrust_effort_N", "rms_disp_mean_m", "final_disp_mean_m", "max_disp_m",
-         "applied_rms_force_N", "applied_rms_moment_N_m", "applied_rms_modal",
-         "fault_rms_force_N", "fault_rms_moment_N_m", "fault_rms_modal",
-         "observer_rms_error_force_N", "observer_rms_error_moment_N_m",
-         "observer_rms_error_modal")
-"""The run-wide metrics, in the order of the metrics array (then per mount and mode)."""
+(M_STATUS, M_LAST, M_RMS_POS, M_RMS_POS_LAST, M_FINAL_POS, M_MAX_POS, M_RMS_YAW, M_FINAL_YAW,
+ M_FINAL_PITCH, M_MAX_PITCH, M_ALT, M_MAX_ALT, M_SAT, M_SAT_PROP, M_THRUST, M_RMS_DISP,
+ M_FINAL_DISP, M_MAX_DISP, M_WRENCH) = range(19)
+"""The positions of the run-wide metrics in the metrics array; M_WRENCH starts the nine
+wrench metrics (applied, fault, observer error; each forces, moments, modal forces)."""
+METRICS = (
+    (M_STATUS, "status_code", "1", "why the run stopped (pipeline.sim.loop.STATUS)"),
+    (M_LAST, "last_index", "1", "the last good sample"),
+    (M_RMS_POS, "rms_position_error_m", "m", "RMS position error against the track"),
+    (M_RMS_POS_LAST, "rms_position_error_last100s_m", "m",
+     "RMS position error over the last 100 s"),
+    (M_FINAL_POS, "final_position_error_m", "m", "position error at the last sample"),
+    (M_MAX_POS, "max_position_error_m", "m", "largest position error"),
+    (M_RMS_YAW, "rms_yaw_error_rad", "rad", "RMS heading error against the track's"),
+    (M_FINAL_YAW, "final_yaw_error_rad", "rad", "heading error at the last sample"),
+    (M_FINAL_PITCH, "final_pitch_rad", "rad", "pitch at the last sample"),
+    (M_MAX_PITCH, "max_abs_pitch_rad", "rad", "largest |pitch|"),
+    (M_ALT, "altitude_change_m", "m", "altitude change, up positive, at the last sample"),
+    (M_MAX_ALT, "max_altitude_change_m", "m", "largest |altitude change|"),
+    (M_SAT, "saturation_fraction", "1", "fraction of samples with a propeller at a limit"),
+    (M_SAT_PROP, "saturation_fraction_per_propeller", "1",
+     "mean fraction of the propellers at a limit"),
+    (M_THRUST, "thrust_effort_N", "N", "mean total applied thrust"),
+    (M_RMS_DISP, "rms_disp_mean_m", "m", "RMS mount displacement over mounts and time"),
+    (M_FINAL_DISP, "final_disp_mean_m", "m", "mean mount displacement at the last sample"),
+    (M_MAX_DISP, "max_disp_m", "m", "largest mount displacement"),
+    (M_WRENCH, "applied_rms_force_N", "N", "RMS applied thrust force after the transient"),
+    (M_WRENCH + 1, "applied_rms_moment_N_m", "N m", "RMS applied thrust moment"),
+    (M_WRENCH + 2, "applied_rms_modal", "N kg-1/2", "RMS applied modal thrust force"),
+    (M_WRENCH + 3, "fault_rms_force_N", "N", "RMS force the controller's model misses"),
+    (M_WRENCH + 4, "fault_rms_moment_N_m", "N m", "RMS moment the controller's model misses"),
+    (M_WRENCH + 5, "fault_rms_modal", "N kg-1/2",
+     "RMS modal force the controller's model misses"),
+    (M_WRENCH + 6, "observer_rms_error_force_N", "N", "RMS observer error, forces"),
+    (M_WRENCH + 7, "observer_rms_error_moment_N_m", "N m", "RMS observer error, moments"),
+    (M_WRENCH + 8, "observer_rms_error_modal", "N kg-1/2", "RMS observer error, modal"),
+)
+"""The run-wide metrics, defined once: position in the metrics array, name, unit, meaning
+(then per mount and per mode, :func:`names`). pipeline.metrics and the Datasets read the
+names from here."""
+FIXED = tuple(name for _, name, _, _ in METRICS)
+"""The run-wide metrics' names, in the order of the metrics array."""
 NF = len(FIXED)
+WRENCH_NAMES = FIXED[M_WRENCH:]
+"""The nine wrench metrics (after the transient)."""
 LAST_S = 100.0
 """The window of ``rms_position_error_last100s_m`` (s)."""
 TRANSIENT_S = 20.0
@@ -174,21 +208,21 @@ def metrics_final(acc, ring, Ts, n_prop, nq, out):
             n_late += 1
     n_late = max(n_late, 1)
     np_ = max(n_prop, 1)
-    out[0] = status
-    out[1] = last
-    out[2] = math.sqrt(acc[A_SPOS] / cnt)
-    out[3] = math.sqrt(s_late / n_late)
-    out[4] = acc[A_POS]
-    out[5] = acc[A_MPOS]
-    out[6] = math.sqrt(acc[A_SYAW] / cnt)
-    out[7] = acc[A_YAW]
-    out[8] = acc[A_TH]
-    out[9] = acc[A_MTH]
-    out[10] = -(acc[A_ZL] - acc[A_Z0])
-    out[11] = acc[A_MZ]
-    out[12] = acc[A_NSATANY] / cnt
-    out[13] = acc[A_NSAT] / (np_ * cnt)
-    out[14] = acc[A_SF] / cnt
+    out[M_STATUS] = status
+    out[M_LAST] = last
+    out[M_RMS_POS] = math.sqrt(acc[A_SPOS] / cnt)
+    out[M_RMS_POS_LAST] = math.sqrt(s_late / n_late)
+    out[M_FINAL_POS] = acc[A_POS]
+    out[M_MAX_POS] = acc[A_MPOS]
+    out[M_RMS_YAW] = math.sqrt(acc[A_SYAW] / cnt)
+    out[M_FINAL_YAW] = acc[A_YAW]
+    out[M_FINAL_PITCH] = acc[A_TH]
+    out[M_MAX_PITCH] = acc[A_MTH]
+    out[M_ALT] = -(acc[A_ZL] - acc[A_Z0])
+    out[M_MAX_ALT] = acc[A_MZ]
+    out[M_SAT] = acc[A_NSATANY] / cnt
+    out[M_SAT_PROP] = acc[A_NSAT] / (np_ * cnt)
+    out[M_THRUST] = acc[A_SF] / cnt
     tot = 0.0
     mx = 0.0
     for i in range(n_prop):
@@ -196,19 +230,19 @@ def metrics_final(acc, ring, Ts, n_prop, nq, out):
         out[NF + i] = math.sqrt(acc[NA + i] / cnt)
         out[NF + n_prop + i] = acc[NA + n_prop + i]
         mx = max(mx, acc[NA + n_prop + i])
-    out[15] = math.sqrt(tot / (np_ * cnt))
-    out[16] = acc[A_DM] / np_
-    out[17] = mx
+    out[M_RMS_DISP] = math.sqrt(tot / (np_ * cnt))
+    out[M_FINAL_DISP] = acc[A_DM] / np_
+    out[M_MAX_DISP] = mx
     nw = acc[A_NW]
     for g in range(3):  # applied, fault, observer error
         for part in range(3):  # forces (3 rows), moments (3), modal forces (nq)
             rows = 3 if part < 2 else nq
             if nw <= 0:  # the run stopped before the window
-                out[18 + 3 * g + part] = math.nan
+                out[M_WRENCH + 3 * g + part] = math.nan
             elif rows == 0:  # a rigid plant has no modal forces
-                out[18 + 3 * g + part] = 0.0
+                out[M_WRENCH + 3 * g + part] = 0.0
             else:
-                out[18 + 3 * g + part] = math.sqrt(acc[A_W + 3 * g + part] / (nw * rows))
+                out[M_WRENCH + 3 * g + part] = math.sqrt(acc[A_W + 3 * g + part] / (nw * rows))
     o = NA + 2 * n_prop
     for j in range(nq):
         out[NF + 2 * n_prop + j] = math.sqrt(acc[o + j] / cnt)

@@ -52,7 +52,8 @@ from .build import (
     shares_forces,
     trim_thrust,
 )
-from .loop import ALLOCATION, NUMERICAL, OK, STATUS, drive
+from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive
+from .result import SimulationResult
 from .run_metrics import names as metric_names
 from .wind import wind_series
 
@@ -199,8 +200,9 @@ def stop_reason(status: int, t_stop: float, x: np.ndarray, case: CaseOptions) ->
 
 
 def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
-             name: str = "case") -> xr.Dataset:
-    """Run one case and return its Dataset (see the module docstring)."""
+             name: str = "case") -> SimulationResult:
+    """Run one case (the module docstring): its :class:`pipeline.sim.result
+    .SimulationResult`, whose ``to_xarray()`` is the Dataset the ``sim`` stage writes."""
     try:
         s = prepare(vehicle, table, basis, case)
     except NumericalError as exc:
@@ -212,40 +214,54 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
     H = r.history
     last = r.last
     k = max(last + 1, 1)  # a case that fails at its first sample keeps its initial state
-    X_ref, X_cmd = H.X_ref, None
+    extra = {}
+    attrs = {**_case_attrs(rc, name, table),
+             "rhs_evaluations": int(4 * case.substeps * max(last, 0)), "wall_time_s": wall,
+             "status": STATUS[r.status], "completed": int(r.status == OK),
+             "guidance": str(case.guidance.type), "stop_reason": "ok",
+             **plant_attrs(s.plant, vehicle)}
     if s.G is not None:  # X_ref is always the track; the guidance command is kept beside it
-        X_cmd = X_ref[:k].copy()
-        X_ref = X_ref.copy()
+        extra["X_command"] = (("time", "channel"), H.X_ref[:k].copy(), {
+            "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "
+            "(virtual vehicle converging on X_ref, pipeline.sim.guidance)"})
+        X_ref = H.X_ref.copy()
         tt = np.arange(X_ref.shape[0]) * case.Ts_s
         X_ref[:, :3] = np.asarray(case.reference_start_m) + np.outer(
             tt, rc.reference_velocity_m_s)
         X_ref[:, 5] = rc.psi_ref_rad
-    ds = _dataset(s.plant, vehicle, basis, H._replace(X_ref=X_ref), k, case.Ts_s)
-    ds.attrs.update(_case_attrs(rc, name, table))
-    ds.attrs.update({
-        "rhs_evaluations": int(4 * case.substeps * max(last, 0)), "wall_time_s": wall,
-        "status": STATUS[r.status], "completed": int(r.status == OK),
-        "guidance": str(case.guidance.type), "stop_reason": "ok",
-        **plant_attrs(s.plant, vehicle),
-    })
-    _add_metrics(ds, r.metrics, vehicle)
-    if X_cmd is not None:
-        ds["X_command"] = (("time", "channel"), X_cmd, {
-            "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "
-            "(virtual vehicle converging on X_ref, pipeline.sim.guidance)"})
-        ds.attrs["guidance_options"] = json.dumps(plain(asdict(case.guidance)), sort_keys=True)
+        H = H._replace(X_ref=X_ref)
+        attrs["guidance_options"] = json.dumps(plain(asdict(case.guidance)), sort_keys=True)
     if s.designs is not None:
         d = s.design
-        ds.attrs["lqr_schedule_m_s"] = json.dumps([x.speed for x in s.designs])
-        ds.attrs.update({"lqr_controllable_rank": int(d.rank),
-                         "lqr_state_dim": int(d.A.shape[0]),
-                         "lqr_max_closed_loop_real": float(np.max(d.closed_loop_eigs.real)),
-                         "lqr_uncontrollable_eigs": json.dumps(
-                             [complex(e).real for e in d.uncontrollable_eigs])})
+        attrs.update({"lqr_schedule_m_s": json.dumps([x.speed for x in s.designs]),
+                      "lqr_controllable_rank": int(d.rank),
+                      "lqr_state_dim": int(d.A.shape[0]),
+                      "lqr_max_closed_loop_real": float(np.max(d.closed_loop_eigs.real)),
+                      "lqr_uncontrollable_eigs": json.dumps(
+                          [complex(e).real for e in d.uncontrollable_eigs])})
     if r.status != OK:
         t_stop = (last + 1) * case.Ts_s
-        _flag_stop(ds, case, name, t_stop, stop_reason(r.status, t_stop, r.x, case))
-    return ds
+        _flag_stop(attrs, case, name, t_stop, stop_reason(r.status, t_stop, r.x, case),
+                   (k - 1) * case.Ts_s)
+    return _result(name, attrs, H, k, s.plant, vehicle, basis, r.metrics, r.controller, extra)
+
+
+def _result(name: str, attrs: dict, H, k: int, plant: Plant, vehicle: Vehicle,
+            basis: xr.Dataset, metrics: np.ndarray | None, state, extra: dict
+            ) -> SimulationResult:
+    """The SimulationResult of the first k samples of the histories H."""
+    nq, _ = sizes(plant)
+    modes = [str(m) for m in basis["mode"].values][:nq]
+    props = list(vehicle.propeller_names)
+    named = ({} if metrics is None else
+             dict(zip(metric_names(props, modes), map(float, metrics))))
+    Ts = float(attrs["Ts_s"])
+    return SimulationResult(
+        name=name, success=attrs["status"] == STATUS[OK], status=attrs["status"],
+        message=attrs["stop_reason"], time=np.arange(k) * Ts, states=H.X[:k],
+        inputs=H.T_applied[:k], outputs=H.X_meas[:k], metrics=named, controller_state=state,
+        attrs=attrs, history=H, mount_phi=plant.mounts.phi, modes=modes, propellers=props,
+        extra=extra)
 
 
 def plant_attrs(plant, vehicle: Vehicle) -> dict:
@@ -254,14 +270,6 @@ def plant_attrs(plant, vehicle: Vehicle) -> dict:
     W, B = float(plant.gravity.W), float(plant.gravity.B)
     return {"weight_N": W, "buoyancy_N": B, "heaviness_N": W - B,
             "buoyancy_source": vehicle.buoyancy_source}
-
-
-def _add_metrics(ds: xr.Dataset, values: np.ndarray, vehicle: Vehicle) -> None:
-    """The loop's metrics array (pipeline.sim.run_metrics) as the variable loop_metrics."""
-    ds["loop_metrics"] = (("metric",), np.asarray(values, float), {
-        "units": "mixed (in the names)", "long_name": "metrics the compiled loop accumulated "
-        "at every sample (pipeline.sim.run_metrics; the batch computes the same)"})
-    ds.coords["metric"] = metric_names(vehicle.propeller_names, list(map(str, ds["mode"].values)))
 
 
 def _case_attrs(rc: ResolvedCase, name: str, table: xr.Dataset) -> dict:
@@ -285,20 +293,21 @@ def _case_attrs(rc: ResolvedCase, name: str, table: xr.Dataset) -> dict:
     }
 
 
-def _flag_stop(ds: xr.Dataset, case: CaseOptions, name: str, t_stop: float, reason: str):
-    """Record a stop in the Dataset's attributes and the log; ``on_divergence: fail``
-    turns it into an error instead."""
-    ds.attrs.update({"stopped_at_s": t_stop, "stop_reason": reason})
+def _flag_stop(attrs: dict, case: CaseOptions, name: str, t_stop: float, reason: str,
+               t_last: float) -> None:
+    """Record a stop in the case's attributes and the log; ``on_divergence: fail`` turns
+    it into an error instead."""
+    attrs.update({"stopped_at_s": t_stop, "stop_reason": reason})
     log.warning("case %s: %s; the artifact ends at the last good sample t = %.2f s", name,
-                reason, float(ds["time"].values[-1]))
+                reason, t_last)
     if case.on_divergence == OnDivergence.FAIL:
         raise PipelineError(f"case {name}: {reason}")
 
 
 def _setup_failure(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
-                   name: str, exc: NumericalError) -> xr.Dataset:
-    """The Dataset of a case whose setup failed numerically: its initial state alone,
-    no thrust, flagged with the reason (the job and the run go on)."""
+                   name: str, exc: NumericalError) -> SimulationResult:
+    """The result of a case whose setup failed numerically: its initial state alone,
+    no thrust, no metrics, flagged with the reason (the job and the run go on)."""
     plant, _ = build_plant(vehicle, table, basis, plant_options(case))
     nq, n_prop = sizes(plant)
     rc = resolve(case, nq)
@@ -311,83 +320,10 @@ def _setup_failure(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case:
     Xref = z((1, n))
     Xref[0, :3] = case.reference_start_m
     Xref[0, 5] = rc.psi_ref_rad
-    from .loop import History
-
     H = History(x0[None, :], Xm, Xref, z((1, 2 * n_prop)), z((1, 2 * n_prop)), z((1, n_prop)),
                 z((1, n)), z((1, n)), z((1, n)), z((1, n)), z((1, n)), z((1, n_prop)),
                 z((1, 4)))
-    ds = _dataset(plant, vehicle, basis, H, 1, case.Ts_s)
-    ds.attrs.update(_case_attrs(rc, name, table))
-    ds.attrs.update({"rhs_evaluations": 0, "wall_time_s": 0.0, "status": SETUP_FAILED,
-                     "completed": 0, "guidance": str(case.guidance.type)})
-    _flag_stop(ds, case, name, 0.0, f"{SETUP_FAILED}: {exc}")
-    return ds
-
-
-def _dataset(plant: Plant, vehicle: Vehicle, basis: xr.Dataset, H, k: int,
-             Ts: float) -> xr.Dataset:
-    """The Dataset of the first k samples of the histories H (pipeline.sim.loop.History)."""
-    nq, n_prop = sizes(plant)
-    X = H.X[:k]
-    t = np.arange(k) * Ts
-    modes = [str(m) for m in basis["mode"].values][:nq]
-    channels = ["x", "y", "z", "phi", "theta", "psi", *modes]
-    rows = ["Fx", "Fy", "Fz", "L", "M", "N", *modes]
-    q = X[:, MODES:MODES + nq]
-    d = np.einsum("iam,km->kia", plant.mounts.phi, q)
-    Tcmd, Tsat = H.T_cmd[:k], H.T_applied[:k]
-    f_cmd = np.hypot(Tcmd[:, :n_prop], Tcmd[:, n_prop:])
-    mu_cmd = np.arctan2(Tcmd[:, n_prop:], Tcmd[:, :n_prop])
-    f = np.hypot(Tsat[:, :n_prop], Tsat[:, n_prop:])
-    mu = np.arctan2(Tsat[:, n_prop:], Tsat[:, :n_prop])
-    aero = H.air[:k]
-
-    def v(data, dims, units, long_name):
-        return (dims, data, {"units": units, "long_name": long_name})
-
-    qu = "m kg1/2"
-    wr = "N, N m, N kg-1/2"
-    return xr.Dataset(
-        {
-            "position": v(X[:, :3], ("time", "axis"), "m", "position, inertial (north, east, "
-                          "down)"),
-            "quaternion": v(X[:, QUAT:QUAT + 4], ("time", "quat"), "1",
-                            "attitude quaternion [w x y z], body to inertial"),
-            "velocity": v(X[:, VEL:VEL + 3], ("time", "axis"), "m s-1",
-                          "body velocity [u v w]"),
-            "angular_rate": v(X[:, RATE:RATE + 3], ("time", "axis"), "rad s-1",
-                              "body rates [p q r]"),
-            "q": v(q, ("time", "mode"), qu, "modal coordinates"),
-            "q_dot": v(X[:, MODES + nq:], ("time", "mode"), "m kg1/2 s-1",
-                       "modal velocities"),
-            "X": v(H.X_meas[:k], ("time", "channel"), "m, rad, m kg1/2",
-                   "tracked channels [x y z phi theta psi q...]"),
-            "X_ref": v(H.X_ref[:k], ("time", "channel"), "m, rad, m kg1/2", "reference X_c"),
-            "f_cmd": v(f_cmd, ("time", "propeller"), "N", "commanded thrust magnitude"),
-            "mu_cmd": v(mu_cmd, ("time", "propeller"), "rad", "commanded vectoring angle"),
-            "f": v(f, ("time", "propeller"), "N", "applied (saturated) thrust magnitude"),
-            "mu": v(mu, ("time", "propeller"), "rad", "applied vectoring angle"),
-            "saturated": v(H.saturated[:k].astype(np.int8), ("time", "propeller"), "1",
-                           "thrust limit active (1)"),
-            "F_c": v(H.F_c[:k], ("time", "wrench"), wr, "control demand F_c = U - F_com - D"),
-            "applied_wrench": v(H.applied_wrench[:k], ("time", "wrench"), wr,
-                                "thrust wrench and generalised force the plant receives"),
-            "D": v(H.D[:k], ("time", "wrench"), wr, "disturbance-observer estimate"),
-            "fault_theory": v(H.fault[:k], ("time", "wrench"), wr,
-                              "theoretical thrust fault: actual - B T_sat"),
-            "servo_elastic_correction": v(H.servo_elastic_correction[:k], ("time", "wrench"),
-                                          wr, "thrust wrench without deformation minus with"),
-            "mount_displacement": v(d, ("time", "propeller", "axis"), "m",
-                                    "elastic displacement d_i at the mounts"),
-            "mount_slope": v(H.mount_slope[:k], ("time", "propeller"), "rad",
-                             "lateral bending slope eps_i at the mounts"),
-            "airspeed": v(aero[:, 0], ("time",), "m s-1", "air-relative speed"),
-            "alpha": v(aero[:, 1], ("time",), "rad", "angle of attack"),
-            "beta": v(aero[:, 2], ("time",), "rad", "sideslip angle"),
-            "x_cp": v(aero[:, 3], ("time",), "m", "centre of pressure on the hull axis"),
-        },
-        coords={"time": ("time", t, {"units": "s", "long_name": "simulation time"}),
-                "axis": ["x", "y", "z"], "quat": ["w", "x", "y", "z"], "mode": modes,
-                "channel": channels, "wrench": rows, "propeller": vehicle.propeller_names},
-    )
-
+    attrs = {**_case_attrs(rc, name, table), "rhs_evaluations": 0, "wall_time_s": 0.0,
+             "status": SETUP_FAILED, "completed": 0, "guidance": str(case.guidance.type)}
+    _flag_stop(attrs, case, name, 0.0, f"{SETUP_FAILED}: {exc}", 0.0)
+    return _result(name, attrs, H, 1, plant, vehicle, basis, None, None, {})

@@ -46,7 +46,7 @@ def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
     vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
-    ds = simulate(vehicle, table, basis, opts, name=name)
+    ds = simulate(vehicle, table, basis, opts, name=name).to_xarray()
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),

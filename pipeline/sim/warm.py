@@ -39,9 +39,9 @@ def warm(vehicle, table, basis) -> dict[str, float]:
             for n, d in CASES.items()}
     for name, o in opts.items():
         t0 = time.perf_counter()
-        ds = simulate(vehicle, table, basis, o, name=name)
+        res = simulate(vehicle, table, basis, o, name=name)
         out[name] = time.perf_counter() - t0
-        log.info("compiled path %s: %.1f s (%s)", name, out[name], ds.attrs["status"])
+        log.info("compiled path %s: %.1f s (%s)", name, out[name], res.status)
     t0 = time.perf_counter()
     run_batch(vehicle, table, basis, list(opts.values()), list(opts), threads=1)
     out["batch"] = time.perf_counter() - t0
