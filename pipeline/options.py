@@ -688,37 +688,107 @@ def _check_finite(v: Any, where: str) -> None:
 
 
 @dataclass(frozen=True)
-class ResolvedCase:
-    """A case with every default decided for a model with ``nq`` modal coordinates: what
-    the plant and the controller are built from (pipeline.sim.build)."""
+class PlantOptions:
+    """Physics switches of the plant (pipeline.sim.build.build_plant; defaults: the full
+    model; the tests switch terms off). A case's are :attr:`ResolvedCase.plant`.
 
-    options: CaseOptions
+    heaviness_N: weight minus buoyancy (N); None: the vehicle's (Vehicle.buoyancy_N: the
+    displaced air, or the weight for a manifest that says buoyancy_source: weight);
+    thrust_model, mount_shapes: the plant's truth at the mounts; mass_model,
+    added_mass_source: where M_RB, M_re and M_A come from (pipeline.options.MassSource,
+    AddedMassSource); aero, added_mass, elastic, damping: terms on or off;
+    added_mass_coriolis: include the added mass's Coriolis terms (the energy test);
+    zeta: structural damping ratio override (None: the modal basis's);
+    stiffness_scale: K times this, the damping times its square root (same ratios);
+    fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
+    """
+
+    heaviness_N: float | None = None
+    thrust_model: ThrustModel = ThrustModel.FULL
+    mount_shapes: MountShapes = MountShapes.ARM
+    mass_model: MassSource = MassSource.FE
+    added_mass_source: AddedMassSource = AddedMassSource.LAMB
+    aero: bool = True
+    added_mass: bool = True
+    elastic: bool = True
+    damping: bool = True
+    added_mass_coriolis: bool = False
+    fault: tuple[float, ...] | None = None
+    fault_omega_rad_s: float = 0.0
+    zeta: float | None = None
+    stiffness_scale: float = 1.0
+
+
+@dataclass(frozen=True)
+class ResolvedCase:
+    """A case with every default decided for a model with ``nq`` modal coordinates: all
+    that the plant, the controller, the initial state and the loop are built from
+    (pipeline.sim.build, pipeline.sim.simulate), and nothing is read from the options it
+    came from (``given`` keeps them, for the record: a Dataset's ``case_options``)."""
+
+    given: dict
+    """the case's options as config.yaml writes them (CaseOptions.to_dict())"""
     nq: int
+    controller: Controller
     law: LawKind
     KP: tuple[float, ...]
     """K_P over the 6 + nq channels (1/s^2); the modal entries zero without elastic gains"""
     KD: tuple[float, ...]
+    """K_D over the 6 + nq channels (1/s)"""
     elastic_gains: bool
     deformed_allocation: bool
     observer: ObserverKind
+    observer_gain: float
+    """Lambda of the paper's observer (1/s on the diagonal)"""
+    observer_bandwidth_rad_s: float
+    """the extended-state observer's bandwidth (rad/s)"""
     feedforward: Feedforward
     allocation: Allocation
-    thrust_model: ThrustModel
+    allocation_rows: AllocationRows
+    plant: PlantOptions
+    """the plant's truth and physics switches"""
+    model_thrust_model: ThrustModel
+    """the controller's model of the thrust, decided"""
+    model_mount_shapes: MountShapes
+    """the controller's model of the mount shapes, decided"""
+    initial: Initial
+    initial_offset_m: tuple[float, float, float]
+    initial_rotation_rad: tuple[float, float, float]
+    reference_start_m: tuple[float, float, float]
     reference_velocity_m_s: tuple[float, float, float]
     """the track's velocity; for the open loop at ``initial_speed_m_s`` the speed scaled"""
     speed_m_s: float
     """the initial and trim airspeed"""
     psi_ref_rad: float
+    duration_s: float
+    Ts_s: float
     n_steps: int
+    substeps: int
+    open_loop_thrust: str
+    wind: WindOptions
+    lqr: LQRWeights
+    guidance: GuidanceOptions
     guided: bool
-    model_thrust_model: ThrustModel
-    """the controller's model of the thrust, decided"""
-    model_mount_shapes: MountShapes
-    """the controller's model of the mount shapes, decided"""
+    actuators: ActuatorOptions
+    bounds: tuple[float, float, float, float]
+    on_divergence: OnDivergence
+
+    @property
+    def thrust_model(self) -> ThrustModel:
+        """The plant's thrust model (its truth)."""
+        return self.plant.thrust_model
 
     @property
     def sec(self) -> bool:
-        return self.options.controller in SEC_FAMILY
+        return self.controller in SEC_FAMILY
+
+
+def plant_options(case: CaseOptions) -> PlantOptions:
+    """The plant's options of a case (what :func:`resolve` puts in ResolvedCase.plant)."""
+    return PlantOptions(heaviness_N=case.heaviness_N, thrust_model=case.thrust_model,
+                        mount_shapes=case.mount_shapes, zeta=case.zeta,
+                        stiffness_scale=case.stiffness_scale,
+                        mass_model=case.mass_model, added_mass_source=case.added_mass)
 
 
 def gain_vector(values, nq: int, name: str) -> tuple[float, ...]:
@@ -787,12 +857,22 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         raise ConfigError(f"lqr.modes_about = {case.lqr.modes_about!r}; expected undeformed or "
                           "trim", "config.yaml", column="cases.lqr.modes_about")
     return ResolvedCase(
-        options=case, nq=nq, law=law, KP=tuple(kp), KD=tuple(kd), elastic_gains=elastic,
-        deformed_allocation=deformed, observer=obs, feedforward=case.feedforward,
-        allocation=case.allocation, thrust_model=case.thrust_model,
+        given=case.to_dict(), nq=nq, controller=c, law=law, KP=tuple(kp), KD=tuple(kd),
+        elastic_gains=elastic, deformed_allocation=deformed, observer=obs,
+        observer_gain=float(case.observer_gain),
+        observer_bandwidth_rad_s=float(case.observer_bandwidth_rad_s),
+        feedforward=case.feedforward, allocation=case.allocation,
+        allocation_rows=case.allocation_rows, plant=plant_options(case),
+        model_thrust_model=mtm, model_mount_shapes=mms, initial=case.initial,
+        initial_offset_m=tuple(case.initial_offset_m),
+        initial_rotation_rad=tuple(case.initial_rotation_rad),
+        reference_start_m=tuple(case.reference_start_m),
         reference_velocity_m_s=tuple(float(x) for x in v_ref), speed_m_s=speed,
-        psi_ref_rad=psi_ref, n_steps=int(round(case.duration_s / case.Ts_s)), guided=guided,
-        model_thrust_model=mtm, model_mount_shapes=mms)
+        psi_ref_rad=psi_ref, duration_s=float(case.duration_s), Ts_s=float(case.Ts_s),
+        n_steps=int(round(case.duration_s / case.Ts_s)), substeps=int(case.substeps),
+        open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr,
+        guidance=case.guidance, guided=guided, actuators=case.actuators,
+        bounds=tuple(case.bounds), on_divergence=case.on_divergence)
 
 
 # --------------------------------------------------------------------------------------------

@@ -18,7 +18,8 @@ import pytest
 from pipeline.core.layout import MODES
 from pipeline.core.parts import sizes
 from pipeline.manifest import load_manifest
-from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.options import PlantOptions
+from pipeline.sim.build import build_plant
 from pipeline.sim.trim import thrust_map, trim
 from pipeline.vehicle import vehicle_from_manifest
 

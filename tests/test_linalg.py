@@ -234,8 +234,8 @@ def test_the_undeformed_allocation_matrix_converges_without_a_shrinking_null_col
     the column is null once it reaches the rank tolerance: a few sweeps, and no
     singular value below it but the null ones, which stay where they were."""
     from pipeline.core.geometry import allocation_matrix
-    from pipeline.options import MountShapes
-    from pipeline.sim.build import PlantOptions, build_plant
+    from pipeline.options import MountShapes, PlantOptions
+    from pipeline.sim.build import build_plant
 
     v, table, basis = reference_data
     # the paper's axis shapes (the controller's model of TTC and SEC): with the plant's

@@ -13,10 +13,11 @@ from pipeline.options import (
     CaseOptions,
     MassSource,
     MountShapes,
+    PlantOptions,
     ThrustModel,
     resolve,
 )
-from pipeline.sim.build import PlantOptions, build_controller, build_plant
+from pipeline.sim.build import build_controller, build_plant
 from pipeline.sim.control import control_step, start_state
 from pipeline.sim.loop import drive
 from pipeline.sim.plant import rhs

@@ -32,8 +32,16 @@ from pipeline.fit.aero_table import (
     FastAero,
     with_tabulation,
 )
-from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
-from pipeline.sim.build import PlantOptions, build_controller, build_plant
+from pipeline.options import (
+    GAINS,
+    CaseOptions,
+    Controller,
+    MountShapes,
+    PlantOptions,
+    ThrustModel,
+    resolve,
+)
+from pipeline.sim.build import build_controller, build_plant
 from pipeline.sim.loop import drive
 from pipeline.sim.simulate import initial_state, simulate
 

@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pipeline.core.parts import sizes
-from pipeline.options import AddedMassSource, MassSource
+from pipeline.options import AddedMassSource, MassSource, PlantOptions
 from pipeline.sim import lqr
-from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.sim.build import build_plant
 
 PSI = np.arctan2(4.0, 3.0)
 
@@ -74,8 +74,7 @@ def _steady_error(m, table, basis, integral_time_s: float) -> float:
     """Mean altitude error over the last 30 s of 150 s of the LQR on track, the plant
     pushed by a constant 60 N downward force the controller knows nothing of (an
     injected fault: not in its model, its trim or its design)."""
-    from pipeline.options import CaseOptions
-    from pipeline.sim.build import PlantOptions
+    from pipeline.options import CaseOptions, PlantOptions
     from pipeline.sim.loop import drive
     from pipeline.sim.simulate import prepare
 

@@ -35,8 +35,8 @@ from pipeline.errors import InputError
 from pipeline.fit.modal import build_modal_basis
 from pipeline.fit.modal.added_mass import lamb_k_factors
 from pipeline.ingest.stage import ingest
-from pipeline.options import AddedMassSource, MassSource, ModalBasisOptions
-from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.options import AddedMassSource, MassSource, ModalBasisOptions, PlantOptions
+from pipeline.sim.build import build_plant
 
 from conftest import REPO, mech_num
 

@@ -51,8 +51,9 @@ CHECKED_BY_FROM_DICT = {"cases.*.wind": set().union(*opt.WIND_KEYS.values())}
 """Fields the schema does not list because the dataclass's from_dict checks them: a wind's
 keys depend on its type (WindOptions.from_dict, pipeline.options.WIND_KEYS)."""
 
-NOT_OPTIONS_TYPES = {opt.ResolvedCase}
-"""Dataclasses of pipeline.options that no block of config.yaml becomes (derived)."""
+NOT_OPTIONS_TYPES = {opt.ResolvedCase, opt.PlantOptions}
+"""Dataclasses of pipeline.options that no block of config.yaml becomes (derived: a resolved
+case, and the plant options it holds)."""
 
 
 def schema_block(s: dict, path: str) -> dict:

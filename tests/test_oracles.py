@@ -35,8 +35,16 @@ from pipeline.core.geometry import allocation_matrix
 from pipeline.core.layout import MODES, N_KINEMATIC, QUAT, RATE, VEL
 from pipeline.core.parts import sizes
 from pipeline.core.rigid import euler_rate_matrix, euler_to_quat, quat_to_R
-from pipeline.options import GAINS, CaseOptions, Controller, MountShapes, ThrustModel, resolve
-from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.options import (
+    GAINS,
+    CaseOptions,
+    Controller,
+    MountShapes,
+    PlantOptions,
+    ThrustModel,
+    resolve,
+)
+from pipeline.sim.build import build_plant
 from pipeline.sim.control import control_step, start_state
 from pipeline.sim.forces import thrust_wrench
 from pipeline.sim.scratch import alloc_scratch, control_scratch

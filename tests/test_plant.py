@@ -10,8 +10,8 @@ from pipeline.core.geometry import allocation_matrix
 from pipeline.core.layout import MODES, QUAT, VEL, n_state
 from pipeline.core.parts import sizes
 from pipeline.core.rigid import euler_to_quat, quat_to_R
-from pipeline.options import AddedMassSource, MassSource
-from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.options import AddedMassSource, MassSource, PlantOptions
+from pipeline.sim.build import build_plant
 from pipeline.sim.forces import thrust_wrench
 from pipeline.sim.plant import energy, rhs, rk4_step
 

@@ -19,8 +19,8 @@ from pipeline.core.codes import AERODYNAMIC, MODELLED
 from pipeline.core.layout import n_state
 from pipeline.core.parts import sizes
 from pipeline.core.rigid import quat_to_R
-from pipeline.options import ThrustModel
-from pipeline.sim.build import PlantOptions, build_plant
+from pipeline.options import PlantOptions, ThrustModel
+from pipeline.sim.build import build_plant
 from pipeline.sim.forces import generalized_forces, thrust_wrench
 from pipeline.sim.plant import rhs
 

@@ -15,7 +15,8 @@ import pytest
 
 from pipeline.core.layout import MODES, VEL
 from pipeline.core.parts import sizes
-from pipeline.sim.build import PlantOptions, build_plant, trim_thrust
+from pipeline.options import PlantOptions
+from pipeline.sim.build import build_plant, trim_thrust
 from pipeline.sim.plant import rhs
 from pipeline.sim.trim import level_state, thrust_map, trim
 

@@ -164,13 +164,14 @@ def run_batch(vehicle, table, basis, cases: list[CaseOptions], names: list[str] 
     Ts = np.array([c.Ts_s for c in cases], float)
     bad = np.array([i in failed for i in range(len(cases))])
     stat, reasons = [], []
-    for i, c in enumerate(cases):
+    for i in range(len(cases)):
         if bad[i]:
             stat.append(SETUP_FAILED)
             reasons.append(failed[i])
         else:
             stat.append(STATUS[int(status[i])])
-            reasons.append(stop_reason(int(status[i]), (last[i] + 1) * Ts[i], xf[i], c))
+            reasons.append(stop_reason(int(status[i]), (last[i] + 1) * Ts[i], xf[i],
+                                       setups[i].resolved))
     ok = ~bad & (status == OK)
     df.insert(0, "case", names)
     df.insert(1, "controller", [str(c.controller) for c in cases])

@@ -38,41 +38,11 @@ from ..options import (
     AllocationRows,
     MassSource,
     MountShapes,
+    PlantOptions,
     ResolvedCase,
     ThrustModel,
 )
 from ..vehicle import Vehicle
-
-
-@dataclass(frozen=True)
-class PlantOptions:
-    """Physics switches of the plant (defaults: the full model; the tests switch terms off).
-
-    heaviness_N: weight minus buoyancy (N); None: the vehicle's (Vehicle.buoyancy_N: the
-    displaced air, or the weight for a manifest that says buoyancy_source: weight);
-    thrust_model, mount_shapes: the plant's truth at the mounts; mass_model,
-    added_mass_source: where M_RB, M_re and M_A come from (pipeline.options.MassSource,
-    AddedMassSource); aero, added_mass, elastic, damping: terms on or off;
-    added_mass_coriolis: include the added mass's Coriolis terms (the energy test);
-    zeta: structural damping ratio override (None: the modal basis's);
-    stiffness_scale: K times this, the damping times its square root (same ratios);
-    fault, fault_omega_rad_s: an injected generalised force fault cos(w t).
-    """
-
-    heaviness_N: float | None = None
-    thrust_model: ThrustModel = ThrustModel.FULL
-    mount_shapes: MountShapes = MountShapes.ARM
-    mass_model: MassSource = MassSource.FE
-    added_mass_source: AddedMassSource = AddedMassSource.LAMB
-    aero: bool = True
-    added_mass: bool = True
-    elastic: bool = True
-    damping: bool = True
-    added_mass_coriolis: bool = False
-    fault: tuple[float, ...] | None = None
-    fault_omega_rad_s: float = 0.0
-    zeta: float | None = None
-    stiffness_scale: float = 1.0
 
 
 def _c(a) -> np.ndarray:
@@ -383,15 +353,14 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
     (default the plant itself); ``lqr``: the gain schedule's designs in ascending speed
     (pipeline.sim.lqr.design_schedule); ``guidance``: the sampled command (N, 12)."""
     model = plant if model is None else model
-    o = rc.options
     nq = model.structure.K.shape[0]
     n = N_RIGID + nq
     n_prop = model.mounts.r.shape[0]
     B0 = allocation_matrix(model.mounts, np.zeros(nq), 0)
-    rows = N_RIGID if o.allocation_rows == AllocationRows.RIGID else n
+    rows = N_RIGID if rc.allocation_rows == AllocationRows.RIGID else n
     B0r = B0.copy()
     B0r[rows:] = 0.0  # the rows not served (none, or the modal rows)
-    w = float(o.observer_bandwidth_rad_s)
+    w = rc.observer_bandwidth_rad_s
     law = Law(
         kind=rc.law.code, KP=_c(rc.KP), KD=_c(rc.KD),
         feedforward=int(FEEDFORWARD[str(rc.feedforward)]), trim_T=_c(trim_T),
@@ -402,19 +371,19 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
         e_clip=np.full(2 * n, np.inf) if not lqr else _c(lqr[0].e_clip),
         speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float),
         i_clip=np.zeros(3) if not lqr or not lqr[0].integral else np.full(
-            3, o.lqr.clip * o.lqr.position_m * o.lqr.integral_time_s))
+            3, rc.lqr.clip * rc.lqr.position_m * rc.lqr.integral_time_s))
     return Controller(
         model=model,
-        reference=Reference(p0=_c(o.reference_start_m), v=_c(rc.reference_velocity_m_s),
+        reference=Reference(p0=_c(rc.reference_start_m), v=_c(rc.reference_velocity_m_s),
                               psi=float(rc.psi_ref_rad), guided=int(guidance is not None),
                               G=np.zeros((1, 12)) if guidance is None else _c(guidance),
-                              Ts=float(o.Ts_s)),
+                              Ts=rc.Ts_s),
         law=law,
         allocator=Allocator(kind=rc.allocation.code, deformed=int(rc.deformed_allocation),
                               rows=int(rows), B0_pinv=_c(np.linalg.pinv(B0r)),
                               W=_c(allocation_weights(B0)),
                               qp_iter=int(qp_iter), qp_tol=float(qp_tol)),
-        observer=Observer(kind=rc.observer.code, Lam=float(o.observer_gain) * np.eye(n),
+        observer=Observer(kind=rc.observer.code, Lam=rc.observer_gain * np.eye(n),
                             L=np.array([3 * w, 3 * w * w, w**3])),
-        limits=limits_part(vehicle, o.actuators),
+        limits=limits_part(vehicle, rc.actuators),
     )

@@ -45,7 +45,6 @@ from ..options import (
 from ..options import _plain as plain
 from ..vehicle import Vehicle
 from .build import (
-    PlantOptions,
     build_controller,
     build_plant,
     model_of,
@@ -65,16 +64,15 @@ SETUP_FAILED = "numerical failure: the case's setup"
 def initial_state(rc: ResolvedCase, nq: int) -> np.ndarray:
     """x(0): on the track at t = 0 (position, heading, the track's speed forward,
     undeformed), or at rest at the origin."""
-    o = rc.options
     x = np.zeros(n_state(nq))
-    d_phi, d_theta, d_psi = o.initial_rotation_rad
-    if o.initial == Initial.ON_TRACK:
-        x[POS:POS + 3] = o.reference_start_m
+    d_phi, d_theta, d_psi = rc.initial_rotation_rad
+    if rc.initial == Initial.ON_TRACK:
+        x[POS:POS + 3] = rc.reference_start_m
         x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, rc.psi_ref_rad + d_psi)
         x[VEL] = rc.speed_m_s
     else:
         x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, d_psi)
-    x[POS:POS + 3] += np.asarray(o.initial_offset_m, float)
+    x[POS:POS + 3] += np.asarray(rc.initial_offset_m, float)
     return x
 
 
@@ -98,13 +96,6 @@ class CaseSetup:
         return shares_forces(self.ctrl.model, self.plant)
 
 
-def plant_options(case: CaseOptions) -> PlantOptions:
-    return PlantOptions(heaviness_N=case.heaviness_N, thrust_model=case.thrust_model,
-                        mount_shapes=case.mount_shapes, zeta=case.zeta,
-                        stiffness_scale=case.stiffness_scale,
-                        mass_model=case.mass_model, added_mass_source=case.added_mass)
-
-
 def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
             cache: dict | None = None) -> CaseSetup:
     """Plant, controller, initial state and bounds of a case (what :func:`simulate` runs).
@@ -118,8 +109,8 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     from .lqr import design_schedule
 
     rc = resolve(case, basis.sizes["mode"])
-    wt, wv = wind_series(case.wind, case.duration_s, case.Ts_s, rc.speed_m_s, rc.psi_ref_rad)
-    popts = plant_options(case)
+    wt, wv = wind_series(rc.wind, rc.duration_s, rc.Ts_s, rc.speed_m_s, rc.psi_ref_rad)
+    popts = rc.plant
     pkey = ("plant", popts)
     if cache is not None and pkey in cache:
         plant, fast = cache[pkey]
@@ -129,22 +120,22 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
         plant, fast = build_plant(vehicle, table, basis, popts, wt, wv)
         if cache is not None:
             cache[pkey] = (plant, fast)
-    trim = trim_thrust(plant, rc.speed_m_s, rc.psi_ref_rad, case.open_loop_thrust)
+    trim = trim_thrust(plant, rc.speed_m_s, rc.psi_ref_rad, rc.open_loop_thrust)
     # the controller's model: the plant as the controller knows it (its mounts); a designed
     # law is designed on it, not on the plant's truth
     model = model_of(plant, vehicle, basis, rc.model_mount_shapes, rc.model_thrust_model)
     designs = design = None
     nq = plant.structure.K.shape[0]
     if rc.law == LawKind.LQR:
-        speeds = case.lqr.schedule_m_s or (DEFAULT_SCHEDULE_M_S if rc.guided else ())
+        speeds = rc.lqr.schedule_m_s or (DEFAULT_SCHEDULE_M_S if rc.guided else ())
         dkey = ("lqr", pkey, rc.model_mount_shapes, rc.model_thrust_model, rc.speed_m_s,
-                rc.psi_ref_rad, case.lqr, tuple(speeds),
+                rc.psi_ref_rad, rc.lqr, tuple(speeds),
                 tuple(wv[0]) if len(wv) else (0.0, 0.0, 0.0))
         if cache is not None and dkey in cache:
             designs = cache[dkey]
         else:
             designs = design_schedule(model, (*speeds, rc.speed_m_s), rc.psi_ref_rad,
-                                      case.lqr)
+                                      rc.lqr)
             if cache is not None:
                 cache[dkey] = designs
         design = next(d for d in designs if abs(d.speed - rc.speed_m_s) < 1e-12)
@@ -153,11 +144,11 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     if rc.guided:
         B0 = allocation_matrix(plant.mounts, np.zeros(nq), 0)
         a_max, r_dot_max = limits(plant.inertia.M, B0, vehicle.thrust_limits.f_max_N,
-                                  case.guidance.authority)
-        G = line_of_sight(x0, case.reference_start_m, np.asarray(rc.reference_velocity_m_s),
-                          case.duration_s, case.Ts_s, case.guidance, a_max, r_dot_max)
+                                  rc.guidance.authority)
+        G = line_of_sight(x0, rc.reference_start_m, np.asarray(rc.reference_velocity_m_s),
+                          rc.duration_s, rc.Ts_s, rc.guidance, a_max, r_dot_max)
     ctrl = build_controller(plant, vehicle, rc, trim, lqr=designs, guidance=G, model=model)
-    bounds = np.asarray(case.bounds, float)
+    bounds = np.asarray(rc.bounds, float)
     if rc.law == LawKind.OPEN_LOOP:
         bounds[0] = np.inf  # no feedback: drifting off the line is the result, not a failure
     return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G)
@@ -165,12 +156,12 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
 
 def run(s: CaseSetup, record: int = 1):
     """The compiled loop of a prepared case (:func:`pipeline.sim.loop.drive`)."""
-    o = s.resolved.options
-    return drive(s.plant, s.ctrl, s.x0, float(o.Ts_s), int(s.resolved.n_steps),
-                 int(o.substeps), s.bounds, int(record), s.shared)
+    rc = s.resolved
+    return drive(s.plant, s.ctrl, s.x0, rc.Ts_s, rc.n_steps, rc.substeps, s.bounds,
+                 int(record), s.shared)
 
 
-def stop_reason(status: int, t_stop: float, x: np.ndarray, case: CaseOptions) -> str:
+def stop_reason(status: int, t_stop: float, x: np.ndarray, rc: ResolvedCase) -> str:
     """Why a run stopped, for a person: the status, when, the state it stopped in, and
     for a numerical failure what to try (the ``stop_reason`` of a Dataset and of a
     metrics row, the same text for the single case and the batch)."""
@@ -184,12 +175,12 @@ def stop_reason(status: int, t_stop: float, x: np.ndarray, case: CaseOptions) ->
                 f"{np.round(x[VEL:VEL + 3], 2).tolist()} m/s, omega "
                 f"{np.round(x[RATE:RATE + 3], 3).tolist()} rad/s")
     if status in NUMERICAL:  # an observer that blows up shows first in any output
-        lam_ts = case.observer_gain * case.Ts_s
-        eso = case.observer_bandwidth_rad_s * case.Ts_s / 4
-        if str(case.observer_type) == "paper" and lam_ts >= 2.0:
+        lam_ts = rc.observer_gain * rc.Ts_s
+        eso = rc.observer_bandwidth_rad_s * rc.Ts_s / 4
+        if rc.observer == ObserverKind.PAPER and lam_ts >= 2.0:
             msg += (f"; the observer's explicit update is unstable for Lambda Ts = "
                     f"{lam_ts:.3g} >= 2: lower observer_gain or Ts_s")
-        elif str(case.observer_type) == "eso" and eso >= 0.5:
+        elif rc.observer == ObserverKind.ESO and eso >= 0.5:
             msg += (f"; the extended-state observer's update (4 Euler substeps) is unstable "
                     f"for bandwidth x Ts / 4 = {eso:.3g}: lower observer_bandwidth_rad_s or "
                     "Ts_s")
@@ -216,21 +207,21 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
     k = max(last + 1, 1)  # a case that fails at its first sample keeps its initial state
     extra = {}
     attrs = {**_case_attrs(rc, name, table),
-             "rhs_evaluations": int(4 * case.substeps * max(last, 0)), "wall_time_s": wall,
+             "rhs_evaluations": int(4 * rc.substeps * max(last, 0)), "wall_time_s": wall,
              "status": STATUS[r.status], "completed": int(r.status == OK),
-             "guidance": str(case.guidance.type), "stop_reason": "ok",
+             "guidance": str(rc.guidance.type), "stop_reason": "ok",
              **plant_attrs(s.plant, vehicle)}
     if s.G is not None:  # X_ref is always the track; the guidance command is kept beside it
         extra["X_command"] = (("time", "channel"), H.X_ref[:k].copy(), {
             "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "
             "(virtual vehicle converging on X_ref, pipeline.sim.guidance)"})
         X_ref = H.X_ref.copy()
-        tt = np.arange(X_ref.shape[0]) * case.Ts_s
-        X_ref[:, :3] = np.asarray(case.reference_start_m) + np.outer(
+        tt = np.arange(X_ref.shape[0]) * rc.Ts_s
+        X_ref[:, :3] = np.asarray(rc.reference_start_m) + np.outer(
             tt, rc.reference_velocity_m_s)
         X_ref[:, 5] = rc.psi_ref_rad
         H = H._replace(X_ref=X_ref)
-        attrs["guidance_options"] = json.dumps(plain(asdict(case.guidance)), sort_keys=True)
+        attrs["guidance_options"] = json.dumps(plain(asdict(rc.guidance)), sort_keys=True)
     if s.designs is not None:
         d = s.design
         attrs.update({"lqr_schedule_m_s": json.dumps([x.speed for x in s.designs]),
@@ -240,9 +231,9 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
                       "lqr_uncontrollable_eigs": json.dumps(
                           [complex(e).real for e in d.uncontrollable_eigs])})
     if r.status != OK:
-        t_stop = (last + 1) * case.Ts_s
-        _flag_stop(attrs, case, name, t_stop, stop_reason(r.status, t_stop, r.x, case),
-                   (k - 1) * case.Ts_s)
+        t_stop = (last + 1) * rc.Ts_s
+        _flag_stop(attrs, rc, name, t_stop, stop_reason(r.status, t_stop, r.x, rc),
+                   (k - 1) * rc.Ts_s)
     return _result(name, attrs, H, k, s.plant, vehicle, basis, r.metrics, r.controller, extra)
 
 
@@ -274,33 +265,33 @@ def plant_attrs(plant, vehicle: Vehicle) -> dict:
 
 def _case_attrs(rc: ResolvedCase, name: str, table: xr.Dataset) -> dict:
     """The attributes that record what a case was: its options and what they resolved to."""
-    o = rc.options
     return {
-        "case": name, "case_options": json.dumps(o.to_dict(), sort_keys=True),
-        "controller": str(o.controller), "elastic_gains": int(rc.elastic_gains),
+        "case": name, "case_options": json.dumps(rc.given, sort_keys=True),
+        "controller": str(rc.controller), "elastic_gains": int(rc.elastic_gains),
         "deformed_allocation": int(rc.deformed_allocation),
         "observer": int(rc.observer != ObserverKind.NONE),
         "feedforward": str(rc.feedforward), "allocation": str(rc.allocation),
-        "thrust_model": str(rc.thrust_model), "mount_shapes": str(o.mount_shapes),
+        "thrust_model": str(rc.thrust_model), "mount_shapes": str(rc.plant.mount_shapes),
         "model_thrust_model": str(rc.model_thrust_model),
         "model_mount_shapes": str(rc.model_mount_shapes),
-        "allocation_rows": str(o.allocation_rows), "initial": str(o.initial),
+        "allocation_rows": str(rc.allocation_rows), "initial": str(rc.initial),
         "K_P": json.dumps(list(rc.KP)), "K_D": json.dumps(list(rc.KD)),
-        "Lambda": o.observer_gain, "observer_type": str(o.observer_type),
-        "observer_bandwidth_rad_s": o.observer_bandwidth_rad_s,
-        "Ts_s": o.Ts_s, "integrator": f"RK4, {o.substeps} step(s) per sample",
-        "duration_requested_s": o.duration_s, "aero_method": table.attrs.get("method", ""),
+        "Lambda": rc.observer_gain,
+        "observer_type": str(rc.given.get("observer_type", "paper")),
+        "observer_bandwidth_rad_s": rc.observer_bandwidth_rad_s,
+        "Ts_s": rc.Ts_s, "integrator": f"RK4, {rc.substeps} step(s) per sample",
+        "duration_requested_s": rc.duration_s, "aero_method": table.attrs.get("method", ""),
     }
 
 
-def _flag_stop(attrs: dict, case: CaseOptions, name: str, t_stop: float, reason: str,
+def _flag_stop(attrs: dict, rc: ResolvedCase, name: str, t_stop: float, reason: str,
                t_last: float) -> None:
     """Record a stop in the case's attributes and the log; ``on_divergence: fail`` turns
     it into an error instead."""
     attrs.update({"stopped_at_s": t_stop, "stop_reason": reason})
     log.warning("case %s: %s; the artifact ends at the last good sample t = %.2f s", name,
                 reason, t_last)
-    if case.on_divergence == OnDivergence.FAIL:
+    if rc.on_divergence == OnDivergence.FAIL:
         raise PipelineError(f"case {name}: {reason}")
 
 
@@ -308,7 +299,8 @@ def _setup_failure(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case:
                    name: str, exc: NumericalError) -> SimulationResult:
     """The result of a case whose setup failed numerically: its initial state alone,
     no thrust, no metrics, flagged with the reason (the job and the run go on)."""
-    plant, _ = build_plant(vehicle, table, basis, plant_options(case))
+    rc0 = resolve(case, basis.sizes["mode"])
+    plant, _ = build_plant(vehicle, table, basis, rc0.plant)
     nq, n_prop = sizes(plant)
     rc = resolve(case, nq)
     x0 = initial_state(rc, nq)
@@ -318,12 +310,12 @@ def _setup_failure(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case:
     Xm[0, :3] = x0[:3]
     Xm[0, 3:6] = quat_to_euler(x0[QUAT:QUAT + 4])
     Xref = z((1, n))
-    Xref[0, :3] = case.reference_start_m
+    Xref[0, :3] = rc.reference_start_m
     Xref[0, 5] = rc.psi_ref_rad
     H = History(x0[None, :], Xm, Xref, z((1, 2 * n_prop)), z((1, 2 * n_prop)), z((1, n_prop)),
                 z((1, n)), z((1, n)), z((1, n)), z((1, n)), z((1, n)), z((1, n_prop)),
                 z((1, 4)))
     attrs = {**_case_attrs(rc, name, table), "rhs_evaluations": 0, "wall_time_s": 0.0,
-             "status": SETUP_FAILED, "completed": 0, "guidance": str(case.guidance.type)}
-    _flag_stop(attrs, case, name, 0.0, f"{SETUP_FAILED}: {exc}", 0.0)
+             "status": SETUP_FAILED, "completed": 0, "guidance": str(rc.guidance.type)}
+    _flag_stop(attrs, rc, name, 0.0, f"{SETUP_FAILED}: {exc}", 0.0)
     return _result(name, attrs, H, 1, plant, vehicle, basis, None, None, {})
