@@ -32,8 +32,7 @@ def room_of(module: str) -> str | None:
         return None
     if len(parts) == 1:
         return "pipeline/__init__"
-    sub = PKG / parts[1]
-    return f"pipeline/{parts[1]}" if sub.is_dir() else f"pipeline/{parts[1]}"
+    return f"pipeline/{parts[1]}"  # a subpackage or a top-level module alike
 
 
 def module_name(path: Path) -> str:
