@@ -35,7 +35,7 @@ def _run(allocator, limits, B, Fs, state, als):
     Tv = np.zeros((n_prop, 2))
     sat = np.zeros(n_prop)
     for k in range(Fs.shape[0]):
-        allocate_into(allocator, limits, B, Fs[k], state, Tcmd, Tv, sat, als)
+        allocate_into(allocator, limits, B, Fs[k], state, Tcmd, Tv, sat, als, Tcmd)
         state.T[:] = Tv  # the next sample's warm start, as the loop carries it
     return Tv
 
@@ -62,7 +62,8 @@ def main() -> None:
     for kind in Allocation:
         allocator = Allocator(kind=kind.code, deformed=1, rows=B.shape[0],
                                     B0_pinv=np.linalg.pinv(B0),
-                                    W=allocation_weights(B0), qp_iter=300, qp_tol=1e-7)
+                                    W=allocation_weights(B0), qp_iter=300, qp_tol=1e-7,
+                              damping=0.1)
         _run(allocator, limits, B, Fs[:10], _state(nq, n_prop), alloc_scratch(nq, n_prop))
         als = alloc_scratch(nq, n_prop)
         t0 = time.perf_counter()

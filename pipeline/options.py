@@ -287,6 +287,9 @@ class Allocation(_Coded):
     PINV = "pinv"
     PRIORITIZED = "prioritized"
     CONSTRAINED = "constrained"
+    DIRECT = "direct"
+    """the law's own thrust where feasible, else the nearest feasible (a law that commands
+    thrust: lqr)"""
 
 
 class Feedforward(StrEnum):
@@ -531,6 +534,26 @@ class ActuatorOptions:
 
 
 @dataclass(frozen=True)
+class TruthOptions:
+    """The plant's truth departing from the model the controller was designed on (the
+    robustness studies, issue 24 §5): the controller, its design and its trim keep the
+    nominal model; the plant gets these. ``mass_scale`` multiplies the rigid-body inertia
+    (mass and moments of inertia as inertia, the centre of gravity kept; the weight and the
+    buoyancy stay: an error in what the model knows, not a heavier vehicle),
+    ``added_mass_scale`` the added mass, ``aero_scale`` every aerodynamic coefficient;
+    ``side_force_N`` is a steady force along body y (N)."""
+
+    mass_scale: float = 1.0
+    added_mass_scale: float = 1.0
+    aero_scale: float = 1.0
+    side_force_N: float = 0.0
+
+    @property
+    def nominal(self) -> bool:
+        return self == TruthOptions()
+
+
+@dataclass(frozen=True)
 class CaseOptions:
     """A simulation case (config.yaml ``cases.<name>``): every option and its default.
 
@@ -589,11 +612,17 @@ class CaseOptions:
     """added to the initial position (m, inertial): the perturbed starts of an ensemble"""
     initial_rotation_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """added to the initial Euler angles (roll, pitch, yaw; rad)"""
+    initial_sideslip_rad: float = 0.0
+    """on the track: the initial sideslip (rad; the body velocity at the same speed turned
+    to v = V sin beta)"""
+    initial_speed_error_m_s: float = 0.0
+    """on the track: added to the initial forward speed (m/s)"""
     bounds: tuple[float, float, float, float] = (2000.0, 100.0, 10.0, 1e4)
     on_divergence: OnDivergence = OnDivergence.TRUNCATE
     lqr: LQRWeights = field(default_factory=LQRWeights)
     guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
+    truth: TruthOptions = field(default_factory=TruthOptions)
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "cases") -> CaseOptions:
@@ -619,6 +648,8 @@ class CaseOptions:
             d["lqr"] = LQRWeights(**lq)
         if "actuators" in d:
             d["actuators"] = ActuatorOptions(**d["actuators"])
+        if "truth" in d:
+            d["truth"] = TruthOptions(**d["truth"])
         if "guidance" in d:
             g = dict(d["guidance"])
             if "type" in g:
@@ -754,6 +785,8 @@ class ResolvedCase:
     initial: Initial
     initial_offset_m: tuple[float, float, float]
     initial_rotation_rad: tuple[float, float, float]
+    initial_sideslip_rad: float
+    initial_speed_error_m_s: float
     reference_start_m: tuple[float, float, float]
     reference_velocity_m_s: tuple[float, float, float]
     """the track's velocity; for the open loop at ``initial_speed_m_s`` the speed scaled"""
@@ -770,6 +803,8 @@ class ResolvedCase:
     guidance: GuidanceOptions
     guided: bool
     actuators: ActuatorOptions
+    truth: TruthOptions
+    """the plant's departures from the controller's model"""
     bounds: tuple[float, float, float, float]
     on_divergence: OnDivergence
 
@@ -844,6 +879,10 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         speed = float(case.initial_speed_m_s)
         v_ref = speed * np.array([math.cos(psi_ref), math.sin(psi_ref), 0.0])
     guided = case.guidance.type != GuidanceType.NONE
+    if case.allocation == Allocation.DIRECT and c != Controller.LQR:
+        raise ConfigError(f"allocation: direct applies a law's own thrust; controller {c} "
+                          "commands a wrench (use pinv, prioritized or constrained, or the "
+                          "lqr)", "config.yaml", column="cases.allocation")
     if guided and c == Controller.OPEN_LOOP:
         raise ConfigError("guidance needs a closed-loop controller (open_loop has none)",
                           "config.yaml", column="cases.guidance")
@@ -866,12 +905,14 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         model_thrust_model=mtm, model_mount_shapes=mms, initial=case.initial,
         initial_offset_m=tuple(case.initial_offset_m),
         initial_rotation_rad=tuple(case.initial_rotation_rad),
+        initial_sideslip_rad=float(case.initial_sideslip_rad),
+        initial_speed_error_m_s=float(case.initial_speed_error_m_s),
         reference_start_m=tuple(case.reference_start_m),
         reference_velocity_m_s=tuple(float(x) for x in v_ref), speed_m_s=speed,
         psi_ref_rad=psi_ref, duration_s=float(case.duration_s), Ts_s=float(case.Ts_s),
         n_steps=int(round(case.duration_s / case.Ts_s)), substeps=int(case.substeps),
         open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr,
-        guidance=case.guidance, guided=guided, actuators=case.actuators,
+        guidance=case.guidance, guided=guided, actuators=case.actuators, truth=case.truth,
         bounds=tuple(case.bounds), on_divergence=case.on_divergence)
 
 

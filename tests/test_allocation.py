@@ -40,7 +40,7 @@ def _limits(f_max=FMAX, f_min=0.0, mu=(-np.pi, np.pi)):
 def _allocator(kind, B, W=None, qp_iter=3000, qp_tol=1e-10):
     return Allocator(kind=kind.code, deformed=1, rows=B.shape[0], B0_pinv=np.linalg.pinv(B),
                            W=allocation_weights(B) if W is None else W, qp_iter=qp_iter,
-                           qp_tol=qp_tol)
+                           qp_tol=qp_tol, damping=0.0)
 
 
 def _state(nq, n_prop):
@@ -52,7 +52,8 @@ def prioritized(B, F):
     """The prioritized allocation's command (before any limit)."""
     nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
     Tcmd, _, _, status = allocate(_allocator(Allocation.PRIORITIZED, B), _limits(np.inf), B, F,
-                                  _state(nq, n_prop), alloc_scratch(nq, n_prop))
+                                  _state(nq, n_prop), alloc_scratch(nq, n_prop),
+                                  np.zeros(2 * n_prop))
     assert status == 0
     return Tcmd
 
@@ -62,7 +63,7 @@ def constrained(B, F, W, f_max, limits=None):
     nq, n_prop = B.shape[0] - 6, B.shape[1] // 2
     _, Tv, sat, _ = allocate(_allocator(Allocation.CONSTRAINED, B, W),
                              limits or _limits(f_max), B, F, _state(nq, n_prop),
-                             alloc_scratch(nq, n_prop))
+                             alloc_scratch(nq, n_prop), np.zeros(2 * n_prop))
     return np.r_[Tv[:, 0], Tv[:, 1]], sat
 
 

@@ -35,6 +35,7 @@ BLOCKS: dict[str, type] = {
     "cases.*.lqr": opt.LQRWeights,
     "cases.*.guidance": opt.GuidanceOptions,
     "cases.*.actuators": opt.ActuatorOptions,
+    "cases.*.truth": opt.TruthOptions,
     "recordings": opt.RecordingOptions,
     "sweeps.*": opt.SweepOptions,
     "sweeps.*.summary": opt.SweepSummaryOptions,

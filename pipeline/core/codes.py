@@ -17,7 +17,7 @@ N_RIGID = 6
 
 THRUST_MODEL = {"paper": 0, "full": 1}
 """How a mount's rotation turns the thrust (MODEL.md §3)."""
-ALLOCATION = {"pinv": 0, "prioritized": 1, "constrained": 2}
+ALLOCATION = {"pinv": 0, "prioritized": 1, "constrained": 2, "direct": 3}
 """The allocators (MODEL.md §4, §7)."""
 LAW = {"open_loop": 0, "computed_torque": 1, "lqr": 2}
 """The control laws the compiled controller runs."""
@@ -29,8 +29,8 @@ CODES = {"ThrustModel": THRUST_MODEL, "Allocation": ALLOCATION, "LawKind": LAW,
 """The code tables of the option enums that have one, by the enum's class name."""
 
 PAPER_THRUST, FULL_THRUST = THRUST_MODEL["paper"], THRUST_MODEL["full"]
-PINV, PRIORITIZED, CONSTRAINED = (ALLOCATION["pinv"], ALLOCATION["prioritized"],
-                                  ALLOCATION["constrained"])
+PINV, PRIORITIZED, CONSTRAINED, DIRECT = (ALLOCATION["pinv"], ALLOCATION["prioritized"],
+                                          ALLOCATION["constrained"], ALLOCATION["direct"])
 OPEN_LOOP, COMPUTED_TORQUE, LQR = LAW["open_loop"], LAW["computed_torque"], LAW["lqr"]
 NO_OBSERVER, PAPER_OBSERVER, ESO = OBSERVER["none"], OBSERVER["paper"], OBSERVER["eso"]
 

@@ -71,13 +71,13 @@ error scaled into e_clip (2 (6 + nq)), the integral held within i_clip (3; 0: no
 integral action)."""
 
 Allocator = namedtuple("Allocator", ["kind", "deformed", "rows", "B0_pinv", "W", "qp_iter",
-                                     "qp_tol"])
+                                     "qp_tol", "damping"])
 """Thrust allocation: kind (PINV, PRIORITIZED, CONSTRAINED); deformed (0/1): with B at the
 current deformation (SEC, Eq. 16b) or the undeformed B0 (TTC, Eq. 16a) whose
 pseudo-inverse B0_pinv (2 n_prop, 6 + nq) is computed once (of the rows served); rows:
 the rows of B served, 6 + nq (all) or N_RIGID (the rigid-body rows only); W (6 + nq):
 row weights of the constrained least squares; qp_iter, qp_tol: its iteration limit and
-tolerance."""
+tolerance; damping: the direct allocation's (pipeline.sim.allocation.direct_into)."""
 
 Observer = namedtuple("Observer", ["kind", "Lam", "L"])
 """The disturbance observer (Eq. 19-23): kind (NO_OBSERVER, PAPER_OBSERVER, ESO); Lambda

@@ -32,7 +32,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from ..core.codes import CONSTRAINED, N_RIGID, PRIORITIZED
+from ..core.codes import CONSTRAINED, DIRECT, N_RIGID, PRIORITIZED
 from ..core.jit import helper, kernel, wrapper
 from ..core.linalg import jacobi_into, matvec_into, minnorm_into, pinv_solve_into
 from .limits import project_into, saturate_into, within_limits
@@ -120,10 +120,14 @@ def prioritized_into(B, F, out, als):
 
 
 @helper
-def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
-    """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2 over the feasible sets, from the warm start T0
-    (2 n_prop), into out; active (n_prop) 1 where a limit binds at the solution. B (r, m),
-    F and W (r) the rows served. Returns the iterations used."""
+def constrained_into(allocator, limits, B, F, W, T0, out, active, als, damping, Tt):
+    """min 1/2 |W (B T - F)|^2 + eps/2 |T|^2 + mu/2 |T - Tt|^2 over the feasible sets, from
+    the warm start T0 (2 n_prop), into out; active (n_prop) 1 where a limit binds at the
+    solution. B (r, m), F and W (r) the rows served. ``damping`` > 0 holds T near the target
+    Tt (2 n_prop) where the weighted wrench does not see it: mu = damping^2 lambda_max(H),
+    H = (W B)^T W B, so that a thrust pattern B does not see costs damping^2 of one it sees
+    fully (the damped least squares of the direct allocation); 0: none. Returns the
+    iterations used."""
     n = B.shape[0]
     m = B.shape[1]
     n_prop = m // 2
@@ -165,7 +169,8 @@ def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
         lam = lam_new
     L = 1.01 * lam if lam > 0 else 1.0
     eps = 1e-9 * L
-    L += eps
+    mu = damping * damping * L
+    L += eps + mu
     for r in range(n):
         WF[r] = W[r] * F[r]
     for c in range(m):
@@ -185,7 +190,7 @@ def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
     for _ in range(allocator.qp_iter):
         used += 1
         for r in range(m):
-            acc = eps * y[r] - g0[r]
+            acc = eps * y[r] - g0[r] + mu * (y[r] - Tt[r])
             for c in range(m):
                 acc += H[r, c] * y[c]
             xn[r] = y[r] - acc * inv_L
@@ -224,7 +229,7 @@ def constrained_into(allocator, limits, B, F, W, T0, out, active, als):
 
 
 @helper
-def allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
+def allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als, Tlaw):
     """The allocator's thrust for the demand Fc: the command Tcmd (2 n_prop, before the
     limits; the pseudo-inverse's for the constrained allocation) and the applied thrust
     Tv (n_prop, 2) with its saturation flags sat (n_prop). From the controller's ``state``
@@ -234,6 +239,9 @@ def allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
     a pseudo-inverse is left in als.status[0] (the loop stops the case on it)."""
     n_prop = Tv.shape[0]
     rigid = allocator.rows == N_RIGID
+    if allocator.kind == DIRECT:
+        direct_into(allocator, limits, B, state, Tcmd, Tv, sat, als, Tlaw)
+        return
     if allocator.kind == PRIORITIZED and not rigid:
         prioritized_into(B, Fc, Tcmd, als)
         saturate_into(limits, Tcmd, Tv, sat)
@@ -250,7 +258,8 @@ def allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
             T0[i] = state.T[i, 0]
             T0[n_prop + i] = state.T[i, 1]
         r = allocator.rows
-        constrained_into(allocator, limits, B[:r], Fc[:r], allocator.W[:r], T0, Tq, sat, als)
+        constrained_into(allocator, limits, B[:r], Fc[:r], allocator.W[:r], T0, Tq, sat, als,
+                         0.0, T0)
         for i in range(n_prop):
             Tv[i, 0] = Tq[i]
             Tv[i, 1] = Tq[n_prop + i]
@@ -258,24 +267,58 @@ def allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
     saturate_into(limits, Tcmd, Tv, sat)
 
 
+@helper
+def direct_into(allocator, limits, B, state, Tcmd, Tv, sat, als, Tlaw):
+    """The direct allocation: the law's own thrust Tlaw (2 n_prop; a law that commands
+    thrust, the LQR) where every propeller can give it, so that the loop runs the law as it
+    was designed (no round trip through B^+, which drops the part of the thrust in B's null
+    space that the design counted on); where a limit binds, the feasible thrust nearest to
+    it in the weighted wrench, damped towards it (constrained_into with the damping
+    ``allocator.damping``, warm-started from the previous sample's). One allocator, so the
+    command is continuous: as Tlaw enters the feasible set the solution reaches it."""
+    n_prop = Tv.shape[0]
+    for i in range(2 * n_prop):
+        Tcmd[i] = Tlaw[i]
+    if within_limits(limits, Tcmd):
+        saturate_into(limits, Tcmd, Tv, sat)  # (passes a feasible command untouched)
+        return
+    T0, Tq = als.T0, als.Tr
+    for i in range(n_prop):
+        T0[i] = state.T[i, 0]
+        T0[n_prop + i] = state.T[i, 1]
+    r = allocator.rows
+    F = als.res
+    for k in range(r):
+        acc = 0.0
+        for c in range(2 * n_prop):
+            acc += B[k, c] * Tlaw[c]
+        F[k] = acc
+    constrained_into(allocator, limits, B[:r], F[:r], allocator.W[:r], T0, Tq, sat, als,
+                     allocator.damping, Tlaw)
+    for i in range(n_prop):
+        Tv[i, 0] = Tq[i]
+        Tv[i, 1] = Tq[n_prop + i]
+
+
 @kernel
-def _allocate_kernel(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als):
-    allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als)
+def _allocate_kernel(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als, Tlaw):
+    allocate_into(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als, Tlaw)
     for i in range(Tv.shape[0]):  # the next call's warm start, as the loop carries it
         state.T[i, 0], state.T[i, 1] = Tv[i, 0], Tv[i, 1]
 
 
 @wrapper
-def allocate(allocator, limits, B, Fc, state, als):
+def allocate(allocator, limits, B, Fc, state, als, Tlaw):
     """One allocation for Python callers (the benchmark, the tests): an
     :data:`AllocationResult`: the command Tcmd (2 n_prop), the applied thrust Tv (n_prop, 2),
     the saturation flags sat (n_prop) and the status (< 0: a failed SVD). ``state``
     (pipeline.sim.scratch.ControllerState) carries the warm starts from call to call, as
-    in the loop (its T becomes this call's Tv); ``als`` is scratch."""
+    in the loop (its T becomes this call's Tv); ``als`` is scratch; Tlaw (2 n_prop) the
+    law's thrust (the direct allocation's target; ignored by the others)."""
     n_prop = B.shape[1] // 2
     Tcmd = np.zeros(2 * n_prop)
     Tv = np.zeros((n_prop, 2))
     sat = np.zeros(n_prop)
     als.status[0] = 0.0
-    _allocate_kernel(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als)
+    _allocate_kernel(allocator, limits, B, Fc, state, Tcmd, Tv, sat, als, Tlaw)
     return AllocationResult(Tcmd, Tv, sat, als.status[0])

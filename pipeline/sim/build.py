@@ -41,6 +41,7 @@ from ..options import (
     PlantOptions,
     ResolvedCase,
     ThrustModel,
+    TruthOptions,
 )
 from ..vehicle import Vehicle
 
@@ -277,6 +278,30 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
     return plant, fast
 
 
+def with_truth(plant: Plant, basis: xr.Dataset, vehicle: Vehicle, opts: PlantOptions,
+               truth: TruthOptions) -> Plant:
+    """The plant's truth departing from the nominal plant (pipeline.options.TruthOptions):
+    the rigid-body inertia times ``mass_scale`` (mass and moments as inertia; the weight,
+    the buoyancy and the centre of gravity kept), the added mass times
+    ``added_mass_scale``, the aerodynamic table times ``aero_scale``, a steady force
+    ``side_force_N`` along body y. The nominal plant when ``truth`` is nominal."""
+    if truth.nominal:
+        return plant
+    mass = mass_matrices(vehicle, basis, opts)
+    n = plant.inertia.M.shape[0]
+    M = plant.inertia.M.copy()
+    M[:N_RIGID, :N_RIGID] = (truth.mass_scale * mass.M_RB
+                             + truth.added_mass_scale * mass.M_A)
+    inertia = plant.inertia._replace(M=_c(M), Minv=_c(np.linalg.inv(M)),
+                                     m=float(truth.mass_scale * plant.inertia.m),
+                                     I0=_c(truth.mass_scale * plant.inertia.I0))
+    aero = plant.aero._replace(table=_c(truth.aero_scale * plant.aero.table))
+    F = plant.fault.F.copy() if plant.fault.F.size == n else np.zeros(n)
+    F[1] += float(truth.side_force_N)
+    return plant._replace(inertia=inertia, aero=aero,
+                          fault=plant.fault._replace(F=_c(F)))
+
+
 def model_of(plant: Plant, vehicle: Vehicle, basis: xr.Dataset, shapes: MountShapes,
              thrust_model: ThrustModel) -> Plant:
     """The controller's model of the plant: the plant with the mounts as the controller
@@ -345,6 +370,12 @@ def trim_thrust(plant: Plant, V: float, psi: float, kind: str = "trim") -> np.nd
     return T
 
 
+DIRECT_DAMPING = 0.1
+"""The direct allocation's damping (pipeline.sim.allocation.direct_into): a thrust pattern
+the weighted wrench does not see costs 0.1^2 = 1 % of one it sees fully, so the nearest
+feasible thrust stays near the law's where the wrench cannot tell them apart."""
+
+
 def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: np.ndarray,
                      lqr: list | None = None, guidance: np.ndarray | None = None,
                      qp_iter: int = 300, qp_tol: float = 1e-7,
@@ -382,7 +413,8 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
         allocator=Allocator(kind=rc.allocation.code, deformed=int(rc.deformed_allocation),
                               rows=int(rows), B0_pinv=_c(np.linalg.pinv(B0r)),
                               W=_c(allocation_weights(B0)),
-                              qp_iter=int(qp_iter), qp_tol=float(qp_tol)),
+                              qp_iter=int(qp_iter), qp_tol=float(qp_tol),
+                              damping=DIRECT_DAMPING),
         observer=Observer(kind=rc.observer.code, Lam=rc.observer_gain * np.eye(n),
                             L=np.array([3 * w, 3 * w * w, w**3])),
         limits=limits_part(vehicle, rc.actuators),

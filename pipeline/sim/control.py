@@ -267,7 +267,7 @@ def control_step_into(ctrl, t, x, state, cs, als):
         elif law.kind == LQR:
             lqr_into(law, ctrl.reference, x, nq, state, cs)
         allocate_into(ctrl.allocator, ctrl.limits, cs.B, cs.Fc, state, cs.Tcmd, cs.Tv, cs.sat,
-                      als)
+                      als, cs.Tl)
     actuate_into(ctrl.limits, cs.Tv, state.Ta, ctrl.reference.Ts, 1 if t == 0.0 else 0)
     n_prop = cs.Tv.shape[0]
     for i in range(n_prop):

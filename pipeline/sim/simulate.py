@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from dataclasses import asdict, dataclass
 
@@ -50,6 +51,7 @@ from .build import (
     model_of,
     shares_forces,
     trim_thrust,
+    with_truth,
 )
 from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive
 from .result import SimulationResult
@@ -63,13 +65,16 @@ SETUP_FAILED = "numerical failure: the case's setup"
 
 def initial_state(rc: ResolvedCase, nq: int) -> np.ndarray:
     """x(0): on the track at t = 0 (position, heading, the track's speed forward,
-    undeformed), or at rest at the origin."""
+    undeformed; moved by the case's initial offsets, rotation, sideslip and speed error),
+    or at rest at the origin (moved by the offsets and rotation)."""
     x = np.zeros(n_state(nq))
     d_phi, d_theta, d_psi = rc.initial_rotation_rad
     if rc.initial == Initial.ON_TRACK:
         x[POS:POS + 3] = rc.reference_start_m
         x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, rc.psi_ref_rad + d_psi)
-        x[VEL] = rc.speed_m_s
+        V = rc.speed_m_s + rc.initial_speed_error_m_s
+        x[VEL] = V * math.cos(rc.initial_sideslip_rad)
+        x[VEL + 1] = V * math.sin(rc.initial_sideslip_rad)
     else:
         x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, d_psi)
     x[POS:POS + 3] += np.asarray(rc.initial_offset_m, float)
@@ -121,9 +126,11 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
         if cache is not None:
             cache[pkey] = (plant, fast)
     trim = trim_thrust(plant, rc.speed_m_s, rc.psi_ref_rad, rc.open_loop_thrust)
-    # the controller's model: the plant as the controller knows it (its mounts); a designed
-    # law is designed on it, not on the plant's truth
+    # the controller's model: the nominal plant as the controller knows it (its mounts); a
+    # designed law is designed on it, not on the plant's truth (which may depart from the
+    # nominal plant: rc.truth, the robustness studies)
     model = model_of(plant, vehicle, basis, rc.model_mount_shapes, rc.model_thrust_model)
+    plant = with_truth(plant, basis, vehicle, rc.plant, rc.truth)
     designs = design = None
     nq = plant.structure.K.shape[0]
     if rc.law == LawKind.LQR:
@@ -142,8 +149,8 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     x0 = initial_state(rc, nq)
     G = None
     if rc.guided:
-        B0 = allocation_matrix(plant.mounts, np.zeros(nq), 0)
-        a_max, r_dot_max = limits(plant.inertia.M, B0, vehicle.thrust_limits.f_max_N,
+        B0 = allocation_matrix(model.mounts, np.zeros(nq), 0)  # what the controller knows
+        a_max, r_dot_max = limits(model.inertia.M, B0, vehicle.thrust_limits.f_max_N,
                                   rc.guidance.authority)
         G = line_of_sight(x0, rc.reference_start_m, np.asarray(rc.reference_velocity_m_s),
                           rc.duration_s, rc.Ts_s, rc.guidance, a_max, r_dot_max)

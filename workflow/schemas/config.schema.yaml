@@ -141,8 +141,8 @@ properties:
           description: paper (cancel all modelled forces) or keep_restoring (leave out F_S and the pendulum moment)
           enum: [paper, keep_restoring]
         allocation:
-          enum: [pinv, prioritized, constrained]
-          description: "thrust allocation: pinv (Moore-Penrose then clipping, the paper's), prioritized (rigid rows first, modes in their null space), constrained (least squares inside each propeller's 500 N disk)"
+          enum: [pinv, prioritized, constrained, direct]
+          description: "thrust allocation: pinv (Moore-Penrose then clipping, the paper's), prioritized (rigid rows first, modes in their null space), constrained (least squares inside each propeller's 500 N disk), direct (a law that commands thrust, lqr: its thrust where feasible, else the nearest feasible in the weighted wrench, damped towards it)"
         observer_type: {enum: [paper, eso], description: "paper: first-order, bandwidth Lambda; eso: third-order extended-state observer on the momentum"}
         observer_bandwidth_rad_s: {type: number, exclusiveMinimum: 0, maximum: 200, description: "ESO bandwidth (rad/s)"}
         KP: {type: array, items: {type: number, minimum: 0}, description: "K_P over the channels (1/s^2)"}
@@ -162,6 +162,8 @@ properties:
         added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none (default: see pipeline/options.py)"}
         initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
         initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
+        initial_sideslip_rad: {type: number, minimum: -1.5, maximum: 1.5, description: "on the track: the initial sideslip (rad), the body velocity turned about z at the same speed; a start of the region-of-attraction box"}
+        initial_speed_error_m_s: {type: number, minimum: -50, maximum: 50, description: "on the track: added to the initial forward speed (m/s)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
         open_loop_thrust: {enum: [trim, drag], description: "open loop's constant thrust: trim (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
         stiffness_scale: {type: number, exclusiveMinimum: 0, maximum: 1000000, description: "the modal stiffness times this (envelope pressure study), the damping times its square root (1)"}
@@ -205,6 +207,15 @@ properties:
           properties:
             mu_rate_max_deg_s: {type: number, exclusiveMinimum: 0, description: "largest vectoring-angle rate (deg/s)"}
             thrust_time_constant_s: {type: number, minimum: 0, maximum: 100, description: "first-order lag of the thrust magnitude (s; 0 instantaneous)"}
+        truth:
+          type: object
+          additionalProperties: false
+          description: "the plant's truth departing from the model the controller was designed on (robustness): the controller keeps the nominal model, the plant gets these"
+          properties:
+            mass_scale: {type: number, minimum: 0.1, maximum: 10, description: "the rigid-body inertia (mass and moments, CG kept) times this; weight and buoyancy unchanged (1)"}
+            added_mass_scale: {type: number, minimum: 0, maximum: 10, description: "the added mass times this (1)"}
+            aero_scale: {type: number, minimum: 0, maximum: 10, description: "every aerodynamic coefficient times this (1)"}
+            side_force_N: {type: number, minimum: -100000, maximum: 100000, description: "a steady force along body y the controller knows nothing of (N)"}
         guidance:
           type: object
           additionalProperties: false
