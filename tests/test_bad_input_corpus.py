@@ -402,6 +402,16 @@ def _copy_content(src, dst, line_needle, column, first=None):
     return f
 
 
+def _copy_mode(src, dst, line_needle, column, first):
+    """Give every export of one mode the bytes of another's, direction by direction."""
+    def f(root):
+        for d in "xyz":
+            put(root / dst.format(d=d), (root / src.format(d=d)).read_bytes())
+        return {"line": manifest_line(root, line_needle), "column": column,
+                **_first(root, first)}
+    return f
+
+
 def _mode_shares_file(root):
     return {"line": edit_manifest(root, "y: mechanical/mode_04_y.txt", "y: mechanical/"
                                   "mode_01_y.txt"),
@@ -762,17 +772,13 @@ CASES = [
          r"same file as structure.modes\[0\].files.y = 'mechanical/mode_01_y.txt' \(line \d+, "
          r"SHA-256 [0-9a-f]{12}\.\.\.\): two mode-shape components would be one export",
          column="structure.modes[3].files.y"),
-    Case("manifest-mode-copied-file", "mode 4's y export is a copy of mode 1's (same SHA-256)",
-         _copy_content("mechanical/mode_01_y.txt", "mechanical/mode_04_y.txt",
-                       "y: mechanical/mode_04_y.txt", "structure.modes[3].files.y",
-                       "y: mechanical/mode_01_y.txt"),
-         "manifest.yaml", r"has the same content as structure.modes\[0\].files.y"),
-    Case("mech-two-directions-one-export", "mode 2's x export is a copy of its z export",
-         _copy_content("mechanical/mode_02_z.txt", "mechanical/mode_02_x.txt",
-                       "x: mechanical/mode_02_x.txt", "structure.modes[1].files.z",
-                       "x: mechanical/mode_02_x.txt"),
-         "manifest.yaml", r"files.z = 'mechanical/mode_02_z.txt' has the same content as "
-         r"structure.modes\[1\].files.x"),
+    Case("manifest-mode-copied-file", "every export of mode 4 is a copy of mode 1's (one "
+         "mode's files given for another; a single shared export is accepted, issue 26)",
+         _copy_mode("mechanical/mode_01_{d}.txt", "mechanical/mode_04_{d}.txt",
+                    "files: {x: mechanical/mode_04_x.txt", "structure.modes[3].files",
+                    "files: {x: mechanical/mode_01_x.txt"),
+         "manifest.yaml", r"every export of mode 4 \(x, y, z\) has the content of mode 1's "
+                          r"\(line \d+, structure.modes\[0\].files\)"),
     Case("manifest-mode-file-is-report", "a mode-shape entry names a Fluent report file",
          _same_file("files", "{x: mechanical/mode_01_x.txt", f"{{x: {F0}",
                     "structure.modes[0].files.x", f"file: {F0}"), "manifest.yaml",

@@ -44,16 +44,18 @@ def test_tables_and_metadata(tiny, tmp_path):
 
 
 def test_solver_units_conversion(tiny, tmp_path):
-    """mm-t-s solver units: a mass-normalised shape converts by 1/sqrt(1000), not by 1e-3."""
+    """mm-t-s solver units: a mass-normalised shape converts by 1/sqrt(1000), not by 1e-3.
+    The node locations are written in mm too (the header's unit: the same mesh)."""
     base = ingest(tiny)
     _edit_manifest(tiny, lambda m: m["structure"].__setitem__("units",
                                                                {"length": "mm", "mass": "t"}))
     for f in (tiny / "mechanical").glob("mode_*.txt"):
         f.write_bytes(f.read_bytes().replace(b"(m)", b"(mm)"))
+        _rewrite_export(f, lambda n, xyz, v: (1e3 * xyz, v))
     conv = ingest(tiny)
     # header mm and solver mm: the numbers are shapes in t^-1/2 -> / sqrt(1000) in kg^-1/2
     np.testing.assert_allclose(conv.mode_shapes.uz, base.mode_shapes.uz / np.sqrt(1e3))
-    np.testing.assert_allclose(conv.mode_shapes.x, base.mode_shapes.x * 1e-3)
+    np.testing.assert_allclose(conv.mode_shapes.x, base.mode_shapes.x, rtol=1e-4)
     np.testing.assert_allclose(conv.modes.gamma_z, base.modes.gamma_z * np.sqrt(1e3))
     np.testing.assert_allclose(conv.modes.gamma_ry, base.modes.gamma_ry * np.sqrt(1e3) * 1e-3)
 

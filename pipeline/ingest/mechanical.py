@@ -332,7 +332,8 @@ def parse_frequencies(path: str | Path) -> pd.DataFrame:
         if f < 0:
             raise InputError(f"negative frequency {f}", path, line, names[i_f])
         freqs.append(f)
-    df = pd.DataFrame({"mode": modes, "frequency_hz": freqs})
+    df = pd.DataFrame({"mode": modes, "frequency_hz": freqs, "line": [ln for ln, _ in rows]})
+    df.attrs["frequency_column"] = names[i_f]
     _check_unique_modes(df, rows, path)
     return df
 
@@ -343,7 +344,8 @@ PARTICIPATION_COLUMNS = ("X", "Y", "Z", "ROTX", "ROTY", "ROTZ")
 def parse_participation(path: str | Path) -> pd.DataFrame:
     """Parse the participation-factor table (file units; conversion happens at ingest).
 
-    Returns columns mode, frequency_hz (if present), X, Y, Z, ROTX, ROTY, ROTZ.
+    Returns columns mode, X, Y, Z, ROTX, ROTY, ROTZ, frequency_hz (when the table has a
+    frequency column) and line (of each row).
     """
     path = Path(path)
     names, rows, _ = _table(path, "participation-factor table")
@@ -359,12 +361,23 @@ def parse_participation(path: str | Path) -> pd.DataFrame:
     for c in PARTICIPATION_COLUMNS:
         out[c] = []
     i_mode = up.index("MODE")
+    freq = None
+    if any(split_unit(n)[0].lower() == "frequency" for n in names):
+        freq = _frequency_column(names, path)
+    if freq is not None:
+        out["frequency_hz"] = []
     for line, cells in rows:
         out["mode"].append(_mode_number(cells[i_mode], path, line))
         for c in PARTICIPATION_COLUMNS:
             j = up.index(c)
             out[c].append(parse_float(cells[j], path, line, names[j]))
+        if freq is not None:
+            out["frequency_hz"].append(parse_float(cells[freq[0]], path, line, names[freq[0]])
+                                       * freq[1])
+    out["line"] = [ln for ln, _ in rows]
     df = pd.DataFrame(out)
+    if freq is not None:
+        df.attrs["frequency_column"] = names[freq[0]]
     _check_unique_modes(df, rows, path)
     return df
 

@@ -32,6 +32,7 @@ is zero at every node.
 
 from __future__ import annotations
 
+import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ from ..io import file_sha256, provenance, tree_sha256, write_parquet
 from ..manifest import Manifest, _dotted, load_manifest
 from ..safety import read_regular
 from ..vehicle import VEHICLE_FILE, Vehicle, vehicle_from_manifest, write_vehicle
+from .campaign import check_angle_units
 from .fluent import ReportFile, parse_report
 from .mechanical import (
     PARTICIPATION_COLUMNS,
@@ -51,6 +53,9 @@ from .mechanical import (
     parse_frequencies,
     parse_participation,
 )
+from .modal_checks import check_elastic, check_mesh_frame, check_tables_agree
+
+log = logging.getLogger(__name__)
 
 TABLES = ("conditions", "coefficient_histories", "monitor_histories", "mode_shapes", "modes")
 """The Parquet tables of the stage (beside them, ``vehicle.json``)."""
@@ -220,6 +225,7 @@ def _long_table(parts: list[dict], cat_cols: dict[str, list[str]]) -> pd.DataFra
 
 def read_histories(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, dict]:
     """Parse every condition's coefficient and monitor file."""
+    check_angle_units(m)
     aero = m.data["aero"]
     dt = aero.get("time_step_s")
     coefs = aero["coefficients"]
@@ -346,14 +352,20 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
             freq_of[e["mode"]] = float(rst.frequency_hz[k])
         shapes = np.asarray(shapes)
         src_units["rst"] = "solver units"
+        check_elastic(entries if st.get("modes") else [], freq_of, m, path)
+        frame_source, frame_unit = path, None
     else:
         entries = st["modes"]
         node = xyz = None
         ref_file = None
         shape_list = []
         seen: dict[str, tuple[tuple, str]] = {}  # content hash -> (manifest key, file)
+        by_path: dict[Path, tuple[tuple, str]] = {}  # resolved file -> (manifest key, file)
+        hashes_of: list[dict[str, str]] = []  # per mode: direction -> content hash
+        notes: list[str] = []
         for i, e in enumerate(entries):
             comp = {}
+            mode_hashes: dict[str, str] = {}
             if not np.allclose(R, np.eye(3)) and set(e["files"]) != {"x", "y", "z"}:
                 raise InputError(f"mode {e['mode']}: with a rotated structure.to_body all three "
                                  "directions x, y, z must be exported", m.path,
@@ -367,23 +379,37 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                 src_units[rel] = ex.source_units
                 if ex.header_encoding != "utf-8":
                     src_units.setdefault("header_encodings", {})[rel] = ex.header_encoding
-                if h in seen and np.any(ex.value != 0):
-                    # one export for two components is only harmless when it is all zero
-                    k0, rel0 = seen[h]
-                    how = "is the same file as" if rel0 == rel else "has the same content as"
-                    raise InputError(f"{_dotted(key)} = {quote(rel)} {how} {_dotted(k0)} = "
-                                     f"{quote(rel0)} "
-                                     f"(line {m.line(k0)}, SHA-256 {h[:12]}...): two mode-shape "
-                                     "components would be one export; expected an export per "
-                                     "mode and direction", m.path, m.line(key), _dotted(key),
+                nonzero = bool(np.any(ex.value != 0))
+                same = by_path.get(path)
+                if same is not None and nonzero:
+                    # one file for two components: the same entry written twice (a slip);
+                    # only harmless when the deformation is zero at every node
+                    k0, rel0 = same
+                    raise InputError(f"{_dotted(key)} = {quote(rel)} is the same file as "
+                                     f"{_dotted(k0)} = {quote(rel0)} (line {m.line(k0)}, SHA-256 "
+                                     f"{h[:12]}...): two mode-shape components would be one "
+                                     "export; expected an export per mode and direction",
+                                     m.path, m.line(key), _dotted(key),
                                      hint="correct the copy-paste slip in one of the two "
-                                          "entries; identical exports are accepted only when "
-                                          "the deformation is zero at every node")
+                                          "entries; one file serves several components only "
+                                          "when the deformation is zero at every node")
+                by_path.setdefault(path, (key, rel))
+                if h in seen and nonzero:
+                    # two exports with one content: an axisymmetric hull's degenerate pair
+                    # (mode 1's z is mode 2's y: Mechanical's header names no axis) is right
+                    # data; a note, not a refusal (issue 26)
+                    k0, rel0 = seen[h]
+                    notes.append(f"{_dotted(key)} = {quote(rel)} has the content of "
+                                 f"{_dotted(k0)} = {quote(rel0)} (SHA-256 {h[:12]}...)")
                 seen.setdefault(h, (key, rel))
+                mode_hashes[d] = h
                 if node is None:
                     order = np.argsort(ex.node, kind="stable")
                     node, xyz, ref_file = ex.node[order], ex.xyz[order], path
                     scale = np.max(np.ptp(xyz, axis=0)) or 1.0
+                    frame_source = path
+                    frame_unit = next((u for k, u in (ex.source_units or {}).items()
+                                       if str(k).lower().startswith("x loc")), None)
                 else:
                     order = _align(ex.node, node, path, ref_file)
                     if not np.allclose(ex.xyz[order], xyz, rtol=0, atol=1e-4 * scale):
@@ -396,6 +422,8 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                                          column="Node Number")
                 # ex.value is value * L(header); phi_SI = value * L(header) / L(solver) / sqrt(M)
                 comp[d] = ex.value[order] / Ls / np.sqrt(Ms)
+            _whole_mode_copy(mode_hashes, hashes_of, i, e, m)
+            hashes_of.append(mode_hashes)
             arr = np.zeros((node.size, 3))
             for j, d in enumerate("xyz"):
                 if d in comp:
@@ -411,12 +439,22 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                 raise InputError(f"mode {e['mode']} is not in {freq_path.name} (modes there: "
                                  f"{sorted(freq_of)})", m.path, m.line(("structure", "modes", i)),
                                  "structure.modes")
+        check_elastic(entries, freq_of, m, freq_path, dict(zip(fdf["mode"], fdf["line"])))
+    if "rst_file" not in st and notes:
+        src_units["shared_exports"] = notes
+        log.warning("%d mode-shape export(s) with another export's content (accepted: a "
+                    "degenerate pair of an axisymmetric hull gives them): %s", len(notes),
+                    "; ".join(notes[:5]))
     xyz_body = xyz @ R.T + origin
+    check_mesh_frame(xyz_body, m, frame_source, frame_unit)
     shapes_body = shapes @ R.T
     gam = {c: np.full(len(entries), np.nan) for c in PARTICIPATION_COLUMNS}
     if "participation_file" in st:
         ppath = m.resolve(st["participation_file"], ("structure", "participation_file"))
-        pdf = parse_participation(ppath).set_index("mode")
+        praw = parse_participation(ppath)
+        if "frequencies_file" in st and m.resolve(st["frequencies_file"]) != ppath:
+            check_tables_agree(fdf, praw, freq_path, ppath)
+        pdf = praw.set_index("mode")
         hashes[st["participation_file"]] = file_sha256(ppath)
         for i, e in enumerate(entries):
             if e["mode"] not in pdf.index:
@@ -452,6 +490,24 @@ def read_modes(m: Manifest) -> tuple[pd.DataFrame, pd.DataFrame, dict, dict]:
                                                "gamma_ry", "gamma_rz")):
         modes_df[name] = gam[c]
     return shapes_df, modes_df, hashes, src_units
+
+
+def _whole_mode_copy(mode_hashes: dict[str, str], earlier: list[dict[str, str]], i: int,
+                     e: dict, m: Manifest) -> None:
+    """Refuse a mode whose every export has the content of another mode's, direction by
+    direction: one mode's files given for another (or one mode exported twice under two
+    numbers), the one sharing that is evidence of a copy mistake (issue 26). Sharing
+    between single exports is accepted (see the note in :func:`read_modes`)."""
+    for k, other in enumerate(earlier):
+        if other and other == mode_hashes:
+            key, first = ("structure", "modes", i, "files"), ("structure", "modes", k, "files")
+            raise InputError(
+                f"{_dotted(key)}: every export of mode {e['mode']} ({', '.join(sorted(other))}) "
+                f"has the content of mode {m.data['structure']['modes'][k]['mode']}'s "
+                f"(line {m.line(first)}, {_dotted(first)}): one mode's exports would be "
+                "another's; expected each mode's own exports", m.path, m.line(key),
+                _dotted(key), hint="correct the copy-paste slip (the files of another mode, "
+                                   "or one mode exported under two numbers)")
 
 
 _NAME_AXIS = re.compile(r"(?:^|[_\-\s.])(?:u|d)?([xyz])$", re.IGNORECASE)
