@@ -175,6 +175,11 @@ class ModalBasisOptions:
         Largest difference between the manifest's rigid-body mass matrix and the nodal
         model's, entry by entry relative to sqrt(M_ii M_jj) (measured: 1e-4 on the
         reference's mass and CG, 0.0023 on skyship_b, 0.0084 on the example).
+    normalisation_rtol : float
+        Largest |phi^T M_nodal phi - 1| of an exported mode (the shapes' mass
+        normalisation; measured: 0.004 on the reference, 0.013 on drawn 566-node
+        vehicle; a unit slip is a factor 1000, a shape normalised to a unit maximum
+        orders of magnitude).
     """
 
     selection: str = "paper"
@@ -191,6 +196,7 @@ class ModalBasisOptions:
     participation_rtol: float = 0.2
     origin_rtol: float = 0.01
     rigid_mass_rtol: float = 0.02
+    normalisation_rtol: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("modes", "orders", "directions"):
@@ -226,7 +232,7 @@ class ModalBasisOptions:
         if self.n_slices < 20:
             raise ConfigError(f"n_slices = {self.n_slices}; expected >= 20")
         for name in ("rank_rtol", "zero_row_rtol", "participation_rtol", "origin_rtol",
-                     "rigid_mass_rtol"):
+                     "rigid_mass_rtol", "normalisation_rtol"):
             v = getattr(self, name)
             if not (0.0 < v < 1.0):
                 raise ConfigError(f"{name} = {v}; expected 0 < value < 1")
@@ -234,7 +240,8 @@ class ModalBasisOptions:
 
 PYTHON_ONLY: dict[type, tuple[str, ...]] = {
     ModalBasisOptions: ("window_nodes", "n_slices", "rank_rtol", "zero_row_rtol",
-                        "participation_rtol", "origin_rtol", "rigid_mass_rtol"),
+                        "participation_rtol", "origin_rtol", "rigid_mass_rtol",
+                        "normalisation_rtol"),
 }
 """Option fields the configuration schema does not list: the Python API sets them,
 config.yaml cannot (the numerical knobs and tolerances of the modal basis)."""

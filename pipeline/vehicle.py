@@ -73,16 +73,25 @@ class PointMass:
     attach_x_m: float | None = None
 
 
+GAS_LOCATIONS = ("volume", "envelope")
+"""How the FE model carried the gas and the internal structure
+(``structure.mass_model.gas_location``): as section masses in the volume, or as
+non-structural mass spread uniformly over the envelope."""
+
+
 @dataclass(frozen=True)
 class MassModel:
     """The structural mass distribution the modal basis is checked against
     (``structure.mass_model``): envelope areal density (kg/m^2), lifting gas and
-    internal structure per m^3 of hull volume (kg/m^3), concentrated masses."""
+    internal structure per m^3 of hull volume (kg/m^3), concentrated masses, and where
+    the FE model put the gas and the internal structure (``gas_location``, one of
+    :data:`GAS_LOCATIONS`)."""
 
     envelope_areal_density_kg_m2: float = 0.0
     gas_density_kg_m3: float = 0.0
     internal_structure_density_kg_m3: float = 0.0
     concentrated_masses: tuple[PointMass, ...] = ()
+    gas_location: str = "volume"
 
 
 @dataclass(frozen=True)
@@ -164,6 +173,13 @@ class Vehicle:
             cut = max(key.rfind("."), key.rfind("["))
             key = key[:cut] if cut > 0 else ""
         return self.source.get("path"), lines.get(key)
+
+    def mode_source(self, mode: int) -> dict:
+        """Where ingest read a mode's shape: ``key`` (its manifest entry,
+        ``structure.modes[i]``) and ``files`` ({direction: manifest-relative export});
+        empty files for a vehicle of an older artifact or a ``.rst`` result."""
+        d = (self.source.get("modes") or {}).get(str(int(mode))) or {}
+        return {"key": d.get("key", "structure.modes"), "files": dict(d.get("files") or {})}
 
     def participation_source(self) -> dict:
         """How ingest read the participation factors: ``file`` (the raw file, or None),
@@ -281,7 +297,9 @@ def vehicle_from_manifest(manifest) -> Vehicle:
     """The :class:`Vehicle` of a loaded, validated manifest (pipeline.manifest), in SI.
 
     Raises InputError naming the manifest and key for what a schema cannot check:
-    two propellers with one name, an inverted thrust or vectoring range.
+    two propellers with one name, an inverted thrust or vectoring range, and a vehicle
+    that cannot exist (:func:`pipeline.realisability.check_vehicle`: inertia no mass
+    distribution has, a CG outside the vehicle, two propellers in one place).
     """
     data = manifest.data
     veh = data["vehicle"]
@@ -312,11 +330,12 @@ def vehicle_from_manifest(manifest) -> Vehicle:
             gas_density_kg_m3=float(mm.get("gas_density_kg_m3", 0.0)),
             internal_structure_density_kg_m3=float(
                 mm.get("internal_structure_density_kg_m3", 0.0)),
+            gas_location=str(mm.get("gas_location", GAS_LOCATIONS[0])),
             concentrated_masses=tuple(
                 PointMass(c["name"], float(c["mass_kg"]), _vec(c["position_m"]),
                           None if c.get("attach_x_m") is None else float(c["attach_x_m"]))
                 for c in mm.get("concentrated_masses", []) or []))
-    return Vehicle(
+    vehicle = Vehicle(
         name=str(data.get("name", manifest.name)),
         length_m=float(veh["length_m"]), max_diameter_m=float(veh["max_diameter_m"]),
         volume_m3=float(veh["volume_m3"]), mass_kg=float(veh["mass_kg"]),
@@ -345,8 +364,22 @@ def vehicle_from_manifest(manifest) -> Vehicle:
         envelope={k: float(v) for k, v in (veh.get("envelope") or {}).items()},
         description=str(data.get("description", "")),
         source={"path": str(path), "lines": _vehicle_lines(manifest),
-                "participation": _participation_source(manifest)},
+                "participation": _participation_source(manifest),
+                "modes": _mode_sources(manifest)},
     )
+    from .realisability import check_vehicle
+
+    check_vehicle(vehicle)  # inertia, CG, propellers: a vehicle that can exist
+    return vehicle
+
+
+def _mode_sources(manifest) -> dict:
+    """{mode number: {key, files}} of the manifest's structure.modes (what a later stage's
+    message names for a mode's shape)."""
+    st = manifest.data.get("structure") or {}
+    return {str(int(e["mode"])): {"key": f"structure.modes[{i}]",
+                                  "files": {d: str(f) for d, f in (e.get("files") or {}).items()}}
+            for i, e in enumerate(st.get("modes") or [])}
 
 
 def _participation_source(manifest) -> dict:
@@ -363,9 +396,16 @@ def _participation_source(manifest) -> dict:
 VEHICLE_KEYS = ("vehicle", "atmosphere", "aero.reference", "monitors", "structure.mass_model")
 """The manifest sections the vehicle is made of."""
 MESSAGE_KEYS = ("structure.participation_file", "structure.participation_about",
-                "structure.to_body", "structure.units")
+                "structure.to_body", "structure.units", "structure.modes",
+                "structure.frequencies_file", "structure.rst_file")
 """Manifest keys a later stage's message may name (the fit's check of the participation
 factors), whose lines the vehicle records too."""
+
+
+EXACT_KEYS = ("aero", "aero.conditions", "aero.time_step_s", "aero.coefficients")
+"""Manifest keys whose own line (not their entries') the vehicle records: a later stage's
+message about the conditions as a whole names them (10,000 conditions would otherwise put
+70,000 lines into vehicle.json)."""
 
 
 def _vehicle_lines(manifest) -> dict[str, int]:
@@ -374,7 +414,7 @@ def _vehicle_lines(manifest) -> dict[str, int]:
     out = {}
     for key, line in manifest.lines.items():
         d = _dotted(key)
-        if d.startswith(VEHICLE_KEYS + MESSAGE_KEYS):
+        if d.startswith(VEHICLE_KEYS + MESSAGE_KEYS) or d in EXACT_KEYS:
             out[d] = line
     return dict(sorted(out.items()))
 

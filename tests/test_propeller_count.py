@@ -1,7 +1,7 @@
 """Any number of propellers (issue 15 §2): the count comes from the vehicle, never a literal.
 
 Generated vehicles: the reference dataset with its six propellers replaced by 3 (the
-ZLT-NT layout: two lateral and one aft on the axis), 4 and 8, through the whole chain
+ZLT-NT layout: two lateral and one aft, here under the tail), 4 and 8, through the whole chain
 (ingest of the edited manifest, the modal basis fitted for those mounts, the reference
 aerodynamic table) and every case of config.yaml for a few seconds of simulated time:
 no exception, no numerical failure, every array sized by the count. A count the
@@ -28,7 +28,9 @@ from conftest import REPO, _load
 
 CFG = load_config(REPO / "config.yaml")
 LAYOUTS = {
-    3: [[12.0, 8.0, 0.0], [12.0, -8.0, 0.0], [-20.0, 0.0, 0.0]],
+    # the aft unit under the tail, outside the envelope (radius 3.05 m there): on the axis
+    # it would be in the gas, which ingest refuses (issue 26)
+    3: [[12.0, 8.0, 0.0], [12.0, -8.0, 0.0], [-20.0, 0.0, 4.0]],
     4: [[15.0, 8.0, 0.0], [-12.0, 8.0, 0.0], [15.0, -8.0, 0.0], [-12.0, -8.0, 0.0]],
     8: [[x, y, 0.0] for y in (8.0, -8.0) for x in (17.0, 6.0, -6.0, -17.0)],
 }

@@ -224,6 +224,13 @@ properties:
             type: number
             minimum: 0
             description: internal-structure mass per m^3 of hull volume, distributed like the gas
+          gas_location:
+            enum: [volume, envelope]
+            description: >
+              how the FE model carried the gas and the internal structure: volume (default)
+              as section masses in the hull's volume moving with the axis, or envelope as
+              non-structural mass spread uniformly over the envelope (a shell's mass per
+              area), which gives them the rotary inertia of the envelope
           concentrated_masses:
             type: array
             items:

@@ -516,6 +516,12 @@ def cross_error(err_theta: np.ndarray, arm: np.ndarray) -> np.ndarray:
                      np.hypot(e[0] * a[1], e[1] * a[0])])
 
 
+STATION_RTOL = 1e-4
+"""A station may lie outside the mesh's x-range by this fraction of the hull length: the
+export prints 5 significant digits, so a tip written exactly (``x = -20.8225``) lies
+outside its printed node (``-2.0822e+001``) by up to 5e-5 of the coordinate."""
+
+
 def check_station(fit: AxisFit, x: float, what: str, vehicle: Vehicle, key: str) -> None:
     """Raise InputError when station x (m) is outside the mesh's x-range.
 
@@ -532,7 +538,9 @@ def check_station(fit: AxisFit, x: float, what: str, vehicle: Vehicle, key: str)
         Dotted manifest key of that quantity (``vehicle.propellers[0]``); the message
         names the manifest and line :meth:`pipeline.vehicle.Vehicle.where` gives for it.
     """
-    tol = 1e-9 * fit.extent
+    # a station at a tip, written from the CAD, may lie outside the exported mesh by the
+    # rounding of Mechanical's 5 significant digits (5e-5 of the coordinate): accepted
+    tol = STATION_RTOL * fit.extent
     if not (fit.x_min - tol <= x <= fit.x_max + tol):
         path, line = vehicle.where(key)
         raise InputError(f"{what} is at x = {x:g} m, outside the mesh's x-range "

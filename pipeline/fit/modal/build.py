@@ -27,19 +27,29 @@ axis is the body x axis (y = z = 0). See ``docs/modal_basis.md``.
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import xarray as xr
 
+from ...errors import InputError
 from ...options import ModalBasisOptions
+from ...realisability import check_mounts
 from ...vehicle import Vehicle
 from .added_mass import lamb_added_mass
 from .axis_fit import AxisFit, supported_spans
 from .classify import classify_modes, label_agreement
-from .consistency import check_participation, check_rigid_mass
+from .consistency import check_normalisation, check_participation, check_rigid_mass
 from .dataset import MassReport, basis_dataset
-from .mass import MassModel, attach_station, resolve_mass_model, vehicle_mass_model
+from .mass import (
+    MassModel,
+    attach_station,
+    nodal_gram,
+    resolve_mass_model,
+    rigid_fields,
+    vehicle_mass_model,
+)
 from .mass_sources import comparison, coupled_modes, system_eigenvalues
 from .matrices import gravity_buoyancy, modal_matrices
 from .points import check_points, point_shapes, station_shapes, vehicle_points
@@ -116,10 +126,14 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
     fit, spans = _hull_axis_fit(ns, vehicle, options.window_nodes)
     points = vehicle_points(vehicle)
     check_points(fit, points, vehicle)
+    check_mounts(fit.radius_at, (fit.x_min, fit.x_max), vehicle)
     mm = _mass_model(vehicle, fit, ns, options.n_slices)
     classes = classify_modes(fit, mm, ns, t["frequency_hz"].to_numpy(float))
     agree = label_agreement(t, ns, classes)
-    coords = select_coordinates(options, t, ns, classes, MODES_SOURCE)
+    try:
+        coords = select_coordinates(options, t, ns, classes, MODES_SOURCE)
+    except InputError as exc:
+        raise _selection_error(exc, vehicle, options) from None
     fields = coordinate_fields(coords, ns)
     ps = point_shapes(fit, fields, points.positions, [c.component for c in coords])
     st = station_shapes(fit, fields, options.n_stations)
@@ -136,6 +150,63 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
                          points, ps, st, mat, gb, ar, mass)
 
 
+def _selection_error(exc: InputError, vehicle: Vehicle, options: ModalBasisOptions
+                     ) -> InputError:
+    """A basis selection the exported modes cannot give, naming the inputs to fix: the
+    manifest's ``structure.modes`` (which modes are exported, and their kind, order and
+    direction) and the configuration's ``fit.modal_basis``, not ingest's modes table
+    (issue 26)."""
+    if exc.path != MODES_SOURCE:
+        return exc
+    man, line = vehicle.where("structure.modes")
+    hint = ((exc.hint + "; ") if exc.hint else "") + (
+        f"export the mode (with its kind, order and direction), or choose another basis in "
+        f"config.yaml: fit.modal_basis (selection {options.selection!r}: paper, modes, "
+        "auto; orders, directions), for one dataset under dataset_overrides.<dataset>")
+    return InputError(exc.message, man, line, "structure.modes", hint=hint)
+
+
+GAS_WHERE = {"volume": "in the volume (section masses moving with the hull axis)",
+             "envelope": "as non-structural mass on the envelope"}
+
+
+def _gas_note(exc: InputError, vehicle: Vehicle, fit: AxisFit, mm: MassModel,
+              ns: NodalShapes, options: ModalBasisOptions, checks) -> InputError:
+    """The refusal of a mass check with what the other gas location would give: the FE
+    model may have carried the gas (and the internal structure) in the volume or as
+    non-structural mass on the envelope, and a mismatch of the torsion factors or of the
+    roll inertia is what the wrong assumption looks like (issue 26). The checks are run
+    again with the other one; the message says whether it reconciles the numbers."""
+    cur = mm.gas_location
+    other = "envelope" if cur == "volume" else "volume"
+    alt = resolve_mass_model(vehicle, fit, ns.xyz, options.n_slices, gas_location=other)
+    rig = rigid_fields(ns.xyz)
+    ne = ns.u.shape[0]
+    g = nodal_gram(fit, alt, np.concatenate([ns.u, rig]))
+    man, line = vehicle.where("structure.mass_model")
+    where = f"{Path(man or '').name} line {line}"
+    try:
+        part, rigid = checks(g[:ne, ne:], g[ne:, ne:], np.diag(g[:ne, :ne]).copy())
+    except InputError as again:
+        first = again.message.split("; ")[0]
+        note = (f"; the other gas location does not reconcile them either (with "
+                f"structure.mass_model.gas_location: {other}, {GAS_WHERE[other]}: "
+                f"{first[:300]})")
+    else:
+        note = (f"; with structure.mass_model.gas_location: {other} (the FE model's gas and "
+                f"internal structure {GAS_WHERE[other]}) instead of {cur} ({where}) they "
+                f"agree: participation factors to {part.max_error:.2g} of the rigid-body "
+                f"norm, mode shapes' normalisation to "
+                f"{float(np.abs(np.diag(g[:ne, :ne]) - 1).max()):.2g}, mass properties to "
+                f"{rigid.max_error:.2g} of sqrt(M_ii M_jj)")
+    hint = exc.hint
+    if "gas_location" not in (hint or ""):
+        hint = ((hint + "; ") if hint else "") + (
+            f"structure.mass_model.gas_location ({cur} now) says where the FE model carried "
+            "the gas: volume or envelope")
+    return InputError(exc.message + note, exc.path, exc.line, exc.column, hint=hint)
+
+
 def mass_report(options: ModalBasisOptions, vehicle: Vehicle, fit: AxisFit, mm: MassModel,
                 ns: NodalShapes, t: pd.DataFrame, mat, families: list[tuple[str, str]]
                 ) -> MassReport:
@@ -143,10 +214,19 @@ def mass_report(options: ModalBasisOptions, vehicle: Vehicle, fit: AxisFit, mm: 
     added mass, the side-by-side table, the M_sys eigenvalues of every mass source and the
     coupled free-free modes of the fe one (``families``: each coordinate's kind and
     direction)."""
-    part = check_participation(t[list(GAMMA_COLUMNS)].to_numpy(float), mat.gamma_nodal,
-                               mat.rigid_nodal, mat.mass_exported, ns.modes, fit.extent,
-                               options.participation_rtol, options.origin_rtol, vehicle)
-    rigid = check_rigid_mass(vehicle, mat.rigid_nodal, options.rigid_mass_rtol)
+    gamma = t[list(GAMMA_COLUMNS)].to_numpy(float)
+
+    def checks(gamma_nodal, rigid_nodal, mass_exported):
+        check_normalisation(mass_exported, ns.modes, ns.u, options.normalisation_rtol, vehicle)
+        part = check_participation(gamma, gamma_nodal, rigid_nodal, mass_exported, ns.modes,
+                                   fit.extent, options.participation_rtol, options.origin_rtol,
+                                   vehicle)
+        return part, check_rigid_mass(vehicle, rigid_nodal, options.rigid_mass_rtol)
+
+    try:
+        part, rigid = checks(mat.gamma_nodal, mat.rigid_nodal, mat.mass_exported)
+    except InputError as exc:
+        raise _gas_note(exc, vehicle, fit, mm, ns, options, checks) from None
     lamb = lamb_added_mass(fit, mm, vehicle.atmosphere.density_kg_m3)
     table = comparison(vehicle, mat.rigid_nodal, lamb.matrix)
     eig, scaled = system_eigenvalues(vehicle, (mat.rigid_nodal, mat.mre_nodal, mat.m_nodal),

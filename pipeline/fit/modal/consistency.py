@@ -31,6 +31,7 @@ whether or not it stops the run. See ``docs/modal_basis.md`` §4a.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -190,6 +191,11 @@ def check_participation(file: np.ndarray, nodal: np.ndarray, rigid_nodal: np.nda
     jt, kt = np.unravel_index(int(np.nanargmax(err[:, :3])), err[:, :3].shape)
     if err[jt, kt] > rtol:
         raise mismatch(jt, kt, float(err[jt, kt]))
+    if chk.max_error <= rtol:
+        # every factor agrees: the point estimate (in the summary) is the nodal model's
+        # discretisation seen through o x Gamma_t, ill-conditioned where Gamma_t is small
+        # (0.9 m and 4.2 m on a drawn 143 m vehicle whose factors agree to 0.012)
+        return chk
     if o_norm > origin_tol:
         fixed = file.copy()
         fixed[:, 3:] += np.cross(np.nan_to_num(origin), file[:, :3])  # about the body origin
@@ -210,9 +216,64 @@ def check_participation(file: np.ndarray, nodal: np.ndarray, rigid_nodal: np.nda
             f"Gamma_t fits every mode to {np.nanmax(left[use]):.2g} of the rigid-body norm); "
             f"expected factors about the origin of structure.to_body", path,
             column=DOF_LABELS[kr], hint=f"check {keys}")
-    if chk.max_error > rtol:
-        raise mismatch(j, k, chk.max_error)
-    return chk
+    raise mismatch(j, k, chk.max_error)
+
+
+def check_normalisation(mass_exported: np.ndarray, modes: np.ndarray, shapes: np.ndarray,
+                        rtol: float, vehicle: Vehicle) -> None:
+    """Each exported mode's phi^T M_nodal phi against 1 (MAPDL's mass normalisation);
+    InputError naming the mode's exports beyond ``rtol``.
+
+    A shape scaled otherwise (normalised to a unit maximum, or read in another unit
+    system than ``structure.units``: a tonne read as a kilogram gives 1000, a
+    millimetre-tonne solution read as metres and kilograms 1e-3 or 1e3) shows here first,
+    before its participation factors disagree: the message names the mode's exports
+    (the input that holds the scale), not the participation table.
+
+    Parameters
+    ----------
+    mass_exported : (m,) float
+        phi_j^T M_nodal phi_j of every exported mode (kg^-1 x kg = 1).
+    modes : (m,) int
+        Mechanical mode numbers.
+    shapes : (m, n, 3) float
+        The exported shapes (the message names the export of the largest component).
+    rtol : float
+        Largest |phi^T M phi - 1| accepted (``normalisation_rtol``).
+    vehicle : Vehicle
+        Its ``source`` names the mode exports and the manifest lines.
+
+    Raises
+    ------
+    InputError
+    """
+    dev = np.abs(np.asarray(mass_exported, float) - 1.0)
+    if not dev.size or not np.nanmax(dev) > rtol:
+        return
+    j = int(np.nanargmax(dev))
+    m = float(mass_exported[j])
+    mode = int(modes[j])
+    src = vehicle.mode_source(mode)
+    man, line = vehicle.where(src["key"])
+    files = src["files"]
+    energy = (np.asarray(shapes[j], float) ** 2).sum(axis=0)
+    big = [d for d in np.array(list("xyz"))[np.argsort(-energy)] if d in files]
+    path = (Path(man).parent / files[big[0]]) if man and big else man
+    listing = ", ".join(f"{d}: {files[d]}" for d in sorted(files))
+    ratio = ""
+    if m > 0:
+        k = math.log10(m)
+        if abs(k) >= 0.9 and abs(k - round(k)) < 0.05:
+            ratio = (f" (a factor 10^{round(k)}: the scale of a unit slip, e.g. t read as kg "
+                     "gives 10^3)")
+    raise InputError(
+        f"mode {mode}: phi^T M phi = {m:.6g} from these exports and structure.mass_model, "
+        f"expected 1 (mass-normalised shapes, as MAPDL writes them; tolerance "
+        f"{rtol:g}){ratio}; the exports of mode {mode} are {src['key']}.files ({listing}; "
+        f"{Path(man or '').name} line {line})", path,
+        hint="check structure.units (the unit system the modal analysis was solved in), "
+             "that the exports are the mass-normalised mode shapes (not normalised to a "
+             "unit maximum), and structure.mass_model")
 
 
 @dataclass(frozen=True)
@@ -304,5 +365,5 @@ def rigid_parts(M: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     return m, r, M[3:, 3:].copy()
 
 
-__all__ = ["DOF_LABELS", "ParticipationCheck", "RigidMassCheck",
+__all__ = ["DOF_LABELS", "ParticipationCheck", "RigidMassCheck", "check_normalisation",
            "check_participation", "check_rigid_mass", "rigid_parts"]

@@ -89,6 +89,12 @@ class MassModel:
         Station the mass is rigidly attached to, m.
     n_inside : int
         Nodes off the convex hull (no envelope area).
+    envelope_area : (n,) float
+        Tributary envelope area of each node, m^2.
+    gas_location : str
+        ``volume``: the gas and internal structure are the section masses; ``envelope``:
+        they are in ``envelope_mass`` (non-structural mass by area) and
+        ``section_density`` is 0.
     """
 
     envelope_mass: np.ndarray
@@ -101,6 +107,8 @@ class MassModel:
     conc_position: np.ndarray
     conc_attach_x: np.ndarray
     n_inside: int
+    envelope_area: np.ndarray | None = None
+    gas_location: str = "volume"
 
     @property
     def volume(self) -> float:
@@ -129,8 +137,15 @@ def attach_station(mass: PointMass) -> float:
 
 
 def resolve_mass_model(vehicle: Vehicle, fit: AxisFit, xyz: np.ndarray,
-                       n_slices: int) -> MassModel:
+                       n_slices: int, gas_location: str | None = None) -> MassModel:
     """The vehicle's mass model on the mesh of ``fit``.
+
+    The gas and the internal structure (their densities times the hull volume of the
+    slices) are section masses moving with the local axis translation when the FE
+    model carried them in the volume (``gas_location: volume``), or non-structural
+    mass spread over the envelope by the nodes' tributary areas (``envelope``: the
+    shell's mass per area of an FE model, which gives them the envelope's rotary
+    inertia and its share in the torsion modes). The total is the same either way.
 
     Parameters
     ----------
@@ -142,6 +157,9 @@ def resolve_mass_model(vehicle: Vehicle, fit: AxisFit, xyz: np.ndarray,
         Node positions, m.
     n_slices : int
         Slices in x for the section masses.
+    gas_location : str, optional
+        Overrides the mass model's ``gas_location`` (the consistency checks try the
+        other one to say which would reconcile the numbers).
 
     Raises
     ------
@@ -155,6 +173,11 @@ def resolve_mass_model(vehicle: Vehicle, fit: AxisFit, xyz: np.ndarray,
     xs = fit.x_min + (np.arange(n_slices) + 0.5) * dx
     r = np.array([fit.radius_at(x) for x in xs])
     rho = float(spec.gas_density_kg_m3) + float(spec.internal_structure_density_kg_m3)
+    where = gas_location or spec.gas_location
+    area_sec = np.pi * r**2
+    if where == "envelope" and areas.sum() > 0:
+        env = env + rho * float(area_sec.sum() * dx) * areas / float(areas.sum())
+        rho = 0.0
     names, mass, pos, att = [], [], [], []
     for i, c in enumerate(spec.concentrated_masses):
         p = np.asarray(c.position_m, dtype=float)
@@ -165,10 +188,11 @@ def resolve_mass_model(vehicle: Vehicle, fit: AxisFit, xyz: np.ndarray,
         mass.append(float(c.mass_kg))
         pos.append(p)
         att.append(xa)
-    return MassModel(envelope_mass=env, slice_x=xs, slice_dx=float(dx), slice_area=np.pi * r**2,
+    return MassModel(envelope_mass=env, slice_x=xs, slice_dx=float(dx), slice_area=area_sec,
                      section_density=rho, conc_names=tuple(names), conc_mass=np.asarray(mass),
                      conc_position=np.asarray(pos).reshape(-1, 3),
-                     conc_attach_x=np.asarray(att), n_inside=n_inside)
+                     conc_attach_x=np.asarray(att), n_inside=n_inside, envelope_area=areas,
+                     gas_location=where)
 
 
 def mass_carriers(fit: AxisFit, mm: MassModel, fields: np.ndarray
