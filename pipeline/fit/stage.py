@@ -50,6 +50,92 @@ def _raw_file(rel: str, ingest_dir: Path, record: dict, dataset_dir: Path | None
     return Path(os.path.normpath(ingest_dir / where)) if where else Path(rel)
 
 
+def aero_table(hist: pd.DataFrame, conds: pd.DataFrame, vehicle, steady: SteadyOptions,
+               aero: AeroOptions, raw=Path) -> tuple[pd.DataFrame, pd.DataFrame, object]:
+    """Steady values and the aerodynamic table of ingest's histories, in memory (what
+    :func:`run_aero` writes, without the cross-validation).
+
+    Parameters
+    ----------
+    hist, conds : DataFrame
+        Ingest's ``coefficient_histories`` and ``conditions`` (indexed by condition).
+    vehicle : Vehicle
+        Its aerodynamic reference, and the manifest lines a message names.
+    steady, aero : SteadyOptions, AeroOptions
+    raw : callable
+        Manifest-relative file name -> the raw file a message names.
+
+    Returns
+    -------
+    steady table, its non-converged rows, the table (xarray.Dataset)
+    """
+    short = conds[conds["n_rows"] < MIN_SAMPLES]
+    if len(short):
+        r = short.iloc[0]
+        raise InputError(f"condition {short.index[0]!r}: {int(r['n_rows'])} report rows (steps "
+                         f"{int(r['first_step'])} to {int(r['last_step'])}) are too short to "
+                         f"average over a period; at least {MIN_SAMPLES} are needed",
+                         raw(r["file"]),
+                         hint="run the FSI longer or remove the condition from the manifest")
+    st = steady_table(hist, method=steady.method, tolerance=steady.tolerance,
+                      min_periods=steady.min_periods)
+    st["file"] = st["condition"].map(conds["file"])
+    bad = st[~st["converged"]]
+    if len(bad):
+        listing = "; ".join(f"{r.condition} ({r.file}) {r.coefficient}: {r.why} (residual "
+                            f"{r.residual:.3g}, decay rate {r.decay_rate_s:.3g} 1/s)"
+                            for r in bad.head(5).itertuples())
+        if steady.non_converged == "stop":
+            r = bad.iloc[0]
+            raise InputError(f"{len(bad)} history(ies) not converged: {listing}",
+                             raw(r["file"]), column=r["coefficient"],
+                             hint="run the FSI longer, or set fit.steady.non_converged: "
+                                  "exclude")
+        log.warning("%d non-converged histories excluded: %s", len(bad), listing)
+    used = st[~st["condition"].isin(bad["condition"])]
+    if used.empty:
+        man, line = vehicle.where("aero.conditions")
+        r = bad.iloc[0]
+        raise InputError(f"no converged condition left to build a table from: every condition "
+                         f"has a non-converged history ({listing})", man, line,
+                         "aero.conditions", hint="run the FSI runs longer (the first: "
+                         f"{raw(r['file'])})")
+    if used["value"].isna().any():
+        r = used[used["value"].isna()].iloc[0]
+        raise InputError(f"steady value of {r.coefficient} is NaN", raw(r["file"]))
+    table = build_table(used, symmetry=aero.symmetry, reference=vehicle.aero_reference)
+    table.attrs.update({"method": aero.method, "out_of_envelope": aero.out_of_envelope,
+                        "excluded_conditions": ",".join(sorted(set(bad["condition"])))})
+    try:
+        interp = AeroInterpolant(table, method=aero.method,
+                                 out_of_envelope=aero.out_of_envelope)
+    except InputError as exc:
+        raise conditions_error(exc, vehicle, aero) from None
+    fast = FastAero.from_interpolant(interp)
+    table.attrs["fast_path_tabulation_error"] = fast.tabulation_error
+    return st, bad, table
+
+
+TABLE_ARTIFACT = "fit/aero_table.nc"
+"""What the table's own checks name; the fit stage names the input to fix instead."""
+
+
+def conditions_error(exc: InputError, vehicle, aero: AeroOptions) -> InputError:
+    """A refusal of the table's interpolant (too few conditions for the method, not a
+    full grid) naming what to fix: the manifest's ``aero.conditions`` (add runs) and the
+    configuration's ``fit.aero.method`` (one the conditions support), not the table the
+    stage could not build (issue 26)."""
+    if exc.path != TABLE_ARTIFACT:
+        return exc
+    man, line = vehicle.where("aero.conditions")
+    hint = ((exc.hint + "; ") if exc.hint else "") + (
+        "or choose a method these conditions support: fit.aero.method in config.yaml, for "
+        "this dataset alone dataset_overrides.<dataset>.fit.aero.method (linear needs a full "
+        "grid of 2 levels per axis, cubic and pchip 4, rbf 10 scattered conditions)")
+    return InputError(f"{exc.message} (fit.aero.method = {aero.method!r}; the conditions are "
+                      "aero.conditions)", man, line, "aero.conditions", hint=hint)
+
+
 def run_aero(ingest_dir: str | Path, out_dir: str | Path, steady: SteadyOptions,
              aero: AeroOptions, *, dataset_dir: str | Path | None = None) -> dict[str, Path]:
     """Steady coefficients, the aerodynamic table and its cross-validation.
@@ -83,42 +169,11 @@ def run_aero(ingest_dir: str | Path, out_dir: str | Path, steady: SteadyOptions,
     def raw(rel: str) -> Path:
         return _raw_file(rel, ingest_dir, up, None if dataset_dir is None else Path(dataset_dir))
 
-    short = conds[conds["n_rows"] < MIN_SAMPLES]
-    if len(short):
-        r = short.iloc[0]
-        raise InputError(f"condition {short.index[0]!r}: {int(r['n_rows'])} report rows (steps "
-                         f"{int(r['first_step'])} to {int(r['last_step'])}) are too short to "
-                         f"average over a period; at least {MIN_SAMPLES} are needed",
-                         raw(r["file"]),
-                         hint="run the FSI longer or remove the condition from the manifest")
-    st = steady_table(hist, method=steady.method, tolerance=steady.tolerance,
-                      min_periods=steady.min_periods)
-    st["file"] = st["condition"].map(conds["file"])
-    bad = st[~st["converged"]]
-    if len(bad):
-        listing = "; ".join(f"{r.condition} ({r.file}) {r.coefficient}: residual "
-                            f"{r.residual:.3g}, decay rate {r.decay_rate_s:.3g} 1/s"
-                            for r in bad.head(5).itertuples())
-        if steady.non_converged == "stop":
-            r = bad.iloc[0]
-            raise InputError(f"{len(bad)} history(ies) not converged: {listing}",
-                             raw(r["file"]), column=r["coefficient"],
-                             hint="run the FSI longer, or set fit.steady.non_converged: "
-                                  "exclude")
-        log.warning("%d non-converged histories excluded: %s", len(bad), listing)
-    used = st[~st["condition"].isin(bad["condition"])]
-    if used.empty:
-        raise InputError("no converged condition left to build a table from", hist_path)
-    if used["value"].isna().any():
-        r = used[used["value"].isna()].iloc[0]
-        raise InputError(f"steady value of {r.coefficient} is NaN", raw(r["file"]))
-    table = build_table(used, symmetry=aero.symmetry, reference=vehicle.aero_reference)
-    table.attrs.update({"method": aero.method, "out_of_envelope": aero.out_of_envelope,
-                        "excluded_conditions": ",".join(sorted(set(bad["condition"])))})
-    interp = AeroInterpolant(table, method=aero.method, out_of_envelope=aero.out_of_envelope)
-    fast = FastAero.from_interpolant(interp)
-    table.attrs["fast_path_tabulation_error"] = fast.tabulation_error
-    quality, points = cross_validate(table, tuple(aero.cv_methods))
+    st, bad, table = aero_table(hist, conds, vehicle, steady, aero, raw)
+    try:
+        quality, points = cross_validate(table, tuple(aero.cv_methods))
+    except InputError as exc:
+        raise conditions_error(exc, vehicle, aero) from None
     meta = provenance("fit", **input_record({p.name: p for p in (hist_path, cond_path,
                                                                   veh_path)}, out_dir),
                       dataset=up.get("dataset", vehicle.name),
