@@ -8,6 +8,7 @@ exit status 2; nothing is written in that case.
 from __future__ import annotations
 
 import argparse
+import errno
 import logging
 import sys
 import time
@@ -445,19 +446,50 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+OS_HINTS = {
+    errno.EACCES: "check the permissions of the file or its folder",
+    errno.EPERM: "check the permissions of the file or its folder",
+    errno.ENOSPC: "free space on that file system, or write the outputs elsewhere",
+    errno.EDQUOT: "the disk quota is exhausted: free space, or write the outputs elsewhere",
+    errno.EROFS: "the file system is read-only: write the outputs elsewhere",
+    errno.EISDIR: "a folder stands where a file is expected: rename or remove it",
+    errno.ENOTDIR: "a file stands where a folder is expected: rename or remove it",
+    errno.EEXIST: "a file stands where a folder is to be made: rename or remove it",
+    errno.ENOENT: "the file or a folder above it does not exist",
+    errno.EMFILE: "too many open files: raise the limit (ulimit -n)",
+}
+"""What to do about each operating-system error a stage may meet."""
+
+
+def os_error(exc: OSError) -> str:
+    """One line for an operating-system error (permission denied, disk full, a folder where
+    a file is expected ...): the file, what the system said, its name, what to do."""
+    name = errno.errorcode.get(exc.errno or 0, "")
+    where = exc.filename if exc.filename is not None else "(no file named)"
+    if exc.filename2 is not None:  # a rename: the target is what the user sees
+        where = f"{exc.filename2} (writing it from {exc.filename})"
+    text = f"{where}: {exc.strerror or exc} (operating-system error {name or exc.errno})"
+    hint = OS_HINTS.get(exc.errno or 0)
+    return text + (f"; {hint}" if hint else "")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
-    if args.log is not None:
-        args.log.parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(args.log, mode="w"))
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-                        handlers=handlers, force=True)
+    fmt = "%(asctime)s %(levelname)s %(name)s: %(message)s"
     try:
+        if args.log is not None:
+            args.log.parent.mkdir(parents=True, exist_ok=True)
+            handlers.append(logging.FileHandler(args.log, mode="w"))
+        logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                            format=fmt, handlers=handlers, force=True)
         args.func(args)
     except PipelineError as exc:
         log.error("%s", exc)
+        return 2
+    except OSError as exc:  # not a bug: the message says which file and what to do
+        logging.basicConfig(format=fmt, handlers=handlers[:1])
+        log.error("%s", os_error(exc))
         return 2
     return 0
 
