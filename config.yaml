@@ -139,3 +139,7 @@ dataset_overrides:
   skyship_b:
     fit: {aero: {method: rbf}}
     run_cases: [open_loop_low, ttc, sec, sec_lqr]
+    # its FSI runs span 6 to 16 m/s and the cases track the reference's 5 m/s, below them:
+    # run flagged (every artifact reports the fraction outside the table), not refused, so
+    # that both datasets fly the same cases (docs/simulation.md, the aerodynamic table's range)
+    case_defaults: {outside_table: flag}

@@ -10,6 +10,7 @@ defaults), and the stage functions take them as arguments. Per-dataset overrides
 from __future__ import annotations
 
 import copy
+import functools
 import json
 from importlib import resources
 from pathlib import Path
@@ -21,12 +22,18 @@ import yaml
 from .errors import ConfigError, InputError
 
 
-def schema() -> dict:
+@functools.lru_cache(maxsize=1)
+def _schema() -> dict:
     root = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
     if root.is_file():
         return yaml.safe_load(root.read_text())
     return yaml.safe_load(resources.files("pipeline.schemas").joinpath(
         "config.schema.yaml").read_text())
+
+
+def schema() -> dict:
+    """The configuration's JSON schema (parsed once; a copy each call)."""
+    return copy.deepcopy(_schema())
 
 
 def deep_merge(base: dict, over: dict) -> dict:
@@ -121,9 +128,17 @@ def validate_config(cfg: Any, path: str | Path = "config.yaml") -> None:
 
 
 def dataset_config(cfg: dict, dataset: str) -> dict:
-    """The configuration as it applies to one dataset (its overrides merged in)."""
+    """The configuration as it applies to one dataset (its overrides merged in).
+
+    ``case_defaults`` (a case's options, under ``dataset_overrides.<dataset>``) are merged
+    under every case of the dataset: a case's own option wins (e.g. a dataset whose
+    cases all fly flagged outside its table, ``{outside_table: flag}``)."""
     over = cfg.get("dataset_overrides", {}).get(dataset, {})
     merged = deep_merge({k: v for k, v in cfg.items() if k != "dataset_overrides"}, over)
+    defaults = merged.pop("case_defaults", None)
+    if defaults:
+        merged["cases"] = {k: deep_merge(defaults, v)
+                           for k, v in (merged.get("cases") or {}).items()}
     return merged
 
 

@@ -77,6 +77,10 @@ def case_metrics(ds: xr.Dataset) -> dict:
         "simulated_s": float(t[-1]),
         "stopped_at_s": float(ds.attrs.get("stopped_at_s", np.nan)),
         "stop_reason": str(ds.attrs.get("stop_reason", "ok")),
+        # where it flew against its aerodynamic table (pipeline.sim.table_range)
+        "outside_table_fraction": float(ds.attrs.get("outside_table_fraction", np.nan)),
+        "outside_table_flagged": bool(ds.attrs.get("outside_table_flagged", 0)),
+        "outside_table_reason": str(ds.attrs.get("outside_table_reason", "")),
         "feedforward": ds.attrs["feedforward"],
         "allocation": ds.attrs["allocation"], "initial": ds.attrs["initial"],
         **{k: loop.get(k, np.nan) for k in LOOP_METRICS},

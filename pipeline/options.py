@@ -39,6 +39,7 @@ Units are in the field names; frames as in MODEL.md §2.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
@@ -601,6 +602,12 @@ class CaseOptions:
     lqr: LQRWeights = field(default_factory=LQRWeights)
     guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
+    outside_table: str = "refuse"
+    """a case commanded (or started above) outside its aerodynamic table's speeds:
+    ``refuse`` at setup, or ``flag`` (run it, flagged; pipeline.sim.table_range)"""
+    max_outside_fraction: float = 0.05
+    """a run with more of its samples outside the table's (V, alpha, beta) range is
+    flagged (``outside_table_flagged`` in its artifact, metrics and report)"""
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "cases") -> CaseOptions:
@@ -635,7 +642,9 @@ class CaseOptions:
                   "initial_offset_m", "initial_rotation_rad"):
             if k in d and d[k] is not None:
                 d[k] = tuple(float(v) for v in d[k])
-        return cls(**d)
+        o = cls(**d)
+        check_case(o, where)
+        return o
 
     def to_dict(self) -> dict:
         """Plain JSON-able values (enums as their strings), as in config.yaml."""
@@ -665,6 +674,27 @@ def _enum(e, value, where: str):
                           column=where) from None
 
 
+def check_case(o: CaseOptions, where: str = "cases") -> None:
+    """ConfigError for options that the schema's ranges let through but that cannot run,
+    or that would be silently ignored (checked without the model, when the case is read:
+    at planning, issue 26)."""
+    if o.duration_s < o.Ts_s:
+        raise ConfigError(f"{where}.duration_s = {o.duration_s:g} s is shorter than one "
+                          f"controller sample (Ts_s = {o.Ts_s:g} s); expected at least one "
+                          "sample", "config.yaml", column=f"{where}.duration_s")
+    if o.initial_speed_m_s is not None and o.controller != Controller.OPEN_LOOP:
+        raise ConfigError(f"{where}.initial_speed_m_s applies to the open loop only (its trim "
+                          f"speed); controller {o.controller} tracks the reference",
+                          "config.yaml", column=f"{where}.initial_speed_m_s",
+                          hint="set the track's speed with reference_speed_m_s")
+    if o.guidance.type != GuidanceType.NONE and o.controller == Controller.OPEN_LOOP:
+        raise ConfigError("guidance needs a closed-loop controller (open_loop has none)",
+                          "config.yaml", column=f"{where}.guidance")
+    if o.reference_speed_m_s is not None and not any(o.reference_velocity_m_s):
+        raise ConfigError("reference_speed_m_s needs a direction: reference_velocity_m_s "
+                          "is zero", "config.yaml", column=f"{where}.reference_speed_m_s")
+
+
 def case_schema() -> dict:
     """The JSON schema of one case (``cases.<name>`` of config.schema.yaml)."""
     from .config import schema
@@ -672,12 +702,17 @@ def case_schema() -> dict:
     return schema()["properties"]["cases"]["additionalProperties"]
 
 
-def validate_case(d: Any, where: str = "cases") -> None:
-    """ConfigError naming the key when ``d`` is not a valid case (the schema's rules)."""
+@functools.lru_cache(maxsize=1)
+def _case_validator():
     import jsonschema
 
+    return jsonschema.Draft202012Validator(case_schema())
+
+
+def validate_case(d: Any, where: str = "cases") -> None:
+    """ConfigError naming the key when ``d`` is not a valid case (the schema's rules)."""
     _check_finite(d, where)
-    v = jsonschema.Draft202012Validator(case_schema())
+    v = _case_validator()
     errs = sorted(v.iter_errors(d), key=lambda e: list(map(str, e.absolute_path)))
     if errs:
         e = errs[0]

@@ -33,7 +33,8 @@ th{background:#eee}td:first-child,th:first-child{text-align:left}
 METRIC_COLUMNS = [
     "case", "controller", "allocation", "feedforward", "initial", "status",
     "rms_position_error_m", "rms_position_error_last100s_m", "final_position_error_m",
-    "saturation_fraction", "rms_disp_mean_m", "final_pitch_rad", "wall_time_s",
+    "saturation_fraction", "rms_disp_mean_m", "final_pitch_rad", "outside_table_fraction",
+    "outside_table_flagged", "wall_time_s",
 ]
 
 CLAIM_COLUMNS = [

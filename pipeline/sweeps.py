@@ -71,6 +71,9 @@ def resolve(cfg: dict, name: str) -> dict:
     _check_summary(spec.get("summary") or {}, bases, list(spec.get("parameters", {})), name)
     spec["name"] = name
     spec["cases"] = {b: copy.deepcopy(cases[b]) for b in bases}
+    from .plan import check_sweep
+
+    check_sweep(spec)  # at planning: every parameter a case option, every value valid
     return spec
 
 
@@ -131,6 +134,9 @@ def _points(spec: dict) -> tuple[list[str], list[tuple]]:
             cols.append([float(a) for a in rng.uniform(lo, hi, n)])
         elif isinstance(v, dict) and "integers" in v:
             lo, hi = v["integers"]
+            if lo > hi:
+                raise ConfigError(f"{where}.{k}.integers: [{lo}, {hi}] is a reversed range",
+                                  "config.yaml", column=f"{where}.{k}.integers")
             cols.append([int(a) for a in rng.integers(lo, hi + 1, n)])
         else:
             raise ConfigError(f"{where}.{k}: expected a list, {{uniform: [lo, hi]}} or "

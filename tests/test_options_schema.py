@@ -47,9 +47,10 @@ TOP_LEVEL_NOT_OPTIONS = {"datasets", "run_cases", "dataset_overrides"}
 """Top-level keys that are no stage's options: the datasets to process, the cases to run
 (workflow/rules/common.smk) and the per-dataset merge (pipeline.config.dataset_config)."""
 
-CHECKED_BY_FROM_DICT = {"cases.*.wind": set().union(*opt.WIND_KEYS.values())}
-"""Fields the schema does not list because the dataclass's from_dict checks them: a wind's
-keys depend on its type (WindOptions.from_dict, pipeline.options.WIND_KEYS)."""
+CHECKED_BY_FROM_DICT: dict[str, set[str]] = {}
+"""Fields the schema does not list because the dataclass's from_dict checks them: none (a
+wind's keys, which depend on its type, are listed with their physical ranges since issue
+26; WindOptions.from_dict checks which keys a type takes, pipeline.options.WIND_KEYS)."""
 
 NOT_OPTIONS_TYPES = {opt.ResolvedCase}
 """Dataclasses of pipeline.options that no block of config.yaml becomes (derived)."""

@@ -66,9 +66,11 @@ def test_chunks_cover_every_case_exactly_once():
 
 
 def test_random_sampling_is_seeded_and_within_its_ranges():
+    # (a gust's keys: the sweep must describe cases that run, which planning checks)
     kw = {"bases": ["ttc"], "sampling": "random", "samples": 200,
+          "overrides": {"wind": {"type": "gust"}},
           "parameters": {"wind.amplitude_m_s": {"uniform": [0.5, 3.0]},
-                         "wind.seed": {"integers": [1, 4]},
+                         "wind.azimuth_deg": {"integers": [1, 4]},
                          "thrust_model": ["paper", "full"]}}
     a, b = expand(_spec(seed=7, **kw)), expand(_spec(seed=7, **kw))
     c = expand(_spec(seed=8, **kw))
@@ -76,7 +78,7 @@ def test_random_sampling_is_seeded_and_within_its_ranges():
     assert not a["wind.amplitude_m_s"].equals(c["wind.amplitude_m_s"])
     amp = a["wind.amplitude_m_s"]
     assert amp.between(0.5, 3.0).all() and amp.std() > 0.5
-    assert set(a["wind.seed"]) == {1, 2, 3, 4}
+    assert set(a["wind.azimuth_deg"]) == {1, 2, 3, 4}
     assert set(a["thrust_model"]) == {"paper", "full"}
 
 

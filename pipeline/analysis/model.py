@@ -167,9 +167,11 @@ def analysis_key(case: dict) -> str:
 
 def case_at_speed(case: CaseOptions, speed: float) -> CaseOptions:
     """The case flown on the track at ``speed``, in calm air, without guidance."""
+    # the analysis linearises over airspeed by design, below and above the table's speeds
+    # too (the clamped coefficients are the model there): flagged, not refused
     changes = dict(initial=Initial.ON_TRACK, duration_s=2.0, wind=_Wind(),
                    initial_offset_m=(0.0, 0.0, 0.0), initial_rotation_rad=(0.0, 0.0, 0.0),
-                   guidance=GuidanceOptions())
+                   guidance=GuidanceOptions(), outside_table="flag")
     if str(case.controller) == "open_loop":
         changes["initial_speed_m_s"] = float(speed)
     else:

@@ -128,7 +128,7 @@ def run_batch(vehicle, table, basis, cases: list[CaseOptions], names: list[str] 
     failed: dict[int, str] = {}
     for i, c in enumerate(cases):
         try:
-            setups.append(prepare(vehicle, table, basis, c, cache))
+            setups.append(prepare(vehicle, table, basis, c, cache, name=names[i]))
         except NumericalError as exc:  # this case alone: flagged, the batch goes on
             failed[i] = f"{SETUP_FAILED}: {exc}"
             log.warning("case %s: %s", names[i], failed[i])

@@ -52,6 +52,7 @@ from .build import (
 from .loop import ALLOCATION, NUMERICAL, OK, STATUS, drive
 from .rigid import euler_to_quat, quat_to_euler
 from .run_metrics import names as metric_names
+from .table_range import check_speeds, table_range_variables
 from .wind import wind_series
 
 log = logging.getLogger(__name__)
@@ -87,6 +88,9 @@ class CaseSetup:
     designs: list | None
     design: object
     G: np.ndarray | None
+    table_reason: str = ""
+    """why the case flies outside its aerodynamic table's speeds, when ``outside_table:
+    flag`` let it run (pipeline.sim.table_range)"""
 
     @property
     def shared(self) -> int:
@@ -103,7 +107,7 @@ def plant_options(case: CaseOptions) -> PlantOptions:
 
 
 def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
-            cache: dict | None = None) -> CaseSetup:
+            cache: dict | None = None, name: str = "case") -> CaseSetup:
     """Plant, controller, initial state and bounds of a case (what :func:`simulate` runs).
 
     ``cache`` (a dict the caller keeps) shares the plant of cases that differ only in
@@ -115,6 +119,8 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     from .lqr import design_schedule
 
     rc = resolve(case, basis.sizes["mode"])
+    table_reason = check_speeds(table, rc.speed_m_s, rc.speed_m_s if case.initial ==
+                                Initial.ON_TRACK else 0.0, case, name)
     wt, wv = wind_series(case.wind, case.duration_s, case.Ts_s, rc.speed_m_s, rc.psi_ref_rad)
     popts = plant_options(case)
     pkey = ("plant", popts)
@@ -157,7 +163,7 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     bounds = np.asarray(case.bounds, float)
     if rc.law == LawKind.OPEN_LOOP:
         bounds[0] = np.inf  # no feedback: drifting off the line is the result, not a failure
-    return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G)
+    return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G, table_reason)
 
 
 def run(s: CaseSetup, record: int = 1):
@@ -200,7 +206,7 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
              name: str = "case") -> xr.Dataset:
     """Run one case and return its Dataset (see the module docstring)."""
     try:
-        s = prepare(vehicle, table, basis, case)
+        s = prepare(vehicle, table, basis, case, name=name)
     except NumericalError as exc:
         return _setup_failure(vehicle, table, basis, case, name, exc)
     t0 = time.perf_counter()
@@ -227,6 +233,10 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
         **plant_attrs(s.plant, vehicle),
     })
     _add_metrics(ds, r.metrics, vehicle)
+    table_range_variables(ds, table, case, s.table_reason)
+    if ds.attrs["outside_table_flagged"]:
+        log.warning("case %s: outside its aerodynamic table: %s", name,
+                    ds.attrs["outside_table_reason"])
     if X_cmd is not None:
         ds["X_command"] = (("time", "channel"), X_cmd, {
             "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "

@@ -5,6 +5,8 @@ from pathlib import Path
 
 from pipeline import SOURCE_HASH
 from pipeline.config import check_finite, dataset_config
+from pipeline.errors import ConfigError
+from pipeline.plan import validate_plan
 from pipeline.figures.stage import FIGURES
 from pipeline.manifest import referenced_files
 from pipeline.options import PathOptions
@@ -15,6 +17,9 @@ FIGURE_FILES = list(FIGURES)
 # snakemake.utils.validate lets NaN through every range (and YAML reads .nan, .inf and
 # 1.0e+400 as numbers): refuse non-finite values before any rule sees them
 check_finite(config, [str(f) for f in workflow.configfiles] or ["config.yaml"])
+# every case and enabled sweep as its job will read it: a refusal now, naming the key,
+# not in the job after ingest and fit (issue 26)
+validate_plan(config)
 
 PY = sys.executable
 FOLDERS = PathOptions.from_config(config)  # the defaults are pipeline.options's, not the schema's
@@ -62,8 +67,9 @@ def case_names(dataset):
         return sorted(cases)
     unknown = sorted(set(run) - set(cases))
     if unknown:
-        raise ValueError(f"run_cases of dataset {dataset!r} names unknown case(s) {unknown}; "
-                         f"config.yaml cases has {sorted(cases)}")
+        raise ConfigError(f"run_cases of dataset {dataset!r} names unknown case(s) {unknown}; "
+                          f"config.yaml cases has {sorted(cases)}", "config.yaml",
+                          column=f"dataset_overrides.{dataset}.run_cases")
     return sorted(run)
 
 
@@ -71,7 +77,8 @@ def case_options(dataset, case):
     """JSON of one case's configuration: a change reruns that case only."""
     cases = dataset_config(config, dataset).get("cases", {})
     if case not in cases:
-        raise ValueError(f"no case {case!r} in config.yaml cases ({sorted(cases)})")
+        raise ConfigError(f"no case {case!r} in config.yaml cases ({sorted(cases)})",
+                          "config.yaml", column="cases")
     return json.dumps(cases[case], sort_keys=True)
 
 

@@ -145,8 +145,8 @@ properties:
           description: "thrust allocation: pinv (Moore-Penrose then clipping, the paper's), prioritized (rigid rows first, modes in their null space), constrained (least squares inside each propeller's 500 N disk)"
         observer_type: {enum: [paper, eso], description: "paper: first-order, bandwidth Lambda; eso: third-order extended-state observer on the momentum"}
         observer_bandwidth_rad_s: {type: number, exclusiveMinimum: 0, maximum: 200, description: "ESO bandwidth (rad/s)"}
-        KP: {type: array, items: {type: number, minimum: 0}, description: "K_P over the channels (1/s^2)"}
-        KD: {type: array, items: {type: number, minimum: 0}, description: "K_D over the channels (1/s)"}
+        KP: {type: array, items: {type: number, minimum: 0, maximum: 10000}, description: "K_P over the channels (1/s^2)"}
+        KD: {type: array, items: {type: number, minimum: 0, maximum: 10000}, description: "K_D over the channels (1/s)"}
         initial: {enum: [on_track, rest], description: "initial state: on the reference at t = 0, or at rest at the origin"}
         initial_speed_m_s: {type: number, minimum: 0, maximum: 50, description: "open loop: initial and trim airspeed (m/s)"}
         duration_s: {type: number, exclusiveMinimum: 0, maximum: 36000, description: "simulated time (s)"}
@@ -160,20 +160,34 @@ properties:
         heaviness_N: {type: [number, "null"], minimum: -20000, maximum: 20000, description: "weight minus buoyancy (N), overriding the vehicle's (null: the vehicle's, from the manifest's vehicle.buoyancy_source, ingest/vehicle.json heaviness_N; default: see pipeline/options.py)"}
         mass_model: {enum: [table1, fe], description: "M_RB, M_re and M_ee (MODEL.md section 8): fe (all three from the FE model's nodal mass distribution with the concentrated masses and the gas, fit/modal_basis.nc M_RB_fe, M_re_fe, M_ee_fe: M_sys positive definite without added mass) or table1 (the manifest's mass, CG, inertia in kg, m, kg m^2; M_re from the participation factors; M_ee the basis's generalized_mass) (default: see pipeline/options.py)"}
         added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none (default: see pipeline/options.py)"}
-        initial_offset_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
-        initial_rotation_rad: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad)"}
+        initial_offset_m: {type: array, items: {type: number, minimum: -10000, maximum: 10000}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
+        initial_rotation_rad: {type: array, items: {type: number, minimum: -3.1415927, maximum: 3.1415927}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad; within +-pi: an angle in degrees is refused)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
         open_loop_thrust: {enum: [trim, drag], description: "open loop's constant thrust: trim (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
         stiffness_scale: {type: number, exclusiveMinimum: 0, maximum: 1000000, description: "the modal stiffness times this (envelope pressure study), the damping times its square root (1)"}
         reference_speed_m_s: {type: number, exclusiveMinimum: 0, maximum: 100, description: "the track's speed along reference_velocity_m_s (m/s)"}
         wind:
           type: object
-          description: "wind: {type: none|steady|gust|turbulence, ...} (pipeline/sim/wind.py)"
+          description: "wind: {type: none|steady|gust|turbulence, ...} (pipeline/sim/wind.py; the keys a type takes: pipeline.options.WIND_KEYS)"
           required: [type]
+          additionalProperties: false
           properties:
             type: {enum: [none, steady, gust, turbulence]}
-        reference_start_m: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-        reference_velocity_m_s: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+            speed_m_s: {type: number, minimum: 0, maximum: 100, description: "steady wind speed (m/s)"}
+            from_deg: {type: number, minimum: -360, maximum: 360, description: "steady wind from (deg, meteorological)"}
+            amplitude_m_s: {type: number, minimum: -50, maximum: 50, description: "gust amplitude (m/s)"}
+            length_m: {type: number, exclusiveMinimum: 0, maximum: 100000, description: "gust length or turbulence scale length (m)"}
+            start_s: {type: number, minimum: 0, maximum: 36000, description: "gust start (s)"}
+            azimuth_deg: {type: number, minimum: -360, maximum: 360, description: "gust direction (deg)"}
+            elevation_deg: {type: number, minimum: -90, maximum: 90, description: "gust elevation, positive down (deg)"}
+            sigma_m_s:
+              description: "turbulence intensity (m/s), one or per axis"
+              oneOf:
+                - {type: number, minimum: 0, maximum: 20}
+                - {type: array, items: {type: number, minimum: 0, maximum: 20}, minItems: 3, maxItems: 3}
+            seed: {type: integer, minimum: 0, description: "turbulence seed"}
+        reference_start_m: {type: array, items: {type: number, minimum: -100000, maximum: 100000}, minItems: 3, maxItems: 3, description: "the track's start (m, inertial)"}
+        reference_velocity_m_s: {type: array, items: {type: number, minimum: -100, maximum: 100}, minItems: 3, maxItems: 3, description: "the track's velocity (m/s, inertial)"}
         bounds:
           type: array
           description: "divergence bounds: |position error| m, |v| m/s, |omega| rad/s, |q| m kg1/2"
@@ -181,6 +195,8 @@ properties:
           minItems: 4
           maxItems: 4
         on_divergence: {enum: [truncate, fail], description: "a diverging run is cut and flagged, or fails the job"}
+        outside_table: {enum: [refuse, flag], description: "a case commanded (or started above) outside its aerodynamic table's speeds: refused at setup, or run flagged (pipeline/sim/table_range.py; default: see pipeline/options.py)"}
+        max_outside_fraction: {type: number, minimum: 0, maximum: 1, description: "a run with more of its samples outside the table's V, alpha, beta range is flagged (1; default: see pipeline/options.py)"}
         lqr:
           type: object
           additionalProperties: false
@@ -194,7 +210,7 @@ properties:
             modal_rate: {type: number, exclusiveMinimum: 0, description: "m kg1/2 s-1"}
             thrust_N: {type: number, exclusiveMinimum: 0}
             clip: {type: number, exclusiveMinimum: 0, description: "errors beyond clip x the excursions are clipped (1)"}
-            schedule_m_s: {type: array, items: {type: number, minimum: 0}, description: "gain-schedule design speeds (m/s); empty: one design at the reference speed, or with guidance pipeline.options.DEFAULT_SCHEDULE_M_S and the reference speed (default: see pipeline/options.py)"}
+            schedule_m_s: {type: array, items: {type: number, minimum: 0, maximum: 100}, description: "gain-schedule design speeds (m/s); empty: one design at the reference speed, or with guidance pipeline.options.DEFAULT_SCHEDULE_M_S and the reference speed (default: see pipeline/options.py)"}
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
             trim: {enum: [equilibrium, drag], description: "the design point: equilibrium (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
@@ -203,7 +219,7 @@ properties:
           additionalProperties: false
           description: "the propellers' actuators, overriding the vehicle's (manifest vehicle.thrust_limits.mu_rate_max_deg_s, thrust_time_constant_s; instantaneous when neither says, as the paper assumes)"
           properties:
-            mu_rate_max_deg_s: {type: number, exclusiveMinimum: 0, description: "largest vectoring-angle rate (deg/s)"}
+            mu_rate_max_deg_s: {type: number, exclusiveMinimum: 0, maximum: 3600, description: "largest vectoring-angle rate (deg/s)"}
             thrust_time_constant_s: {type: number, minimum: 0, maximum: 100, description: "first-order lag of the thrust magnitude (s; 0 instantaneous)"}
         guidance:
           type: object
