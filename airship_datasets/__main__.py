@@ -29,6 +29,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder to write (replaced when complete)")
     s.add_argument("--nodes", type=int, default=None, help="surface-mesh nodes")
     s.add_argument("--seed", type=int, default=None, help="random seed")
+    s = sub.add_parser("vehicle", help="a plausible random vehicle drawn from a seed "
+                       "(docs/generated_vehicles.md)")
+    s.add_argument("--seed", type=int, required=True, help="the draw's seed")
+    s.add_argument("--out-dir", type=Path, required=True,
+                   help="folder to write (replaced when complete)")
+    s.add_argument("--small", action="store_true",
+                   help="the cheap variant of the same vehicle (coarser mesh, 3 x 3 x 2 "
+                        "conditions), as the tests draw it")
     return p
 
 
@@ -39,6 +47,12 @@ def main(argv: list[str] | None = None) -> int:
         from .generate import generate
 
         generate(a.out_dir, n_nodes=a.nodes, seed=a.seed, name=a.name)
+    elif a.dataset == "vehicle":
+        from .vehicles import describe, draw, write
+
+        spec = draw(a.seed, small=a.small)
+        write(spec, a.out_dir)
+        print(describe(spec), file=sys.stderr)
     else:
         from . import second
 

@@ -36,6 +36,7 @@ module produces are in ``docs/reference_structure.md``.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import pathlib
@@ -131,6 +132,18 @@ class StructureParameters:
         internal helium and external air (n >= 2) to the breathing modes. Off by
         default: a Mechanical modal analysis of the membrane is in vacuo, and
         the nodal mass model of the manifest cannot represent it.
+    gas_on_envelope : bool
+        Carry the lifting gas and the internal structure as non-structural mass
+        spread uniformly over the envelope (a common FE modelling choice: a
+        shell's "nonstructural mass per area") instead of as section masses in
+        the volume. The section then gets their mass per length in proportion to
+        the envelope area per length and the rotary inertia of a thin ring; the
+        manifest says so with ``structure.mass_model.gas_location: envelope``.
+        The breathing modes keep the envelope's own mass.
+    lateral_asymmetry : bool
+        Allow concentrated masses that are not symmetric in y (an odd propeller
+        count with a unit off the centreline, pairs at different stations): the
+        CG then leaves the x-z plane by what the masses give.
     """
 
     youngs_modulus_pa: float = 3.1e9
@@ -164,6 +177,8 @@ class StructureParameters:
     pressure_shear_stiffening: bool = True
     shear_deformation: bool = True
     breathing_fluid_added_mass: bool = False
+    gas_on_envelope: bool = False
+    lateral_asymmetry: bool = False
 
     @property
     def thickness_m(self) -> float:
@@ -268,9 +283,16 @@ def envelope_area_per_length(hull: Hull, x: np.ndarray | float) -> np.ndarray:
     return np.where(inside, 2.0 * np.pi * np.sqrt(np.clip(r2, 0.0, None) + rr**2), 0.0)
 
 
+@functools.lru_cache(maxsize=4)
+def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (cached: their eigen-solve costs more
+    than the integrals)."""
+    return np.polynomial.legendre.leggauss(n)
+
+
 def _hull_integrals(hull: Hull, n_gauss: int = 96) -> dict[str, float]:
     """Envelope area, its x-moment and the hull volume, by Gauss quadrature per half."""
-    xi, w = np.polynomial.legendre.leggauss(n_gauss)
+    xi, w = _gauss(n_gauss)
     out = {"area": 0.0, "area_x": 0.0, "volume": 0.0, "volume_x": 0.0}
     for lo, hi in ((hull.x_tail_m, hull.x_max_diameter_m), (hull.x_max_diameter_m, hull.x_nose_m)):
         x = 0.5 * (hi - lo) * xi + 0.5 * (hi + lo)
@@ -380,18 +402,21 @@ def mass_budget(hull: Hull, params: StructureParameters) -> MassBudget:
     others = props + fins
     mz_others = sum(m.mass_kg * m.position_m[2] for m in others)
     my_others = sum(m.mass_kg * m.position_m[1] for m in others)
-    if abs(yg_cg) > 1e-12 or abs(my_others) > 1e-9:
-        raise ValueError("the reference structure assumes a CG and masses symmetric in y")
+    if abs(yg_cg) > 1e-12 or (abs(my_others) > 1e-9 and not params.lateral_asymmetry):
+        raise ValueError("the reference structure assumes a CG and masses symmetric in y "
+                         "(set lateral_asymmetry for masses that are not)")
     m_g = (m0 * zg_cg - mz_others) / params.gondola_z_m
     mx_known = params.areal_density_kg_m2 * geo["area_x"] + sum(
         m.mass_kg * m.position_m[0] for m in others
     )
-    # gas and internal structure are distributed like the volume: x-moment = rho * volume_x (~0)
     m_int = m0 - m_env - m_gas - m_g - sum(m.mass_kg for m in others)
     if m_int < 0.0:
         raise ValueError(f"mass budget does not close: internal structure {m_int:.1f} kg < 0")
     rho_int = m_int / geo["volume"]
-    mx_known += (params.gas_density_kg_m3 + rho_int) * geo["volume_x"]
+    if params.gas_on_envelope:  # spread over the envelope: x-moment = m * area_x / area
+        mx_known += (m_gas + m_int) * geo["area_x"] / geo["area"]
+    else:  # distributed like the volume: x-moment = rho * volume_x (~0)
+        mx_known += (params.gas_density_kg_m3 + rho_int) * geo["volume_x"]
     x_g = (m0 * xg_cg - mx_known) / m_g
     gondola = ConcentratedMass("gondola", m_g, (x_g, 0.0, params.gondola_z_m))
     return MassBudget(
@@ -427,6 +452,9 @@ def hull_sections(
     kappa, dp = params.shear_coefficient, params.pressure_differential_pa
     rho_sec = params.gas_density_kg_m3 + budget.internal_structure_density_kg_m3
     rho_a = params.areal_density_kg_m2
+    if params.gas_on_envelope:  # non-structural mass per envelope area
+        rho_a = rho_a + rho_sec * budget.hull_volume_m3 / budget.envelope_area_m2
+        rho_sec = 0.0
 
     def f(x: np.ndarray) -> SectionProperties:
         x = np.asarray(x, dtype=float)
@@ -1275,6 +1303,7 @@ def build_model(
     seed: int = 20260313,
     params: StructureParameters | None = None,
     hull: Hull | None = None,
+    layout: tuple[int, int] | None = None,
 ) -> ReferenceStructure:
     """Build the reference structural model and sample its modes on the surface mesh.
 
@@ -1290,6 +1319,8 @@ def build_model(
         Seed of the Mechanical-like node numbering (the physics is seed-free).
     params : StructureParameters, optional
     hull : Hull, optional
+    layout : (interior rings, nodes per ring), optional
+        The surface mesh's layout instead of `hull.ring_layout_for` (n_nodes).
 
     Returns
     -------
@@ -1399,7 +1430,7 @@ def build_model(
                 f"breathing family n={n} {orient}: raise breathing_modes_per_family "
                 f"(its highest computed mode is below the cut-off)"
             )
-    n_top = max(params.breathing_harmonics)
+    n_top = max(params.breathing_harmonics, default=None)
     if breath_max and min(c["w2"] for c in cands if c["harmonic"] == n_top) <= w2_cut:
         raise RuntimeError("raise the highest breathing harmonic: it is below the cut-off")
 
@@ -1426,7 +1457,7 @@ def build_model(
         gen_fe[np.ix_(idx, idx)] = br_vec[:, idx].T @ breath_mass[n] @ br_vec[:, idx]
 
     # surface sampling
-    n_rings, n_around = ring_layout_for(n_nodes)
+    n_rings, n_around = layout or ring_layout_for(n_nodes)
     mesh = surface_mesh(hull, n_rings, n_around)
     phi_y, phi_z = _element_phis(x_nodes, section)
     shapes = _sample_on_mesh(mesh, x_nodes, phi_y, phi_z, beam_vec, br_vec, sel)
