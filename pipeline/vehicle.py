@@ -85,13 +85,14 @@ class MassModel:
     (``structure.mass_model``): envelope areal density (kg/m^2), lifting gas and
     internal structure per m^3 of hull volume (kg/m^3), concentrated masses, and where
     the FE model put the gas and the internal structure (``gas_location``, one of
-    :data:`GAS_LOCATIONS`)."""
+    :data:`GAS_LOCATIONS`; None when the manifest does not say: the fit takes the one
+    its consistency checks agree with, the volume when both do)."""
 
     envelope_areal_density_kg_m2: float = 0.0
     gas_density_kg_m3: float = 0.0
     internal_structure_density_kg_m3: float = 0.0
     concentrated_masses: tuple[PointMass, ...] = ()
-    gas_location: str = "volume"
+    gas_location: str | None = None
 
 
 @dataclass(frozen=True)
@@ -330,7 +331,7 @@ def vehicle_from_manifest(manifest) -> Vehicle:
             gas_density_kg_m3=float(mm.get("gas_density_kg_m3", 0.0)),
             internal_structure_density_kg_m3=float(
                 mm.get("internal_structure_density_kg_m3", 0.0)),
-            gas_location=str(mm.get("gas_location", GAS_LOCATIONS[0])),
+            gas_location=None if mm.get("gas_location") is None else str(mm["gas_location"]),
             concentrated_masses=tuple(
                 PointMass(c["name"], float(c["mass_kg"]), _vec(c["position_m"]),
                           None if c.get("attach_x_m") is None else float(c["attach_x_m"]))

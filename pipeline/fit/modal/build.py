@@ -26,6 +26,7 @@ axis is the body x axis (y = z = 0). See ``docs/modal_basis.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -137,9 +138,19 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
     fields = coordinate_fields(coords, ns)
     ps = point_shapes(fit, fields, points.positions, [c.component for c in coords])
     st = station_shapes(fit, fields, options.n_stations)
+    families = [(classes[c.index].kind, classes[c.index].direction) for c in coords]
     mat = modal_matrices(fit, mm, ns, fields, coords, t, options.zeta)
-    mass = mass_report(options, vehicle, fit, mm, ns, t, mat,
-                       [(classes[c.index].kind, classes[c.index].direction) for c in coords])
+    try:
+        mass = mass_report(options, vehicle, fit, mm, ns, t, mat, families)
+    except InputError as exc:
+        # a manifest that does not say where the FE model carried the gas: the other
+        # location, when every check agrees with it (noted), before a refusal
+        mm2 = _other_gas(exc, vehicle, fit, ns, options)
+        if mm2 is None:
+            raise
+        mm = mm2
+        mat = modal_matrices(fit, mm, ns, fields, coords, t, options.zeta)
+        mass = mass_report(options, vehicle, fit, mm, ns, t, mat, families)
     gb = gravity_buoyancy(fit, mm, fields, mat, vehicle)
     prop = points.propellers
     ar = allocation_rank(points.positions[prop],
@@ -164,6 +175,26 @@ def _selection_error(exc: InputError, vehicle: Vehicle, options: ModalBasisOptio
         f"config.yaml: fit.modal_basis (selection {options.selection!r}: paper, modes, "
         "auto; orders, directions), for one dataset under dataset_overrides.<dataset>")
     return InputError(exc.message, man, line, "structure.modes", hint=hint)
+
+
+def _other_gas(exc: InputError, vehicle: Vehicle, fit: AxisFit, ns: NodalShapes,
+               options: ModalBasisOptions) -> MassModel | None:
+    """The mass model with the gas at the other location, when the manifest does not state
+    ``structure.mass_model.gas_location`` and that location reconciles the checks the
+    default failed (the refusal says so: :func:`_gas_note`); None otherwise. Warned and
+    recorded in the basis (``gas_location_source``)."""
+    if vehicle.mass_model is None or vehicle.mass_model.gas_location is not None:
+        return None
+    if "they agree" not in exc.message:
+        return None
+    mm = resolve_mass_model(vehicle, fit, ns.xyz, options.n_slices, gas_location="envelope")
+    mm = dataclasses.replace(mm, gas_source="inferred: the default volume failed the mass "
+                                            "checks, the envelope passes them")
+    warnings.warn("structure.mass_model.gas_location is not given and the FE model's gas "
+                  "reconciles only as non-structural mass on the envelope: taken so (set "
+                  f"gas_location: envelope to say it; the volume gave: {exc.message[:300]})",
+                  ModalBasisWarning, stacklevel=3)
+    return mm
 
 
 GAS_WHERE = {"volume": "in the volume (section masses moving with the hull axis)",

@@ -346,6 +346,7 @@ def basis_dataset(options: ModalBasisOptions, vehicle: Vehicle, ns: NodalShapes,
         "envelope_area_mesh_m2": float(mm.envelope_area.sum() if mm.envelope_area is not None
                                        else mm.envelope_mass.sum() / max(float(areal), 1e-300)),
         "gas_location": mm.gas_location,
+        "gas_location_source": mm.gas_source,
         "nodal_mass_kg": float(mat.rigid_nodal[0, 0]),
         "nodes_off_convex_hull": mm.n_inside,
         "supported_spans_m": ";".join(f"{a:.6g},{b:.6g}" for a, b in spans),

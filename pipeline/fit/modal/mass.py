@@ -109,6 +109,9 @@ class MassModel:
     n_inside: int
     envelope_area: np.ndarray | None = None
     gas_location: str = "volume"
+    gas_source: str = "manifest"
+    """``manifest`` (structure.mass_model.gas_location, or its default volume), or why the
+    fit took the other location (pipeline.fit.modal.build)"""
 
     @property
     def volume(self) -> float:
@@ -173,7 +176,7 @@ def resolve_mass_model(vehicle: Vehicle, fit: AxisFit, xyz: np.ndarray,
     xs = fit.x_min + (np.arange(n_slices) + 0.5) * dx
     r = np.array([fit.radius_at(x) for x in xs])
     rho = float(spec.gas_density_kg_m3) + float(spec.internal_structure_density_kg_m3)
-    where = gas_location or spec.gas_location
+    where = gas_location or spec.gas_location or "volume"
     area_sec = np.pi * r**2
     if where == "envelope" and areas.sum() > 0:
         env = env + rho * float(area_sec.sum() * dx) * areas / float(areas.sum())
