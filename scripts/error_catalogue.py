@@ -3,11 +3,14 @@
     .venv/bin/python scripts/error_catalogue.py          # print the table
     .venv/bin/python scripts/error_catalogue.py --write  # replace it in docs/errors.md
     .venv/bin/python scripts/error_catalogue.py --safety # the input-safety table (below)
+    .venv/bin/python scripts/error_catalogue.py --any --write  # round two (issue 26)
 
 The cases are those of tests/test_bad_input_corpus.py (one definition); each is
 built in a temporary folder and run through the same stage functions (ingest, the
 fit, or ``load_config`` for the ``config`` cases), and the message it gives is
-recorded verbatim, with the temporary dataset folder shown as a relative path.
+recorded verbatim, with the temporary dataset folder shown as a relative path. With
+``--any``, the cases of tests/test_any_dataset.py (issue 26: any dataset, round two) go
+into their own table, by class.
 """
 
 from __future__ import annotations
@@ -23,6 +26,10 @@ DOC = REPO / "docs" / "errors.md"
 BEGIN, END = "<!-- corpus:begin -->", "<!-- corpus:end -->"
 SAFETY = REPO / "test-artifacts" / "refusal_budget.json"
 S_BEGIN, S_END = "<!-- safety:begin -->", "<!-- safety:end -->"
+A_BEGIN, A_END = "<!-- any:begin -->", "<!-- any:end -->"
+CLASSES = {1: "a vehicle that cannot exist", 2: "modal files that disagree",
+           3: "a history that has not converged", 4: "outside the aerodynamic table",
+           5: "refused at planning", 7: "the input to fix"}
 
 
 def _cell(text: str) -> str:
@@ -47,6 +54,34 @@ def catalogue() -> list[tuple[str, str, str, str]]:
             msg = msg.replace(str(work), "<tmp>")
             rows.append((case.id, case.what, case.stage, msg))
     return rows
+
+
+def any_catalogue() -> list[tuple[str, str, str, str, str]]:
+    """(class, case, what, stage, message) of tests/test_any_dataset.py's corpus."""
+    sys.path.insert(0, str(REPO / "tests"))
+    import test_any_dataset as corpus
+
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        for i, case in enumerate(corpus.CORPUS):
+            work = d / f"case{i:02d}"
+            work.mkdir()
+            err, root, _ = case.run(work)
+            msg = str(err)
+            for r in {root, corpus._DRAWN.get("root")} - {None}:
+                msg = msg.replace(f"{r}/", "").replace(str(r), "<dataset>")
+            msg = msg.replace(str(work), "<tmp>")
+            rows.append((f"{case.klass}. {CLASSES[case.klass]}", case.id, case.what,
+                         case.stage, msg))
+    return rows
+
+
+def any_table(rows) -> str:
+    out = ["| class | case | what is broken | fails at | message |", "|---|---|---|---|---|"]
+    out += [f"| {k} | `{cid}` | {_cell(what)} | {stage} | `{_cell(msg)}` |"
+            for k, cid, what, stage, msg in rows]
+    return "\n".join(out)
 
 
 def table(rows) -> str:
@@ -86,9 +121,14 @@ def main() -> int:
     ap.add_argument("--safety", action="store_true",
                     help=f"replace the input-safety table in {DOC} from {SAFETY} (run "
                          "tests/test_untrusted_input.py first)")
+    ap.add_argument("--any", action="store_true",
+                    help="the round-two table (tests/test_any_dataset.py) instead")
     a = ap.parse_args()
     if a.safety:
         return _replace(S_BEGIN, S_END, safety_table())
+    if a.any:
+        t = any_table(any_catalogue())
+        return _replace(A_BEGIN, A_END, t) if a.write else print(t) or 0
     t = table(catalogue())
     if not a.write:
         print(t)
