@@ -3,8 +3,10 @@
     .venv/bin/python scripts/make_example_dataset.py          # rewrites docs/example_dataset
 
 The example is what a user of another airship would put into ``data/raw/<name>/``:
-a 30 m x 7.5 m airship ("skylark") at 1000 m, three Fluent FSI runs, a Mechanical
-modal analysis exported mode by mode, written the way a Windows workstation with
+a 30 m x 7.5 m airship ("skylark") at 1000 m, 18 Fluent FSI runs on a grid of 3
+speeds, 3 angles of attack and 2 sideslips (a linear table: the whole workflow runs on
+it, the configured cases' 5 to 15 m/s inside), a Mechanical modal analysis exported mode
+by mode, written the way a Windows workstation with
 Mechanical set to millimetres writes them. The physics is the reference
 generator's (``airship_datasets``: hull, Timoshenko beam with membrane
 breathing, semi-empirical aerodynamics), with this vehicle's inputs; the files
@@ -64,7 +66,13 @@ ATMOSPHERE = {"altitude_m": 1000.0, "temperature_K": 281.65, "density_kg_m3": 1.
               "gravity_m_s2": 9.80665}
 PROPELLERS = ((10.0, 4.8, 0.0), (-2.0, 5.2, 0.0), (-9.0, 4.6, 0.0),
               (10.0, -4.8, 0.0), (-2.0, -5.2, 0.0), (-9.0, -4.6, 0.0))
-CONDITIONS = ((8.0, 0.0, 0.0), (8.0, 6.0, 0.0), (12.0, 0.0, 8.0))
+V_LEVELS = (4.0, 9.0, 16.0)
+ALPHA_LEVELS = (-6.0, 0.0, 6.0)
+BETA_LEVELS = (0.0, 8.0)
+CONDITIONS = tuple((v, a, b) for v in V_LEVELS for a in ALPHA_LEVELS for b in BETA_LEVELS)
+"""The grid of FSI runs: the configured cases fly at 5 to 15 m/s, inside its speeds."""
+WINDOWS_TITLE = (9.0, 6.0, 0.0)
+"""The run exported on the Windows workstation (a title in the code page)."""
 COLUMNS = {"cx": "cfx", "cy": "cfy", "cz": "cfz", "cl": "cmx", "cm": "cmy", "cn": "cmz"}
 MONITORS = ("disp-nose", "disp-tail", "disp-top")
 N_SHAPES = 6  # modes exported as shapes (the tables list every computed mode)
@@ -201,7 +209,7 @@ def generate(out: Path = OUT) -> dict[str, dict[str, float]]:
                                    first_mode_hz=float(f1))
         title = f"skylark-{cid}-rfile"
         enc = "ascii"
-        if i == 1:  # exported on the Windows workstation: a degree sign in cp1252
+        if (v, a, b) == WINDOWS_TITLE:  # exported on Windows: a degree sign in cp1252
             title, enc = f"skylark {cid} \u2013 alpha {a:g}\u00b0", "cp1252"
         write_report(out / "fluent" / f"{cid}.out", title, [COLUMNS[c] for c in COEFFICIENTS],
                      np.stack([hist[c] for c in COEFFICIENTS], axis=1), enc)
@@ -224,7 +232,8 @@ def _manifest(model, shapes, conds, params) -> dict:
         "schema_version": 1,
         "name": "skylark",
         "description": "Example of a user's own dataset (docs/example_dataset/README.md): a "
-                       "30 m x 7.5 m airship at 1000 m, three FSI runs, six exported modes.",
+                       "30 m x 7.5 m airship at 1000 m, 18 FSI runs on a grid, six exported "
+                       "modes.",
         "frame": "body: x forward, y starboard, z down; origin at the centre of volume",
         "vehicle": vehicle(model),
         "atmosphere": ATMOSPHERE,

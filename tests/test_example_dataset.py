@@ -62,8 +62,8 @@ def test_ingest_reads_the_windows_exports_into_si(processed, manifest):
     assert list(cond.index) == [c["id"] for c in manifest["aero"]["conditions"]]
     assert (cond["n_rows"] == 121).all() and (cond["restarts"] == 0).all()
     # the Windows-1252 title is read and kept
-    assert cond.loc["v08_a+06_b+00", "header_encoding"] == "cp1252"
-    assert "alpha 6\u00b0" in cond.loc["v08_a+06_b+00", "title"]
+    assert cond.loc["v09_a+06_b+00", "header_encoding"] == "cp1252"
+    assert "alpha 6\u00b0" in cond.loc["v09_a+06_b+00", "title"]
     # the millimetre headers convert to metres: the mesh spans the hull of the manifest
     shapes = pd.read_parquet(ing / "mode_shapes.parquet")
     veh = manifest["vehicle"]
@@ -97,7 +97,7 @@ def test_the_fit_recovers_the_readme_s_steady_coefficients(processed):
     """Each history converges, to the steady value the README documents (within 1 % of
     that coefficient's largest magnitude over the runs, or 5e-4)."""
     truth = _readme_truth()
-    assert len(truth) == 3
+    assert len(truth) == 18
     h = pd.read_parquet(processed / "ingest" / "coefficient_histories.parquet")
     st = steady_table(h)
     assert st["converged"].all()
@@ -108,11 +108,22 @@ def test_the_fit_recovers_the_readme_s_steady_coefficients(processed):
             assert got == pytest.approx(t[c], abs=max(0.01 * scale, 5e-4)), (cid, c)
 
 
-def test_three_runs_are_no_aero_table_and_the_fit_says_so(processed, tmp_path):
-    with pytest.raises(InputError, match=r"full \(V, alpha, beta\) grid"):
+def test_its_grid_is_a_linear_table_and_cubic_says_what_it_needs(processed, tmp_path):
+    """3 x 3 x 2 runs (sideslip mirrored: 3): the linear table the README configures, over
+    4 to 16 m/s (the configured cases' 5 and 15 m/s inside); the default cubic is refused
+    naming the manifest's aero.conditions and the configuration key, writing nothing."""
+    with pytest.raises(InputError, match=r"3 distinct V value\(s\); method 'cubic' needs at "
+                                         r"least 4") as e:
         run_aero(processed / "ingest", tmp_path / "fit", SteadyOptions(), AeroOptions(),
                  dataset_dir=EXAMPLE)
+    assert e.value.path == str(EXAMPLE / "manifest.yaml") and e.value.column == "aero.conditions"
+    assert "fit.aero.method" in str(e.value)
     assert not (tmp_path / "fit").exists() or not any((tmp_path / "fit").iterdir())
+    out = run_aero(processed / "ingest", tmp_path / "fit2", SteadyOptions(),
+                   AeroOptions(method="linear", cv_methods=("linear",)), dataset_dir=EXAMPLE)
+    with xr.open_dataset(out["table"]) as t:
+        assert (float(t["V"].min()), float(t["V"].max())) == (4.0, 16.0)
+        assert t.sizes == {"V": 3, "alpha": 3, "beta": 3}
 
 
 def test_the_mass_model_matches_the_mass_normalised_exports(processed, manifest, tmp_path):

@@ -92,8 +92,26 @@ def test_bad_dataset_fails_without_artifact(workdir):
         pd.read_parquet(out / q)  # complete
 
 
-def test_readme_rule_graph_matches_the_workflow():
-    """The README's stage diagram is the workflow's own rule graph (no drift)."""
-    r = subprocess.run([sys.executable, str(REPO / "scripts" / "readme_rulegraph.py"), "--check"],
+def test_readme_rule_graph_matches_the_workflow(tmp_path):
+    """The README's stage diagram is the workflow's own rule graph (no drift), also after a
+    user adds a dataset to config.yaml (issue 26: the per-dataset analysis rules are drawn
+    as one, the graph is drawn with the shipped datasets)."""
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    cfg["datasets"] = [*cfg["datasets"], "my_airship"]
+    cfg.setdefault("dataset_overrides", {})["my_airship"] = {"fit": {"aero": {"method":
+                                                                              "linear"}}}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "readme_rulegraph.py"), "--check",
+                        "--configfile", str(tmp_path / "config.yaml")],
                        capture_output=True, text=True, timeout=180, cwd=REPO)
     assert r.returncode == 0, r.stderr
+
+
+def test_one_dataset_alone_leaves_the_comparison(workdir):
+    """Issue 26: one dataset (as --config datasets=[one] gives) plans that dataset's jobs
+    and no comparison, which would overwrite compare/ with a one-dataset table (two
+    datasets plan it: the README's rule graph, test above, has the compare rule)."""
+    r = _snakemake(workdir, "-n", "--configfile", str(workdir / "config.yaml"))
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = r.stdout + r.stderr
+    assert "ingest_aero" in out and "rule compare" not in out and "\ncompare " not in out

@@ -6,7 +6,7 @@
 schema_version: 1
 name: skylark
 description: 'Example of a user''s own dataset (docs/example_dataset/README.md): a 30 m x 7.5 m airship
-  at 1000 m, three FSI runs, six exported modes.'
+  at 1000 m, 18 FSI runs on a grid, six exported modes.'
 frame: 'body: x forward, y starboard, z down; origin at the centre of volume'
 # rigid-body data about the body origin (mass, CG, inertia, added mass)
 vehicle:
@@ -51,9 +51,24 @@ aero:
   time_step_s: 0.02
   # monitor_file: the deformation report of the same run (optional)
   conditions:
-  - {id: v08_a+00_b+00, V_m_s: 8.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v08_a+00_b+00.out, monitor_file: monitors/v08_a+00_b+00.out}
-  - {id: v08_a+06_b+00, V_m_s: 8.0, alpha_deg: 6.0, beta_deg: 0.0, file: fluent/v08_a+06_b+00.out, monitor_file: monitors/v08_a+06_b+00.out}
-  - {id: v12_a+00_b+08, V_m_s: 12.0, alpha_deg: 0.0, beta_deg: 8.0, file: fluent/v12_a+00_b+08.out, monitor_file: monitors/v12_a+00_b+08.out}
+  - {id: v04_a-06_b+00, V_m_s: 4.0, alpha_deg: -6.0, beta_deg: 0.0, file: fluent/v04_a-06_b+00.out, monitor_file: monitors/v04_a-06_b+00.out}
+  - {id: v04_a-06_b+08, V_m_s: 4.0, alpha_deg: -6.0, beta_deg: 8.0, file: fluent/v04_a-06_b+08.out, monitor_file: monitors/v04_a-06_b+08.out}
+  - {id: v04_a+00_b+00, V_m_s: 4.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v04_a+00_b+00.out, monitor_file: monitors/v04_a+00_b+00.out}
+  - {id: v04_a+00_b+08, V_m_s: 4.0, alpha_deg: 0.0, beta_deg: 8.0, file: fluent/v04_a+00_b+08.out, monitor_file: monitors/v04_a+00_b+08.out}
+  - {id: v04_a+06_b+00, V_m_s: 4.0, alpha_deg: 6.0, beta_deg: 0.0, file: fluent/v04_a+06_b+00.out, monitor_file: monitors/v04_a+06_b+00.out}
+  - {id: v04_a+06_b+08, V_m_s: 4.0, alpha_deg: 6.0, beta_deg: 8.0, file: fluent/v04_a+06_b+08.out, monitor_file: monitors/v04_a+06_b+08.out}
+  - {id: v09_a-06_b+00, V_m_s: 9.0, alpha_deg: -6.0, beta_deg: 0.0, file: fluent/v09_a-06_b+00.out, monitor_file: monitors/v09_a-06_b+00.out}
+  - {id: v09_a-06_b+08, V_m_s: 9.0, alpha_deg: -6.0, beta_deg: 8.0, file: fluent/v09_a-06_b+08.out, monitor_file: monitors/v09_a-06_b+08.out}
+  - {id: v09_a+00_b+00, V_m_s: 9.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v09_a+00_b+00.out, monitor_file: monitors/v09_a+00_b+00.out}
+  - {id: v09_a+00_b+08, V_m_s: 9.0, alpha_deg: 0.0, beta_deg: 8.0, file: fluent/v09_a+00_b+08.out, monitor_file: monitors/v09_a+00_b+08.out}
+  - {id: v09_a+06_b+00, V_m_s: 9.0, alpha_deg: 6.0, beta_deg: 0.0, file: fluent/v09_a+06_b+00.out, monitor_file: monitors/v09_a+06_b+00.out}
+  - {id: v09_a+06_b+08, V_m_s: 9.0, alpha_deg: 6.0, beta_deg: 8.0, file: fluent/v09_a+06_b+08.out, monitor_file: monitors/v09_a+06_b+08.out}
+  - {id: v16_a-06_b+00, V_m_s: 16.0, alpha_deg: -6.0, beta_deg: 0.0, file: fluent/v16_a-06_b+00.out, monitor_file: monitors/v16_a-06_b+00.out}
+  - {id: v16_a-06_b+08, V_m_s: 16.0, alpha_deg: -6.0, beta_deg: 8.0, file: fluent/v16_a-06_b+08.out, monitor_file: monitors/v16_a-06_b+08.out}
+  - {id: v16_a+00_b+00, V_m_s: 16.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v16_a+00_b+00.out, monitor_file: monitors/v16_a+00_b+00.out}
+  - {id: v16_a+00_b+08, V_m_s: 16.0, alpha_deg: 0.0, beta_deg: 8.0, file: fluent/v16_a+00_b+08.out, monitor_file: monitors/v16_a+00_b+08.out}
+  - {id: v16_a+06_b+00, V_m_s: 16.0, alpha_deg: 6.0, beta_deg: 0.0, file: fluent/v16_a+06_b+00.out, monitor_file: monitors/v16_a+06_b+00.out}
+  - {id: v16_a+06_b+08, V_m_s: 16.0, alpha_deg: 6.0, beta_deg: 8.0, file: fluent/v16_a+06_b+08.out, monitor_file: monitors/v16_a+06_b+08.out}
 # points whose deformation magnitude the monitor files report
 monitors:
 - name: nose

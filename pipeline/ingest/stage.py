@@ -26,8 +26,11 @@ so bad input leaves no artifact. Beyond the parsers' checks: each report row's
 time step agrees with ``aero.time_step_s`` when the manifest gives it, no
 manifest column is a report's step or time column, every mode-shape export
 is the component its ``files`` key says (by the header's axis and the file
-name's ``_x``/``_y``/``_z``), and two components share one export only when it
-is zero at every node.
+name's ``_x``/``_y``/``_z``), two components share one export file only when it
+is zero at every node, and no mode's exports are all another mode's (one
+content in two exports is otherwise a note: an axisymmetric hull's degenerate
+pair). The modal files are checked against each other and the manifest
+(:mod:`.modal_checks`), and the campaign's angles for radians (:mod:`.campaign`).
 """
 
 from __future__ import annotations

@@ -98,5 +98,8 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
         out += sweep_targets(ds)  # workflow/rules/sweeps.smk
         out += analysis_targets(ds)  # workflow/rules/analysis.smk
-    out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
+    # the datasets side by side: only when there are two to compare, so that running one
+    # dataset alone (--config datasets=[name]) leaves compare/ as it is
+    if len(config["datasets"]) > 1:
+        out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
     return out
