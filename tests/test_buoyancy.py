@@ -126,7 +126,9 @@ def test_skyship_b_case_records_its_statics(skyship_b_data):
     from pipeline.sim.simulate import simulate
 
     v, table, basis = skyship_b_data
+    # at 8 m/s, inside skyship_b's table (6 to 16 m/s): the default 5 m/s is refused
     ds = simulate(v, table, basis, CaseOptions.from_dict({"controller": "sec",
+                                                         "reference_speed_m_s": 8.0,
                                                          "duration_s": 1.0}), name="b")
     assert ds.attrs["buoyancy_source"] == "volume"
     assert ds.attrs["buoyancy_N"] == pytest.approx(v.displaced_air_N, rel=1e-12)

@@ -35,7 +35,9 @@ def warm(vehicle, table, basis) -> dict[str, float]:
     """Run each of :data:`CASES` for a few samples, singly and batched; the wall time of
     each (s), which is the compile time on a cold cache."""
     out: dict[str, float] = {}
-    opts = {n: CaseOptions.from_dict({**d, "duration_s": DURATION_S})
+    # a warm-up, not a study: flown at the default track's speed whatever the table's
+    # range (a case outside it would be refused at setup, pipeline.sim.table_range)
+    opts = {n: CaseOptions.from_dict({**d, "duration_s": DURATION_S, "outside_table": "flag"})
             for n, d in CASES.items()}
     for name, o in opts.items():
         t0 = time.perf_counter()
