@@ -40,6 +40,7 @@ Units are in the field names; frames as in MODEL.md §2.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
@@ -178,6 +179,11 @@ class ModalBasisOptions:
         Largest difference between the manifest's rigid-body mass matrix and the nodal
         model's, entry by entry relative to sqrt(M_ii M_jj) (measured: 1e-4 on the
         reference's mass and CG, 0.0023 on skyship_b, 0.0084 on the example).
+    normalisation_rtol : float
+        Largest |phi^T M_nodal phi - 1| of an exported mode (the shapes' mass
+        normalisation; measured: 0.004 on the reference, 0.013 on drawn 566-node
+        vehicle; a unit slip is a factor 1000, a shape normalised to a unit maximum
+        orders of magnitude).
     """
 
     selection: str = "paper"
@@ -194,6 +200,7 @@ class ModalBasisOptions:
     participation_rtol: float = 0.2
     origin_rtol: float = 0.01
     rigid_mass_rtol: float = 0.02
+    normalisation_rtol: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("modes", "orders", "directions"):
@@ -229,7 +236,7 @@ class ModalBasisOptions:
         if self.n_slices < 20:
             raise ConfigError(f"n_slices = {self.n_slices}; expected >= 20")
         for name in ("rank_rtol", "zero_row_rtol", "participation_rtol", "origin_rtol",
-                     "rigid_mass_rtol"):
+                     "rigid_mass_rtol", "normalisation_rtol"):
             v = getattr(self, name)
             if not (0.0 < v < 1.0):
                 raise ConfigError(f"{name} = {v}; expected 0 < value < 1")
@@ -237,7 +244,8 @@ class ModalBasisOptions:
 
 PYTHON_ONLY: dict[type, tuple[str, ...]] = {
     ModalBasisOptions: ("window_nodes", "n_slices", "rank_rtol", "zero_row_rtol",
-                        "participation_rtol", "origin_rtol", "rigid_mass_rtol"),
+                        "participation_rtol", "origin_rtol", "rigid_mass_rtol",
+                        "normalisation_rtol"),
 }
 """Option fields the configuration schema does not list: the Python API sets them,
 config.yaml cannot (the numerical knobs and tolerances of the modal basis)."""
@@ -623,6 +631,12 @@ class CaseOptions:
     guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
     truth: TruthOptions = field(default_factory=TruthOptions)
+    outside_table: str = "refuse"
+    """a case commanded (or started above) outside its aerodynamic table's speeds:
+    ``refuse`` at setup, or ``flag`` (run it, flagged; pipeline.sim.table_range)"""
+    max_outside_fraction: float = 0.05
+    """a run with more of its samples outside the table's (V, alpha, beta) range is
+    flagged (``outside_table_flagged`` in its artifact, metrics and report)"""
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "cases") -> CaseOptions:
@@ -659,7 +673,9 @@ class CaseOptions:
                   "initial_offset_m", "initial_rotation_rad"):
             if k in d and d[k] is not None:
                 d[k] = tuple(float(v) for v in d[k])
-        return cls(**d)
+        o = cls(**d)
+        check_case(o, where)
+        return o
 
     def to_dict(self) -> dict:
         """Plain JSON-able values (enums as their strings), as in config.yaml."""
@@ -689,6 +705,27 @@ def _enum(e, value, where: str):
                           column=where) from None
 
 
+def check_case(o: CaseOptions, where: str = "cases") -> None:
+    """ConfigError for options that the schema's ranges let through but that cannot run,
+    or that would be silently ignored (checked without the model, when the case is read:
+    at planning, issue 26)."""
+    if o.duration_s < o.Ts_s:
+        raise ConfigError(f"{where}.duration_s = {o.duration_s:g} s is shorter than one "
+                          f"controller sample (Ts_s = {o.Ts_s:g} s); expected at least one "
+                          "sample", "config.yaml", column=f"{where}.duration_s")
+    if o.initial_speed_m_s is not None and o.controller != Controller.OPEN_LOOP:
+        raise ConfigError(f"{where}.initial_speed_m_s applies to the open loop only (its trim "
+                          f"speed); controller {o.controller} tracks the reference",
+                          "config.yaml", column=f"{where}.initial_speed_m_s",
+                          hint="set the track's speed with reference_speed_m_s")
+    if o.guidance.type != GuidanceType.NONE and o.controller == Controller.OPEN_LOOP:
+        raise ConfigError("guidance needs a closed-loop controller (open_loop has none)",
+                          "config.yaml", column=f"{where}.guidance")
+    if o.reference_speed_m_s is not None and not any(o.reference_velocity_m_s):
+        raise ConfigError("reference_speed_m_s needs a direction: reference_velocity_m_s "
+                          "is zero", "config.yaml", column=f"{where}.reference_speed_m_s")
+
+
 def case_schema() -> dict:
     """The JSON schema of one case (``cases.<name>`` of config.schema.yaml)."""
     from .config import schema
@@ -696,12 +733,17 @@ def case_schema() -> dict:
     return schema()["properties"]["cases"]["additionalProperties"]
 
 
-def validate_case(d: Any, where: str = "cases") -> None:
-    """ConfigError naming the key when ``d`` is not a valid case (the schema's rules)."""
+@functools.lru_cache(maxsize=1)
+def _case_validator():
     import jsonschema
 
+    return jsonschema.Draft202012Validator(case_schema())
+
+
+def validate_case(d: Any, where: str = "cases") -> None:
+    """ConfigError naming the key when ``d`` is not a valid case (the schema's rules)."""
     _check_finite(d, where)
-    v = jsonschema.Draft202012Validator(case_schema())
+    v = _case_validator()
     errs = sorted(v.iter_errors(d), key=lambda e: list(map(str, e.absolute_path)))
     if errs:
         e = errs[0]
@@ -805,6 +847,9 @@ class ResolvedCase:
     actuators: ActuatorOptions
     truth: TruthOptions
     """the plant's departures from the controller's model"""
+    outside_table: str
+    """``refuse`` or ``flag`` a case outside its aerodynamic table (pipeline.sim.table_range)"""
+    max_outside_fraction: float
     bounds: tuple[float, float, float, float]
     on_divergence: OnDivergence
 
@@ -913,6 +958,8 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         n_steps=int(round(case.duration_s / case.Ts_s)), substeps=int(case.substeps),
         open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr,
         guidance=case.guidance, guided=guided, actuators=case.actuators, truth=case.truth,
+        outside_table=str(case.outside_table),
+        max_outside_fraction=float(case.max_outside_fraction),
         bounds=tuple(case.bounds), on_divergence=case.on_divergence)
 
 

@@ -29,6 +29,7 @@ varied parameters as columns) and ``sweeps/<sweep>/summary.png``.
 from __future__ import annotations
 
 import copy
+import difflib
 import itertools
 import json
 import logging
@@ -71,6 +72,7 @@ def resolve(cfg: dict, name: str) -> dict:
     _check_summary(spec.get("summary") or {}, bases, list(spec.get("parameters", {})), name)
     spec["name"] = name
     spec["cases"] = {b: copy.deepcopy(cases[b]) for b in bases}
+    check_sweep(spec)  # at planning: every parameter a case option, every value valid
     return spec
 
 
@@ -131,6 +133,9 @@ def _points(spec: dict) -> tuple[list[str], list[tuple]]:
             cols.append([float(a) for a in rng.uniform(lo, hi, n)])
         elif isinstance(v, dict) and "integers" in v:
             lo, hi = v["integers"]
+            if lo > hi:
+                raise ConfigError(f"{where}.{k}.integers: [{lo}, {hi}] is a reversed range",
+                                  "config.yaml", column=f"{where}.{k}.integers")
             cols.append([int(a) for a in rng.integers(lo, hi + 1, n)])
         else:
             raise ConfigError(f"{where}.{k}: expected a list, {{uniform: [lo, hi]}} or "
@@ -444,3 +449,99 @@ def _unit(path: str) -> str:
         if last.endswith(suf):
             return u
     return "1"
+
+
+# --- checked at planning (pipeline.plan) -------------------------------------------
+
+def _case_paths() -> set[str]:
+    """Every dotted case-option path a sweep may set: the case schema's properties, their
+    nested objects' (lqr, guidance, actuators) and the wind's keys."""
+    from .options import WIND_KEYS, case_schema
+
+    props = case_schema()["properties"]
+    out = set()
+    for k, v in props.items():
+        out.add(k)
+        for sub in (v.get("properties") or {}):
+            out.add(f"{k}.{sub}")
+    out |= {f"wind.{k}" for keys in WIND_KEYS.values() for k in keys}
+    return out
+
+
+def _values(spec, sampling: str, where: str) -> list:
+    """The values of one parameter a sweep can take that bound its range: a list's items,
+    a uniform or integer range's two ends (refused when reversed)."""
+    if isinstance(spec, list):
+        if not spec:
+            raise ConfigError(f"{where}: an empty list of values; expected at least one",
+                              "config.yaml", column=where)
+        return list(spec)
+    if sampling == "grid":
+        raise ConfigError(f"{where}: {spec!r}; a grid sweep takes a list of values",
+                          "config.yaml", column=where,
+                          hint="write the values as a list, or use sampling: random")
+    if isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in ("uniform", "integers"):
+        kind, rng = next(iter(spec.items()))
+        if not (isinstance(rng, list) and len(rng) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng)):
+            raise ConfigError(f"{where}.{kind}: {rng!r}; expected [lo, hi], two numbers",
+                              "config.yaml", column=f"{where}.{kind}")
+        lo, hi = rng
+        if kind == "integers" and not all(float(v).is_integer() for v in rng):
+            raise ConfigError(f"{where}.integers: {rng!r}; expected two integers",
+                              "config.yaml", column=f"{where}.integers")
+        if lo > hi or (kind == "uniform" and lo == hi):
+            raise ConfigError(f"{where}.{kind}: [{lo}, {hi}] is a reversed (or empty) range; "
+                              f"expected lo {'<' if kind == 'uniform' else '<='} hi",
+                              "config.yaml", column=f"{where}.{kind}",
+                              hint=f"write [{hi}, {lo}]" if lo > hi else None)
+        return [lo, hi]
+    raise ConfigError(f"{where}: {spec!r}; expected a list, {{uniform: [lo, hi]}} or "
+                      "{integers: [lo, hi]}", "config.yaml", column=where)
+
+
+def check_sweep(spec: dict) -> None:
+    """ConfigError naming the key of the first parameter of a resolved sweep
+    (:func:`resolve`'s output) that cannot run (module docstring)."""
+    from .options import CaseOptions
+
+    name = spec["name"]
+    where = f"sweeps.{name}.parameters"
+    known = _case_paths()
+    sampling = spec.get("sampling", "grid")
+    params = spec.get("parameters") or {}
+    bounds = {}
+    for key, vals in params.items():
+        if key not in SCALES and key not in known:
+            near = difflib.get_close_matches(key, sorted(known | set(SCALES)), n=3)
+            raise ConfigError(f"{where}.{key}: {key!r} is not a case option; expected a dotted "
+                              "path of the case's options (docs/sweeps.md) or one of "
+                              f"{list(SCALES)}", "config.yaml", column=f"{where}.{key}",
+                              hint=f"did you mean {' or '.join(map(repr, near))}?" if near
+                              else "see workflow/schemas/config.schema.yaml (cases)")
+        bounds[key] = _values(vals, sampling, f"{where}.{key}")
+    over = spec.get("overrides") or {}
+    for base, case in (spec.get("cases") or {}).items():
+        from .config import deep_merge
+
+        start = deep_merge(case, over)
+        try:
+            CaseOptions.from_dict(copy.deepcopy(start), where=f"sweeps.{name}.overrides")
+        except ConfigError as exc:
+            raise ConfigError(f"sweep {name}, base {base!r} with the overrides: {exc.message}",
+                              "config.yaml", column=f"sweeps.{name}.overrides",
+                              hint=exc.hint) from None
+        for key, vals in bounds.items():
+            for v in vals:
+                c = copy.deepcopy(start)
+                if key in SCALES:
+                    c = _scaled(c, {key: v})
+                else:
+                    _set(c, key, v)
+                try:
+                    CaseOptions.from_dict(c, where="case")
+                except ConfigError as exc:
+                    what = exc.message.split(": ", 1)[-1]  # the case's own key is this one
+                    raise ConfigError(f"{where}.{key} = {v!r} (base {base!r}): {what}",
+                                      "config.yaml", column=f"{where}.{key}",
+                                      hint=exc.hint) from None

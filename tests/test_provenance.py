@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -68,8 +69,9 @@ def run_dir(tmp_path_factory) -> Path:
 
     def fake_simulate(vehicle, table, basis, opts, name):
         t = np.arange(0.0, opts.duration_s + 1e-9, opts.Ts_s)
-        return xr.Dataset({"x": ("time", np.zeros_like(t))}, coords={"time": t},
-                          attrs={"status": "ok", "wall_time_s": 0.0})
+        ds = xr.Dataset({"x": ("time", np.zeros_like(t))}, coords={"time": t},
+                        attrs={"status": "ok", "wall_time_s": 0.0})
+        return SimpleNamespace(to_xarray=lambda: ds)  # the part of a SimulationResult used
 
     mp = pytest.MonkeyPatch()
     mp.setattr(sim_stage, "simulate", fake_simulate)

@@ -56,6 +56,7 @@ from .build import (
 from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive
 from .result import SimulationResult
 from .run_metrics import names as metric_names
+from .table_range import check_speeds, table_range
 from .wind import wind_series
 
 log = logging.getLogger(__name__)
@@ -93,6 +94,9 @@ class CaseSetup:
     designs: list | None
     design: object
     G: np.ndarray | None
+    table_reason: str = ""
+    """why the case flies outside its aerodynamic table's speeds, when ``outside_table:
+    flag`` let it run (pipeline.sim.table_range)"""
 
     @property
     def shared(self) -> int:
@@ -102,7 +106,7 @@ class CaseSetup:
 
 
 def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
-            cache: dict | None = None) -> CaseSetup:
+            cache: dict | None = None, name: str = "case") -> CaseSetup:
     """Plant, controller, initial state and bounds of a case (what :func:`simulate` runs).
 
     ``cache`` (a dict the caller keeps) shares the plant of cases that differ only in
@@ -114,6 +118,8 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     from .lqr import design_schedule
 
     rc = resolve(case, basis.sizes["mode"])
+    table_reason = check_speeds(table, rc.speed_m_s, rc.speed_m_s if rc.initial ==
+                                Initial.ON_TRACK else 0.0, rc, name)
     wt, wv = wind_series(rc.wind, rc.duration_s, rc.Ts_s, rc.speed_m_s, rc.psi_ref_rad)
     popts = rc.plant
     pkey = ("plant", popts)
@@ -158,7 +164,7 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     bounds = np.asarray(rc.bounds, float)
     if rc.law == LawKind.OPEN_LOOP:
         bounds[0] = np.inf  # no feedback: drifting off the line is the result, not a failure
-    return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G)
+    return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G, table_reason)
 
 
 def run(s: CaseSetup, record: int = 1):
@@ -202,7 +208,7 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
     """Run one case (the module docstring): its :class:`pipeline.sim.result
     .SimulationResult`, whose ``to_xarray()`` is the Dataset the ``sim`` stage writes."""
     try:
-        s = prepare(vehicle, table, basis, case)
+        s = prepare(vehicle, table, basis, case, name=name)
     except NumericalError as exc:
         return _setup_failure(vehicle, table, basis, case, name, exc)
     t0 = time.perf_counter()
@@ -218,6 +224,14 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
              "status": STATUS[r.status], "completed": int(r.status == OK),
              "guidance": str(rc.guidance.type), "stop_reason": "ok",
              **plant_attrs(s.plant, vehicle)}
+    air = H.air[:k]
+    tvars, tattrs = table_range(air[:, 0], air[:, 1], air[:, 2], table,
+                                rc.max_outside_fraction, s.table_reason)
+    extra.update(tvars)
+    attrs.update(tattrs)
+    if attrs["outside_table_flagged"]:
+        log.warning("case %s: outside its aerodynamic table: %s", name,
+                    attrs["outside_table_reason"])
     if s.G is not None:  # X_ref is always the track; the guidance command is kept beside it
         extra["X_command"] = (("time", "channel"), H.X_ref[:k].copy(), {
             "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "
