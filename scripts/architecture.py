@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import re
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -171,6 +172,12 @@ def render(g: dict[str, set[str]]) -> str:
     return "\n".join([BEGIN, *rows, "", *mer, "", verdict, END])
 
 
+def _shape(doc: str) -> str:
+    """The drawing without its line counts (the rooms, floors and imports are what the
+    check holds the document to; a count changes with every edit)."""
+    return re.sub(r"^(\| \d+ \| `[^`]+` \| )\d+( \|)", r"\1#\2", doc, flags=re.M)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true")
@@ -182,7 +189,7 @@ def main() -> int:
     out = text[:i] + new + text[j:]
     if a.check:
         bad = problems(g)
-        if bad or out != text:
+        if bad or _shape(out) != _shape(text):
             print("\n".join(bad) or "docs/architecture.md is out of date: run "
                   "scripts/architecture.py", file=sys.stderr)
             return 1

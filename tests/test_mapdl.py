@@ -56,7 +56,12 @@ def test_ingest_from_rst(tiny, cantilever):
     shutil.copy(cantilever, tiny / "mechanical" / "beam.rst")
     p = tiny / "manifest.yaml"
     m = yaml.safe_load(p.read_text())
-    m["structure"] = {"rst_file": "mechanical/beam.rst", "units": {"length": "m", "mass": "kg"}}
+    # the sample beam is modelled along its z axis: the manifest maps it onto body x
+    # (ingest refuses a model whose longest extent is not along the hull, issue 26)
+    m["structure"] = {"rst_file": "mechanical/beam.rst", "units": {"length": "m", "mass": "kg"},
+                      "to_body": {"rotation": [[0, 0, 1], [0, 1, 0], [-1, 0, 0]],
+                                  "origin_m": [-2.5, 0.0, 0.0]}}
+    m["vehicle"]["length_m"] = 5.0  # the beam's length: the hull the modes describe
     p.write_text(yaml.safe_dump(m))
     res = ingest(tiny)
     assert res.modes["mode"].tolist() == [1, 2, 3, 4, 5, 6]
