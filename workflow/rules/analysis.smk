@@ -44,6 +44,9 @@ for _ds in [d for d in config["datasets"] if case_names(d)]:
             vehicle=f"{PROCESSED}/{_ds}/ingest/vehicle.json",
             table=f"{PROCESSED}/{_ds}/fit/aero_table.nc",
             basis=f"{PROCESSED}/{_ds}/fit/modal_basis.nc",
+            # the linearisation calls the compiled loop's steps: compiled once by warm_cache
+            # (its analysis path), not again beside it
+            compiled=f"{PROCESSED}/{_ds}/sim/.compiled.json",
         output:
             analysis_files(_ds),
         log:

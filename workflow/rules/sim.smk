@@ -1,6 +1,7 @@
 rule warm_cache:
     """Compile the simulation once (numba's on-disk cache, keyed by the compiled code's
-    sources) before the parallel sim, ensemble and sweep jobs would each compile it."""
+    sources), its progress logged function by function, before the parallel sim, ensemble,
+    sweep and analysis jobs would each compile it."""
     input:
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
         table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
