@@ -8,8 +8,14 @@ own output.
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -133,25 +139,35 @@ def copy_dataset(src: Path, dst: Path) -> Path:
     return dst
 
 
-@pytest.fixture(scope="session")
-def reference_processed(tmp_path_factory) -> Path:
-    """Ingest and fit artifacts of the shipped reference dataset, built once per session
-    (about 6 s) in the session's temp folder: ``<root>/ingest``, ``<root>/fit``.
-
-    Tests that need fitted artifacts use this instead of data/processed/, which a fresh
-    clone does not have.
-    """
+def build_reference(root: Path) -> Path:
+    """Ingest and fit artifacts of the shipped reference dataset (default options) in
+    ``root``: ``<root>/ingest``, ``<root>/fit`` (about 6 s; nothing when they exist)."""
     from pipeline.fit.stage import run_aero, run_modal
     from pipeline.ingest.stage import run as run_ingest
     from pipeline.options import AeroOptions, ModalBasisOptions, SteadyOptions
 
     ref = REPO / "data" / "raw" / "reference"
-    root = tmp_path_factory.getbasetemp() / "reference_processed"
     if not (root / "fit" / "modal_basis.nc").is_file():
         run_ingest(ref, root / "ingest")
         run_aero(root / "ingest", root / "fit", SteadyOptions(), AeroOptions(), dataset_dir=ref)
         run_modal(root / "ingest", root / "fit", ModalBasisOptions())
     return root
+
+
+@pytest.fixture(scope="session")
+def reference_processed(request, tmp_path_factory) -> Path:
+    """Ingest and fit artifacts of the shipped reference dataset, ``<root>/ingest`` and
+    ``<root>/fit``: the copy prepared once before the workers started (read-only, shared
+    by every worker; :func:`pytest_sessionstart`), else built once per session (about
+    6 s) in the session's temp folder.
+
+    Tests that need fitted artifacts use this instead of data/processed/, which a fresh
+    clone does not have.
+    """
+    shared = prepared_dir(request.config)
+    if shared is not None:
+        return shared / "reference"
+    return build_reference(tmp_path_factory.getbasetemp() / "reference_processed")
 
 
 def _process(name: str, root: Path) -> Path:
@@ -173,9 +189,12 @@ def _process(name: str, root: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
-def skyship_b_processed(tmp_path_factory) -> Path:
+def skyship_b_processed(request, tmp_path_factory) -> Path:
     """Ingest and fit artifacts of the shipped ``skyship_b`` dataset (config.yaml's options
     for it), built once per session: ``<root>/ingest``, ``<root>/fit``."""
+    shared = prepared_dir(request.config)
+    if shared is not None:
+        return shared / "skyship_b"
     return _process("skyship_b", tmp_path_factory.getbasetemp() / "skyship_b_processed")
 
 
@@ -264,7 +283,163 @@ marked ``numeric``, so tests/test_other_cpu.py runs them again under the second 
 configuration (docs/testing.md). Single tests elsewhere carry the mark themselves."""
 
 
+SECONDS = {
+    "workflow": 240, "test_other_cpu": 110, "test_figures": 49, "test_untrusted_input": 34,
+    "test_free_free": 29, "test_every_case": 27, "test_propeller_count": 26,
+    "test_reference_structure": 23, "test_bad_input_corpus": 22, "test_workflow": 20,
+    "test_ensembles": 19, "test_recordings": 15, "test_viewer": 14, "test_reference_dataset": 14,
+    "test_behaviour_kept": 14, "test_fit_stage": 12, "test_second_dataset": 12,
+}
+"""About how long each xdist group runs (s, measured; a module is its own group unless it
+names one): the longest go first, so that neither worker idles at the end. The others
+follow in collection order."""
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
+    """The ``numeric`` mark on NUMERIC_MODULES; every module its own xdist group (the
+    module's fixtures are built once, as with --dist loadfile) unless its tests name one
+    (``workflow``: the tests of the shared README run, tests/workflow_run.py); the groups
+    ordered longest first (SECONDS). Before xdist reads the groups (tryfirst)."""
     for item in items:
-        if item.module.__name__.rsplit(".", 1)[-1] in NUMERIC_MODULES:
+        module = item.module.__name__.rsplit(".", 1)[-1]
+        if module in NUMERIC_MODULES:
             item.add_marker(pytest.mark.numeric)
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(module))
+
+    def group(item):
+        return item.get_closest_marker("xdist_group").args[0]
+
+    order = {g: i for i, g in enumerate(dict.fromkeys(group(it) for it in items))}
+    items.sort(key=lambda it: (-SECONDS.get(group(it), 0), order[group(it)]))
+
+
+# ---------------------------------------------------------------------------------------------
+# Prepared once, before the workers start: the fitted datasets and the compiled loop
+# ---------------------------------------------------------------------------------------------
+
+PREPARED_ENV = "AIRSHIP_TEST_PREPARED"
+"""A folder tests/warm_numba.py prepared: the fixtures read the datasets from it (set by
+tests/test_other_cpu.py for its subprocess, the folder prepared under that configuration)."""
+PREPARE_GUARD_S = 900.0
+"""Hard wall-clock guard of each preparation (SIGKILL of its process group)."""
+WARM_SCRIPT = Path(__file__).resolve().parent / "warm_numba.py"
+_PREPARED = pytest.StashKey[str]()
+_OTHER = pytest.StashKey[tuple]()
+
+
+def prepared_dir(config) -> Path | None:
+    """The folder prepared before the workers started (tests/warm_numba.py), if any."""
+    wi = getattr(config, "workerinput", None)
+    p = (wi or {}).get("airship_prepared") or config.stash.get(_PREPARED, None) \
+        or os.environ.get(PREPARED_ENV)
+    return Path(p) if p and (Path(p) / "done.json").is_file() else None
+
+
+def _selected(config, path: str, marks: set[str]) -> bool:
+    """Whether the command line's paths and -m expression take in the tests of ``path``
+    (marked ``marks``); -k is not evaluated (taken as selecting it)."""
+    from _pytest.mark.expression import Expression
+
+    target = (REPO / path).resolve()
+    args = [a.split("::")[0] for a in config.args] or ["tests"]
+    inside = any(target == (Path(config.invocation_params.dir) / a).resolve() or
+                 (Path(config.invocation_params.dir) / a).resolve() in target.parents
+                 for a in args)
+    expr = config.option.markexpr
+    return inside and (not expr or Expression.compile(expr).evaluate(lambda m: m in marks))
+
+
+def _start(out: Path, env: dict | None, log: Path) -> subprocess.Popen:
+    """tests/warm_numba.py into ``out`` in its own process group; ``<out>.rc`` holds its
+    exit status once it ends (whoever waits on it)."""
+    cmd = f'"{sys.executable}" "{WARM_SCRIPT}" "{out}" > "{log}" 2>&1; echo $? > "{out}.rc"'
+    return subprocess.Popen(["sh", "-c", cmd], cwd=REPO, env=env, start_new_session=True)
+
+
+def pytest_sessionstart(session):
+    """On the controller of a run with workers (xdist; not on a worker, not under the
+    second rounding configuration's subprocess): prepare the fitted datasets and compile
+    the loop once, before the workers start, instead of in every worker (each compiled the
+    same kernels, about a minute of one core each). Under the second configuration
+    (tests/other_cpu.py) the same runs at the same time on the other core, for
+    tests/test_other_cpu.py, which waits for it (other_cpu_prepared)."""
+    config = session.config
+    if hasattr(config, "workerinput") or os.environ.get("AIRSHIP_OTHER_CPU") \
+            or not getattr(config.option, "numprocesses", None) or config.option.collectonly:
+        return
+    import other_cpu
+
+    root = Path(tempfile.mkdtemp(prefix="prepared-", dir=config._tmp_path_factory.getbasetemp()))
+    t0 = time.monotonic()
+    other = None
+    if _selected(config, "tests/test_other_cpu.py", {"slow"}):
+        other = (root / "other-cpu", _start(root / "other-cpu", other_cpu.environment(),
+                                            root / "other-cpu.log"))
+        config.stash[_OTHER] = other
+    main = _start(root / "main", None, root / "main.log")
+    try:
+        main.wait(timeout=PREPARE_GUARD_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(main.pid, signal.SIGKILL)
+        main.wait()
+    log = (root / "main.log").read_text() if (root / "main.log").is_file() else ""
+    rep = config.pluginmanager.get_plugin("terminalreporter")
+    if (root / "main" / "done.json").is_file():
+        config.stash[_PREPARED] = str(root / "main")
+        line = [ln for ln in log.splitlines() if ln.startswith("prepared:")]
+        msg = f"prepared before the workers, {time.monotonic() - t0:.0f} s: " + (
+            line[-1][len("prepared: "):] if line else "")
+    else:  # each worker builds and compiles what it needs, as without this
+        msg = f"preparing the datasets and the compiled loop failed:\n{log[-3000:]}"
+    if rep is not None:
+        rep.write_line(msg)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    """Hand the prepared folders to each worker (xdist)."""
+    p = node.config.stash.get(_PREPARED, None)
+    if p:
+        node.workerinput["airship_prepared"] = p
+    other = node.config.stash.get(_OTHER, None)
+    if other:
+        node.workerinput["airship_other_prepared"] = str(other[0])
+
+
+def pytest_unconfigure(config):
+    other = config.stash.get(_OTHER, None)
+    if other and other[1].poll() is None:
+        os.killpg(other[1].pid, signal.SIGKILL)
+        other[1].wait()
+
+
+@pytest.fixture(scope="session")
+def other_cpu_prepared(request) -> Path | None:
+    """The folder prepared under the second rounding configuration (its fitted datasets;
+    its numba cache filled), once the preparation started before the workers has ended
+    (waited for, at most PREPARE_GUARD_S); None when there is none or it failed."""
+    wi = getattr(request.config, "workerinput", None) or {}
+    p = wi.get("airship_other_prepared")
+    if p is None:
+        other = request.config.stash.get(_OTHER, None)
+        p = str(other[0]) if other else None
+    if p is None:
+        return None
+    out = Path(p)
+    rc = out.with_name(out.name + ".rc")
+    deadline = time.monotonic() + PREPARE_GUARD_S
+    while not rc.is_file() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return out if (out / "done.json").is_file() else None
+
+
+@pytest.fixture(scope="session")
+def workflow_run(tmp_path_factory):
+    """The README's run command, run once per session on a copy of the repository,
+    SIGKILLed in the middle of a case and resumed (tests/workflow_run.py). The tests that
+    use it are in the xdist group ``workflow``: one worker runs them in turn."""
+    from workflow_run import run_workflow
+
+    return run_workflow(tmp_path_factory.mktemp("workflow_run"))

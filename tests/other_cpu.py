@@ -51,6 +51,17 @@ def _numpy_dispatched() -> list[str]:
     return out.stdout.split()
 
 
+def _cache_base(env: dict) -> Path:
+    """The base folder of the pipeline's numba caches in ``env``: the one NUMBA_CACHE_DIR
+    names (pipeline._numba_cache_dir keys a ``numba-<hash>`` folder inside it), else the
+    pipeline's default (``~/.cache/airship-pipeline``)."""
+    given = env.get("NUMBA_CACHE_DIR")
+    if given:
+        p = Path(given)
+        return p.parent if p.name.startswith("numba-") else p
+    return Path(env.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "airship-pipeline"
+
+
 def environment(base: dict | None = None, cache_root: Path | None = None) -> dict:
     """The environment of the second configuration (module docstring), from ``base``
     (default: this process's). ``cache_root``: the base folder of its numba cache."""
@@ -62,8 +73,7 @@ def environment(base: dict | None = None, cache_root: Path | None = None) -> dic
         env["NPY_DISABLE_CPU_FEATURES"] = " ".join(feats)
     env["NUMBA_CPU_NAME"] = "generic"
     env["NUMBA_CPU_FEATURES"] = ""
-    root = cache_root or Path(os.environ.get("XDG_CACHE_HOME",
-                                             Path.home() / ".cache")) / "airship-pipeline"
+    root = cache_root or _cache_base(env)
     env["NUMBA_CACHE_DIR"] = str(Path(root) / "other-cpu")
     env[MARK] = "1"
     return env

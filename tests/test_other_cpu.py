@@ -8,7 +8,10 @@ x86-64 in its own cache folder. Both runs must pass (docs/testing.md). It also s
 the configuration changes results: the largest difference it causes on a stored metric
 (tests/test_behaviour_kept.py prints it) must be non-zero, and is printed in the log.
 
-A hard wall-clock guard kills the subprocess's whole group if it hangs.
+The fitted datasets and the compiled loop it needs are prepared under that configuration
+before the workers start, on the other core beside the first configuration's compile
+(tests/conftest.py, other_cpu_prepared). A hard wall-clock guard kills the subprocess's
+whole group if it hangs.
 """
 
 from __future__ import annotations
@@ -22,16 +25,20 @@ import sys
 import other_cpu
 import pytest
 
-from conftest import REPO
+from conftest import PREPARED_ENV, REPO
 
 GUARD_S = 600
 
 
 @pytest.mark.slow
-def test_numeric_tests_pass_where_rounding_differs():
+def test_numeric_tests_pass_where_rounding_differs(other_cpu_prepared):
     if os.environ.get(other_cpu.MARK):
         pytest.skip("already under the second configuration")
     env = other_cpu.environment()
+    if other_cpu_prepared is not None:
+        # the datasets fitted and the loop compiled under this configuration, on the other
+        # core while the first configuration's compile ran (tests/conftest.py)
+        env[PREPARED_ENV] = str(other_cpu_prepared)
     cmd = [sys.executable, "-m", "pytest", "-m", "numeric", "-p", "no:cacheprovider",
            "-n", "0", "-q", "-s", "-rfE", "--no-header"]
     p = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE,

@@ -1,7 +1,9 @@
 """The SLURM profile, for real: a single-node cluster on localhost (munged, slurmctld,
 slurmd; tests/slurm_cluster.py) runs the workflow through
 ``snakemake --profile workflow/profiles/slurm``, and the gathered metrics must equal
-those of the same workflow run through ``workflow/profiles/local``.
+those of the same workflow run locally: the shared README run (tests/workflow_run.py,
+Snakemake's local executor; tests/test_interruption.py checks workflow/profiles/local
+on its finished tree).
 
 One command (as root, after ``scripts/system-deps.sh``)::
 
@@ -16,16 +18,14 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
-import yaml
 from slurm_cluster import ETC_CONF, ClusterUnavailableError, SlurmCluster, marked_pids, unavailable
+from workflow_run import TINY, TINY_SWEEP, TINY_TABLE, copy_tree
 
 from conftest import REPO
 
@@ -33,86 +33,36 @@ VENV_BIN = Path(sys.executable).parent
 SNAKEMAKE = str(VENV_BIN / "snakemake")
 PROFILES = REPO / "workflow" / "profiles"
 SLURM_DEADLINE_S = 240  # the cluster, the SLURM run and the shutdown, all together
-LOCAL_TIMEOUT_S = 900   # the local run may compile the numba loop first (40-60 s, more under load)
 
-# What runs: the reference dataset's ingest and fit (locally, once; not compared); the
-# compared part is a tiny sweep (config.yaml sweeps, docs/sweeps.md):
-# 2 base cases x 2 gust amplitudes, 5 s each, in 2 chunks, and its gathered metrics.
+# What runs: the shared README run (tests/workflow_run.py) is the local run, through
+# Snakemake's local executor; its tiny sweep (2 base cases x 2 gust amplitudes, 5 s
+# each, chunks of 3 cases: 2 chunks) and its gathered metrics run again on SLURM, in a
+# copy of the finished tree without them (its ingest and fit up to date).
 DATASET = "reference"
-SWEEP = "tiny"
-CONFIG = {
-    "datasets": [DATASET],
-    "cases": {
-        "ttc": {"controller": "ttc"},
-        "sec_lqr": {"controller": "lqr", "allocation": "constrained",
-                    "feedforward": "keep_restoring"},
-    },
-    "sweeps": {
-        SWEEP: {
-            "bases": ["ttc", "sec_lqr"],
-            "overrides": {"duration_s": 5.0,
-                          "wind": {"type": "gust", "start_s": 1.0, "length_m": 10.0}},
-            "parameters": {"wind.amplitude_m_s": [0.5, 2.0]},
-            "chunk_size": 2,
-        },
-    },
-}
 N_CASES = 4
-TABLE = f"data/processed/{DATASET}/sweeps/{SWEEP}/metrics.parquet"
-TARGETS = [TABLE]
-COMPARED = [f"data/processed/{DATASET}/sweeps/{SWEEP}", f"logs/{DATASET}/sweeps/{SWEEP}"]
+TARGETS = [TINY_TABLE]
+COMPARED = [f"data/processed/{DATASET}/sweeps/{TINY}", f"logs/{DATASET}/sweeps/{TINY}"]
 PREPARE_RULES = {"ingest", "fit_aero", "fit_modal"}
 EXPECTED_RULES = {"sweep_chunk": 2, "sweep_gather": 1}  # jobs SLURM must run
 # What each job must have asked SLURM for, from the rules and the profile: sweep_chunk
-# threads 2 (profile), 1500 + 2 MB per case (rule), 10 min + the chunk's work rounded up
-# (rule); sweep_gather 1 thread, 2000 MB and 10 min (profile).
+# threads 2 (profile), 1500 + 2 MB per case of its chunk size (rule), 10 min + the chunk's
+# work rounded up (rule); sweep_gather 1 thread, 2000 MB and 10 min (profile).
 EXPECTED_REQUESTS = {
-    "sweep_chunk": {"NumCPUs": "2", "MinMemoryNode": "1504M", "TimeLimit": "00:11:00"},
+    "sweep_chunk": {"NumCPUs": "2", "MinMemoryNode": f"{1500 + 2 * TINY_SWEEP['chunk_size']}M",
+                    "TimeLimit": "00:11:00"},
     "sweep_gather": {"NumCPUs": "1", "MinMemoryNode": "2000M", "TimeLimit": "00:10:00"},
 }
 VOLATILE = ["wall_time_s"]  # machine-dependent columns (if any), left out of the comparison
 
 
 def _snakemake(workdir: Path, profile: str, *args: str) -> list[str]:
-    return [SNAKEMAKE, "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir),
-            "--configfile", str(workdir / "config.yaml"), "--profile", str(PROFILES / profile),
+    return [SNAKEMAKE, "--snakefile", str(workdir / "Snakefile"), "--directory", str(workdir),
+            "--configfile", str(workdir / "smoke.yaml"), "--profile", str(PROFILES / profile),
             *args]
 
 
 def _env() -> dict:
     return dict(os.environ, PATH=f"{VENV_BIN}:{os.environ['PATH']}")
-
-
-def _run_local(argv: list[str], timeout: float) -> subprocess.CompletedProcess:
-    """Run in its own process group; SIGKILL the group on timeout."""
-    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         stdin=subprocess.DEVNULL, env=_env(), start_new_session=True)
-    try:
-        out, err = p.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(p.pid, 9)
-        out, err = p.communicate()
-        pytest.fail(f"{' '.join(argv[-3:])} killed after {timeout} s:\n{err[-3000:]}")
-    finally:
-        try:
-            os.killpg(p.pid, 9)
-        except ProcessLookupError:
-            pass
-    return subprocess.CompletedProcess(argv, p.returncode, out, err)
-
-
-def _copy_without(src: Path, dst: Path, *drop: str) -> Path:
-    """A copy that keeps modification times and Snakemake's metadata (so finished outputs
-    count as up to date in the copy), without the folders ``drop`` (relative paths)."""
-    dropped = {(src / d).resolve() for d in drop}
-
-    def ignore(folder, names):
-        skip = {"locks", "incomplete", "slurm_logs", "log"} if folder.endswith(".snakemake") \
-            else set()
-        return skip | {n for n in names if (Path(folder) / n).resolve() in dropped}
-
-    shutil.copytree(src, dst, symlinks=True, ignore=ignore)
-    return dst
 
 
 def _jobs_submitted(log: str) -> dict[str, str]:
@@ -121,21 +71,18 @@ def _jobs_submitted(log: str) -> dict[str, str]:
 
 
 @pytest.mark.slow
-def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
+@pytest.mark.xdist_group("workflow")
+def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path, request):
     why = unavailable()
     if why:
         pytest.skip(why)
-    # Locally first, everything: ingest, fit and the sweep. This also warms the numba
-    # cache, so the SLURM run's guard measures SLURM, not a compile.
-    local = tmp_path / "local"
-    shutil.copytree(REPO / "data" / "raw" / DATASET, local / "data" / "raw" / DATASET)
-    (local / "config.yaml").write_text(yaml.safe_dump(CONFIG, sort_keys=False))
-    t0 = time.monotonic()
-    r_local = _run_local(_snakemake(local, "local", *TARGETS), LOCAL_TIMEOUT_S)
-    assert r_local.returncode == 0, r_local.stderr[-4000:]
-    t_local = time.monotonic() - t0
+    # Locally first, everything: the shared README run (ingest, fit, the sweeps; its jobs
+    # loaded the compiled loop, so the SLURM run's guard measures SLURM, not a compile).
+    wf = request.getfixturevalue("workflow_run")
+    assert wf.resume_rc == 0, wf.resume_output[-4000:]
+    local = wf.repo
     # The SLURM copy has the same ingest and fit; what is compared runs again on SLURM.
-    on_slurm = _copy_without(local, tmp_path / "slurm", *COMPARED)
+    on_slurm = copy_tree(local, tmp_path / "slurm", *COMPARED)
 
     t0 = time.monotonic()
     try:
@@ -154,7 +101,7 @@ def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
         cluster_root = cluster.root
         cluster.cleanup()
     t_slurm = time.monotonic() - t0
-    print(f"local run {t_local:.1f} s, SLURM run (cluster up to down) {t_slurm:.1f} s")
+    print(f"SLURM run (cluster up to down) {t_slurm:.1f} s")
     print("\n".join(re.findall(r"(?:^rule \w+:|reason: .*)", log, re.M)))
 
     # Every daemon and job step is gone, and the default-path config with it.
@@ -187,8 +134,8 @@ def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
     assert {p.stem for p in slurm_logs} == set(submitted.values())
 
     # The gathered metrics are the same, whichever executor ran the jobs.
-    a = pd.read_parquet(local / TABLE)
-    b = pd.read_parquet(on_slurm / TABLE)
+    a = pd.read_parquet(local / TINY_TABLE)
+    b = pd.read_parquet(on_slurm / TINY_TABLE)
     a, b = (t.drop(columns=[c for c in VOLATILE if c in t.columns]) for t in (a, b))
     assert len(a) == N_CASES
     assert sorted(set(a["wind.amplitude_m_s"])) == [0.5, 2.0]
@@ -202,6 +149,7 @@ def test_slurm_profile_runs_the_workflow_like_the_local_profile(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("workflow")
 def test_cluster_stops_everything_it_started_even_on_failure():
     """A failure inside the cluster's lifetime still stops every daemon and job, and a
     command that outlives its timeout is killed with its process group."""

@@ -2,14 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import shutil
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -18,8 +10,6 @@ import yaml
 from pipeline.errors import ConfigError, PipelineError
 from pipeline.io import read_parquet_meta
 from pipeline.sweeps import expand, gather, n_chunks, resolve
-
-from conftest import REPO
 
 CASES = {"ttc": {"controller": "ttc"},
          "sec_lqr": {"controller": "lqr", "allocation": "constrained",
@@ -117,50 +107,32 @@ def test_gather_refuses_missing_or_duplicated_cases(tmp_path):
     assert (tmp_path / "out" / "summary.png").stat().st_size > 10_000
 
 
-TINY = {"datasets": ["reference"], "cases": CASES,
-        "sweeps": {"tiny": {"bases": ["ttc", "sec_lqr"],
-                            "overrides": {"duration_s": 5.0, "wind": {"type": "gust",
-                                                                      "start_s": 1.0,
-                                                                      "length_m": 10.0}},
-                            "parameters": {"wind.amplitude_m_s": [0.5, 2.0]},
-                            "chunk_size": 3}}}
-
-
 @pytest.mark.slow
-def test_tiny_sweep_through_snakemake(tmp_path, reference_processed):
-    (tmp_path / "data" / "raw").mkdir(parents=True)
-    shutil.copytree(REPO / "data" / "raw" / "reference", tmp_path / "data/raw/reference")
-    time.sleep(0.05)
-    shutil.copytree(reference_processed / "fit", tmp_path / "data/processed/reference/fit")
-    (tmp_path / "config.yaml").write_text(yaml.safe_dump(TINY))
-    target = "data/processed/reference/sweeps/tiny/metrics.parquet"
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
-    cmd = [str(Path(sys.executable).with_name("snakemake")), "--snakefile",
-           str(REPO / "Snakefile"), "--directory", str(tmp_path), "--configfile",
-           str(tmp_path / "config.yaml"), "--cores", "2", target]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env=env, start_new_session=True)
-    try:
-        out, _ = proc.communicate(timeout=600)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        out, _ = proc.communicate()
-        pytest.fail("snakemake did not finish in 600 s:\n" + out[-3000:])
-    assert proc.returncode == 0, out[-3000:]
-    m = pd.read_parquet(tmp_path / target)
+@pytest.mark.xdist_group("workflow")
+def test_tiny_sweep_through_snakemake(workflow_run):
+    """The tiny sweep of the shared README run (tests/workflow_run.py TINY_SWEEP): 2 bases x
+    2 gust amplitudes, 5 s each, chunks of at most 3 cases, through Snakemake."""
+    from workflow_run import TINY, TINY_SWEEP, TINY_TABLE
+
+    assert workflow_run.resume_rc == 0, workflow_run.resume_output[-3000:]
+    assert TINY_SWEEP["chunk_size"] == 3 and TINY_SWEEP["bases"] == ["ttc", "sec_lqr"]
+    root = workflow_run.repo
+    target = root / TINY_TABLE
+    m = pd.read_parquet(target)
     assert len(m) == 4 and m["case"].is_unique
     assert sorted(m["wind.amplitude_m_s"]) == [0.5, 0.5, 2.0, 2.0]
     assert set(m.base) == {"ttc", "sec_lqr"}
     assert m["simulated_s"].max() == pytest.approx(5.0)
     # two chunks of at most three cases, each case in one of them
-    chunks = sorted((tmp_path / "data/processed/reference/sweeps/tiny/chunks").glob("*.parquet"))
+    chunks = sorted((target.parent / "chunks").glob("*.parquet"))
     assert [p.name for p in chunks] == ["0.parquet", "1.parquet"]
     assert sum(len(pd.read_parquet(p)) for p in chunks) == 4
-    meta = read_parquet_meta(tmp_path / target)
+    assert max(len(pd.read_parquet(p)) for p in chunks) == 3
+    meta = read_parquet_meta(target)
     assert meta["stage"] == "sweep" and meta["n_cases"] == 4
     # provenance: dataset hash, options, code, and the chunks' hashes (issue 8 §3)
     assert meta["dataset"] == "reference" and len(meta["dataset_sha256"]) == 64
-    assert meta["options"]["name"] == "tiny" and meta["source_hash"]
+    assert meta["options"]["name"] == TINY and meta["source_hash"]
     assert set(meta["inputs"]) == {"0.parquet", "1.parquet"}
     chunk_meta = read_parquet_meta(chunks[0])
     assert {"aero_table.nc", "modal_basis.nc", "vehicle.json"} <= set(chunk_meta["inputs"])
@@ -170,7 +142,7 @@ def test_tiny_sweep_through_snakemake(tmp_path, reference_processed):
     g = m.set_index(["base", "wind.amplitude_m_s"])["max_position_error_m"]
     assert g[("sec_lqr", 2.0)] > 1.2 * g[("sec_lqr", 0.5)]
     assert np.isfinite(g.to_numpy(float)).all()
-    assert (tmp_path / "data/processed/reference/sweeps/tiny/summary.png").is_file()
+    assert (target.parent / "summary.png").is_file()
 
 
 STUDY = {"name": "study", "bases": ["a", "b"], "sampling": "grid",
