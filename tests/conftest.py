@@ -381,9 +381,16 @@ def pytest_sessionstart(session):
     main = _start(root / "main", None, root / "main.log")
     try:
         main.wait(timeout=PREPARE_GUARD_S)
-    except subprocess.TimeoutExpired:
+    except subprocess.TimeoutExpired:  # the guard: the workers compile for themselves
         os.killpg(main.pid, signal.SIGKILL)
         main.wait()
+    except BaseException:  # the run interrupted meanwhile (Ctrl-C): stop both
+        os.killpg(main.pid, signal.SIGKILL)
+        main.wait()
+        if other is not None:
+            os.killpg(other[1].pid, signal.SIGKILL)
+            other[1].wait()
+        raise
     log = (root / "main.log").read_text() if (root / "main.log").is_file() else ""
     rep = config.pluginmanager.get_plugin("terminalreporter")
     if (root / "main" / "done.json").is_file():
