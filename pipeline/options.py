@@ -371,6 +371,11 @@ class Initial(StrEnum):
     REST = "rest"
 
 
+class Deformation(StrEnum):
+    UNDEFORMED = "undeformed"
+    TRIM = "trim"
+
+
 class OnDivergence(StrEnum):
     TRUNCATE = "truncate"
     FAIL = "fail"
@@ -490,7 +495,13 @@ class LQRWeights:
     """m kg^1/2 / s"""
     thrust_N: float = 150.0
     clip: float = 3.0
-    """errors beyond clip x the excursions above are scaled back before the gain (inf: off)"""
+    """errors beyond clip x the excursions above are limited before the gain (inf: off)"""
+    clip_mode: str = "vector"
+    """how: ``vector`` (the whole error vector scaled back so that its largest component is
+    at its clip: the direction kept, every gain cut with it, the yaw axis's that the Munk
+    moment makes open-loop unstable included) or ``channel`` (anti-windup per channel: each
+    translational and modal error saturated at its own clip; the attitude and angular
+    rate errors never limited, so the gain on an unstable axis is never cut)"""
     schedule_m_s: tuple[float, ...] = ()
     """design speeds of a gain schedule (m/s); empty: one design at the reference speed,
     or, with guidance, DEFAULT_SCHEDULE_M_S plus the reference speed"""
@@ -625,6 +636,11 @@ class CaseOptions:
     to v = V sin beta)"""
     initial_speed_error_m_s: float = 0.0
     """on the track: added to the initial forward speed (m/s)"""
+    initial_deformation: Deformation = Deformation.UNDEFORMED
+    """the modes at t = 0: ``undeformed`` (q = 0: the weight, buoyancy and airload applied
+    at once, a step the structure rings from) or ``trim`` (on the track: the static
+    deflection of the plant's own trim at the track's speed, as a vehicle already flying
+    it is deflected; at rest: undeformed)"""
     bounds: tuple[float, float, float, float] = (2000.0, 100.0, 10.0, 1e4)
     on_divergence: OnDivergence = OnDivergence.TRUNCATE
     lqr: LQRWeights = field(default_factory=LQRWeights)
@@ -648,6 +664,7 @@ class CaseOptions:
         d = dict(d)
         enums = {"controller": Controller, "observer_type": ObserverType,
                  "feedforward": Feedforward, "allocation": Allocation, "initial": Initial,
+                 "initial_deformation": Deformation,
                  "thrust_model": ThrustModel, "on_divergence": OnDivergence,
                  "mass_model": MassSource, "added_mass": AddedMassSource,
                  "mount_shapes": MountShapes, "model_mount_shapes": MountShapes,
@@ -829,6 +846,7 @@ class ResolvedCase:
     initial_rotation_rad: tuple[float, float, float]
     initial_sideslip_rad: float
     initial_speed_error_m_s: float
+    initial_deformation: Deformation
     reference_start_m: tuple[float, float, float]
     reference_velocity_m_s: tuple[float, float, float]
     """the track's velocity; for the open loop at ``initial_speed_m_s`` the speed scaled"""
@@ -937,6 +955,9 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
     designed = c == Controller.LQR
     mtm = case.model_thrust_model or (case.thrust_model if designed else ThrustModel.PAPER)
     mms = case.model_mount_shapes or (case.mount_shapes if designed else MountShapes.AXIS)
+    if case.lqr.clip_mode not in ("vector", "channel"):
+        raise ConfigError(f"lqr.clip_mode = {case.lqr.clip_mode!r}; expected vector or "
+                          "channel", "config.yaml", column="cases.lqr.clip_mode")
     if case.lqr.modes_about not in ("undeformed", "trim"):
         raise ConfigError(f"lqr.modes_about = {case.lqr.modes_about!r}; expected undeformed or "
                           "trim", "config.yaml", column="cases.lqr.modes_about")
@@ -952,6 +973,7 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         initial_rotation_rad=tuple(case.initial_rotation_rad),
         initial_sideslip_rad=float(case.initial_sideslip_rad),
         initial_speed_error_m_s=float(case.initial_speed_error_m_s),
+        initial_deformation=case.initial_deformation,
         reference_start_m=tuple(case.reference_start_m),
         reference_velocity_m_s=tuple(float(x) for x in v_ref), speed_m_s=speed,
         psi_ref_rad=psi_ref, duration_s=float(case.duration_s), Ts_s=float(case.Ts_s),

@@ -99,7 +99,7 @@ def test_gain_schedule_interpolates_between_designs(artifacts):
     T = np.stack([d.T_trim for d in designs])
     C = Law(kind=LQR, KP=np.zeros(1), KD=np.zeros(1), feedforward=0,
                   trim_T=np.zeros((1, 2)), K=K, z_trim=Z, T_trim=T, e_clip=np.zeros(1),
-                  speeds=np.array(speeds), i_clip=np.zeros(3))
+                  speeds=np.array(speeds), i_clip=np.zeros(3), clip_channel=0)
     k, z, tt = scheduled_gains(C, 3.0)
     np.testing.assert_array_equal(k, K[1])
     np.testing.assert_array_equal(z, Z[1])

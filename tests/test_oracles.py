@@ -32,9 +32,9 @@ import oracle_rhs
 import pytest
 
 from pipeline.core.geometry import allocation_matrix
-from pipeline.core.layout import MODES, N_KINEMATIC, QUAT, RATE, VEL
+from pipeline.core.layout import MODES, N_KINEMATIC, POS, QUAT, RATE, VEL
 from pipeline.core.parts import sizes
-from pipeline.core.rigid import euler_rate_matrix, euler_to_quat, quat_to_R
+from pipeline.core.rigid import euler_rate_matrix, euler_to_quat, quat_to_euler, quat_to_R
 from pipeline.options import (
     GAINS,
     CaseOptions,
@@ -217,19 +217,30 @@ def test_computed_torque_on_every_channel(reference_data, controller):
         assert np.abs(a[[3, 5, 6 + 2]]).min() > 1e-4
 
 
-def test_lqr_applies_its_designed_gain(reference_data):
-    """F_c = B (T_trim + K e) - D (pipeline.sim.lqr) for a small error, K, z_trim and T_trim
-    from the design, e = z_ref - z in the design's heading, the integral after one sample
-    Ts e[:3], and B the deformed allocation matrix at the state."""
+@pytest.mark.parametrize("mode, offset_m", [("vector", 0.0), ("vector", 10.0),
+                                             ("channel", 10.0)])
+def test_lqr_applies_its_designed_gain(reference_data, mode, offset_m):
+    """F_c = B (T_trim + K e) - D (pipeline.sim.lqr) for an error e = z_ref - z in the
+    design's heading, K, z_trim and T_trim from the design, the integral after one sample
+    Ts e[:3], and B the deformed allocation matrix at the state. A small error passes
+    unlimited; with a 10 m position offset, beyond the clip (3 x 1 m), ``clip_mode: vector``
+    scales the whole error back so that its largest component is at its clip, and
+    ``channel`` saturates each position, velocity and modal error at its own and leaves the
+    attitude and rate errors (the unstable yaw axis's among them) as they are."""
     vehicle, table, basis = reference_data
     case = CaseOptions.from_dict({"controller": "lqr", "allocation": "constrained",
-                                  "feedforward": "keep_restoring", "duration_s": 1.0})
+                                  "feedforward": "keep_restoring", "duration_s": 1.0,
+                                  "lqr": {"clip_mode": mode}})
     s = prepare(vehicle, table, basis, case)
     ctrl, model, d = s.ctrl, s.ctrl.model, s.design
     nq, n_prop = sizes(model)
     n = 6 + nq
     rng = np.random.default_rng(5)
     x = _perturbed(s.x0, nq, rng, scale=0.05)  # well inside the error clip
+    x[POS:POS + 3] += offset_m * np.array([0.4, -1.0, 0.6])
+    if offset_m:  # and a heading error twice its clip (3 x 0.05 rad)
+        phi, theta, psi = quat_to_euler(x[QUAT:QUAT + 4])
+        x[QUAT:QUAT + 4] = euler_to_quat(phi, theta, psi + 0.3)
     cs, als = control_scratch(nq, n_prop), alloc_scratch(nq, n_prop)
     out = control_step(ctrl, 0.0, x, _state_at(ctrl, x), cs, als)
     Fc, B = out.Fc, out.B
@@ -242,8 +253,18 @@ def test_lqr_applies_its_designed_gain(reference_data):
     dpsi = ctrl.reference.psi - th[2]
     c, sn = math.cos(dpsi), math.sin(dpsi)
     e[0], e[1] = c * e[0] - sn * e[1], sn * e[0] + c * e[1]
-    assert np.all(np.abs(e) < d.e_clip)  # the clip does not act
-    integral = ctrl.reference.Ts * e[:3]
+    integral = ctrl.reference.Ts * e[:3]  # of the error before its limit
+    over = np.abs(e) / d.e_clip
+    if offset_m == 0.0:
+        assert over.max() < 1.0  # the clip does not act
+    elif mode == "vector":
+        assert over.max() > 1.0
+        e = e / over.max()
+    else:
+        free = np.ones(e.size, bool)
+        free[3:6] = free[n + 3:n + 6] = False  # attitude and angular rates
+        assert over[5] > 1.0 and over[free].max() > 1.0
+        e = np.where(free, np.clip(e, -d.e_clip, d.e_clip), e)
     T = d.T_trim + d.K[:, :2 * n] @ e + d.K[:, 2 * n:] @ integral
     np.testing.assert_allclose(B, allocation_matrix(model.mounts, x[MODES:MODES + nq], 1),
                                rtol=SAME_ARITHMETIC, atol=1e-12)

@@ -61,14 +61,16 @@ sampled guidance command G (N, 12; pipeline.sim.guidance.G_COLUMNS), sampled at 
 controller's sample time Ts (s)."""
 
 Law = namedtuple("Law", ["kind", "KP", "KD", "feedforward", "trim_T", "K", "z_trim",
-                         "T_trim", "e_clip", "speeds", "i_clip"])
+                         "T_trim", "e_clip", "speeds", "i_clip",
+                         "clip_channel"])
 """The control law: kind (OPEN_LOOP, COMPUTED_TORQUE, LQR). Open loop: the constant thrust
 trim_T (n_prop, 2). Computed torque (MODEL.md §4, Eq. 15-18): gains KP, KD (6 + nq) and
 the terms of F_com (a pipeline.core.codes.FEEDFORWARD mask). LQR (pipeline.sim.lqr): gains K (ns,
 2 n_prop, 2 (6 + nq) + 3: the state error, then the integral of the position error),
 trims z_trim (ns, 2 (6 + nq)), T_trim (ns, 2 n_prop) at the schedule speeds (ns,), the
-error scaled into e_clip (2 (6 + nq)), the integral held within i_clip (3; 0: no
-integral action)."""
+error limited by e_clip (2 (6 + nq)): scaled back as a whole into it (clip_channel 0), or
+each component saturated at its own (clip_channel 1; inf: never limited), the integral
+held within i_clip (3; 0: no integral action)."""
 
 Allocator = namedtuple("Allocator", ["kind", "deformed", "rows", "B0_pinv", "W", "qp_iter",
                                      "qp_tol", "damping"])

@@ -46,6 +46,19 @@ from ..options import (
 from ..vehicle import Vehicle
 
 
+def _e_clip(e_clip: np.ndarray, n: int, w) -> np.ndarray:
+    """The LQR's error limits as the law reads them: the design's (``clip`` times Bryson's
+    excursions) with ``clip_mode: vector``; with ``channel`` those of the translational
+    and modal errors (position 0-2, modes 6..n-1, their rates), the attitude and angular
+    rate errors unlimited (inf: the gains on the axes the Munk moment destabilises never
+    cut)."""
+    out = np.array(e_clip, float)
+    if w.clip_mode == "channel":
+        out[3:N_RIGID] = np.inf
+        out[n + 3:n + N_RIGID] = np.inf
+    return out
+
+
 def _c(a) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float)
 
@@ -399,10 +412,11 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
         else _c(np.stack([d.K for d in lqr])),
         z_trim=np.zeros((1, 2 * n)) if not lqr else _c(np.stack([d.z_trim for d in lqr])),
         T_trim=np.zeros((1, 2 * n_prop)) if not lqr else _c(np.stack([d.T_trim for d in lqr])),
-        e_clip=np.full(2 * n, np.inf) if not lqr else _c(lqr[0].e_clip),
+        e_clip=np.full(2 * n, np.inf) if not lqr else _c(_e_clip(lqr[0].e_clip, n, rc.lqr)),
         speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float),
         i_clip=np.zeros(3) if not lqr or not lqr[0].integral else np.full(
-            3, rc.lqr.clip * rc.lqr.position_m * rc.lqr.integral_time_s))
+            3, rc.lqr.clip * rc.lqr.position_m * rc.lqr.integral_time_s),
+        clip_channel=int(rc.lqr.clip_mode == "channel"))
     return Controller(
         model=model,
         reference=Reference(p0=_c(rc.reference_start_m), v=_c(rc.reference_velocity_m_s),

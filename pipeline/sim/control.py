@@ -159,8 +159,10 @@ def lqr_into(law, reference, x, nq, state, cs):
     """F_c = B (T_trim + K s (z_ref - z)) - D (pipeline.sim.lqr): the gains and trims of the
     schedule interpolated on the command speed; the error turned into the heading the
     design was made at (the dynamics are invariant under a rotation about the vertical)
-    and scaled as a whole so that its largest component relative to its clip is at most
-    1 (the direction of the correction is kept). The integral of the position error is
+    and limited: scaled as a whole so that its largest component relative to its clip is
+    at most 1 (the direction of the correction is kept; ``law.clip_channel`` 0), or each
+    component saturated at its own clip (1; the attitude and rate errors' clips are inf).
+    The integral of the position error is
     the controller's state (``state.zi``), held while a propeller saturated at the previous
     sample (``state.sat``)."""
     X, Xc, Xcd = cs.X, cs.Xc, cs.Xcd
@@ -215,12 +217,16 @@ def lqr_into(law, reference, x, nq, state, cs):
         if i_clip[i] > 0.0 and free:
             zi[i] = min(i_clip[i], max(-i_clip[i], zi[i] + reference.Ts * e[i]))
     e_clip = law.e_clip
-    worst = 0.0
-    for i in range(m2):
-        worst = max(worst, abs(e[i]) / e_clip[i])
-    if worst > 1.0:
+    if law.clip_channel == 1:  # each channel saturated at its own clip (inf: never)
         for i in range(m2):
-            e[i] = e[i] / worst
+            e[i] = min(e_clip[i], max(-e_clip[i], e[i]))
+    else:  # the whole vector scaled back, its direction kept
+        worst = 0.0
+        for i in range(m2):
+            worst = max(worst, abs(e[i]) / e_clip[i])
+        if worst > 1.0:
+            for i in range(m2):
+                e[i] = e[i] / worst
     for r in range(mt):
         acc = 0.0
         if ag < 0:

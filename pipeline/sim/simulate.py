@@ -36,6 +36,7 @@ from ..errors import NumericalError, PipelineError
 from ..options import (
     DEFAULT_SCHEDULE_M_S,
     CaseOptions,
+    Deformation,
     Initial,
     LawKind,
     ObserverKind,
@@ -57,6 +58,7 @@ from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive
 from .result import SimulationResult
 from .run_metrics import names as metric_names
 from .table_range import check_speeds, table_range
+from .trim import trim as plant_trim
 from .wind import wind_series
 
 log = logging.getLogger(__name__)
@@ -64,10 +66,11 @@ SETUP_FAILED = "numerical failure: the case's setup"
 """The status of a case whose setup raised :class:`pipeline.errors.NumericalError`."""
 
 
-def initial_state(rc: ResolvedCase, nq: int) -> np.ndarray:
-    """x(0): on the track at t = 0 (position, heading, the track's speed forward,
-    undeformed; moved by the case's initial offsets, rotation, sideslip and speed error),
-    or at rest at the origin (moved by the offsets and rotation)."""
+def initial_state(rc: ResolvedCase, nq: int, q0: np.ndarray | None = None) -> np.ndarray:
+    """x(0): on the track at t = 0 (position, heading, the track's speed forward, the
+    modes at q0 (None: undeformed); moved by the case's initial offsets, rotation,
+    sideslip and speed error), or at rest at the origin, undeformed (moved by the offsets
+    and rotation)."""
     x = np.zeros(n_state(nq))
     d_phi, d_theta, d_psi = rc.initial_rotation_rad
     if rc.initial == Initial.ON_TRACK:
@@ -76,6 +79,8 @@ def initial_state(rc: ResolvedCase, nq: int) -> np.ndarray:
         V = rc.speed_m_s + rc.initial_speed_error_m_s
         x[VEL] = V * math.cos(rc.initial_sideslip_rad)
         x[VEL + 1] = V * math.sin(rc.initial_sideslip_rad)
+        if q0 is not None:
+            x[MODES:MODES + nq] = q0
     else:
         x[QUAT:QUAT + 4] = euler_to_quat(d_phi, d_theta, d_psi)
     x[POS:POS + 3] += np.asarray(rc.initial_offset_m, float)
@@ -152,7 +157,10 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
             if cache is not None:
                 cache[dkey] = designs
         design = next(d for d in designs if abs(d.speed - rc.speed_m_s) < 1e-12)
-    x0 = initial_state(rc, nq)
+    q0 = None
+    if rc.initial == Initial.ON_TRACK and rc.initial_deformation == Deformation.TRIM:
+        q0 = plant_trim(plant, rc.speed_m_s, rc.psi_ref_rad).x[MODES:MODES + nq]
+    x0 = initial_state(rc, nq, q0)
     G = None
     if rc.guided:
         B0 = allocation_matrix(model.mounts, np.zeros(nq), 0)  # what the controller knows

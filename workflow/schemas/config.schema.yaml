@@ -162,6 +162,7 @@ properties:
         added_mass: {enum: [manifest, lamb, none], description: "M_A (kg, kg m, kg m^2): lamb (Lamb's 1932 k-factors of the prolate spheroid of the hull's length and volume at the flight density, fit/modal_basis.nc added_mass_lamb), manifest (vehicle.added_mass: paper Table 1 on the reference, sea-level-like values), or none (default: see pipeline/options.py)"}
         initial_offset_m: {type: array, items: {type: number, minimum: -10000, maximum: 10000}, minItems: 3, maxItems: 3, description: "added to the initial position (m, inertial); perturbed starts of an ensemble"}
         initial_rotation_rad: {type: array, items: {type: number, minimum: -3.1415927, maximum: 3.1415927}, minItems: 3, maxItems: 3, description: "added to the initial roll, pitch, yaw (rad; within +-pi: an angle in degrees is refused)"}
+        initial_deformation: {enum: [undeformed, trim], description: "the modes at t = 0: undeformed (q = 0, the loads applied at once) or, on the track, the static deflection of the plant's trim at the track's speed (a vehicle already flying it)"}
         initial_sideslip_rad: {type: number, minimum: -1.5, maximum: 1.5, description: "on the track: the initial sideslip (rad), the body velocity turned about z at the same speed; a start of the region-of-attraction box"}
         initial_speed_error_m_s: {type: number, minimum: -50, maximum: 50, description: "on the track: added to the initial forward speed (m/s)"}
         zeta: {type: number, minimum: 0, maximum: 1, description: "structural damping ratio override (1)"}
@@ -212,6 +213,7 @@ properties:
             modal_rate: {type: number, exclusiveMinimum: 0, description: "m kg1/2 s-1"}
             thrust_N: {type: number, exclusiveMinimum: 0}
             clip: {type: number, exclusiveMinimum: 0, description: "errors beyond clip x the excursions are clipped (1)"}
+            clip_mode: {enum: [vector, channel], description: "vector: the error vector scaled back as a whole (every gain cut with it); channel: each translational and modal error saturated at its own clip, attitude and angular-rate errors never limited"}
             schedule_m_s: {type: array, items: {type: number, minimum: 0, maximum: 100}, description: "gain-schedule design speeds (m/s); empty: one design at the reference speed, or with guidance pipeline.options.DEFAULT_SCHEDULE_M_S and the reference speed (default: see pipeline/options.py)"}
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
