@@ -114,7 +114,7 @@ def _cmd_warm_cache(a: argparse.Namespace) -> None:
 
     from .io import atomic_path
     from .sim.stage import load_inputs
-    from .sim.warm import warm
+    from .warm import warm
 
     times = warm(*load_inputs(a.ingest_dir, a.fit_dir))
     a.out.parent.mkdir(parents=True, exist_ok=True)

@@ -553,6 +553,30 @@ class ActuatorOptions:
 
 
 @dataclass(frozen=True)
+class FilterOptions:
+    """Structural filters on the measured rates the computed-torque law feeds back
+    (pipeline.sim.filters): one notch per elastic mode at the frequency the fit gives it
+    (sqrt of the modal stiffness: never a typed number), and an optional low-pass
+    roll-off. docs/simulation.md, "Structural filtering", states the frequency-separation
+    rule."""
+
+    notch: bool = False
+    notch_q: float = 1.0
+    """the notches' quality factor f_i / bandwidth (1: a notch as wide as its frequency,
+    robust to a mode the fit places 30 % off)"""
+    rolloff_hz: float | None = None
+    """a second-order Butterworth low-pass at this frequency (Hz); None: none"""
+    separation: float | None = None
+    """the frequency-separation rule: every rigid-body rate gain K_D (1/s; the fast
+    closed-loop pole of a computed-torque channel) capped at the first free-free elastic
+    angular frequency over this factor; None: the gains as configured"""
+
+    @property
+    def active(self) -> bool:
+        return self.notch or self.rolloff_hz is not None or self.separation is not None
+
+
+@dataclass(frozen=True)
 class TruthOptions:
     """The plant's truth departing from the model the controller was designed on (the
     robustness studies, issue 24 §5): the controller, its design and its trim keep the
@@ -647,6 +671,7 @@ class CaseOptions:
     guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
     truth: TruthOptions = field(default_factory=TruthOptions)
+    structural_filter: FilterOptions = field(default_factory=FilterOptions)
     outside_table: str = "refuse"
     """a case commanded (or started above) outside its aerodynamic table's speeds:
     ``refuse`` at setup, or ``flag`` (run it, flagged; pipeline.sim.table_range)"""
@@ -681,6 +706,8 @@ class CaseOptions:
             d["actuators"] = ActuatorOptions(**d["actuators"])
         if "truth" in d:
             d["truth"] = TruthOptions(**d["truth"])
+        if "structural_filter" in d:
+            d["structural_filter"] = FilterOptions(**d["structural_filter"])
         if "guidance" in d:
             g = dict(d["guidance"])
             if "type" in g:
@@ -864,6 +891,7 @@ class ResolvedCase:
     guided: bool
     actuators: ActuatorOptions
     truth: TruthOptions
+    structural_filter: FilterOptions
     """the plant's departures from the controller's model"""
     outside_table: str
     """``refuse`` or ``flag`` a case outside its aerodynamic table (pipeline.sim.table_range)"""
@@ -980,6 +1008,7 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         n_steps=int(round(case.duration_s / case.Ts_s)), substeps=int(case.substeps),
         open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr,
         guidance=case.guidance, guided=guided, actuators=case.actuators, truth=case.truth,
+        structural_filter=case.structural_filter,
         outside_table=str(case.outside_table),
         max_outside_fraction=float(case.max_outside_fraction),
         bounds=tuple(case.bounds), on_divergence=case.on_divergence)

@@ -36,6 +36,7 @@ BLOCKS: dict[str, type] = {
     "cases.*.guidance": opt.GuidanceOptions,
     "cases.*.actuators": opt.ActuatorOptions,
     "cases.*.truth": opt.TruthOptions,
+    "cases.*.structural_filter": opt.FilterOptions,
     "recordings": opt.RecordingOptions,
     "sweeps.*": opt.SweepOptions,
     "sweeps.*.summary": opt.SweepSummaryOptions,

@@ -1,16 +1,16 @@
 """The workflow's first simulation job compiles every path of the loop once
-(pipeline.sim.warm): each runs, on its own and batched, without a numerical failure, and
+(pipeline.warm): each runs, on its own and batched, without a numerical failure, and
 so does the analysis stage's linearisation; what numba compiles is logged as it finishes."""
 
 from __future__ import annotations
 
 import math
 
-from pipeline.sim.warm import ANALYSIS, CASES, warm
+from pipeline.warm import ANALYSIS, CASES, warm
 
 
 def test_every_compiled_path_runs(reference_data, caplog):
-    caplog.set_level("INFO", logger="pipeline.sim.warm")
+    caplog.set_level("INFO", logger="pipeline.warm")
     times = warm(*reference_data)
     assert set(times) == {*CASES, "batch", ANALYSIS}
     assert all(math.isfinite(t) and t >= 0 for t in times.values())

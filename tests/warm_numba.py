@@ -6,7 +6,7 @@ and the simulation compiled into numba's on-disk cache.
 
 Writes ``OUT_DIR/reference/{ingest,fit}`` (as the ``reference_processed`` fixture builds
 it), ``OUT_DIR/skyship_b/{ingest,fit}`` (``skyship_b_processed``), compiles every path of
-the loop (pipeline.sim.warm, into the NUMBA_CACHE_DIR of this environment), then writes
+the loop (pipeline.warm, into the NUMBA_CACHE_DIR of this environment), then writes
 ``OUT_DIR/done.json`` (the seconds of each step). Run under the second rounding
 configuration (tests/other_cpu.py), it fills that configuration's cache instead.
 """
@@ -32,7 +32,7 @@ def main(argv: list[str]) -> int:
     t0 = time.perf_counter()
     build_reference(out / "reference")
     times["reference ingest + fit"] = time.perf_counter() - t0
-    from pipeline.sim.warm import warm
+    from pipeline.warm import warm
 
     t0 = time.perf_counter()
     warm(*_load(out / "reference", "reference"))

@@ -25,6 +25,7 @@ import xarray as xr
 from ..core.codes import N_RIGID
 from ..errors import NumericalError
 from ..options import AnalysisOptions, CaseOptions, resolve
+from ..sim.filters import coupled_frequencies as free_free
 from . import linear as lin
 from . import model as mdl
 
@@ -363,18 +364,10 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
 def coupled_frequencies(plant, modes: list[str]) -> tuple[np.ndarray, list[str]]:
     """Free-free elastic frequencies (Hz) of the plant's M_sys and K (rigid body free) and the
     modal coordinate each moves most."""
-    import scipy.linalg as sla
-
-    nq = len(modes)
-    if nq == 0:
+    if not modes:
         return np.zeros(0), []
-    M = plant.inertia.M
-    K = np.zeros_like(M)
-    K[N_RIGID:, N_RIGID:] = plant.structure.K
-    w2, V = sla.eigh(K, M)
-    k = np.argsort(w2)[-nq:]
-    f = np.sqrt(np.maximum(w2[k], 0.0)) / (2 * math.pi)
-    lab = [modes[int(np.argmax(np.abs(V[N_RIGID:, j])))] for j in k]
+    f, V = free_free(plant.inertia.M, plant.structure.K)
+    lab = [modes[int(np.argmax(np.abs(V[N_RIGID:, j])))] for j in range(len(modes))]
     return f, lab
 
 

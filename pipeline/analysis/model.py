@@ -29,7 +29,8 @@ At the operating point, by central differences (step ``fd_step`` times max(1, |v
   observer's update (``pipeline.sim.observer.observer_step``): u = Kx z + Kc c,
   c+ = Hx z + Hc c, with c the controller's states: the observer's (the paper's D
   estimate: 6 + nq; the ESO: 3 (6 + nq)), the LQR's integral of the position error (3),
-  the actuators' thrust when the thrust lags (2 n_prop). Saturation, the allocation
+  the actuators' thrust when the thrust lags (2 n_prop), the structural filters' states
+  (2 per section and filtered rate). Saturation, the allocation
   (pseudo-inverse of the deformed B included) and the computed-torque law are
   differentiated as they run.
 
@@ -68,7 +69,7 @@ T_LIN = 1.0
 first command at t = 0); the loop is time-invariant about the moving trim."""
 
 RIGID_LABELS = ["x", "y", "z", "phi", "theta", "psi"]
-CONTROLLER_LABELS = ["observer", "integral", "actuator"]
+CONTROLLER_LABELS = ["observer", "integral", "actuator", "filter"]
 
 
 def z_names(modes: list[str]) -> list[str]:
@@ -90,10 +91,12 @@ class ControllerLayout:
     n_act: int
     names: list[str]
     labels: list[str]
+    n_filt: int = 0
+    """the structural filters' states (pipeline.sim.filters), after the actuators'"""
 
     @property
     def nc(self) -> int:
-        return self.n_obs + self.n_int + self.n_act
+        return self.n_obs + self.n_int + self.n_act + self.n_filt
 
 
 def controller_layout(ctrl, modes: list[str]) -> ControllerLayout:
@@ -112,10 +115,14 @@ def controller_layout(ctrl, modes: list[str]) -> ControllerLayout:
              and float(np.max(ctrl.law.i_clip)) > 0 else [])
     act = ([f"Ta_T{i + 1}{a}" for a in "xz" for i in range(n_prop)]
            if ctrl.limits.tau_f > 0 else [])
+    ns = ctrl.filter.sos.shape[0]
+    filt = [f"filt_X{int(c)}_s{k}_{j}" for c in ctrl.filter.channels for k in range(ns)
+            for j in range(2)]
     assert len(obs) in (0, n, 3 * n)
-    return ControllerLayout(len(obs), len(integ), len(act), [*obs, *integ, *act],
+    return ControllerLayout(len(obs), len(integ), len(act), [*obs, *integ, *act, *filt],
                             ["observer"] * len(obs) + ["integral"] * len(integ)
-                            + ["actuator"] * len(act))
+                            + ["actuator"] * len(act) + ["filter"] * len(filt),
+                            n_filt=len(filt))
 
 
 @dataclass
@@ -234,8 +241,8 @@ def _unpack_c(op: Operating, c: np.ndarray):
     xi = np.zeros(3 * n)
     xi[:lay.n_obs] = c[:lay.n_obs]
     zi = c[lay.n_obs:lay.n_obs + lay.n_int]
-    ta = c[lay.n_obs + lay.n_int:]
-    return xi, zi, ta
+    ta = c[lay.n_obs + lay.n_int:lay.n_obs + lay.n_int + lay.n_act]
+    return xi, zi, ta, c[lay.nc - lay.n_filt:]
 
 
 def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
@@ -244,13 +251,15 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     (Tcmd, Tv, sat, Fc, B, D, Xc, X), the allocation's status)."""
     nq, n_prop = op.nq, op.n_prop
     ctrl = op.ctrl
-    xi, zi, ta = _unpack_c(op, c)
+    xi, zi, ta, zf = _unpack_c(op, c)
     if op.scratch is None:
         op.scratch = (control_scratch(nq, n_prop), alloc_scratch(nq, n_prop))
     cs, als = op.scratch
     # the controller's state the sample starts from: the observer's, the integral, the
     # actuators', the previous sample's thrust and saturation flags, identity warm starts
-    state = controller_state(xi, nq, n_prop, 0)
+    state = controller_state(xi, nq, n_prop, op.layout.n_filt // 2)
+    if op.layout.n_filt:
+        state.filt[:] = zf.reshape(-1, 2)
     state.zi[:] = zi if zi.size else 0.0
     if ta.size:
         state.Ta[:, 0] = ta[:n_prop]
@@ -268,7 +277,8 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     lay = op.layout
     cn = np.concatenate([xin[:lay.n_obs], state.zi[:lay.n_int],
                          state.Ta[:, 0] if lay.n_act else [],
-                         state.Ta[:, 1] if lay.n_act else []])
+                         state.Ta[:, 1] if lay.n_act else [],
+                         state.filt.ravel() if lay.n_filt else []])
     return np.concatenate([Tv[:, 0], Tv[:, 1]]), cn, out, float(als.status[0])
 
 

@@ -92,11 +92,18 @@ vectoring angle in [mu_min, mu_max] rad (full_circle 1: any angle); and how fast
 vectoring angle turns at most mu_rate_max rad/s (inf: at once), the thrust magnitude
 follows its command with the first-order lag tau_f s (0: at once)."""
 
+Filter = namedtuple("Filter", ["sos", "channels"])
+"""Structural filters on measured rates: the cascade of second-order sections sos
+(ns, 6: b0 b1 b2 a0 a1 a2, a0 = 1) applied to each measured rate X_dot[c] for c in
+channels (int array); their states are the controller state's ``filt`` (channels.size
+ns, 2), the section k of channel i at row i ns + k (transposed direct form II)."""
+
 Controller = namedtuple("Controller", ["model", "reference", "law", "allocator", "observer",
-                                       "limits"])
+                                       "limits", "filter"])
 """The sampled controller: its model of the plant (a Plant: F_com, B and the observer's
-model forces come from it), the reference, the law, the allocator, the observer and the
-thrust limits (the constraint set of the allocation and of the saturation)."""
+model forces come from it), the reference, the law, the allocator, the observer, the
+thrust limits (the constraint set of the allocation and of the saturation) and the
+structural filters on its measured rates."""
 
 
 def sizes(plant) -> tuple[int, int]:

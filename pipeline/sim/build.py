@@ -44,6 +44,8 @@ from ..options import (
     TruthOptions,
 )
 from ..vehicle import Vehicle
+from .filters import design as design_filter
+from .filters import separated_rate_gains
 
 
 def _e_clip(e_clip: np.ndarray, n: int, w) -> np.ndarray:
@@ -406,7 +408,9 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
     B0r[rows:] = 0.0  # the rows not served (none, or the modal rows)
     w = rc.observer_bandwidth_rad_s
     law = Law(
-        kind=rc.law.code, KP=_c(rc.KP), KD=_c(rc.KD),
+        kind=rc.law.code, KP=_c(rc.KP),
+        KD=_c(separated_rate_gains(rc.KD, model.inertia.M, model.structure.K,
+                                   rc.structural_filter)),
         feedforward=int(FEEDFORWARD[str(rc.feedforward)]), trim_T=_c(trim_T),
         K=np.zeros((1, 2 * n_prop, 2 * n + 3)) if not lqr
         else _c(np.stack([d.K for d in lqr])),
@@ -432,4 +436,6 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
         observer=Observer(kind=rc.observer.code, Lam=rc.observer_gain * np.eye(n),
                             L=np.array([3 * w, 3 * w * w, w**3])),
         limits=limits_part(vehicle, rc.actuators),
+        filter=design_filter(model.inertia.M, model.structure.K, rc.Ts_s,
+                             rc.structural_filter),
     )

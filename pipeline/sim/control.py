@@ -247,6 +247,24 @@ def lqr_into(law, reference, x, nq, state, cs):
         cs.Fc[r] = acc - cs.D[r]
 
 
+@helper
+def filter_into(f, zf, Xd):
+    """The structural filters (pipeline.sim.filters) on the measured rates Xd, in place:
+    each filtered channel through the cascade f.sos, its states zf (channels.size ns, 2)
+    advanced one sample (transposed direct form II)."""
+    ns = f.sos.shape[0]
+    for i in range(f.channels.size):
+        c = f.channels[i]
+        u = Xd[c]
+        for k in range(ns):
+            row = i * ns + k
+            y = f.sos[k, 0] * u + zf[row, 0]
+            zf[row, 0] = f.sos[k, 1] * u - f.sos[k, 4] * y + zf[row, 1]
+            zf[row, 1] = f.sos[k, 2] * u - f.sos[k, 5] * y
+            u = y
+        Xd[c] = u
+
+
 @kernel
 def control_step_into(ctrl, t, x, state, cs, als):
     """One controller sample at time t (s) and plant state x, into the scratch ``cs``: Tcmd
@@ -260,6 +278,7 @@ def control_step_into(ctrl, t, x, state, cs, als):
     model = ctrl.model
     nq = model.structure.K.shape[0]
     measured_into(x, nq, cs.X, cs.Xd, cs.R, cs.T)
+    filter_into(ctrl.filter, state.filt, cs.Xd)
     reference_into(ctrl.reference, t, cs.Xc, cs.Xcd, cs.Xca)
     estimate_into(ctrl.observer, model.inertia.M, x, state.xi, nq, cs.D, cs.nu, cs.Mnu)
     allocation_matrix_into(model.mounts, x, MODES, ctrl.allocator.deformed, cs.B)
@@ -287,7 +306,8 @@ def start_state(ctrl, x0):
     saturation, identity warm starts, the filters at rest (what the loop starts from)."""
     nq = ctrl.model.structure.K.shape[0]
     xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)
-    return controller_state(xi, nq, ctrl.model.mounts.r.shape[0], 0)
+    return controller_state(xi, nq, ctrl.model.mounts.r.shape[0],
+                            ctrl.filter.sos.shape[0] * ctrl.filter.channels.size)
 
 
 ControlStep = namedtuple("ControlStep", ["Tcmd", "Tv", "sat", "Fc", "B", "D", "Xc", "X"])

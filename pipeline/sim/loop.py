@@ -284,7 +284,8 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
                 np.zeros((Hn, n)), np.zeros((Hn, n_prop)), np.zeros((Hn, 4)))
     x = x0.copy()
     xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)  # D(0) = 0
-    state = controller_state(xi, nq, n_prop, 0)
+    state = controller_state(xi, nq, n_prop,
+                             ctrl.filter.sos.shape[0] * ctrl.filter.channels.size)
     acc = np.zeros(n_accumulators(n_prop, nq))
     metrics_start(acc, x0[2], n_steps * Ts)
     ring = np.zeros(ring_size(Ts))

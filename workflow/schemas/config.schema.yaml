@@ -225,6 +225,15 @@ properties:
           properties:
             mu_rate_max_deg_s: {type: number, exclusiveMinimum: 0, maximum: 3600, description: "largest vectoring-angle rate (deg/s)"}
             thrust_time_constant_s: {type: number, minimum: 0, maximum: 100, description: "first-order lag of the thrust magnitude (s; 0 instantaneous)"}
+        structural_filter:
+          type: object
+          additionalProperties: false
+          description: "structural filters on the measured rates the computed-torque law feeds back (docs/simulation.md, Structural filtering): a notch per elastic mode at its fitted frequency, an optional low-pass roll-off"
+          properties:
+            notch: {type: boolean, description: "one notch per elastic mode at its fitted frequency"}
+            notch_q: {type: number, exclusiveMinimum: 0, maximum: 100, description: "the notches' quality factor f / bandwidth"}
+            rolloff_hz: {type: [number, "null"], exclusiveMinimum: 0, description: "a second-order Butterworth low-pass at this frequency (Hz); null: none"}
+            separation: {type: [number, "null"], minimum: 1, description: "the frequency-separation rule: every rigid-body rate gain K_D capped at the first free-free elastic angular frequency over this factor; null: the gains as configured"}
         truth:
           type: object
           additionalProperties: false

@@ -20,9 +20,9 @@ import time
 
 from numba.core import event
 
-from ..options import CaseOptions
-from .batch import run_batch
-from .simulate import simulate
+from .options import CaseOptions
+from .sim.batch import run_batch
+from .sim.simulate import simulate
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +63,7 @@ class _Progress(event.Listener):
 
 def _analysis(vehicle, table, basis) -> str:
     """One linearisation of the analysis stage: the Python-facing steps it calls."""
-    from ..analysis.model import linearize, operating_point
+    from .analysis.model import linearize, operating_point
 
     op = operating_point(vehicle, table, basis, CaseOptions.from_dict(ANALYSIS_CASE),
                          ANALYSIS_SPEED_M_S, "redesign", {})
