@@ -127,11 +127,26 @@ def tiny(tmp_path: Path) -> Path:
     return make_tiny(tmp_path / "tiny")
 
 
+def missing_real_export(what: str) -> None:
+    """A real export sample is absent: skipped on a developer's clone, a failure on CI
+    (the environment variable ``CI`` set), where a silent skip would hide that the
+    parsers were never run against real files."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{what} is missing on CI (CI is set): the real-export tests need it")
+    pytest.skip(f"{what} not present")
+
+
+def real_exports_dir(path: Path = REAL_EXPORTS) -> Path:
+    """The real export samples' folder (../shared/real-exports), resolved; absent:
+    :func:`missing_real_export`."""
+    if not path.is_dir():
+        missing_real_export(f"{path} (../shared/real-exports)")
+    return path.resolve()
+
+
 @pytest.fixture
 def real_exports() -> Path:
-    if not REAL_EXPORTS.is_dir():
-        pytest.skip("../shared/real-exports not present")
-    return REAL_EXPORTS.resolve()
+    return real_exports_dir()
 
 
 def copy_dataset(src: Path, dst: Path) -> Path:

@@ -11,6 +11,8 @@ import yaml
 from pipeline.errors import InputError
 from pipeline.ingest.stage import ingest
 
+from conftest import missing_real_export
+
 pytest.importorskip("ansys.mapdl.reader", reason="needs the 'mapdl' extra")
 pytestmark = pytest.mark.mapdl
 
@@ -21,7 +23,7 @@ from pipeline.ingest.mapdl import read_rst  # noqa: E402
 def cantilever(real_exports):
     p = real_exports / "mapdl" / "beam_modal_cantilever.rst"
     if not p.is_file():
-        pytest.skip("cantilever .rst sample absent")
+        missing_real_export(str(p))
     return p
 
 

@@ -8,7 +8,7 @@ import pytest
 from pipeline.errors import InputError
 from pipeline.ingest.mechanical import parse_deformation, parse_frequencies, parse_participation
 
-from conftest import mech_num
+from conftest import mech_num, real_exports_dir
 
 HDR = ("Node Number\tX Location ({u})\tY Location ({u})\tZ Location ({u})\t"
        "Directional Deformation ({u})")
@@ -24,6 +24,31 @@ def _write(p, rows, unit="m", nl="\r\n", hdr=None, sep="\t"):
 def _rows(n=5):
     return [[str(10 + 3 * i), mech_num(0.5 * i), mech_num(-1.25e-2 * i), "0.e+000",
              mech_num(2.8549e-2 * (i + 1))] for i in range(n)]
+
+
+def _outcome(path) -> str:
+    """What ``real_exports_dir(path)`` does: "fail", "skip" or "ok" (caught here, so that
+    a skip where a failure is expected fails this test instead of skipping it)."""
+    try:
+        real_exports_dir(path)
+    except pytest.fail.Exception:
+        return "fail"
+    except pytest.skip.Exception:
+        return "skip"
+    return "ok"
+
+
+def test_absent_real_exports_fail_on_ci_and_skip_elsewhere(tmp_path, monkeypatch):
+    """The four real-export tests (here, test_fluent, test_mapdl) go through
+    ``real_exports_dir``: on CI a missing ../shared is a failure, not a silent skip."""
+    absent = tmp_path / "shared" / "real-exports"
+    monkeypatch.setenv("CI", "1")
+    assert _outcome(absent) == "fail"
+    monkeypatch.delenv("CI")
+    assert _outcome(absent) == "skip"
+    absent.mkdir(parents=True)
+    monkeypatch.setenv("CI", "1")
+    assert _outcome(absent) == "ok"
 
 
 def test_real_sample(real_exports):
