@@ -58,16 +58,78 @@ def test_lqr_closed_loop_of_the_linear_model_is_stable(artifacts, legacy):
     assert d.integral and d.rank <= n + lqr.N_INTEGRAL  # (the integrators are controllable)
     # the open loop is not asymptotically stable (translation and heading are neutral)
     assert np.max(np.linalg.eigvals(d.A).real) > -1e-6
-    if not legacy:
-        # lqr.controllable_basis (a Krylov basis with a 1e-9 rank cut) is not A-invariant
-        # to 1e-6 on the FE + Lamb plant (2.6e-2 of max |A|): a numerical question for the
-        # simulation core, checked here on the legacy mass model only
-        return
-    # a controllable-subspace basis is invariant under A and contains B
-    V = lqr.controllable_basis(d.A, d.B)
+
+
+INVARIANCE = 1e-6
+"""Relative residual (of max |B|, max |A|) allowed for a controllable-subspace basis V:
+V V^T B = B and V V^T A V = A V. Measured on the reference plant at 5 m/s: the staircase
+basis to 1.5e-15 (a few ulp, rank 20 of 20), the Krylov basis of the legacy mass model to
+1.4e-7 (rank 19); 1e-6 is 7 times the Krylov's and a truncated staircase misses it by
+orders (policy 2: the same subspace by two constructions)."""
+
+
+def _invariance_residuals(d, V):
     Pv = V @ V.T
-    np.testing.assert_allclose(Pv @ d.B, d.B, atol=1e-6 * np.abs(d.B).max())
-    np.testing.assert_allclose(Pv @ d.A @ V, d.A @ V, atol=1e-6 * np.abs(d.A).max())
+    return (np.abs(Pv @ d.B - d.B).max() / np.abs(d.B).max(),
+            np.abs(Pv @ d.A @ V - d.A @ V).max() / np.abs(d.A).max())
+
+
+def _design(artifacts, legacy):
+    m, table, basis = artifacts
+    opts = PlantOptions(mass_model=MassSource.TABLE1, added_mass_source=AddedMassSource.MANIFEST
+                        ) if legacy else PlantOptions()
+    P, _ = build_plant(m, table, basis, opts)
+    return lqr.design(P, 5.0, PSI)
+
+
+@pytest.mark.parametrize("legacy", [False, True], ids=["fe", "table1"])
+@pytest.mark.parametrize("method", [
+    pytest.param("krylov", id="krylov"), pytest.param("staircase", id="staircase")])
+def test_controllable_basis_is_invariant_and_contains_B(artifacts, legacy, method, request):
+    """A controllable-subspace basis is invariant under A and contains B."""
+    if method == "krylov" and not legacy:
+        # measured 2026-12-24: the normalised Krylov matrix of the FE + Lamb plant drops a
+        # direction at its 1e-9 rank cut (rank 19; the staircase finds 20), and the
+        # 19-dimensional span is A-invariant only to 5.9e-6 of max |A| (B to 3.9e-9):
+        # nearly dependent Krylov blocks, the reason lqr.design falls back to the
+        # staircase basis when the Krylov closed loop is unstable
+        request.applymarker(pytest.mark.xfail(
+            strict=True, reason="Krylov basis of the FE plant: rank 19 of 20, "
+                                "A-invariant to 5.9e-6 of max |A| only (measured)"))
+    d = _design(artifacts, legacy)
+    basis = lqr.controllable_basis if method == "krylov" else lqr.staircase_basis
+    V = basis(d.A, d.B)
+    rb, ra = _invariance_residuals(d, V)
+    assert rb < INVARIANCE and ra < INVARIANCE, (V.shape, rb, ra)
+
+
+def test_staircase_basis_finds_a_proper_controllable_subspace():
+    """On the reference plant the staircase basis is the whole space (rank 20), so its
+    invariance there says little. A system with a known proper controllable subspace: a
+    controllable (A11, B1) of 12 states and 3 inputs, 6 states (A22) that B never reaches
+    though they drive the first 12 (A12), the whole rotated at random. The staircase finds
+    exactly the rotated first 12 coordinates: the rank, the span (the sines of the
+    principal angles) and invariance.
+
+    Not the FE plant's (A, B) embedded the same way: its staircase reaches its last two
+    directions at 6e-5 and 2.6e-7 of ||A||, so rotated, its controllable subspace is
+    determined only to about 1e-9 / 2.6e-7 and A12 carries that error out of it (a 21st
+    direction at 3.5e-5 of ||A||, measured): the rank of that plant is a tolerance's
+    call, which is what the Krylov xfail above records."""
+    rng = np.random.default_rng(22)
+    n1, n2, m = 12, 6, 3
+    Ab = np.block([[rng.normal(size=(n1, n1)), rng.normal(size=(n1, n2))],
+                   [np.zeros((n2, n1)), rng.normal(size=(n2, n2))]])
+    Bb = np.vstack([rng.normal(size=(n1, m)), np.zeros((n2, m))])
+    Qr, _ = np.linalg.qr(rng.normal(size=(n1 + n2, n1 + n2)))
+    A, B = Qr @ Ab @ Qr.T, Qr @ Bb
+    V = lqr.staircase_basis(A, B)
+    assert V.shape[1] == n1
+    # the span is Qr's first n1 columns: no component along the other n2
+    assert np.abs(Qr[:, n1:].T @ V).max() < INVARIANCE
+    Pv = V @ V.T
+    assert np.abs(Pv @ B - B).max() < INVARIANCE * np.abs(B).max()
+    assert np.abs(Pv @ A @ V - A @ V).max() < INVARIANCE * np.abs(A).max()
 
 
 def _steady_error(m, table, basis, integral_time_s: float) -> float:
