@@ -67,6 +67,63 @@ def test_saturation_clips_angle_then_magnitude(tx, tz, mu, f_min):
         assert not sat[0] and Tv[0, 0] == tx and Tv[0, 1] == tz
 
 
+def _several(n_prop, seed, lim):
+    """A command T_xz (2 n_prop: all T_x, then all T_z) for n_prop propellers, each
+    propeller's own (T_x, T_z) drawn inside or outside the feasible set, at least one of
+    each, so that some but not all saturate."""
+    rng = np.random.default_rng(seed)
+    inside = rng.permutation(np.arange(n_prop) < rng.integers(1, n_prop))
+    lo = max(lim.mu_min, -math.pi)
+    T = np.zeros(2 * n_prop)
+    for i in range(n_prop):
+        while True:
+            f = rng.uniform(0.0, 2.0 * lim.f_max)
+            mu = rng.uniform(-math.pi, math.pi)
+            if inside[i]:
+                mu = rng.uniform(lo, lim.mu_max) if lim.full_circle == 0 else mu
+                f = rng.uniform(lim.f_min, lim.f_max) * 0.999 + 1e-3 * lim.f_min
+            tx, tz = f * math.cos(mu), f * math.sin(mu)
+            if _in(lim, tx, tz, tol=0.0) == bool(inside[i]):
+                break
+        T[i], T[n_prop + i] = tx, tz
+    return T, inside
+
+
+@pytest.mark.parametrize("n_prop", [3, 4, 8])
+@pytest.mark.parametrize("sector", SECTORS, ids=lambda m: f"mu{m[0]:.2f}_{m[1]:.2f}")
+@pytest.mark.parametrize("f_min", [0.0, 50.0])
+def test_several_propellers_each_against_its_own_set(n_prop, sector, f_min):
+    """Saturation and projection of n_prop propellers at once, some saturating: each
+    propeller's result is the one-propeller result of its own (T_x, T_z) (the brute-force
+    and closed-form checks above), exactly (the same arithmetic on the same numbers,
+    policy 1); each is in its set; the unsaturated ones pass untouched and unflagged, the
+    saturated ones are flagged and moved. A mix-up of the T_x / T_z layout
+    or of one propeller's index with another's shows here, never with one propeller."""
+    lim = limits(f_min=f_min, mu=sector)
+    for seed in range(10):
+        T, inside = _several(n_prop, 1000 * n_prop + seed, lim)
+        Tv, sat = saturate(lim, T)
+        Tp, act = project(lim, T)
+        assert Tv.shape == (n_prop, 2) and Tp.shape == (2 * n_prop,)
+        for i in range(n_prop):
+            own = np.array([T[i], T[n_prop + i]])
+            Tv1, sat1 = saturate(lim, own)
+            Tp1, act1 = project(lim, own)
+            np.testing.assert_array_equal(Tv[i], Tv1[0])
+            np.testing.assert_array_equal([Tp[i], Tp[n_prop + i]], Tp1)
+            assert sat[i] == sat1[0] and act[i] == act1[0]
+            assert _in(lim, *Tv[i]) and _in(lim, Tp[i], Tp[n_prop + i])
+            if inside[i]:  # not clipped: bit for bit what was asked
+                assert sat[i] == 0 and act[i] == 0
+                np.testing.assert_array_equal(Tv[i], own)
+                np.testing.assert_array_equal([Tp[i], Tp[n_prop + i]], own)
+            else:
+                assert sat[i] == 1 and act[i] == 1
+                assert not _in(lim, *own, tol=0.0)
+                assert math.hypot(Tp[i] - own[0], Tp[n_prop + i] - own[1]) > 0.0
+        assert 0 < sat.sum() < n_prop
+
+
 def test_actuator_lag_and_rate_limit_follow_their_closed_forms():
     Ts, tau, rate = 0.01, 0.25, math.radians(20.0)
     lim = limits(rate=rate, tau=tau)
