@@ -13,7 +13,7 @@ import pytest
 from pipeline.analysis import linear as lin
 from pipeline.analysis import model as mdl
 from pipeline.analysis.case import analyse_case
-from pipeline.analysis.predictions import dominant_frequency, envelope_growth
+from pipeline.analysis.predictions import dominant_frequency, envelope_growth, linear_prediction
 from pipeline.options import AnalysisOptions, CaseOptions
 from pipeline.sim import lqr
 from pipeline.sim.loop import drive
@@ -166,6 +166,76 @@ def test_without_aerodynamics_the_perturbation_converges_to_the_linear_model(dat
     err = {s: _group_errors(*_perturbation(op, lm, s, steps, simulate)) for s in (1.0, 0.1)}
     assert max(v for g, v in err[1.0].items() if g not in ("position", "velocity")) < 0.03
     assert max(err[0.1].values()) < 0.2 * max(err[1.0].values())
+
+
+def _prony(y: np.ndarray, Ts: float) -> complex:
+    """The continuous eigenvalue s (1/s) of a sampled damped oscillation y_k: the
+    least-squares y_{k+2} = a1 y_{k+1} + a2 y_k, whose roots are exp(s Ts) (exact for one
+    mode; no initial guess, so nothing of the prediction enters the fit)."""
+    a = np.linalg.lstsq(np.column_stack([y[1:-1], y[:-2]]), y[2:], rcond=None)[0]
+    z = np.roots([1.0, -a[0], -a[1]]).astype(complex)
+    sz = np.log(z) / Ts
+    return complex(sz[np.argmax(sz.imag)])
+
+
+# (label, channel (track-frame error state), duration s, relative tolerance of the decay
+# rate, of the frequency). Measured 2026-12-24 at a start amplitude of 1e-4 (the fit of
+# the simulated response against the analysis): q2z 3.4e-5 and 3.5e-5, all of it the
+# RK4 step against the linear model's exact ZOH (|s Ts|^4 / 120 = 4.6e-5 at
+# |s| = 27.3 1/s, Ts = 0.01 s, one substep: policy 3); y (the dominant oscillation,
+# 25 s period) 1.4e-4 and 1.1e-3, the nonlinearity (first order in the amplitude: 2.1e-3
+# and 2.7e-3 at 1e-3). Each tolerance is about three times its measured value (rounding
+# differences between CPUs are ~1e-12 of these, far below).
+MODE_CHECKS = {"q2z": (9, 0.6, 1.5e-4, 1.5e-4), "y": (1, 50.0, 5e-4, 4e-3)}
+
+
+def test_the_analysis_predicts_the_simulated_decay_and_frequency(data, sec_lqr):
+    """The analysis stage's predictions (analyse_case, linear_prediction: what
+    predictions.parquet reports) against the nonlinear simulation of the same case:
+    sec_lqr at 5 m/s started from its operating point moved by 1e-4 along the real part
+    of one closed-loop mode (plant and controller states), run through the loop's
+    one-sample map (the compiled controller and RK4 step, pipeline.analysis.model
+    .loop_map), less the unperturbed run. The decay rate and frequency fitted to that
+    response's channel (:func:`_prony`) are those the analysis predicts: the dominant
+    oscillation (linear_dominant_frequency_hz, linear_dominant_damping: the cross-track
+    mode) and the second vertical bending mode (its growth_rate and eigen_frequency)."""
+    vehicle, table, basis = data
+    op, lm = sec_lqr
+    a = analyse_case(vehicle, table, basis, "sec_lqr", SEC_LQR,
+                     AnalysisOptions(speeds_m_s=(5.0,), frequencies=20))
+    row = linear_prediction(a)
+    k = list(a["speed"].values).index(5.0)
+    labels = a["eigen_label"].values[k].astype(str)
+    assert row["linear_dominant_label"] == "y"
+    f, zeta = row["linear_dominant_frequency_hz"], row["linear_dominant_damping"]
+    w_n = 2 * math.pi * f / math.sqrt(1.0 - zeta**2)
+    j2 = int(np.flatnonzero(labels == "q2z")[0])
+    predicted = {"y": complex(-zeta * w_n, 2 * math.pi * f),
+                 "q2z": complex(a["growth_rate"].values[k][j2],
+                                2 * math.pi * a["eigen_frequency"].values[k][j2])}
+    Acl = lm.loop.closed_loop()
+    lam, V = np.linalg.eig(Acl)
+    s_all = np.log(lam) / op.Ts
+    n = lm.eq.e.size
+    P = mdl.track_rotation(op, n)
+
+    def response(d0, steps, ch):
+        e, c = lm.eq.e + P.T @ d0[:n], lm.eq.c + d0[n:]
+        y = np.empty(steps)
+        for i in range(steps):
+            y[i] = (P @ (e - lm.eq.e))[ch]
+            e, c = mdl.loop_map(op, e, c)
+        return y
+
+    for label, (ch, duration, tol_decay, tol_freq) in MODE_CHECKS.items():
+        s_pred = predicted[label]
+        j = int(np.argmin(np.abs(s_all - s_pred)))  # its eigenvector: the start only
+        steps = int(round(duration / op.Ts))
+        d0 = np.real(V[:, j] / V[ch, j] * 1e-4)
+        y = response(d0, steps, ch) - response(np.zeros_like(d0), steps, ch)
+        s_sim = _prony(y, op.Ts)
+        assert s_sim.real == pytest.approx(s_pred.real, rel=tol_decay), (label, s_sim, s_pred)
+        assert s_sim.imag == pytest.approx(s_pred.imag, rel=tol_freq), (label, s_sim, s_pred)
 
 
 def _msd_loop(m, k, c, kp, kd, Ts):
