@@ -10,6 +10,7 @@ manifest cannot describe (none) is refused at ingest naming the key.
 
 from __future__ import annotations
 
+import math
 import shutil
 
 import numpy as np
@@ -21,8 +22,11 @@ from pipeline.errors import InputError
 from pipeline.fit.stage import run_modal
 from pipeline.ingest.stage import run as run_ingest
 from pipeline.options import CaseOptions, modal_basis_options
+from pipeline.sim.build import build_plant
+from pipeline.sim.forces import thrust_wrench
 from pipeline.sim.loop import NUMERICAL, STATUS
 from pipeline.sim.simulate import SETUP_FAILED, simulate
+from pipeline.sim.trim import trim
 
 from conftest import REPO, _load
 
@@ -66,6 +70,41 @@ def test_the_vehicle_and_basis_have_the_count(vehicle_data):
     assert [str(p) for p in basis["point"].values[:n]] == vehicle.propeller_names
 
 
+SAME_ARITHMETIC = 1e-11
+"""One formula evaluated twice in another order (docs/testing.md, policy 2)."""
+USED = 0.05
+"""A propeller is used when its largest thrust is at least this fraction of the largest
+propeller's. Measured 2026-12-24: the least-norm trim at 5 m/s gives every propeller of
+each layout at least 0.98 of the largest's thrust, and in every case of config.yaml
+over 3 s each propeller's peak is at least 0.20 of the largest peak (3 propellers,
+ttc_rigid; 8 propellers, sec_lqr: 0.33); 0.05 is four times below that, and a
+propeller that never thrusts gives 0."""
+
+
+def test_every_propeller_thrusts(vehicle_data):
+    """Each propeller's thrust reaches the plant and is used: its unit thrust along the
+    mount's x and z gives the generalised force of its definition at the position the
+    layout gives it (F = T, M = r x T, Q = Phi_i^T T at q = 0), and the trim at 5 m/s
+    gives each propeller a share of the thrust (the least-norm solution gives a
+    propeller the plant does not feel none)."""
+    n, (vehicle, table, basis) = vehicle_data
+    P, _ = build_plant(vehicle, table, basis)
+    nq = basis.sizes["mode"]
+    phi = P.mounts.phi
+    for i, r in enumerate(LAYOUTS[n]):
+        for axis, unit in ((0, [1.0, 0.0, 0.0]), (1, [0.0, 0.0, 1.0])):
+            Tv = np.zeros((n, 2))
+            Tv[i, axis] = 1.0
+            w, Q, _ = thrust_wrench(P, np.zeros(nq), Tv)
+            want = np.concatenate([unit, np.cross(r, unit), phi[i].T @ unit])
+            np.testing.assert_allclose(np.concatenate([w, Q]), want, rtol=SAME_ARITHMETIC,
+                                       atol=SAME_ARITHMETIC * np.abs(want).max(),
+                                       err_msg=f"propeller {i + 1} of {n}, axis {axis}")
+    tr = trim(P, 5.0, math.atan2(4.0, 3.0))
+    f = np.hypot(tr.Tv[:, 0], tr.Tv[:, 1])
+    assert f.min() >= USED * f.max(), f
+
+
 @pytest.mark.parametrize("case", sorted(CFG["cases"]))
 def test_every_controller_runs(vehicle_data, case):
     n, (vehicle, table, basis) = vehicle_data
@@ -77,6 +116,9 @@ def test_every_controller_runs(vehicle_data, case):
         assert np.isfinite(v.values).all(), name
     # the limits hold whatever the count (the applied thrust never exceeds f_max)
     assert float(ds["f"].max()) <= vehicle.thrust_limits.f_max_N * (1 + 1e-9)
+    # every propeller's thrust is used (USED): none sits idle while the others work
+    peak = ds["f"].values.max(axis=0)
+    assert peak.min() >= USED * peak.max(), peak
 
 
 def test_no_propeller_is_refused_naming_the_key(tmp_path):
