@@ -151,9 +151,22 @@ def write_json(doc: Mapping[str, Any], target: str | Path, meta: Mapping[str, An
     return Path(target)
 
 
+CF_CONVENTIONS = "CF-1.10"
+"""The ``Conventions`` attribute of every NetCDF artifact (docs/modal_basis.md,
+§7a "NetCDF: CF and units")."""
+
+
 def write_netcdf(ds: Any, target: str | Path, meta: Mapping[str, Any]) -> Path:
-    """Write an xarray Dataset to NetCDF-4 (h5netcdf) atomically with provenance."""
+    """Write an xarray Dataset to NetCDF-4 (h5netcdf) atomically with provenance.
+
+    Every file says ``Conventions = CF-1.10``; a variable of strings (a label) carries no
+    ``units`` (CF gives units to numbers only: a string's ``units = "1"`` would claim a
+    dimensionless quantity)."""
     ds = ds.copy()
+    for v in ds.variables.values():
+        if v.dtype.kind in "OSU" and "units" in v.attrs:
+            v.attrs = {k: a for k, a in v.attrs.items() if k != "units"}
+    ds.attrs["Conventions"] = CF_CONVENTIONS
     ds.attrs["pipeline_provenance"] = json.dumps(meta, sort_keys=True, default=str)
     with atomic_path(target) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
