@@ -242,7 +242,8 @@ def test_lqr_closed_loop_is_stable_at_its_design_speeds(data):
     assert {"speed", "eigenvalue", "frequency"} <= set(a.dims)
     for name, v in {**a.data_vars, **a.coords}.items():
         if name in ("speed", "frequency") or name in a.data_vars:
-            assert "units" in v.attrs and "long_name" in v.attrs, name
+            assert {"units", "component_units", "units_note"} & set(v.attrs), name
+            assert "long_name" in v.attrs, name
     assert math.isnan(a.attrs["crossing_speed_m_s"])
 
 

@@ -392,7 +392,10 @@ def test_mass_model_errors_name_the_manifest(tables, vehicle):
 def test_netcdf_roundtrip(paper, tmp_path):
     for name, var in paper.variables.items():
         if name not in paper.coords:
-            assert "units" in var.attrs and "long_name" in var.attrs, name
+            # one unit, or one per group of entries, or none with the reason
+            # (tests/test_cf.py reads them with UDUNITS)
+            assert {"units", "component_units", "units_note"} & set(var.attrs), name
+            assert "long_name" in var.attrs, name
         assert var.dtype != object, name
     for key in ("selection", "allocation_shapes", "B_rank", "uncontrollable_channels",
                 "point_method"):

@@ -222,6 +222,15 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
     def v(dims, data, units, long_name, **kw):
         return (dims, data, {"units": units, "long_name": long_name, **kw})
 
+    def mixed(dims, data, component_units, long_name):
+        # entries of different units: no ``units``; each UNIT of "UNIT (entries); ..." is a
+        # UDUNITS string (docs/modal_basis.md, §7a)
+        return (dims, data, {"component_units": component_units, "long_name": long_name})
+
+    def unitless(dims, data, note, long_name):
+        # no unit of its own (singular values of a matrix of mixed rows): ``units_note``
+        return (dims, data, {"units_note": note, "long_name": long_name})
+
     E = ("speed", "eigenvalue")
     data = {
         "eigenvalue_real": v(E, eig.real, "1", "discrete closed-loop eigenvalue, real part"),
@@ -259,24 +268,26 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
         "sigma_gust_mount": v(("speed", "frequency", "sv_gust"), sg, "m s m-1",
                               "singular values, closed loop: inertial gust velocity to the "
                               "propeller mount displacements"),
-        "sigma_thrust_modal": v(("speed", "frequency", "sv_modal"), st, "m kg1/2 N-1",
+        "sigma_thrust_modal": v(("speed", "frequency", "sv_modal"), st, "m N-1",
                                 "singular values, closed loop: thrust disturbance at the plant "
                                 "input (T_xz) to the modal coordinates"),
-        "sigma_thrust_modal_plant": v(("speed", "frequency", "sv_modal"), sp, "m kg1/2 N-1",
+        "sigma_thrust_modal_plant": v(("speed", "frequency", "sv_modal"), sp, "m N-1",
                                       "singular values, open plant: thrust T_xz to the modal "
                                       "coordinates"),
         "sensitivity_sv_max": v(("speed", "frequency"), sS, "1", "largest singular value of the "
                                 "input sensitivity S = (I + L)^-1"),
-        "allocation_sv_undeformed": v(("speed", "alloc_sv"), alloc["sv0"], "mixed (N, N m, "
-                                      "modal force per N)", "singular values of the controller's "
-                                      "allocation matrix B, undeformed (rows served)"),
-        "allocation_sv_equilibrium": v(("speed", "alloc_sv"), alloc["sveq"], "mixed",
+        "allocation_sv_undeformed": unitless(("speed", "alloc_sv"), alloc["sv0"],
+                                             "mixed (N, N m, modal force per N)",
+                                             "singular values of the controller's allocation "
+                                             "matrix B, undeformed (rows served)"),
+        "allocation_sv_equilibrium": unitless(("speed", "alloc_sv"), alloc["sveq"], "mixed",
                                        "singular values of the B the controller allocates with "
                                        "at the operating point (deformed for SEC)"),
-        "pinv_gain_undeformed": v(("speed",), allocs["gain0"], "mixed (N per unit demand)",
+        "pinv_gain_undeformed": unitless(("speed",), allocs["gain0"], "mixed (N per unit demand)",
                                   "|B^+|_2 of the undeformed B (1 / smallest singular value the "
                                   "pseudo-inverse keeps)"),
-        "pinv_gain_equilibrium": v(("speed",), allocs["gaineq"], "mixed (N per unit demand)",
+        "pinv_gain_equilibrium": unitless(("speed",), allocs["gaineq"],
+                                          "mixed (N per unit demand)",
                                    "|B^+|_2 of the B allocated with at the operating point"),
         "allocation_rank_undeformed": v(("speed",), allocs["rank0"], "1",
                                         "rank of B at MATLAB's pinv tolerance"),
@@ -287,9 +298,13 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
         "allocation_cond_weighted_equilibrium": v(("speed",), allocs["condeq"], "1",
                                                   "condition number of the row-weighted B at "
                                                   "the operating point"),
-        "equilibrium_state": v(("speed", "state"), eq_state, "m, rad, m kg1/2, s-1",
+        "equilibrium_state": mixed(("speed", "state"), eq_state,
+                                   "m (x, y, z); rad (phi, theta, psi); m (modal q); "
+                                   "m s-1 (u, v, w); rad s-1 (p, q, r); m s-1 (modal rates)",
                                "operating point minus the trim (track-frame positions)"),
-        "equilibrium_drift": v(("speed", "state"), eq_drift, "(state unit) s-1",
+        "equilibrium_drift": mixed(("speed", "state"), eq_drift,
+                                   "m s-1 (x, y, z); rad s-1 (phi, theta, psi); m s-1 (modal q); "
+                                   "m s-2 (u, v, w); rad s-2 (p, q, r); m s-2 (modal rates)",
                                "state rate left at the operating point (0 at an equilibrium)"),
         "growth_without_feedback": v(("speed", "state"), attr, "s-1", "largest growth rate of "
                                      "the closed loop when the controller ignores this plant "
@@ -319,8 +334,9 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
                                 "the modal coordinate each free-free mode moves most"),
     }
     coords = {
-        "speed": ("speed", np.asarray(speeds, float), {"units": "m s-1",
-                                                        "long_name": "airspeed of the analysis"}),
+        "speed": ("speed", np.asarray(speeds, float), {
+            "units": "m s-1", "long_name": "airspeed of the analysis",
+            "standard_name": "platform_speed_wrt_air"}),
         "eigenvalue": ("eigenvalue", np.arange(N), {"units": "1", "long_name": "eigenvalue "
                                                      "index, largest growth rate first"}),
         "frequency": ("frequency", f, {"units": "Hz", "long_name": "frequency of the responses"}),
@@ -355,7 +371,6 @@ def _dataset(name, co: CaseOptions, speeds, results, reasons, f, opts: AnalysisO
                           "closed loop is unstable",
         "rigid_labels": "track frame: x along the track, y across to starboard, z down",
         "thrust_model": str(co.thrust_model), "mount_shapes": str(co.mount_shapes),
-        "Conventions": "CF-1.8",
     })
     return ds
 

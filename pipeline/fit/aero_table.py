@@ -92,7 +92,8 @@ def build_table(steady: pd.DataFrame, symmetry: bool = True,
     ds["source"].attrs = {"long_name": "origin of each table point",
                           "flag_values": np.array([-1, 0, 1], dtype=np.int8),
                           "flag_meanings": "missing fsi symmetry"}
-    ds["V"].attrs = {"units": "m s-1", "long_name": "airspeed"}
+    ds["V"].attrs = {"units": "m s-1", "long_name": "airspeed",
+                     "standard_name": "platform_speed_wrt_air"}
     ds["alpha"].attrs = {"units": "rad", "long_name": "angle of attack, atan2(w, u)"}
     ds["beta"].attrs = {"units": "rad", "long_name": "sideslip angle, asin(v / V)"}
     src = ds["source"].values
@@ -215,7 +216,8 @@ def with_tabulation(table: xr.Dataset, fast: FastAero) -> xr.Dataset:
     out = table.copy()
     out = out.assign_coords({
         "V_tab": ("V_tab", fast.V, {"units": "m s-1", "long_name": "airspeed of the "
-                                    "simulation's look-up grid"}),
+                                    "simulation's look-up grid",
+                                    "standard_name": "platform_speed_wrt_air"}),
         "alpha_tab": ("alpha_tab", fast.alpha, {"units": "rad", "long_name": "angle of attack "
                                                 "of the simulation's look-up grid"}),
         "beta_tab": ("beta_tab", fast.beta, {"units": "rad", "long_name": "sideslip of the "

@@ -81,7 +81,7 @@ class SimulationResult:
         if self.metrics:  # (a setup that failed ran no loop)
             names = metric_names(self.propellers, self.modes)
             ds["loop_metrics"] = (("metric",), np.array([self.metrics[n] for n in names]), {
-                "units": "mixed (in the names)", "long_name": "metrics the compiled loop "
+                "units_note": "mixed (in the names)", "long_name": "metrics the compiled loop "
                 "accumulated at every sample (pipeline.sim.run_metrics; the batch computes "
                 "the same)"})
             ds.coords["metric"] = names
@@ -108,11 +108,19 @@ def history_dataset(H, k: int, Ts: float, mount_phi: np.ndarray, modes: list[str
     mu = np.arctan2(Tsat[:, n_prop:], Tsat[:, :n_prop])
     aero = H.air[:k]
 
-    def v(data, dims, units, long_name):
-        return (dims, data, {"units": units, "long_name": long_name})
+    def v(data, dims, units, long_name, **kw):
+        return (dims, data, {"units": units, "long_name": long_name, **kw})
 
-    qu = "m kg1/2"
-    wr = "N, N m, N kg-1/2"
+    def mixed(data, dims, component_units, long_name):
+        # entries of different units: no ``units``; each UNIT of "UNIT (entries); ..." is
+        # a UDUNITS string (docs/modal_basis.md, §7a)
+        return (dims, data, {"component_units": component_units, "long_name": long_name})
+
+    # modal coordinates in m kg^1/2, stored as m (shapes of generalised mass 1 kg: the same
+    # numbers; UDUNITS has no fractional powers); modal forces N kg^-1/2 stored as N
+    qu = "m"
+    wr = "N (Fx, Fy, Fz); N m (L, M, N); N (modal)"
+    ch = "m (x, y, z); rad (phi, theta, psi); m (modal)"
     return xr.Dataset(
         {
             "position": v(X[:, :3], ("time", "axis"), "m", "position, inertial (north, east, "
@@ -124,35 +132,37 @@ def history_dataset(H, k: int, Ts: float, mount_phi: np.ndarray, modes: list[str
             "angular_rate": v(X[:, RATE:RATE + 3], ("time", "axis"), "rad s-1",
                               "body rates [p q r]"),
             "q": v(q, ("time", "mode"), qu, "modal coordinates"),
-            "q_dot": v(X[:, MODES + nq:], ("time", "mode"), "m kg1/2 s-1",
+            "q_dot": v(X[:, MODES + nq:], ("time", "mode"), "m s-1",
                        "modal velocities"),
-            "X": v(H.X_meas[:k], ("time", "channel"), "m, rad, m kg1/2",
-                   "tracked channels [x y z phi theta psi q...]"),
-            "X_ref": v(H.X_ref[:k], ("time", "channel"), "m, rad, m kg1/2", "reference X_c"),
+            "X": mixed(H.X_meas[:k], ("time", "channel"), ch,
+                       "tracked channels [x y z phi theta psi q...]"),
+            "X_ref": mixed(H.X_ref[:k], ("time", "channel"), ch, "reference X_c"),
             "f_cmd": v(f_cmd, ("time", "propeller"), "N", "commanded thrust magnitude"),
             "mu_cmd": v(mu_cmd, ("time", "propeller"), "rad", "commanded vectoring angle"),
             "f": v(f, ("time", "propeller"), "N", "applied (saturated) thrust magnitude"),
             "mu": v(mu, ("time", "propeller"), "rad", "applied vectoring angle"),
             "saturated": v(H.saturated[:k].astype(np.int8), ("time", "propeller"), "1",
                            "thrust limit active (1)"),
-            "F_c": v(H.F_c[:k], ("time", "wrench"), wr, "control demand F_c = U - F_com - D"),
-            "applied_wrench": v(H.applied_wrench[:k], ("time", "wrench"), wr,
+            "F_c": mixed(H.F_c[:k], ("time", "wrench"), wr, "control demand F_c = U - F_com - D"),
+            "applied_wrench": mixed(H.applied_wrench[:k], ("time", "wrench"), wr,
                                 "thrust wrench and generalised force the plant receives"),
-            "D": v(H.D[:k], ("time", "wrench"), wr, "disturbance-observer estimate"),
-            "fault_theory": v(H.fault[:k], ("time", "wrench"), wr,
+            "D": mixed(H.D[:k], ("time", "wrench"), wr, "disturbance-observer estimate"),
+            "fault_theory": mixed(H.fault[:k], ("time", "wrench"), wr,
                               "theoretical thrust fault: actual - B T_sat"),
-            "servo_elastic_correction": v(H.servo_elastic_correction[:k], ("time", "wrench"),
+            "servo_elastic_correction": mixed(H.servo_elastic_correction[:k], ("time", "wrench"),
                                           wr, "thrust wrench without deformation minus with"),
             "mount_displacement": v(d, ("time", "propeller", "axis"), "m",
                                     "elastic displacement d_i at the mounts"),
             "mount_slope": v(H.mount_slope[:k], ("time", "propeller"), "rad",
                              "lateral bending slope eps_i at the mounts"),
-            "airspeed": v(aero[:, 0], ("time",), "m s-1", "air-relative speed"),
+            "airspeed": v(aero[:, 0], ("time",), "m s-1", "air-relative speed",
+                          standard_name="platform_speed_wrt_air"),
             "alpha": v(aero[:, 1], ("time",), "rad", "angle of attack"),
             "beta": v(aero[:, 2], ("time",), "rad", "sideslip angle"),
             "x_cp": v(aero[:, 3], ("time",), "m", "centre of pressure on the hull axis"),
         },
-        coords={"time": ("time", t, {"units": "s", "long_name": "simulation time"}),
+        coords={"time": ("time", t, {"units": "s", "long_name": "simulation time",
+                                     "standard_name": "time"}),
                 "axis": ["x", "y", "z"], "quat": ["w", "x", "y", "z"], "mode": modes,
                 "channel": channels, "wrench": rows, "propeller": list(propellers)},
     )

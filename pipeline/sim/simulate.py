@@ -242,8 +242,9 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
                     attrs["outside_table_reason"])
     if s.G is not None:  # X_ref is always the track; the guidance command is kept beside it
         extra["X_command"] = (("time", "channel"), H.X_ref[:k].copy(), {
-            "units": "m, rad, m kg1/2", "long_name": "guidance command the controller tracks "
-            "(virtual vehicle converging on X_ref, pipeline.sim.guidance)"})
+            "component_units": "m (x, y, z); rad (phi, theta, psi); m (modal)",
+            "long_name": "guidance command the controller tracks (virtual vehicle converging "
+            "on X_ref, pipeline.sim.guidance)"})
         X_ref = H.X_ref.copy()
         tt = np.arange(X_ref.shape[0]) * rc.Ts_s
         X_ref[:, :3] = np.asarray(rc.reference_start_m) + np.outer(

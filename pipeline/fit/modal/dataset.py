@@ -49,12 +49,37 @@ class MassReport:
 PQA = ("point", "axis", "mode")
 SQA = ("station", "axis", "mode")
 MM2 = ("mode", "mode_b")
-Q_UNITS = "kg-1/2"
+Q_UNITS = "1"
+"""A mass-normalised shape (metres per unit modal coordinate): kg^-1/2, stored as the
+dimensionless shape of unit generalised mass 1 kg (the same numbers; UDUNITS has no
+fractional powers, docs/modal_basis.md, §7a)."""
+MRE_UNITS = "kg (x, y, z); kg m (rx, ry, rz)"
+"""``component_units`` of the (dof, mode) couplings: kg^1/2 and kg^1/2 m per the
+mass-normalised shape, kg and kg m per the shape of generalised mass 1 kg."""
+RB_UNITS = ("kg (x, y, z rows and columns); kg m (translation-rotation blocks); "
+            "kg m2 (rx, ry, rz rows and columns)")
+"""``component_units`` of a 6 x 6 rigid-body mass matrix about the body origin."""
 
 
 def _var(data: np.ndarray, dims: tuple[str, ...], units: str, long_name: str,
          **attrs: object) -> xr.Variable:
     return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name, **attrs})
+
+
+def _mixed(data: np.ndarray, dims: tuple[str, ...], component_units: str, long_name: str,
+           **attrs: object) -> xr.Variable:
+    """A variable whose entries have different units: no ``units`` (no one unit is right),
+    ``component_units`` "UNIT (entries); UNIT (entries)", each UNIT a UDUNITS string."""
+    return xr.Variable(dims, data, attrs={"component_units": component_units,
+                                          "long_name": long_name, **attrs})
+
+
+def _unitless(data: np.ndarray, dims: tuple[str, ...], note: str, long_name: str,
+              **attrs: object) -> xr.Variable:
+    """A variable with no unit of its own (the singular values of a matrix of mixed rows):
+    no ``units``, ``units_note`` says why."""
+    return xr.Variable(dims, data, attrs={"units_note": note, "long_name": long_name,
+                                          **attrs})
 
 
 def _coordinate_variables(coords: list[Coordinate], t: pd.DataFrame, mat: ModalMatrices,
@@ -86,14 +111,14 @@ def _point_variables(points: Points, ps: PointShapes, alloc: np.ndarray,
         "phi_axis": _var(phi, PQA, Q_UNITS, "hull-axis displacement at the point's x per unit "
                          "modal coordinate (Phi_bar)"),
         "phi_axis_err": _var(phi_e, PQA, Q_UNITS, "error estimate of phi_axis"),
-        "slope_axis": _var(slope, PQA, "m-1 kg-1/2", "d/dx of the hull-axis displacement at "
+        "slope_axis": _var(slope, PQA, "m-1", "d/dx of the hull-axis displacement at "
                            "the point's x (mean of both sides at a slope jump)"),
-        "slope_axis_err": _var(slope_e, PQA, "m-1 kg-1/2", "error estimate of slope_axis"),
-        "slope_jump": _var(jump, PQA, "m-1 kg-1/2", "jump of the axis slope at the point "
+        "slope_axis_err": _var(slope_e, PQA, "m-1", "error estimate of slope_axis"),
+        "slope_jump": _var(jump, PQA, "m-1", "jump of the axis slope at the point "
                            "(fore minus aft; non-zero at a concentrated mass)"),
-        "section_rotation": _var(rot, PQA, "rad kg-1/2", "rotation of the hull section at the "
+        "section_rotation": _var(rot, PQA, "rad", "rotation of the hull section at the "
                                  "point's x fitted from the nodes [theta_x, theta_y, theta_z]"),
-        "section_rotation_err": _var(rot_e, PQA, "rad kg-1/2",
+        "section_rotation_err": _var(rot_e, PQA, "rad",
                                      "error estimate of section_rotation"),
         "phi_arm": _var(phi_arm, PQA, Q_UNITS, "rigid-outrigger displacement of the point: axis "
                         "translation + (torsion, -slope_z, slope_y) x (point - axis point)"),
@@ -112,7 +137,7 @@ def _station_variables(st: StationShapes) -> dict[str, xr.Variable]:
         "section_area": _var(st_area, ("station",), "m2",
                              "hull cross-section area pi r^2 from the node radii"),
         "phi_station": _var(st_phi, SQA, Q_UNITS, "hull-axis displacement at the station"),
-        "slope_station": _var(st_slope, SQA, "m-1 kg-1/2", "d/dx of the hull-axis displacement"),
+        "slope_station": _var(st_slope, SQA, "m-1", "d/dx of the hull-axis displacement"),
     }
 
 
@@ -122,83 +147,83 @@ def _matrix_variables(mat: ModalMatrices, gb: GravityBuoyancy, phi: np.ndarray
     mre, mre_src, mre_nodal, rigid_nodal = mat.mre, mat.mre_src, mat.mre_nodal, mat.rigid_nodal
     grav, buoy, q_trim = gb.gravity_factor, gb.buoyancy_factor, gb.q_trim
     return {
-        "generalized_mass": _var(m_ee, MM2, "1", "generalised mass M_ee used by the model",
+        "generalized_mass": _var(m_ee, MM2, "kg", "generalised mass M_ee used by the model",
                                  source=m_used),
-        "generalized_mass_nodal": _var(m_nodal, MM2, "1", "Phi^T M Phi recomputed from the "
+        "generalized_mass_nodal": _var(m_nodal, MM2, "kg", "Phi^T M Phi recomputed from the "
                                        "nodal shapes and the manifest's mass model"),
-        "stiffness": _var(K, MM2, "s-2", "generalised stiffness K = omega^2 M_ee"),
-        "damping": _var(C, MM2, "s-1", "generalised damping C = 2 zeta omega M_ee"),
-        "M_re": _var(mre, ("dof", "mode"), "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+        "stiffness": _var(K, MM2, "kg s-2", "generalised stiffness K = omega^2 M_ee"),
+        "damping": _var(C, MM2, "kg s-1", "generalised damping C = 2 zeta omega M_ee"),
+        "M_re": _mixed(mre, ("dof", "mode"), MRE_UNITS,
                      "rigid-elastic inertial coupling (participation factors about the body "
                      "origin)", source=mre_src),
-        "M_re_nodal": _var(mre_nodal, ("dof", "mode"), "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+        "M_re_nodal": _mixed(mre_nodal, ("dof", "mode"), MRE_UNITS,
                            "rigid-elastic coupling recomputed from the nodal shapes and the "
                            "mass model (cross-check)"),
-        "rigid_mass_nodal": _var(rigid_nodal, ("dof", "dof_b"), "kg, kg m, kg m2",
+        "rigid_mass_nodal": _mixed(rigid_nodal, ("dof", "dof_b"), RB_UNITS,
                                  "rigid-body mass matrix of the nodal mass model about the "
                                  "body origin (cross-check)"),
-        "gravity_factor": _var(grav, ("axis", "mode"), "kg1/2",
+        "gravity_factor": _var(grav, ("axis", "mode"), "kg",
                                "mass-weighted shape sum: Q_G = g_body . gravity_factor"),
         "buoyancy_factor": _var(buoy, ("axis", "mode"), Q_UNITS,
                                 "volume-weighted mean axis shape (1/Vol) int A phi_axis dx: "
                                 "Q_B = -B e_body . buoyancy_factor"),
-        "q_trim": _var(q_trim, ("mode",), "kg1/2 m", "steady elastic offset of a trimmed level "
+        "q_trim": _var(q_trim, ("mode",), "m", "steady elastic offset of a trimmed level "
                        "vehicle (B = m g): (g gravity_z - m g buoyancy_z) / K_jj"),
         "trim_offset": _var(np.einsum("pcq,q->pc", phi, q_trim), ("point", "axis"), "m",
                             "hull-axis displacement at the points under q_trim"),
     }
 
 
-RB_UNITS = "kg, kg m, kg m2"
 
 
 def _mass_variables(mat: ModalMatrices, mass: MassReport) -> dict[str, xr.Variable]:
     pc, rc = mass.participation, mass.rigid
     ed = ("exported_mode", "dof")
     return {
-        "M_RB_fe": _var(mat.rigid_nodal, ("dof", "dof_b"), RB_UNITS,
+        "M_RB_fe": _mixed(mat.rigid_nodal, ("dof", "dof_b"), RB_UNITS,
                         "rigid-body mass matrix about the body origin of the nodal FE mass "
                         "model (envelope, gas, internal structure, concentrated masses): "
                         "mass_model = fe"),
-        "M_re_fe": _var(mat.mre_nodal, ("dof", "mode"), "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+        "M_re_fe": _mixed(mat.mre_nodal, ("dof", "mode"), MRE_UNITS,
                         "rigid-elastic coupling R^T M Phi of the nodal FE mass model: "
                         "mass_model = fe"),
-        "M_ee_fe": _var(mat.m_nodal, MM2, "1", "generalised mass Phi^T M Phi of the nodal "
+        "M_ee_fe": _var(mat.m_nodal, MM2, "kg", "generalised mass Phi^T M Phi of the nodal "
                         "FE mass model: mass_model = fe"),
-        "stiffness_fe": _var(mat.K_fe, MM2, "s-2", "generalised stiffness omega^2 "
+        "stiffness_fe": _var(mat.K_fe, MM2, "kg s-2", "generalised stiffness omega^2 "
                              "diag(M_ee_fe): mass_model = fe"),
-        "damping_fe": _var(mat.C_fe, MM2, "s-1", "generalised damping 2 zeta omega "
+        "damping_fe": _var(mat.C_fe, MM2, "kg s-1", "generalised damping 2 zeta omega "
                            "diag(M_ee_fe): mass_model = fe"),
-        "added_mass_lamb": _var(mass.lamb.matrix, ("dof", "dof_b"), RB_UNITS,
+        "added_mass_lamb": _mixed(mass.lamb.matrix, ("dof", "dof_b"), RB_UNITS,
                                 "added mass of the hull at the flight density, Lamb's "
                                 "k-factors of the prolate spheroid of its length and volume: "
                                 "added_mass = lamb", source=mass.lamb.describe()),
-        "rigid_mass_manifest": _var(rc.manifest, ("dof", "dof_b"), RB_UNITS,
+        "rigid_mass_manifest": _mixed(rc.manifest, ("dof", "dof_b"), RB_UNITS,
                                     "rigid-body mass matrix of the manifest's mass, CG and "
                                     "inertia (mass_model = table1)"),
         "rigid_mass_error": _var(rc.error, ("dof", "dof_b"), "1",
                                  "(rigid_mass_manifest - M_RB_fe) / sqrt(M_ii M_jj)"),
-        "participation_table": _var(pc.file, ed, "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+        "participation_table": _mixed(pc.file, ed, MRE_UNITS,
                                     "participation factors of every exported mode about the "
                                     "body origin (modes table)"),
-        "participation_nodal": _var(pc.nodal, ed, "kg1/2 (x,y,z), kg1/2 m (rx,ry,rz)",
+        "participation_nodal": _mixed(pc.nodal, ed, MRE_UNITS,
                                     "participation factors recomputed from the full nodal "
                                     "shapes and the nodal mass model"),
         "participation_error": _var(pc.error, ed, "1", "|participation_table - "
                                     "participation_nodal| / sqrt(M_RB_fe[k, k])"),
-        "exported_generalized_mass_nodal": _var(mat.mass_exported, ("exported_mode",), "1",
+        "exported_generalized_mass_nodal": _var(mat.mass_exported, ("exported_mode",), "kg",
                                                 "phi^T M_nodal phi of each exported mode's "
                                                 "full shape (1: reproduced exactly)"),
-        "mass_comparison": _var(mass.table, ("mass_entry", "mass_column"),
-                                "see mass_entry_units", "mass properties about the body "
-                                "origin and added mass of each source: the manifest (Table 1), "
-                                "the nodal FE model, Lamb (NaN: not given by that source)"),
+        "mass_comparison": _mixed(mass.table, ("mass_entry", "mass_column"),
+                                  "; ".join(f"{u} ({n})" for n, u in ENTRIES),
+                                  "mass properties about the body origin and added mass of "
+                                  "each source: the manifest (Table 1), the nodal FE model, "
+                                  "Lamb (NaN: not given by that source)"),
         "mass_entry_units": _var(np.array([u for _, u in ENTRIES]), ("mass_entry",), "1",
                                  "units of each row of mass_comparison"),
-        "M_sys_eigenvalues": _var(mass.eig, ("mass_case", "sys_dof"), "mixed (kg, kg m, "
-                                  "kg m2, kg1/2 m, 1)", "eigenvalues of M_sys = [[M_RB + M_A, "
-                                  "M_re], [M_re^T, M_ee]] for each mass source + added mass, "
-                                  "ascending"),
+        "M_sys_eigenvalues": _unitless(mass.eig, ("mass_case", "sys_dof"), "mixed "
+                                       "(M_sys has entries in kg, kg m, kg m2)",
+                                       "eigenvalues of M_sys = [[M_RB + M_A, M_re], [M_re^T, "
+                                       "M_ee]] for each mass source + added mass, ascending"),
         "coupled_frequency_hz": _var(mass.coupled_hz, ("coupled_mode",), "Hz",
                                      "free-free frequencies of the reduced vehicle in vacuo "
                                      "(fe mass source, no added mass): K_sys = diag(0, "
@@ -238,15 +263,15 @@ def _allocation_variables(ar: AllocationRank) -> dict[str, xr.Variable]:
     P, B0, s, null = ar.P, ar.B0, ar.singular_values, ar.left_null
     row_norm, scale, unc = ar.row_norm, ar.row_scale, ar.uncontrollable
     return {
-        "P": _var(P, ("wrench", "thrust"), "1 (forces), m (moments)",
+        "P": _mixed(P, ("wrench", "thrust"), "1 (Fx, Fy, Fz); m (L, M, N)",
                   "body wrench [Fx Fy Fz L M N] of T_xz"),
-        "B0": _var(B0, ("row", "thrust"), "1 (forces), m (moments), kg-1/2 (modal rows)",
+        "B0": _mixed(B0, ("row", "thrust"), "1 (Fx, Fy, Fz); m (L, M, N); 1 (modal rows)",
                    "undeformed allocation matrix [P; modal rows]"),
-        "B_singular_values": _var(s, ("sv",), "mixed (rows of B0)", "singular values of B0"),
+        "B_singular_values": _unitless(s, ("sv",), "mixed (rows of B0)", "singular values of B0"),
         "B_left_null": _var(null, ("row", "null_dir"), "1",
                             "orthonormal basis of the directions of [wrench; Q] no T_xz reaches"),
-        "row_norm": _var(row_norm, ("row",), "mixed (rows of B0)", "norm of each row of B0"),
-        "row_scale": _var(scale, ("row",), "mixed (rows of B0)",
+        "row_norm": _unitless(row_norm, ("row",), "mixed (rows of B0)", "norm of each row of B0"),
+        "row_scale": _unitless(scale, ("row",), "mixed (rows of B0)",
                           "scale the row norm is compared with for `uncontrollable`"),
         "uncontrollable": _var(unc.astype(np.int8), ("row",), "1",
                                "1: row of B0 identically zero (no control authority)"),
