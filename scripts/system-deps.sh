@@ -5,9 +5,10 @@
 #   slurm-wlm, munge: the single-node SLURM cluster of tests/test_slurm.py
 #   mesa-vulkan-drivers, libvulkan1: software Vulkan for the headless Rerun viewer
 #     (tests/test_viewer.py)
+#   libudunits2-0: the UDUNITS-2 C library that cfunits loads (tests/test_cf.py)
 set -eu
 
-PACKAGES="slurm-wlm munge mesa-vulkan-drivers libvulkan1"
+PACKAGES="slurm-wlm munge mesa-vulkan-drivers libvulkan1 libudunits2-0"
 
 if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1; then
     echo "system-deps: not root or no apt-get; skipping ($PACKAGES)" >&2
