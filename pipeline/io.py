@@ -151,15 +151,16 @@ def write_json(doc: Mapping[str, Any], target: str | Path, meta: Mapping[str, An
     return Path(target)
 
 
-CF_CONVENTIONS = "CF-1.10"
+CF_CONVENTIONS = "CF-1.8"
 """The ``Conventions`` attribute of every NetCDF artifact (docs/modal_basis.md,
-§7a "NetCDF: CF and units")."""
+§7a "NetCDF: CF and units"): 1.8, the newest that cf-checker 4.1 (PyPI) checks;
+nothing here needs a later version."""
 
 
 def write_netcdf(ds: Any, target: str | Path, meta: Mapping[str, Any]) -> Path:
     """Write an xarray Dataset to NetCDF-4 (h5netcdf) atomically with provenance.
 
-    Every file says ``Conventions = CF-1.10``; a variable of strings (a label) carries no
+    Every file says ``Conventions = CF-1.8``; a variable of strings (a label) carries no
     ``units`` (CF gives units to numbers only: a string's ``units = "1"`` would claim a
     dimensionless quantity)."""
     ds = ds.copy()

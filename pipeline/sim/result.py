@@ -161,8 +161,7 @@ def history_dataset(H, k: int, Ts: float, mount_phi: np.ndarray, modes: list[str
             "beta": v(aero[:, 2], ("time",), "rad", "sideslip angle"),
             "x_cp": v(aero[:, 3], ("time",), "m", "centre of pressure on the hull axis"),
         },
-        coords={"time": ("time", t, {"units": "s", "long_name": "simulation time",
-                                     "standard_name": "time"}),
+        coords={"time": ("time", t, {"units": "s", "long_name": "simulation time"}),
                 "axis": ["x", "y", "z"], "quat": ["w", "x", "y", "z"], "mode": modes,
                 "channel": channels, "wrench": rows, "propeller": list(propellers)},
     )
