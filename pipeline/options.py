@@ -16,6 +16,7 @@ for key, and that the schema has no default). The sections below, by stage:
 - recordings: ``recordings`` :class:`RecordingOptions`;
 - sweeps: ``sweeps.<name>`` :class:`SweepOptions`;
 - claims and ensembles: ``claims`` :class:`ClaimsOptions`;
+- the region of attraction: ``roa`` :class:`RoaOptions` with :class:`RoaBox`;
 - the workflow's folders: ``raw_root``, ``processed_root``, ``log_root``
   :class:`PathOptions`.
 
@@ -1146,6 +1147,111 @@ class ClaimsOptions:
     @classmethod
     def from_dict(cls, d: Mapping | None) -> ClaimsOptions:
         return _from_dict(cls, dict(d or {}))
+
+
+# --------------------------------------------------------------------------------------------
+# the region of attraction
+# --------------------------------------------------------------------------------------------
+
+
+ROA_BOX_UNITS = {"heading_deg": "deg", "lateral_m": "m", "vertical_m": "m",
+                 "sideslip_deg": "deg", "speed_error_m_s": "m/s"}
+"""The region of attraction's box: each perturbation and its unit (RoaBox's fields)."""
+
+
+@dataclass(frozen=True)
+class RoaBox:
+    """config.yaml ``roa.box``: the range [lo, hi] of each perturbation of a start
+    (pipeline.roa; docs/roa.md). lo = hi fixes a perturbation."""
+
+    heading_deg: tuple[float, float] = (-5.0, 5.0)
+    """heading offset (deg), added to the start's yaw"""
+    lateral_m: tuple[float, float] = (-5.0, 5.0)
+    """cross-track offset (m), horizontal and square to the track, left of it positive"""
+    vertical_m: tuple[float, float] = (-2.0, 2.0)
+    """vertical offset (m), down positive (the inertial z)"""
+    sideslip_deg: tuple[float, float] = (-5.0, 5.0)
+    """initial sideslip (deg; a start on the track only)"""
+    speed_error_m_s: tuple[float, float] = (0.0, 0.0)
+    """initial speed error (m/s; a start on the track only)"""
+
+
+@dataclass(frozen=True)
+class RoaOptions:
+    """config.yaml ``roa:``: the region-of-attraction stage (pipeline.roa, docs/roa.md).
+
+    The defaults are here and nowhere else (the schema declares none)."""
+
+    enabled: bool = True
+    """part of the default run"""
+    cases: tuple[str, ...] | None = None
+    """the cases to evaluate (among those the dataset runs); None: every one with a
+    closed-loop controller"""
+    n_starts: int = 64
+    """seeded starts per case"""
+    n_starts_by_case: dict[str, int] = field(default_factory=dict)
+    """starts for the cases named here instead of n_starts"""
+    seed: int = 20261224
+    """seed of the Latin hypercube (scipy.stats.qmc)"""
+    box: RoaBox = field(default_factory=RoaBox)
+    duration_s: float = 300.0
+    """each start's run (s), instead of the case's own duration"""
+    last_s: float = 100.0
+    """the RMS window at the end of a run (s): the loop's rms_position_error_last100s_m
+    (pipeline.sim.run_metrics.LAST_S), so 100 s and nothing else"""
+    threshold_m: float = 1.0
+    """a start is tracked when its run completes with the RMS position error over the
+    last last_s below this (m)"""
+
+    @classmethod
+    def from_dict(cls, d: Mapping | None, where: str = "roa") -> RoaOptions:
+        """A ``roa`` section (``where`` names it in messages): ConfigError naming the key
+        of a reversed range or a start count below one (the window ``last_s`` is checked
+        against the loop's by pipeline.roa.roa_options)."""
+        d = dict(d or {})
+        box = d.pop("box", None)
+        if "n_starts_by_case" in d:
+            d["n_starts_by_case"] = dict(d["n_starts_by_case"] or {})
+        o = _from_dict(cls, d)
+        if box is not None:
+            if not isinstance(box, Mapping):
+                raise ConfigError(f"{where}.box: {box!r}; expected a mapping of ranges",
+                                  "config.yaml", column=f"{where}.box")
+            b = _from_dict(RoaBox, dict(box))
+            o = replace(o, box=b)
+        for k in ROA_BOX_UNITS:
+            rng = getattr(o.box, k)
+            key = f"{where}.box.{k}"
+            if not (isinstance(rng, (tuple, list)) and len(rng) == 2 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in rng)):
+                raise ConfigError(f"{key}: {rng!r}; expected [lo, hi], two numbers "
+                                  f"({ROA_BOX_UNITS[k]})", "config.yaml", column=key)
+            lo, hi = map(float, rng)
+            if lo > hi:
+                raise ConfigError(f"{key}: [{lo:g}, {hi:g}] is a reversed range; expected "
+                                  "lo <= hi", "config.yaml", column=key,
+                                  hint=f"write [{hi:g}, {lo:g}]")
+            o = replace(o, box=replace(o.box, **{k: (lo, hi)}))
+        for key, n in [("n_starts", o.n_starts), *[(f"n_starts_by_case.{c}", v)
+                                                   for c, v in o.n_starts_by_case.items()]]:
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ConfigError(f"{where}.{key} = {n!r}; expected a whole number of starts, "
+                                  "at least 1", "config.yaml", column=f"{where}.{key}")
+        if o.duration_s <= 0:
+            raise ConfigError(f"{where}.duration_s = {o.duration_s:g}; expected a positive "
+                              "duration (s)", "config.yaml", column=f"{where}.duration_s")
+        if not o.threshold_m > 0:
+            raise ConfigError(f"{where}.threshold_m = {o.threshold_m:g}; expected a positive "
+                              "distance (m)", "config.yaml", column=f"{where}.threshold_m")
+        return o
+
+    def starts_of(self, case: str) -> int:
+        """The number of starts of ``case``."""
+        return int(self.n_starts_by_case.get(case, self.n_starts))
+
+    def to_dict(self) -> dict:
+        """Every field as plain JSON-able values (tuples as lists)."""
+        return _plain(asdict(self))
 
 
 # --------------------------------------------------------------------------------------------

@@ -41,6 +41,8 @@ BLOCKS: dict[str, type] = {
     "sweeps.*.summary": opt.SweepSummaryOptions,
     "claims": opt.ClaimsOptions,
     "analysis": opt.AnalysisOptions,
+    "roa": opt.RoaOptions,
+    "roa.box": opt.RoaBox,
 }
 """Each block of config.yaml (dotted; ``*`` is any case or sweep name) and its dataclass."""
 

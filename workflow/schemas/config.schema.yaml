@@ -407,6 +407,89 @@ properties:
         type: number
         exclusiveMinimum: 0
         maximum: 1
+  roa:
+    description: >
+      The region of attraction (docs/roa.md, pipeline/roa.py): seeded starts drawn over a
+      box by a Latin hypercube, each run through the batch, tracked or not
+      (metrics/roa.parquet, figures/roa.png; the tracked fraction per case in
+      metrics.parquet) (default: see pipeline/options.py, RoaOptions).
+    type: object
+    additionalProperties: false
+    properties:
+      enabled:
+        description: part of the default run
+        type: boolean
+      cases:
+        description: >
+          the cases to evaluate, among those the dataset runs (absent: every one with a
+          closed-loop controller)
+        type: array
+        uniqueItems: true
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+      n_starts:
+        description: seeded starts per case (1)
+        type: integer
+        minimum: 1
+        maximum: 100000
+      n_starts_by_case:
+        description: starts of the cases named here, instead of n_starts (1)
+        type: object
+        propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+        additionalProperties: {type: integer, minimum: 1, maximum: 100000}
+      seed:
+        description: seed of the Latin hypercube (scipy.stats.qmc.LatinHypercube) (1)
+        type: integer
+        minimum: 0
+      box:
+        description: the range [lo, hi] of each perturbation of a start (lo = hi fixes it)
+        type: object
+        additionalProperties: false
+        properties:
+          heading_deg:
+            description: heading offset added to the start's yaw (deg)
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: number, minimum: -180, maximum: 180}
+          lateral_m:
+            description: cross-track offset, horizontal, starboard of the track positive (m)
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: number, minimum: -1000, maximum: 1000}
+          vertical_m:
+            description: vertical offset, down positive (m)
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: number, minimum: -1000, maximum: 1000}
+          sideslip_deg:
+            description: initial sideslip, a start on the track only (deg)
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: number, minimum: -90, maximum: 90}
+          speed_error_m_s:
+            description: initial speed error, a start on the track only (m/s)
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: number, minimum: -50, maximum: 50}
+      duration_s:
+        description: each start's run, instead of the case's own duration (s)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 100000
+      last_s:
+        description: >
+          the window at the end of a run of the RMS position error that decides tracked (s);
+          the loop accumulates the last 100 s only
+        type: number
+        exclusiveMinimum: 0
+      threshold_m:
+        description: a start is tracked when its run completes with that RMS below this (m)
+        type: number
+        exclusiveMinimum: 0
   analysis:
     description: >
       The linear closed-loop analysis (docs/analysis.md, pipeline/analysis/): every case
