@@ -23,6 +23,7 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/compare.smk"
 include: "workflow/rules/recordings.smk"
 include: "workflow/rules/sweeps.smk"
+include: "workflow/rules/roa.smk"
 include: "workflow/rules/analysis.smk"
 
 

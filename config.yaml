@@ -119,6 +119,22 @@ sweeps:
     chunk_size: 100
     datasets: [reference]
 
+# Region of attraction (docs/roa.md): every closed-loop case the dataset runs, from seeded
+# starts drawn over the box by a Latin hypercube, each run for duration_s through the batch;
+# tracked = status ok and RMS position error over the last 100 s below threshold_m
+# (metrics/roa.parquet, figures/roa.png, the tracked fraction in metrics.parquet). 8 starts
+# per case and the issue's 64 for sec_lqr keep the default run about 2-3 minutes longer on
+# 2 cores (docs/benchmarks.md); n_starts alone is 64 (pipeline/options.py RoaOptions).
+roa:
+  n_starts: 8
+  n_starts_by_case: {sec_lqr: 64}
+  seed: 20261224
+  box: {heading_deg: [-5.0, 5.0], lateral_m: [-5.0, 5.0], vertical_m: [-2.0, 2.0],
+        sideslip_deg: [-5.0, 5.0], speed_error_m_s: [0.0, 0.0]}
+  duration_s: 300.0
+  last_s: 100.0
+  threshold_m: 1.0
+
 # How the paper's claims are judged (docs/simulation.md, section Claims): the chaos probe
 # of the claim cases, ensembles of perturbed starts for the chaotic ones. Keys (defaults in
 # pipeline/options.py ClaimsOptions): ensemble_size, offset_m, rotation_rad, seed, probe_m,

@@ -136,7 +136,7 @@ def _cmd_metrics(a: argparse.Namespace) -> None:
     from .metrics import run_metrics
 
     for p in run_metrics(a.dataset_dir, a.fit_dir, a.sim, a.out_dir, ensembles=a.ensembles,
-                         options=_claims_options(a)):
+                         options=_claims_options(a), roa=a.roa):
         log.info("wrote %s", p)
 
 
@@ -150,6 +150,22 @@ def _cmd_ensembles(a: argparse.Namespace) -> None:
         cases = dataset_config(load_config(a.config), _dataset_name(a)).get("cases", {})
     log.info("wrote %s", run_stage(a.ingest_dir, a.fit_dir, cases, _claims_options(a), a.out,
                                    threads=a.threads))
+
+
+def _cmd_roa(a: argparse.Namespace) -> None:
+    from .config import dataset_config, load_config
+    from .roa import roa_cases, run_stage
+
+    cfg = None
+    if a.cases is None or a.options is None:
+        cfg = dataset_config(load_config(a.config), a.dataset or _dataset_name(a))
+    cases = _json_option(a.cases, "--cases") if a.cases is not None else roa_cases(
+        cfg, a.dataset or _dataset_name(a))
+    opts = _json_option(a.options, "--options") if a.options is not None else cfg.get(
+        "roa", {})
+    for p in run_stage(a.ingest_dir, a.fit_dir, cases, opts, a.out, a.figure,
+                       threads=a.threads):
+        log.info("wrote %s", p)
 
 
 def _analysis_cases(a: argparse.Namespace) -> dict:
@@ -326,6 +342,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--ensembles", type=Path,
                    help="metrics/ensembles.parquet (the chaos probe and the ensembles; without "
                         "it every claim is judged on its single run)")
+    s.add_argument("--roa", type=Path,
+                   help="metrics/roa.parquet (the region of attraction: each case's tracked "
+                        "fraction added to metrics.parquet; without it those columns are "
+                        "empty)")
     s.add_argument("--options", help="the claims section of the configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"),
                    help="configuration file, when --options is not given")
@@ -345,6 +365,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, type=Path,
                    help="data/processed/<dataset>/metrics/ensembles.parquet")
     s.set_defaults(func=_cmd_ensembles)
+
+    s = sub.add_parser("roa", help="region of attraction: seeded starts over a box, each "
+                       "run through the batch, tracked or not (metrics/roa.parquet, "
+                       "figures/roa.png)")
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (vehicle.json)")
+    s.add_argument("--fit-dir", required=True, type=Path, help="data/processed/<dataset>/fit/")
+    s.add_argument("--cases", help="the cases to evaluate (name -> config.yaml case), as JSON; "
+                   "default: config.yaml's roa.cases for the dataset (pipeline.roa.roa_cases)")
+    s.add_argument("--options", help="the roa section of the configuration, as JSON")
+    s.add_argument("--dataset", help="dataset name for config.yaml's overrides (default: the "
+                   "one ingest recorded)")
+    s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                   help="configuration file, when --cases or --options is not given")
+    s.add_argument("--threads", type=int, help="batch threads (default: all cores)")
+    s.add_argument("--out", required=True, type=Path,
+                   help="data/processed/<dataset>/metrics/roa.parquet")
+    s.add_argument("--figure", required=True, type=Path,
+                   help="data/processed/<dataset>/figures/roa.png")
+    s.set_defaults(func=_cmd_roa)
 
     s = sub.add_parser("figures", help="PNG figures of the FSI data, the fit and the cases")
     s.add_argument("--ingest-dir", required=True, type=Path,

@@ -273,13 +273,19 @@ CHAOS_COLUMNS = ("chaos_rel", "chaos_rel_small", "chaos_metric", "linear", "chao
 """The chaos probe's columns in metrics.parquet (NaN / empty for cases not probed)."""
 
 
+ROA_COLUMNS = ("roa_starts", "roa_tracked", "roa_tracked_fraction")
+"""The region of attraction's columns in metrics.parquet (pipeline.roa.tracked_fractions):
+starts, starts tracked, their fraction; 0, 0 and NaN for a case not evaluated."""
+
+
 def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
-                options: dict | None = None) -> list[Path]:
+                options: dict | None = None, roa=None) -> list[Path]:
     """The metrics stage: metrics.parquet, claims.parquet, claims.md, comparison.parquet.
 
     ``ensembles``: ensembles.parquet (pipeline.ensembles), optional: without it no case
     counts as probed for chaos and every claim is judged on its single run (the table says
-    so). ``options``: config.yaml ``claims`` (pipeline.options.ClaimsOptions).
+    so). ``options``: config.yaml ``claims`` (pipeline.options.ClaimsOptions). ``roa``:
+    roa.parquet (pipeline.roa), optional: each case's tracked fraction (:data:`ROA_COLUMNS`).
     """
     out_dir = Path(out_dir)
     opts = ClaimsOptions.from_dict(options)
@@ -305,6 +311,15 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
                 else (np.nan if k.startswith("chaos_rel") else "") for c in m["case"]]
     for k in ("linear", "chaotic"):
         m[k] = m[k].map(lambda v: "" if v == "" else ("yes" if v else "no"))
+    from .roa import tracked_fractions
+
+    frac = tracked_fractions(pd.read_parquet(roa) if roa is not None else None)
+    m["roa_starts"] = [int(frac.loc[c, "roa_starts"]) if c in frac.index else 0
+                       for c in m["case"]]
+    m["roa_tracked"] = [int(frac.loc[c, "roa_tracked"]) if c in frac.index else 0
+                        for c in m["case"]]
+    m["roa_tracked_fraction"] = [float(frac.loc[c, "roa_tracked_fraction"])
+                                 if c in frac.index else np.nan for c in m["case"]]
     claims = claims_table(m, basis, ens, opts)
     comp = comparison_table(m)
     from .provenance import input_record
@@ -313,6 +328,8 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
     files["modal_basis.nc"] = Path(fit_dir) / "modal_basis.nc"
     if ensembles is not None:
         files["ensembles.parquet"] = Path(ensembles)
+    if roa is not None:
+        files["roa.parquet"] = Path(roa)
     meta = provenance("metrics", **input_record(files, out_dir),
                       options={"claims": asdict(opts)},
                       dataset=up.get("dataset", Path(dataset_dir).name),

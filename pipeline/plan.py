@@ -8,6 +8,8 @@ configured dataset with its ``dataset_overrides`` merged in:
 - ``run_cases`` names cases of ``cases``;
 - every case as its job will read it (:meth:`pipeline.options.CaseOptions.from_dict`:
   the schema's physical ranges, the model-free consistency checks);
+- the region of attraction (``roa``, :func:`pipeline.roa.roa_cases`): its box's ranges
+  not reversed, at least one start, the cases it names among ``cases``;
 - every sweep that runs on the dataset (:func:`pipeline.sweeps.check_sweep`): each parameter
   is a case option (a dotted path into the case's options) or a gain scale, each value
   specification is what its sampling takes (a grid's list; a random draw's list,
@@ -32,6 +34,7 @@ def validate_plan(cfg: dict) -> None:
     """ConfigError naming the key of the first case or sweep of ``cfg`` that cannot run
     (module docstring)."""
     from .options import CaseOptions, SweepOptions
+    from .roa import roa_cases
     from .sweeps import resolve
 
     for ds in cfg.get("datasets") or []:
@@ -46,6 +49,7 @@ def validate_plan(cfg: dict) -> None:
                                   column=f"dataset_overrides.{ds}.run_cases")
         for name in (run if run is not None else cases):
             CaseOptions.from_dict(copy.deepcopy(cases[name]), where=f"cases.{name}")
+        roa_cases(dc, ds)  # checks the roa section and the cases it names
         for name, s in sorted((dc.get("sweeps") or {}).items()):
             o = SweepOptions.from_dict(s, where=f"sweeps.{name}")
             if o.enabled and (o.datasets is None or ds in o.datasets):

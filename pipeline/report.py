@@ -34,7 +34,7 @@ METRIC_COLUMNS = [
     "case", "controller", "allocation", "feedforward", "initial", "status",
     "rms_position_error_m", "rms_position_error_last100s_m", "final_position_error_m",
     "saturation_fraction", "rms_disp_mean_m", "final_pitch_rad", "outside_table_fraction",
-    "outside_table_flagged", "wall_time_s",
+    "outside_table_flagged", "roa_starts", "roa_tracked_fraction", "wall_time_s",
 ]
 
 CLAIM_COLUMNS = [
@@ -71,8 +71,11 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
     disp = [c for c in metrics.columns if c.startswith("rms_disp_") and c != "rms_disp_mean_m"]
     body = ("<p>One row per simulated case (300 s at 100 Hz unless configured). Position "
             "errors against the track (m); saturation: fraction of samples with any "
-            "propeller at its limit; displacements at the mounts (m); pitch (rad); wall "
-            "time of the integration loop (s).</p>" + _table(metrics[cols + disp]))
+            "propeller at its limit; displacements at the mounts (m); pitch (rad); region "
+            "of attraction: the seeded perturbed starts run (roa_starts) and the fraction "
+            "of them that tracked (RMS position error over the last 100 s below the "
+            "threshold, docs/roa.md; empty when not evaluated); wall time of the "
+            "integration loop (s).</p>" + _table(metrics[cols + disp]))
     out["metrics"] = out_dir / "metrics.html"
     _write(out["metrics"], _page(f"Metrics per case: {name}", body))
 

@@ -97,6 +97,7 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
         out += sweep_targets(ds)  # workflow/rules/sweeps.smk
+        out += roa_targets(ds)  # workflow/rules/roa.smk
         out += analysis_targets(ds)  # workflow/rules/analysis.smk
     # the datasets side by side: only when there are two to compare, so that running one
     # dataset alone (--config datasets=[name]) leaves compare/ as it is

@@ -1,5 +1,7 @@
 # Metrics of the simulated cases, the chaos probe and ensembles of the claim cases, and the
 # paper's claims (pipeline/metrics.py, pipeline/ensembles.py, pipeline/claims.py).
+import shlex
+
 from pipeline.ensembles import claim_cases
 
 
@@ -45,11 +47,13 @@ rule ensembles:
 
 
 rule metrics:
-    """Metrics of every case, the paper's claims judged on this dataset."""
+    """Metrics of every case (with its region of attraction's tracked fraction when the roa
+    stage runs), the paper's claims judged on this dataset."""
     input:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
         ensembles=f"{PROCESSED}/{{dataset}}/metrics/ensembles.parquet",
+        roa=lambda wc: roa_files(wc.dataset),  # workflow/rules/roa.smk
         sims=lambda wc: [f"{PROCESSED}/{wc.dataset}/sim/{c}.nc" for c in case_names(wc.dataset)],
     output:
         metrics=f"{PROCESSED}/{{dataset}}/metrics/metrics.parquet",
@@ -62,11 +66,12 @@ rule metrics:
         code=CODE,
         raw=lambda wc: f"{RAW}/{wc.dataset}",
         claims=lambda wc: claims_json(wc.dataset),
+        roa=lambda wc: " ".join(f"--roa {shlex.quote(f)}" for f in roa_files(wc.dataset)),
     resources:
         mem_mb=4000,
         runtime=10,
     shell:
         '"{PY}" -m pipeline --log {log:q} metrics --dataset-dir {params.raw:q} '
         "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --sim {input.sims:q} "
-        "--ensembles {input.ensembles:q} --options {params.claims:q} "
+        "--ensembles {input.ensembles:q} --options {params.claims:q} {params.roa} "
         "--out-dir {PROCESSED}/{wildcards.dataset}/metrics"
