@@ -300,7 +300,8 @@ def roa_figure(roa: pd.DataFrame, options: RoaOptions, path: str | Path) -> Path
     cases = list(dict.fromkeys(roa["case"])) if len(roa) else []
     ncol = min(4, max(1, len(cases)))
     nrow = max(1, math.ceil(len(cases) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.6 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol + 1.2, 3.3 * nrow + 0.6),
+                             squeeze=False, layout="constrained")
     thr = options.threshold_m
     norm = LogNorm(vmin=min(1e-3, thr / 10), vmax=max(1e3, thr * 100))
     cmap = plt.get_cmap("viridis")
@@ -322,7 +323,7 @@ def roa_figure(roa: pd.DataFrame, options: RoaOptions, path: str | Path) -> Path
             ax.scatter(x[~ok], y[~ok], color="k", marker="x", s=30)
         n, k = len(g), int(tr.sum())
         extra = f", {int((~ok).sum())} not ok" if (~ok).any() else ""
-        ax.set_title(f"{case}: {k}/{n} tracked ({100 * k / max(n, 1):.0f} %){extra}",
+        ax.set_title(f"{case}\n{k}/{n} tracked ({100 * k / max(n, 1):.0f} %){extra}",
                      fontsize=9)
         ax.set(xlim=_lim(options.box.heading_deg), ylim=_lim(options.box.lateral_m),
                xlabel="heading offset (deg)", ylabel="lateral offset, starboard + (m)")
@@ -333,12 +334,12 @@ def roa_figure(roa: pd.DataFrame, options: RoaOptions, path: str | Path) -> Path
         axes.flat[0].text(0.5, 0.5, "no case evaluated (roa.cases, roa.enabled)",
                           ha="center", va="center", transform=axes.flat[0].transAxes)
     if sc is not None:
-        cb = fig.colorbar(sc, ax=axes.ravel().tolist(), shrink=0.8)
+        cb = fig.colorbar(sc, ax=axes, shrink=0.8)
         cb.set_label("RMS position error, last 100 s (m)")
         cb.ax.axhline(thr, color="r", lw=1.5)
-    fig.suptitle(f"region of attraction: {options.duration_s:g} s runs, tracked = status ok "
-                 f"and RMS below {thr:g} m over the last {options.last_s:g} s "
-                 "(o tracked, X lost, x failed)", fontsize=10)
+    fig.suptitle(f"region of attraction: {options.duration_s:g} s runs; tracked = status ok "
+                 f"and RMS below {thr:g} m over the last {options.last_s:g} s\n"
+                 "o tracked, X completed but lost, black x stopped (not ok)", fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
     plt.close(fig)

@@ -17,17 +17,18 @@ def roa_json(dataset):
     return json.dumps(dataset_config(config, dataset).get("roa", {}), sort_keys=True)
 
 
-def roa_enabled(dataset):
-    return roa_options(dataset_config(config, dataset).get("roa")).enabled
+def roa_runs(dataset):
+    """The stage runs on the dataset: enabled, and some case to evaluate."""
+    return bool(roa_cases(dataset_config(config, dataset), dataset))
 
 
 def roa_files(dataset):
     """metrics/roa.parquet when the stage runs on the dataset, else nothing."""
-    return [f"{PROCESSED}/{dataset}/metrics/roa.parquet"] if roa_enabled(dataset) else []
+    return [f"{PROCESSED}/{dataset}/metrics/roa.parquet"] if roa_runs(dataset) else []
 
 
 def roa_targets(dataset):
-    if not roa_enabled(dataset):
+    if not roa_runs(dataset):
         return []
     return [f"{PROCESSED}/{dataset}/metrics/roa.parquet",
             f"{PROCESSED}/{dataset}/figures/roa.png"]
