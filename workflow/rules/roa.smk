@@ -63,9 +63,10 @@ rule roa:
     threads: 2
     resources:
         mem_mb=3000,
-        # measured about 0.5 ms of wall time per simulated start-second on 2 busy cores
-        # (docs/benchmarks.md); five times that, and 10 minutes for the setup
-        runtime=lambda wc: 10 + math.ceil(_roa_work(wc) * 5e-4 * 5 / 60),
+        # measured 1.9 ms of wall time per simulated start-second on 2 cores shared with
+        # other jobs (reference: 208 starts x 300 s in 117 s; docs/benchmarks.md); three
+        # times that, and 10 minutes for the setup
+        runtime=lambda wc: 10 + math.ceil(_roa_work(wc) * 1.9e-3 * 3 / 60),
     shell:
         '"{PY}" -m pipeline --log {log:q} roa '
         "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "

@@ -1,0 +1,80 @@
+"""Benchmark: the region of attraction's cost, N seeded starts of 300 s through the batch.
+
+On demand (not a test)::
+
+    .venv/bin/python benchmarks/bench_roa.py [--cases sec_lqr ttc] [--n 64] [--duration 300]
+        [--threads 2] [--repeat 1]
+
+Each case as config.yaml gives it for the dataset, its starts drawn as the stage draws
+them (pipeline.roa.draw_starts: config.yaml's roa box and seed), run by
+pipeline.roa.run_starts (pipeline.sim.batch.run_batch). The numba cache is loaded (or
+the loop compiled) first, on one short start, not timed. Printed per case and run: wall
+time, the batch's setup and compiled-run times, the CPU time of the process (both
+threads) per simulated sample, the tracked fraction, and the hypervisor's steal during
+the run (Linux /proc/stat; a VM whose host is busy runs everything slower). The issue's
+target (issue 24): 64 starts x 300 s in at most 15 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+from pipeline.config import dataset_config, load_config
+from pipeline.options import CaseOptions
+from pipeline.roa import draw_starts, roa_options, run_starts
+from pipeline.sim.stage import load_inputs
+
+
+def _ticks() -> list[int] | None:
+    try:
+        with open("/proc/stat") as fh:
+            return [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def _steal(a, b) -> str:
+    if not a or not b or len(a) < 8:
+        return "n/a"
+    d = [y - x for x, y in zip(a, b)]
+    return f"{100 * d[7] / max(1, sum(d)):.1f} %"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--dataset", default="reference")
+    ap.add_argument("--processed", default="data/processed")
+    ap.add_argument("--config", default="config.yaml")
+    ap.add_argument("--cases", nargs="+", default=["sec_lqr"])
+    ap.add_argument("--n", type=int, default=64)
+    ap.add_argument("--duration", type=float, default=300.0)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=1)
+    a = ap.parse_args()
+
+    cfg = dataset_config(load_config(a.config), a.dataset)
+    root = f"{a.processed}/{a.dataset}"
+    vehicle, table, basis = load_inputs(f"{root}/ingest", f"{root}/fit")
+    o = roa_options(cfg.get("roa"))
+    o = replace(o, duration_s=a.duration)
+    starts = draw_starts(o.box, a.n, o.seed)
+    for name in a.cases:
+        case = CaseOptions.from_dict(cfg["cases"][name], where=f"cases.{name}")
+        warm = replace(o, duration_s=1.0)
+        run_starts(vehicle, table, basis, name, case, starts.iloc[:1], warm, threads=1)
+        for r in range(a.repeat):
+            t0, c0, s0 = time.perf_counter(), time.process_time(), _ticks()
+            df = run_starts(vehicle, table, basis, name, case, starts, o, threads=a.threads)
+            wall, cpu, s1 = time.perf_counter() - t0, time.process_time() - c0, _ticks()
+            samples = a.n * round(a.duration / case.Ts_s)
+            print(f"{name} run {r + 1}: {a.n} x {a.duration:g} s, wall {wall:.1f} s, CPU "
+                  f"{cpu:.1f} s ({1e6 * cpu / samples:.1f} us per sample), tracked "
+                  f"{int(df['tracked'].sum())}/{a.n}, not ok "
+                  f"{int((df['status'] != 'ok').sum())}, steal {_steal(s0, s1)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
