@@ -53,9 +53,15 @@ def test_the_readme_run_command_on_a_copy_of_the_repository(workflow_run):
             assert len(sw) > 0 and (out / "sweeps" / s / "summary.png").is_file()
         assert (out / "metrics" / "claims.md").is_file()
         assert (out / "analysis" / "predictions.parquet").is_file()
+        roa = pd.read_parquet(out / "metrics" / "roa.parquet")  # 2 starts per closed loop
+        closed = sorted(c for c in names if dcfg["cases"][c].get("controller") != "open_loop")
+        assert sorted(roa["case"].unique()) == closed and (roa.groupby("case").size() == 2).all()
+        assert (metrics.loc[closed, "roa_starts"] == 2).all()
+        assert (out / "figures" / "roa.png").stat().st_size > 0
     # the failing case ran to its flagged stop; the rest of the run did not notice
     ref = pd.read_parquet(wf.processed("reference") / "metrics/metrics.parquet")
     bad = ref.set_index("case").loc["unstable_observer"]
     assert not bad["completed"] and bad["status"].startswith("numerical failure")
     assert "Lambda Ts = 10" in bad["stop_reason"]
+    assert bad["roa_tracked_fraction"] == 0.0  # its perturbed starts fail too, as rows
     assert (repo / "data" / "processed" / "compare" / "datasets.parquet").is_file()

@@ -1,11 +1,11 @@
 """The region of attraction (pipeline/roa.py, docs/roa.md): the Latin hypercube covers
 its box, the same seed gives the same starts, a start without perturbation is the case's
 own run, a failing start is a row and not a crash, a bad roa section is refused naming
-its key, and the physics: an open loop holds no perturbed start, a designed law does."""
+its key (tests/test_config_roa.py), and the physics: an open loop holds no perturbed start,
+a designed law does."""
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -13,15 +13,12 @@ import pandas as pd
 import pytest
 
 from pipeline.config import dataset_config, load_config
-from pipeline.errors import ConfigError
 from pipeline.io import read_parquet_meta
 from pipeline.options import CaseOptions, RoaBox, RoaOptions
 from pipeline.roa import (
     COLUMNS,
     PERTURBATIONS,
     draw_starts,
-    roa_cases,
-    roa_options,
     run_roa,
     run_stage,
     start_case,
@@ -199,65 +196,3 @@ def test_the_metrics_stage_adds_each_cases_tracked_fraction(reference_processed,
     assert m.loc["sec", "roa_tracked_fraction"] == 0.75
     assert m.loc["ttc", "roa_starts"] == 0 and np.isnan(m.loc["ttc", "roa_tracked_fraction"])
     assert "roa.parquet" in read_parquet_meta(tmp_path / "m" / "metrics.parquet")["inputs"]
-
-
-# --- the configuration --------------------------------------------------------------
-
-
-def test_every_closed_loop_case_a_dataset_runs_gets_it_by_default():
-    cfg = _cfg()
-    assert list(roa_cases(dataset_config(cfg, "skyship_b"), "skyship_b")) == [
-        "sec", "sec_lqr", "ttc"]
-    ref = roa_cases(dataset_config(cfg, "reference"), "reference")
-    closed = sorted(n for n, c in cfg["cases"].items() if c["controller"] != "open_loop")
-    assert list(ref) == closed and "open_loop_low" not in ref
-    named = copy.deepcopy(cfg)
-    named["roa"] = {"cases": ["open_loop_low", "sec_constrained"]}
-    assert list(roa_cases(dataset_config(named, "skyship_b"), "skyship_b")) == [
-        "open_loop_low"]  # sec_constrained is not run on skyship_b
-    named["roa"] = {"enabled": False}
-    assert roa_cases(dataset_config(named, "reference"), "reference") == {}
-
-
-@pytest.mark.parametrize("section,key", [
-    ({"box": {"heading_deg": [5.0, -5.0]}}, "roa.box.heading_deg"),
-    ({"box": {"vertical_m": [1.0]}}, "roa.box.vertical_m"),
-    ({"n_starts": 0}, "roa.n_starts"),
-    ({"n_starts_by_case": {"sec": 0}}, "roa.n_starts_by_case.sec"),
-    ({"last_s": 50.0}, "roa.last_s"),
-    ({"threshold_m": 0.0}, "roa.threshold_m"),
-    ({"box": {"yaw_deg": [0, 1]}}, None),
-])
-def test_a_bad_roa_section_is_refused_naming_its_key(section, key):
-    with pytest.raises(ConfigError) as e:
-        roa_options(section)
-    if key is not None:
-        assert e.value.column == key and key in str(e.value)
-    else:
-        assert "yaw_deg" in str(e.value) and "heading_deg" in str(e.value)
-
-
-@pytest.mark.parametrize("section,key", [
-    ({"box": {"lateral_m": [2.0, -2.0]}}, "roa.box.lateral_m"),
-    ({"n_starts": 0}, "roa.n_starts"),
-    ({"cases": ["no_such_case"]}, "roa.cases"),
-    ({"n_starts_by_case": {"sec_lqx": 64}}, "roa.n_starts_by_case"),
-])
-def test_the_workflow_refuses_a_bad_roa_section_at_planning(section, key):
-    from pipeline.config import validate_config
-    from pipeline.plan import validate_plan
-
-    cfg = _cfg()
-    cfg["roa"] = section
-    with pytest.raises(ConfigError) as e:
-        validate_config(cfg)  # the schema (as Snakemake's validate), then the plan
-        validate_plan(cfg)
-    assert e.value.column == key, str(e.value)
-
-
-def test_the_shipped_roa_section_is_valid_and_states_the_issues_box():
-    cfg = _cfg()
-    o = roa_options(cfg["roa"])
-    assert o.box == RoaBox() and o.duration_s == 300.0 and o.threshold_m == 1.0
-    assert o.starts_of("sec_lqr") == 64
-    assert RoaOptions().n_starts == 64

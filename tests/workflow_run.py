@@ -11,6 +11,7 @@ with a configuration override (Snakemake's ``--configfile``, merged over config.
   every rule still runs, and every figure, claim and key analysis case has its cases);
 - a case added that fails numerically (an observer whose explicit update is unstable):
   the workflow must still complete, with that case flagged;
+- the region of attraction shortened the same way (ROA_SMOKE);
 - a long case (LONG) in skyship_b, in the middle of which the whole workflow is
   SIGKILLed (its process group), then resumed as a user would (``--unlock`` when Snakemake
   reports its stale lock, then the same command);
@@ -60,6 +61,9 @@ RUN_CASES = {
                   "unstable_observer"],
     "skyship_b": ["ttc", "sec_lqr", LONG],
 }
+ROA_SMOKE = {"duration_s": SMOKE_S, "n_starts": 2, "n_starts_by_case": {"sec_lqr": 2}}
+"""The region of attraction shortened as the cases are: 2 starts of SMOKE_S each (the
+mappings merge, so config.yaml's sec_lqr count is overridden by name)."""
 TINY = "tiny"
 TINY_SWEEP = {
     "bases": ["ttc", "sec_lqr"],
@@ -127,7 +131,7 @@ def override(cfg: dict) -> dict:
     cases[LONG] = dict(LONG_CASE)
     sweeps = {name: {"overrides": {"duration_s": SMOKE_S}} for name in cfg.get("sweeps", {})}
     sweeps[TINY] = TINY_SWEEP
-    return {"cases": cases, "sweeps": sweeps,
+    return {"cases": cases, "sweeps": sweeps, "roa": dict(ROA_SMOKE),
             "dataset_overrides": {d: {"run_cases": c} for d, c in RUN_CASES.items()}}
 
 
