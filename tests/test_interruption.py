@@ -83,9 +83,11 @@ def test_sigkill_mid_simulation_then_rerun_equals_uninterrupted(workflow_run, tm
     cases = sorted(dcfg["run_cases"])
     sims = [ref / "sim" / f"{LONG}.nc" if c == LONG else proc / "sim" / f"{c}.nc"
             for c in cases]
+    roa = proc / "metrics" / "roa.parquet"  # the region of attraction's starts, as run
     run_metrics(wf.repo / "data/raw" / KILLED_DATASET, proc / "fit", sims, ref / "metrics",
                 ensembles=proc / "metrics" / "ensembles.parquet",
-                options=json.loads(json.dumps(dcfg.get("claims", {}))))
+                options=json.loads(json.dumps(dcfg.get("claims", {}))),
+                roa=roa if roa.is_file() else None)
 
     try:
         with xr.open_dataset(proc / "sim" / f"{LONG}.nc") as a, \
