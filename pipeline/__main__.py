@@ -280,6 +280,8 @@ def _cmd_sweep_gather(a: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command line: one subcommand per stage, each calling the stage's function with
+    the arguments its Snakemake rule passes (``python -m pipeline <stage> --help``)."""
     p = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -514,6 +516,8 @@ def os_error(exc: OSError) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one stage from the command line; the exit status: 0, 2 for a refused input (one
+    line naming the file and what was expected), 1 for a failure."""
     args = build_parser().parse_args(argv)
     handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
     fmt = "%(asctime)s %(levelname)s %(name)s: %(message)s"

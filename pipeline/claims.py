@@ -721,6 +721,7 @@ def split_ensembles(ens: pd.DataFrame | None) -> tuple[dict, dict]:
 
 
 def markdown_cell(v) -> str:
+    """A value as one Markdown table cell: NaN and None empty, pipes escaped, one line."""
     s = "" if v is None or (isinstance(v, float) and math.isnan(v)) else str(v)
     return s.replace("|", "\\|").replace("\n", " ")
 

@@ -261,6 +261,7 @@ def run_compare(datasets: list[DatasetArtifacts], out_dir: str | Path) -> list[P
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m pipeline.compare``: the cross-dataset comparison from the command line."""
     p = argparse.ArgumentParser(prog="python -m pipeline.compare", description=__doc__.split(
         "\n")[0])
     p.add_argument("--log", type=Path, help="also write the log to this file")

@@ -118,6 +118,8 @@ def _get(doc: Any, key: tuple) -> Any:
 
 
 def validate_config(cfg: Any, path: str | Path = "config.yaml") -> None:
+    """ConfigError naming the first key of ``cfg`` that is not finite or breaks the JSON
+    schema (workflow/schemas/config.schema.yaml); ``path`` is the file it came from."""
     check_finite(cfg, path)
     v = jsonschema.Draft202012Validator(schema())
     errs = sorted(v.iter_errors(cfg), key=lambda e: list(map(str, e.absolute_path)))

@@ -349,6 +349,8 @@ NON_FINITE_HINT = ("write a finite number: YAML reads .nan, .inf, -.inf and numb
 
 
 def non_finite_message(key: tuple, value: Any, what: str, token: str | None) -> str:
+    """The message of a non-finite number at manifest key ``key``: the value as written
+    (``token``, shortened), what it is, what was expected."""
     shown = repr(value) if isinstance(value, str) or token is None else token
     if len(shown) > 40:
         shown = shown[:20] + "..." + shown[-8:]

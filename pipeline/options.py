@@ -368,26 +368,38 @@ class AllocationRows(StrEnum):
 
 
 class Initial(StrEnum):
+    """The start: on the track at t = 0, or at rest at the origin (``initial``)."""
+
     ON_TRACK = "on_track"
     REST = "rest"
 
 
 class Deformation(StrEnum):
+    """The modes at t = 0 (``initial_deformation``): undeformed, or the trim's static
+    deflection."""
+
     UNDEFORMED = "undeformed"
     TRIM = "trim"
 
 
 class OnDivergence(StrEnum):
+    """What a diverging case does (``on_divergence``): truncate its artifact at the last
+    good sample, or fail the job."""
+
     TRUNCATE = "truncate"
     FAIL = "fail"
 
 
 class GuidanceType(StrEnum):
+    """The guidance layer between the track and the law (``guidance.type``)."""
+
     NONE = "none"
     LINE_OF_SIGHT = "line_of_sight"
 
 
 class WindType(StrEnum):
+    """The wind model of a case (``wind.type``)."""
+
     NONE = "none"
     STEADY = "steady"
     GUST = "gust"
@@ -930,6 +942,7 @@ def gain_vector(values, nq: int, name: str) -> tuple[float, ...]:
 
 
 def law_is_open_loop(c: Controller) -> bool:
+    """True for the open-loop controller (no feedback: the trim thrust held)."""
     return c == Controller.OPEN_LOOP
 
 

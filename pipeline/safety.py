@@ -53,6 +53,7 @@ LIMITS: dict[str, Limit] = {
 """The input limits, by name; ``PIPELINE_MAX_<NAME>`` overrides one (docs/errors.md)."""
 
 def env_name(name: str) -> str:
+    """The environment variable that raises the input-size limit ``name``."""
     return f"PIPELINE_MAX_{name.upper()}"
 
 
@@ -85,6 +86,7 @@ def size_text(n: int) -> str:
 
 
 def limit_hint(name: str) -> str:
+    """What to do when the input-size limit ``name`` refuses a real study's file."""
     return (f"if a real study needs more, set the environment variable {env_name(name)} "
             "(docs/errors.md, the input-safety contract)")
 
@@ -95,6 +97,7 @@ _KINDS = {stat.S_ISDIR: "a directory", stat.S_ISFIFO: "a named pipe (FIFO)",
 
 
 def kind_of(mode: int) -> str:
+    """The kind of file a stat ``mode`` is (a directory, a FIFO, ...), for a refusal."""
     for test, name in _KINDS.items():
         if test(mode):
             return name

@@ -200,6 +200,7 @@ def expand(spec: dict) -> pd.DataFrame:
 
 
 def n_chunks(spec: dict) -> int:
+    """The number of jobs a resolved sweep runs in: its cases over ``chunk_size``."""
     n = len(expand(spec))
     return max(1, math.ceil(n / int(sweep_options(spec).chunk_size)))
 

@@ -63,6 +63,8 @@ class SpeedResult:
 
 
 def analyse_speed(op: mdl.Operating, opts: AnalysisOptions, omega: np.ndarray) -> SpeedResult:
+    """The linear analysis of one operating point: the closed loop's discrete modes, their
+    stability class, the loop margins and the frequency responses over ``omega`` (rad/s)."""
     lm = mdl.linearize(op, opts.fd_step)
     loop = lm.loop
     Acl = loop.closed_loop()

@@ -186,6 +186,8 @@ def frequency_response(A, B, C, z: np.ndarray) -> np.ndarray:
 
 
 def unit_circle(omega: np.ndarray, Ts: float) -> np.ndarray:
+    """z = exp(j omega Ts) on the unit circle for the angular frequencies omega (rad/s) at the
+    sample time Ts (s)."""
     return np.exp(1j * omega * Ts)
 
 

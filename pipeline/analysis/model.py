@@ -100,6 +100,9 @@ class ControllerLayout:
 
 
 def controller_layout(ctrl, modes: list[str]) -> ControllerLayout:
+    """Which of the controller's carried values are states of its linear model, and their
+    names and labels: the observer's, the LQR integral's, the lagging actuators', the
+    structural filters'."""
     nq = len(modes)
     n = N_RIGID + nq
     n_prop = ctrl.model.mounts.r.shape[0]
@@ -427,6 +430,8 @@ def map_jacobian(op: Operating, e: np.ndarray, c: np.ndarray, h: float) -> np.nd
 
 @dataclass(frozen=True)
 class Equilibrium:
+    """The operating point the sampled closed loop settles at (:func:`equilibrium`)."""
+
     e: np.ndarray           # error state (inertial positions) of the operating point
     c: np.ndarray           # controller states there
     converged: bool

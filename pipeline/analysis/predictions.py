@@ -183,6 +183,9 @@ def measured(sim: xr.Dataset, row: dict) -> dict:
 
 
 def verdict(row: dict, threshold: float) -> tuple[str, str]:
+    """(verdict, why) of one case's linear prediction against its nonlinear run (``row``:
+    its predictions row, updated with ``frequency_match``); ``threshold``: the saturation
+    fraction above which the linear model is not expected to hold."""
     lin = row.get("linear_stability", "failed")
     sat = row.get("saturation_fraction", math.nan)
     fl, fs = row.get("linear_dominant_frequency_hz", math.nan), row.get(

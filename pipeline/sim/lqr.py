@@ -148,6 +148,9 @@ N_INTEGRAL = 3
 
 @dataclass(frozen=True)
 class LQRDesign:
+    """One LQR design at one speed: the gain, the trim it regulates about, the linear model
+    it was designed on and what the design found."""
+
     K: np.ndarray          # (2 n_prop, n + N_INTEGRAL): T = T_trim + K [z_ref - z; integral]
     z_trim: np.ndarray     # (n,): the state regulated about (the modes: undeformed or trim)
     T_trim: np.ndarray     # (2 n_prop,): the thrust that holds it
@@ -270,5 +273,6 @@ def design_schedule(plant, speeds, psi: float,
 
 
 def wrap(a: float) -> float:
+    """The angle a (rad) wrapped into [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
 

@@ -104,16 +104,20 @@ def names(propellers: list[str], modes: list[str]) -> list[str]:
 
 @helper
 def n_metrics(n_prop, nq):
+    """The number of the loop's metrics for n_prop propellers and nq modes (METRICS, then
+    per propeller and per mode)."""
     return NF + 2 * n_prop + 2 * nq
 
 
 @helper
 def n_accumulators(n_prop, nq):
+    """The size of the loop's metric accumulators for n_prop propellers and nq modes."""
     return NA + 2 * n_prop + 2 * nq
 
 
 @helper
 def ring_size(Ts):
+    """The length of the ring buffer holding the last LAST_S seconds of samples at Ts (s)."""
     return int(LAST_S / Ts) + 3
 
 
@@ -125,6 +129,8 @@ def transient_s(duration_s):
 
 @helper
 def metrics_start(acc, z0, duration_s):
+    """Start the accumulators ``acc`` at the initial altitude z0 (m) for a run of
+    duration_s (s): the transient window the steady metrics skip."""
     acc[A_Z0] = z0
     acc[A_ZL] = z0
     acc[A_TW] = transient_s(duration_s)

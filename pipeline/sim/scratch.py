@@ -54,6 +54,7 @@ M nu and s (6 + nq)."""
 
 @wrapper
 def plant_scratch(nq, n_prop):
+    """The plant's work arrays (PlantScratch) for nq modes and n_prop propellers."""
     n = N_RIGID + nq
     nx = N_KINEMATIC + 2 * nq
     return PlantScratch(np.zeros((3, 3)), np.zeros(6), np.zeros(N_RIGID), np.zeros(nq),
@@ -63,6 +64,7 @@ def plant_scratch(nq, n_prop):
 
 @wrapper
 def control_scratch(nq, n_prop):
+    """The controller's work arrays (ControlScratch) for nq modes and n_prop propellers."""
     n = N_RIGID + nq
     m = 2 * n_prop
     return ControlScratch(
@@ -76,6 +78,7 @@ def control_scratch(nq, n_prop):
 
 @wrapper
 def alloc_scratch(nq, n_prop):
+    """The allocation's work arrays (AllocScratch) for nq modes and n_prop propellers."""
     n = N_RIGID + nq
     m = 2 * n_prop
     return AllocScratch(
@@ -90,6 +93,7 @@ def alloc_scratch(nq, n_prop):
 
 @wrapper
 def observer_scratch(nq):
+    """The observer's work arrays (ObserverScratch) for nq modes."""
     n = N_RIGID + nq
     return ObserverScratch(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
                            np.zeros(n))

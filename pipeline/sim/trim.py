@@ -44,6 +44,8 @@ from .forces import generalized_forces, thrust_wrench
 
 @dataclass(frozen=True)
 class Trim:
+    """The trim of level flight: the state, the thrust and what is left unbalanced."""
+
     x: np.ndarray
     """the trimmed state (plant layout): attitude (0, theta, psi), body velocity, q"""
     Tv: np.ndarray
