@@ -91,9 +91,11 @@ def separated_rate_gains(KD: np.ndarray, M: np.ndarray, K: np.ndarray,
     elastic frequency (:func:`coupled_frequencies`); unchanged without the rule or without
     an elastic mode."""
     out = np.array(KD, float)
+    if opts.separation is None:  # every case without the rule: no eigenproblem at setup
+        return out
     f = coupled_frequencies(M, K)[0]
     f = f[f > 0]
-    if opts.separation is None or not f.size:
+    if not f.size:
         return out
     cap = 2 * math.pi * float(f.min()) / float(opts.separation)
     out[:N_RIGID] = np.minimum(out[:N_RIGID], cap)
