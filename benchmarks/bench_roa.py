@@ -21,25 +21,13 @@ import argparse
 import time
 from dataclasses import replace
 
+from bench_batch import _cpu_ticks as _ticks  # the same /proc/stat readings (benchmarks/)
+from bench_batch import _steal
+
 from pipeline.config import dataset_config, load_config
 from pipeline.options import CaseOptions
 from pipeline.roa import draw_starts, roa_options, run_starts
 from pipeline.sim.stage import load_inputs
-
-
-def _ticks() -> list[int] | None:
-    try:
-        with open("/proc/stat") as fh:
-            return [int(v) for v in fh.readline().split()[1:]]
-    except (OSError, ValueError):
-        return None
-
-
-def _steal(a, b) -> str:
-    if not a or not b or len(a) < 8:
-        return "n/a"
-    d = [y - x for x, y in zip(a, b)]
-    return f"{100 * d[7] / max(1, sum(d)):.1f} %"
 
 
 def main() -> None:
