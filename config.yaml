@@ -19,6 +19,11 @@ fit:
 recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 600, arrow_m_per_N: 0.02,
              trajectory_rate_hz: 2.0}
 
+# How a run is stored (docs/simulation.md, "What a run writes"): every history at the full
+# controller rate in IEEE single, zlib-compressed (about 5 MB per 300 s case; double: 35 MB);
+# the metrics are computed in double before storing
+sim_output: {precision: single, complevel: 4}
+
 # Simulation cases (MODEL.md section 5), 300 s each, controller at 100 Hz.
 cases:
   open_loop_low: {controller: open_loop, initial_speed_m_s: 5.0}

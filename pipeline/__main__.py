@@ -106,7 +106,9 @@ def _cmd_sim(a: argparse.Namespace) -> None:
             raise ConfigError(f"no case {a.case!r}; cases: {sorted(cases)}", a.config,
                               column="cases")
         case = cases[a.case]
-    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out)
+    output = (_json_option(a.output_options, "--output-options") if a.output_options is not None
+              else load_config(a.config).get("sim_output", {}) if a.options is None else {})
+    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, output=output)
 
 
 def _cmd_warm_cache(a: argparse.Namespace) -> None:
@@ -326,6 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--options", help="the case's configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.add_argument("--out", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
+    s.add_argument("--output-options", help="how to store the run, as JSON (config.yaml "
+                   "sim_output: precision single|double, complevel 0-9; default single, 4)")
     s.set_defaults(func=_cmd_sim)
 
     s = sub.add_parser("warm-cache", help="compile the simulation once (numba's cache) before "

@@ -19,6 +19,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -157,8 +158,10 @@ CF_CONVENTIONS = "CF-1.8"
 nothing here needs a later version."""
 
 
-def write_netcdf(ds: Any, target: str | Path, meta: Mapping[str, Any]) -> Path:
-    """Write an xarray Dataset to NetCDF-4 (h5netcdf) atomically with provenance.
+def write_netcdf(ds: Any, target: str | Path, meta: Mapping[str, Any],
+                 encoding: Mapping[str, Any] | None = None) -> Path:
+    """Write an xarray Dataset to NetCDF-4 (h5netcdf) atomically with provenance;
+    ``encoding``: xarray's per-variable encoding (compression, stored dtype).
 
     Every file says ``Conventions = CF-1.8``; a variable of strings (a label) carries no
     ``units`` (CF gives units to numbers only: a string's ``units = "1"`` would claim a
@@ -170,5 +173,6 @@ def write_netcdf(ds: Any, target: str | Path, meta: Mapping[str, Any]) -> Path:
     ds.attrs["Conventions"] = CF_CONVENTIONS
     ds.attrs["pipeline_provenance"] = json.dumps(meta, sort_keys=True, default=str)
     with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
+        with np.errstate(over="ignore", invalid="ignore"):  # (a diverged run: inf in single)
+            ds.to_netcdf(tmp, engine="h5netcdf", encoding=dict(encoding or {}))
     return Path(target)

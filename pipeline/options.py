@@ -1081,6 +1081,58 @@ class RecordingOptions:
 
 
 
+@dataclass(frozen=True)
+class SimOutputOptions:
+    """How the sim stage stores a run (config.yaml ``sim_output:``; docs/simulation.md,
+    "What a run writes").
+
+    Attributes
+    ----------
+    precision : str
+        ``single``: every history stored as IEEE single (about 7 significant digits: a
+        position of 3 km to 0.2 mm, a mount displacement of 1 cm to 1 nm) at the full
+        controller rate, about 5 MB per 300 s case instead of 35 MB; the metrics are
+        computed in double before storing (pipeline.sim.summary). ``double``: as computed.
+    complevel : int
+        zlib level 0-9 of the HDF5 chunks (with the shuffle filter); 0 stores uncompressed.
+    """
+
+    precision: str = "single"
+    complevel: int = 4
+
+    def __post_init__(self) -> None:
+        if self.precision not in ("single", "double"):
+            raise ConfigError(f"sim_output.precision = {self.precision!r}; expected 'single' "
+                              "or 'double'", column="sim_output.precision")
+        if isinstance(self.complevel, bool) or int(self.complevel) != self.complevel \
+                or not 0 <= self.complevel <= 9:
+            raise ConfigError(f"sim_output.complevel = {self.complevel!r}; expected an "
+                              "integer 0-9", column="sim_output.complevel")
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> SimOutputOptions:
+        d = dict(d or {})
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(f"unknown sim_output option(s) {unknown}; expected "
+                              f"{sorted(cls.__dataclass_fields__)}", column="sim_output")
+        return cls(**d)
+
+    def encoding(self, ds) -> dict:
+        """The NetCDF encoding of ``ds``'s data variables (xarray ``to_netcdf``)."""
+        enc = {}
+        for k, v in ds.data_vars.items():
+            if v.dtype.kind not in "fiub":
+                continue
+            e = {"zlib": self.complevel > 0, "shuffle": self.complevel > 0}
+            if self.complevel > 0:
+                e["complevel"] = int(self.complevel)
+            if v.dtype.kind == "f" and self.precision == "single":
+                e["dtype"] = "float32"
+            enc[k] = e
+        return enc
+
+
 # --------------------------------------------------------------------------------------------
 # sweeps.<name>
 # --------------------------------------------------------------------------------------------

@@ -38,6 +38,7 @@ BLOCKS: dict[str, type] = {
     "cases.*.truth": opt.TruthOptions,
     "cases.*.structural_filter": opt.FilterOptions,
     "recordings": opt.RecordingOptions,
+    "sim_output": opt.SimOutputOptions,
     "sweeps.*": opt.SweepOptions,
     "sweeps.*.summary": opt.SweepSummaryOptions,
     "claims": opt.ClaimsOptions,

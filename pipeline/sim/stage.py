@@ -9,10 +9,11 @@ from pathlib import Path
 import xarray as xr
 
 from ..io import machine_record, provenance, write_netcdf
-from ..options import CaseOptions
+from ..options import CaseOptions, SimOutputOptions
 from ..provenance import input_record, require
 from ..vehicle import VEHICLE_FILE, load_vehicle
 from .simulate import simulate
+from .summary import stored_metrics
 
 log = logging.getLogger(__name__)
 
@@ -40,18 +41,22 @@ def load_inputs(ingest_dir: str | Path, fit_dir: str | Path):
 
 
 def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
-             out: str | Path) -> Path:
+             out: str | Path, output: dict | None = None) -> Path:
     """Simulate the case ``name`` (its config dict, validated here) and write its NetCDF
-    artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
+    artifact, stored as ``output`` says (config.yaml ``sim_output``,
+    pipeline.options.SimOutputOptions; its metrics computed before, in double). Reads
+    ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
+    store = SimOutputOptions.from_dict(output)
     vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
-    ds = simulate(vehicle, table, basis, opts, name=name).to_xarray()
+    ds = stored_metrics(simulate(vehicle, table, basis, opts, name=name).to_xarray())
+    ds.attrs["stored_precision"] = store.precision
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),
                       dataset_sha256=up.get("dataset_sha256"), machine=machine_record())
-    p = write_netcdf(ds, out, meta)
+    p = write_netcdf(ds, out, meta, encoding=store.encoding(ds))
     log.info("case %s: %s, %.1f s simulated in %.2f s wall", name, ds.attrs["status"],
              float(ds.time[-1]), ds.attrs["wall_time_s"])
     return p

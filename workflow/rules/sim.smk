@@ -35,10 +35,11 @@ rule sim:
     params:
         code=CODE,
         options=lambda wc: case_options(wc.dataset, wc.case),
+        output=json.dumps(config.get("sim_output", {}), sort_keys=True),
     resources:
         mem_mb=2000,
         runtime=20,
     shell:
         '"{PY}" -m pipeline --log {log:q} sim --ingest-dir {PROCESSED}/{wildcards.dataset}/ingest '
         "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --case {wildcards.case} "
-        "--options {params.options:q} --out {output:q}"
+        "--options {params.options:q} --output-options {params.output:q} --out {output:q}"

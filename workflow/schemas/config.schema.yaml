@@ -285,6 +285,21 @@ properties:
         description: sample rate of the static trajectory polylines, Hz
         type: number
         exclusiveMinimum: 0
+  sim_output:
+    description: >
+      how the sim stage stores a run (data/processed/<dataset>/sim/<case>.nc;
+      docs/simulation.md, "What a run writes")
+    type: object
+    additionalProperties: false
+    properties:
+      precision:
+        description: "single: histories as IEEE single at the full rate (metrics computed in double first); double: as computed"
+        enum: [single, double]
+      complevel:
+        description: zlib level of the HDF5 chunks (0 stores uncompressed)
+        type: integer
+        minimum: 0
+        maximum: 9
   run_cases:
     description: >
       names of the cases (keys of cases) to run; absent: every case. Typically set per
