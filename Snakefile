@@ -25,6 +25,7 @@ include: "workflow/rules/recordings.smk"
 include: "workflow/rules/sweeps.smk"
 include: "workflow/rules/roa.smk"
 include: "workflow/rules/analysis.smk"
+include: "workflow/rules/answer.smk"
 
 
 rule all:

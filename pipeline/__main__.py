@@ -250,6 +250,12 @@ def _cmd_compare(a: argparse.Namespace) -> None:
         log.info("wrote %s", q)
 
 
+def _cmd_answer(a: argparse.Namespace) -> None:
+    from .answer import write_answer
+
+    write_answer([(n, Path(d)) for n, d in a.dataset], a.out)
+
+
 def _cmd_provenance(a: argparse.Namespace) -> None:
     from .provenance import report
 
@@ -460,6 +466,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="one dataset: its name, raw folder and processed folder")
     s.add_argument("--out-dir", type=Path, required=True)
     s.set_defaults(func=_cmd_compare)
+
+    s = sub.add_parser("answer", help="the report's first page: each controller against TTC, "
+                       "per dataset (data/processed/answer.rst)")
+    s.add_argument("--dataset", nargs=2, action="append", required=True,
+                   metavar=("NAME", "PROCESSED_DIR"),
+                   help="one dataset: its name and processed folder (metrics/, sweeps/)")
+    s.add_argument("--out", type=Path, required=True, help="the reStructuredText file to write")
+    s.set_defaults(func=_cmd_answer)
 
     s = sub.add_parser("provenance",
                        help="print an artifact's provenance chain back to the raw files")

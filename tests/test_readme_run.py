@@ -33,6 +33,9 @@ def test_the_readme_run_command_on_a_copy_of_the_repository(workflow_run):
     repo = wf.repo
     html = repo / "data" / "processed" / "report.html"
     assert html.is_file() and html.stat().st_size > 100_000
+    page = html.read_text(errors="replace")
+    for ds in wf.config["datasets"]:  # the first page answers, per dataset (issue 27 §1)
+        assert f"Does a controller beat TTC on {ds}?" in page, ds
     for ds in wf.config["datasets"]:
         dcfg = dataset_config(wf.config, ds)
         names = sorted(dcfg.get("run_cases") or dcfg["cases"])

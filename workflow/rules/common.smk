@@ -103,4 +103,5 @@ def all_targets():
     # dataset alone (--config datasets=[name]) leaves compare/ as it is
     if len(config["datasets"]) > 1:
         out += [f"{PROCESSED}/compare/datasets.parquet", f"{PROCESSED}/compare/datasets.png"]
+    out.append(f"{PROCESSED}/answer.rst")  # the report's first page (workflow/rules/answer.smk)
     return out

@@ -76,7 +76,9 @@ rule sweep_gather:
         chunks=lambda wc: sweep_chunk_files(wc.dataset, wc.sweep),
     output:
         metrics=f"{PROCESSED}/{{dataset}}/sweeps/{{sweep}}/metrics.parquet",
-        summary=f"{PROCESSED}/{{dataset}}/sweeps/{{sweep}}/summary.png",
+        summary=report(f"{PROCESSED}/{{dataset}}/sweeps/{{sweep}}/summary.png",
+                       caption="../report/sweeps.rst", category="Sweeps",
+                       subcategory="{dataset}", labels={"sweep": "{sweep}"}),
     log:
         f"{LOGS}/{{dataset}}/sweeps/{{sweep}}/gather.log",
     params:
