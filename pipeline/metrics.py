@@ -68,7 +68,7 @@ def mount_ratios(g: pd.DataFrame, case: str, ref: str, props: list[str]) -> dict
 
 
 def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
-    """The paper's SEC preset beside the best working variant (issue 5 targets).
+    """The paper's SEC preset beside the best working variant and TTC, against targets.
 
     The best variant is the on-track case among sec_prioritized*, sec_constrained*,
     sec_lqr* that completed with the smallest RMS position error; its from-rest
@@ -79,30 +79,35 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
     cand = [c for c in g.index if c.startswith(VARIANTS) and not c.endswith("_rest")
             and g.loc[c, "completed"]]
     if not cand or "ttc" not in g.index:
-        return pd.DataFrame(columns=["metric", "paper", "sec_paper_preset", "best_variant",
-                                     "best_value", "target", "meets_target", "note"])
+        return pd.DataFrame(columns=["metric", "paper", "ttc", "sec_paper_preset",
+                                     "best_variant", "best_value", "target", "meets_target",
+                                     "note"])
     best = min(cand, key=lambda c: g.loc[c, "rms_position_error_m"])
     rest = best + "_rest" if best + "_rest" in g.index else None
     props = [c[len("rms_disp_"):-2] for c in g.columns if c.startswith("rms_disp_T")]
     rows = []
 
-    def add(metric, paper, preset, value, target, ok, note=""):
-        rows.append({"metric": metric, "paper": paper, "sec_paper_preset": preset,
+    def add(metric, paper, preset, value, target, ok, note="", ttc=np.nan):
+        rows.append({"metric": metric, "paper": paper, "ttc": ttc, "sec_paper_preset": preset,
                      "best_variant": best, "best_value": value, "target": target,
                      "meets_target": bool(ok), "note": note})
+
+    t = g.loc["ttc"]
 
     sec = g.loc["sec"] if "sec" in g.index else None
     v = g.loc[best, "rms_position_error_m"]
     add("RMS position error, on-track start, 300 s (m)", "19 % better than TTC",
         float(sec["rms_position_error_m"]) if sec is not None else np.nan, float(v), "< 1 m",
-        v < 1.0)
+        v < 1.0, ttc=float(t["rms_position_error_m"]))
     if rest is not None:
         r = g.loc[rest]
         add("RMS position error over the last 100 s, from rest (m)", "not reported",
             float(g.loc["sec_rest", "rms_position_error_last100s_m"])
             if "sec_rest" in g.index else np.nan, float(r["rms_position_error_last100s_m"]),
             "< 1 m", bool(r["completed"]) and r["rms_position_error_last100s_m"] < 1.0,
-            f"{rest}: {r['status']} at {r['simulated_s']:.0f} s")
+            f"{rest}: {r['status']} at {r['simulated_s']:.0f} s",
+            ttc=float(g.loc["ttc_rest", "rms_position_error_last100s_m"])
+            if "ttc_rest" in g.index else np.nan)
     b = mount_ratios(g, best, "ttc", props)
     s = mount_ratios(g, "sec", "ttc", props) if sec is not None else None
     how = (f"RMS over time of |d_i| over TTC's, per mount; mounts where TTC's is below "
@@ -113,19 +118,19 @@ def comparison_table(m: pd.DataFrame) -> pd.DataFrame:
         s["worst"] if s is not None else np.nan, b["worst"], "< 1 at every mount kept",
         np.isfinite(b["worst"]) and b["worst"] < 1.0,
         how + excl + "; per mount: " + ", ".join(f"{p} {r:.2f}"
-                                                 for p, r in b["per_mount"].items()))
+                                                 for p, r in b["per_mount"].items()), ttc=1.0)
     add("RMS mount displacement / TTC's, RMS over the mounts", "about 0.10",
         s["rms"] if s is not None else np.nan, b["rms"], "< 1",
         np.isfinite(b["rms"]) and b["rms"] < 1.0,
         f"sqrt(mean over mounts and time of |d_i|^2), over TTC's; undefined when TTC's is "
-        f"below {DISP_FLOOR_M:g} m")
+        f"below {DISP_FLOOR_M:g} m", ttc=1.0)
     for metric, col, paper in (("final pitch (rad)", "final_pitch_rad", "-0.58"),
                                ("altitude change (m)", "altitude_change_m", "3.3"),
                                ("saturation fraction", "saturation_fraction", "saturates"),
                                ("observer RMS error / applied thrust", "observer_rms_error_rel",
                                 "converges")):
         add(metric, paper, float(sec[col]) if sec is not None else np.nan,
-            float(g.loc[best, col]), "report", True)
+            float(g.loc[best, col]), "report", True, ttc=float(t[col]))
     diverged = [c for c in (best, rest) if c is not None and not g.loc[c, "completed"]]
     add("runs of the best variant that diverged", "-", np.nan, float(len(diverged)), "0",
         not diverged, ", ".join(diverged))

@@ -26,7 +26,9 @@ TABLES = ("metrics.html", "claims.html", "comparison.html", "provenance.html")
 
 _STYLE = """<style>
 body{font-family:sans-serif;font-size:13px;margin:1em}
-table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
+table{border-collapse:collapse;max-width:100%}
+td,th{border:1px solid #ccc;padding:2px 6px;text-align:right;vertical-align:top;
+overflow-wrap:anywhere;max-width:28em}
 th{background:#eee}td:first-child,th:first-child{text-align:left}
 </style>"""
 
@@ -87,10 +89,17 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
              "over an ensemble of perturbed starts (the fraction for which it holds, the "
              "10-90 % spread of the quantity). docs/simulation.md, section Claims."),
             ("comparison", f"The paper's SEC preset beside the best working variant: {name}",
-             "MODEL.md section 7 remedies (saturation-aware allocation, restoring terms "
-             "kept, designed gains, guidance from rest) against issue 5's targets.")):
+             "TTC, the paper's SEC preset and the best of the remedies beyond the paper "
+             "(saturation-aware allocation, restoring terms kept, designed gains, guidance "
+             "from rest; MODEL.md section 7) against the targets: below 1 m of tracking "
+             "error, below TTC's mount displacement at every mount, no divergence.")):
         df = pd.read_parquet(metrics_dir / f"{key}.parquet")
         if key == "claims":
+            if "verdict" in df:
+                n = df["verdict"].value_counts()
+                intro = (f"<b>{int(n.get('holds', 0))} hold, {int(n.get('fails', 0))} fail, "
+                         f"{int(n.get('not testable', 0))} not testable</b>, of {len(df)} "
+                         "claims. " + intro)
             df = df[[c for c in CLAIM_COLUMNS if c in df.columns] or list(df.columns)]
         out[key] = out_dir / f"{key}.html"
         _write(out[key], _page(title, f"<p>{intro}</p>" + _table(df)))

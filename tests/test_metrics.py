@@ -394,6 +394,12 @@ def test_worst_mount_ratio_leaves_out_mounts_on_the_clamped_span():
     assert "left out: T2" in w["note"] and "clamped span" in w["note"]
     rms = comp.loc["RMS mount displacement / TTC's, RMS over the mounts"]
     assert np.isfinite(rms["best_value"]) and rms["meets_target"]
+    # TTC's own column: its values where the row is a value, 1 where a ratio to it
+    assert w["ttc"] == rms["ttc"] == 1.0
+    m.loc[m.case == "ttc", ["rms_position_error_m", "saturation_fraction"]] = [1.25, 0.75]
+    comp = comparison_table(m).set_index("metric")
+    assert comp.loc["RMS position error, on-track start, 300 s (m)", "ttc"] == 1.25
+    assert comp.loc["saturation fraction", "ttc"] == 0.75
     # a mount below 1 % of the largest is left out too; none left: undefined, not met
     r = mount_ratios(_variants([0.01, 1e-5, 0.02], [0.005] * 3).set_index("case"), "sec_lqr",
                      "ttc", list(PROPS))
