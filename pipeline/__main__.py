@@ -210,6 +210,13 @@ def _cmd_analysis(a: argparse.Namespace) -> None:
         log.info("wrote %s", p)
 
 
+def _cmd_rigid_modes(a: argparse.Namespace) -> None:
+    from .analysis.stage import run_rigid_modes
+
+    log.info("wrote %s", run_rigid_modes(a.ingest_dir, a.fit_dir, _analysis_cases(a),
+                                         _analysis_options(a), a.out))
+
+
 def _cmd_analysis_report(a: argparse.Namespace) -> None:
     from .analysis.stage import run_report
 
@@ -410,7 +417,9 @@ def build_parser() -> argparse.ArgumentParser:
             ("analysis", _cmd_analysis, "linear closed-loop analysis of every case over "
              "airspeed: analysis/<case>.nc"),
             ("analysis-report", _cmd_analysis_report, "linear predictions against the "
-             "nonlinear runs (analysis/predictions.parquet, its HTML page) and the figures")):
+             "nonlinear runs (analysis/predictions.parquet, its HTML page) and the figures"),
+            ("rigid-modes", _cmd_rigid_modes, "the bare airframe's six rigid-body modes, named "
+             "as the literature does, against its approximations: analysis/rigid_modes.parquet")):
         s = sub.add_parser(name, help=hlp)
         s.add_argument("--ingest-dir", required=True, type=Path,
                        help="data/processed/<dataset>/ingest/ (vehicle.json)")
@@ -426,6 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "analysis":
             s.add_argument("--out-dir", required=True, type=Path,
                            help="data/processed/<dataset>/analysis/")
+        elif name == "rigid-modes":
+            s.add_argument("--out", required=True, type=Path,
+                           help="data/processed/<dataset>/analysis/rigid_modes.parquet")
         else:
             s.add_argument("--analysis", required=True, type=Path, nargs="+",
                            help="analysis/<case>.nc files")

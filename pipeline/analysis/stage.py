@@ -123,3 +123,32 @@ def run_report(ingest_dir: str | Path, fit_dir: str | Path, analysis_files: list
     for p in out:
         log.info("wrote %s", p)
     return out
+
+
+def run_rigid_modes(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str, dict],
+                    options: dict | None, out: str | Path) -> Path:
+    """``analysis/rigid_modes.parquet``: the bare airframe's six rigid-body modes at the
+    analysis speeds, named and against the literature's approximations
+    (pipeline.analysis.rigid_modes), for every open-loop case of ``cases``."""
+    from ..io import write_parquet
+    from .rigid_modes import AGREEMENT, rigid_modes
+
+    opts = AnalysisOptions.from_dict(options)
+    vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
+    up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
+    df = rigid_modes(vehicle, table, basis, cases, opts.speeds_m_s)
+    if not len(df):
+        log.warning("no open-loop case among %s: the rigid-mode table is empty (add an "
+                    "open-loop case to the dataset's cases to get it)", sorted(cases))
+    else:
+        bad = df[~df["holds"]]
+        log.info("rigid modes: %d rows, %d within %.0f %% of the literature's approximation%s",
+                 len(df), int(df["holds"].sum()), 100 * AGREEMENT,
+                 "" if not len(bad) else "; not: " + ", ".join(
+                     f"{r.mode_name} at {r.speed_m_s:g} m/s" for r in bad.itertuples()))
+    meta = provenance("analysis", **input_record(input_files(ingest_dir, fit_dir),
+                                                 Path(out).parent),
+                      analysis=opts.__dict__, cases=sorted(cases),
+                      dataset=up.get("dataset", vehicle.name),
+                      dataset_sha256=up.get("dataset_sha256"))
+    return write_parquet(df, out, meta)

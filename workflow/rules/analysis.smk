@@ -30,6 +30,7 @@ def analysis_targets(dataset):
     if not case_names(dataset):
         return []
     return [*analysis_files(dataset), f"{PROCESSED}/{dataset}/analysis/predictions.parquet",
+            f"{PROCESSED}/{dataset}/analysis/rigid_modes.parquet",
             f"{PROCESSED}/{dataset}/report/predictions.html",
             *[f"{PROCESSED}/{dataset}/figures/{f}" for f in ANALYSIS_FIGURES]]
 
@@ -67,6 +68,39 @@ for _ds in [d for d in config["datasets"] if case_names(d)]:
             ONE_BLAS_THREAD + ' "{PY}" -m pipeline --log {log:q} analysis '
             "--ingest-dir {params.ingest:q} --fit-dir {params.fit:q} "
             "--cases {params.cases:q} --options {params.options:q} --out-dir {params.out_dir:q}"
+
+
+def open_loop_cases_json(wc):
+    """The dataset's open-loop cases (run_cases), as JSON: only they change its rigid modes."""
+    cases = dataset_config(config, wc.dataset).get("cases", {})
+    return json.dumps({c: cases[c] for c in case_names(wc.dataset)
+                       if cases[c].get("controller") == "open_loop"}, sort_keys=True)
+
+
+rule rigid_modes:
+    """The bare airframe's six rigid-body modes over airspeed, named as the airship
+    literature names them, against its approximations (docs/analysis.md)."""
+    input:
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
+        table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
+        basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
+        compiled=f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
+    output:
+        f"{PROCESSED}/{{dataset}}/analysis/rigid_modes.parquet",
+    log:
+        f"{LOGS}/{{dataset}}/rigid_modes.log",
+    params:
+        code=CODE,
+        cases=open_loop_cases_json,
+        options=lambda wc: analysis_json(wc.dataset),
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        ONE_BLAS_THREAD + ' "{PY}" -m pipeline --log {log:q} rigid-modes '
+        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
+        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit "
+        "--cases {params.cases:q} --options {params.options:q} --out {output:q}"
 
 
 rule analysis_report:
