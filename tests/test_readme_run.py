@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 from workflow_run import TINY
 
+from pipeline.analysis.rigid_modes import NAMES as RIGID_NAMES
 from pipeline.config import dataset_config
 from pipeline.figures.stage import FIGURES
 from pipeline.sweeps import enabled_sweeps
@@ -56,6 +57,11 @@ def test_the_readme_run_command_on_a_copy_of_the_repository(workflow_run):
             assert len(sw) > 0 and (out / "sweeps" / s / "summary.png").is_file()
         assert (out / "metrics" / "claims.md").is_file()
         assert (out / "analysis" / "predictions.parquet").is_file()
+        rigid = pd.read_parquet(out / "analysis" / "rigid_modes.parquet")
+        open_loops = sorted(c for c in names if dcfg["cases"][c].get("controller") == "open_loop")
+        assert sorted(rigid["case"].unique()) == open_loops
+        if open_loops:
+            assert set(rigid["mode_name"]) == set(RIGID_NAMES)
         roa = pd.read_parquet(out / "metrics" / "roa.parquet")  # 2 starts per closed loop
         closed = sorted(c for c in names if dcfg["cases"][c].get("controller") != "open_loop")
         assert sorted(roa["case"].unique()) == closed and (roa.groupby("case").size() == 2).all()
