@@ -133,10 +133,10 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(workflow_run, tmp_path):
         assert rc == 0, out[-3000:]
         return out
 
+    # (workflow/profiles/default applies to every run; without it, the same finished tree)
     out = dry()
     assert "Nothing to be done" in out, out[-3000:]
-    # the local profile (workflow/profiles/local) sees the same finished tree
-    out = dry("--profile", str(wd / "workflow" / "profiles" / "local"))
+    out = dry("--workflow-profile", "none")
     assert "Nothing to be done" in out, out[-3000:]
     everything = jobs(dry("--forceall"))
     assert {j[0] for j in everything} >= {*INGEST_RULES, "fit_aero", "fit_modal", "sim",

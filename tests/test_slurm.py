@@ -1,9 +1,9 @@
 """The SLURM profile, for real: a single-node cluster on localhost (munged, slurmctld,
 slurmd; tests/slurm_cluster.py) runs the workflow through
-``snakemake --profile workflow/profiles/slurm``, and the gathered metrics must equal
-those of the same workflow run locally: the shared README run (tests/workflow_run.py,
-Snakemake's local executor; tests/test_interruption.py checks workflow/profiles/local
-on its finished tree).
+``snakemake --workflow-profile workflow/profiles/slurm`` (in place of
+workflow/profiles/default), and the gathered metrics must equal those of the same workflow
+run locally: the shared README run (tests/workflow_run.py, Snakemake's local executor with
+workflow/profiles/default).
 
 One command (as root, after ``scripts/system-deps.sh``)::
 
@@ -56,8 +56,10 @@ VOLATILE = ["wall_time_s"]  # machine-dependent columns (if any), left out of th
 
 
 def _snakemake(workdir: Path, profile: str, *args: str) -> list[str]:
-    return [SNAKEMAKE, "--snakefile", str(workdir / "Snakefile"), "--directory", str(workdir),
-            "--configfile", str(workdir / "smoke.yaml"), "--profile", str(PROFILES / profile),
+    return [SNAKEMAKE, "--snakefile", str(workdir / "workflow" / "Snakefile"),
+            "--directory", str(workdir),
+            "--configfile", str(workdir / "smoke.yaml"), "--workflow-profile",
+            str(PROFILES / profile),
             *args]
 
 

@@ -18,7 +18,8 @@ SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
 
 def _snakemake(workdir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
-    return subprocess.run([SNAKEMAKE, "--snakefile", str(REPO / "Snakefile"), "--directory",
+    return subprocess.run([SNAKEMAKE, "--snakefile", str(REPO / "workflow" / "Snakefile"),
+                           "--directory",
                            str(workdir), "--cores", "1", *args], capture_output=True, text=True,
                           timeout=timeout, env=env)
 

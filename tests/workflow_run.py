@@ -208,7 +208,7 @@ def run_workflow(tmp: Path) -> WorkflowRun:
     deadline = t0 + GUARD_S
     repo = tmp / "repo"
     shutil.copytree(REPO, repo, ignore=IGNORE)
-    assert not (repo / "pipeline").exists() and (repo / "Snakefile").is_file()
+    assert not (repo / "pipeline").exists() and (repo / "workflow" / "Snakefile").is_file()
     cfg = yaml.safe_load((repo / "config.yaml").read_text())
     over = override(cfg)
     (repo / "smoke.yaml").write_text(yaml.safe_dump(over))

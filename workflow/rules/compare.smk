@@ -1,13 +1,23 @@
 # The datasets of the run side by side (pipeline/compare.py).
 
 if "compare" in config["datasets"]:
-    raise ValueError("config.yaml datasets: 'compare' is reserved for the cross-dataset "
-                     "comparison (data/processed/compare/); rename the dataset folder")
+    raise ValueError(
+        "config.yaml datasets: 'compare' is reserved for the cross-dataset "
+        "comparison (data/processed/compare/); rename the dataset folder"
+    )
 
-COMPARE_INPUTS = ["ingest/vehicle.json", "ingest/conditions.parquet", "ingest/modes.parquet",
-                  "ingest/mode_shapes.parquet", "fit/steady_coefficients.parquet",
-                  "fit/aero_table.nc", "fit/aero_fit_quality.parquet", "fit/modal_basis.nc",
-                  "metrics/metrics.parquet", "metrics/claims.parquet"]
+COMPARE_INPUTS = [
+    "ingest/vehicle.json",
+    "ingest/conditions.parquet",
+    "ingest/modes.parquet",
+    "ingest/mode_shapes.parquet",
+    "fit/steady_coefficients.parquet",
+    "fit/aero_table.nc",
+    "fit/aero_fit_quality.parquet",
+    "fit/modal_basis.nc",
+    "metrics/metrics.parquet",
+    "metrics/claims.parquet",
+]
 
 
 rule compare:
@@ -19,17 +29,23 @@ rule compare:
         artifacts=[f"{PROCESSED}/{ds}/{f}" for ds in config["datasets"] for f in COMPARE_INPUTS],
     output:
         table=f"{PROCESSED}/compare/datasets.parquet",
-        figure=report(f"{PROCESSED}/compare/datasets.png",
-                      caption="../report/compare.rst", category="Datasets side by side"),
+        figure=report(
+            f"{PROCESSED}/compare/datasets.png",
+            caption="../report/compare.rst",
+            category="Datasets side by side",
+        ),
     log:
         f"{LOGS}/compare.log",
     params:
-        code=CODE,
-        datasets=" ".join(f"--dataset {ds} {RAW}/{ds} {PROCESSED}/{ds}"
-                          for ds in config["datasets"]),
+        code=code("compare"),
+        datasets=" ".join(
+            f"--dataset {ds} {RAW}/{ds} {PROCESSED}/{ds}" for ds in config["datasets"]
+        ),
+        out=lambda wc, output: os.path.dirname(output.table),
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} compare {params.datasets} '
-        "--out-dir {PROCESSED}/compare"
+        "python -m pipeline --log {log:q} compare {params.datasets} --out-dir {params.out:q}"

@@ -9,24 +9,33 @@ rule figures:
         quality=f"{PROCESSED}/{{dataset}}/fit/aero_fit_quality.parquet",
         cv_points=f"{PROCESSED}/{{dataset}}/fit/aero_fit_points.parquet",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
-        sims=lambda wc: [f"{PROCESSED}/{wc.dataset}/sim/{c}.nc" for c in case_names(wc.dataset)],
+        sims=sim_files,
     output:
-        [report(f"{PROCESSED}/{{dataset}}/figures/{f}",
-                caption=f"../report/figures/{Path(f).stem}.rst", category="Figures",
-                subcategory="{dataset}") for f in FIGURE_FILES],
+        [
+            report(
+                f"{PROCESSED}/{{dataset}}/figures/{f}",
+                caption=f"../report/figures/{Path(f).stem}.rst",
+                category="Figures",
+                subcategory="{dataset}",
+            )
+            for f in FIGURE_FILES
+        ],
     log:
         f"{LOGS}/{{dataset}}/figures.log",
     params:
-        code=CODE,
+        code=code("figures"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
+        sim=stage_dir("sim"),
+        out=stage_dir("figures"),
     resources:
         mem_mb=4000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} figures '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit "
-        "--sim-dir {PROCESSED}/{wildcards.dataset}/sim "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/figures"
+        "python -m pipeline --log {log:q} figures --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --sim-dir {params.sim:q} --out-dir {params.out:q}"
 
 
 rule report_tables:
@@ -41,18 +50,29 @@ rule report_tables:
         claims=f"{PROCESSED}/{{dataset}}/metrics/claims.parquet",
         comparison=f"{PROCESSED}/{{dataset}}/metrics/comparison.parquet",
     output:
-        [report(f"{PROCESSED}/{{dataset}}/report/{t}", caption="../report/tables.rst",
-                category="Tables", subcategory="{dataset}") for t in REPORT_TABLES],
+        [
+            report(
+                f"{PROCESSED}/{{dataset}}/report/{t}",
+                caption="../report/tables.rst",
+                category="Tables",
+                subcategory="{dataset}",
+            )
+            for t in REPORT_TABLES
+        ],
     log:
         f"{LOGS}/{{dataset}}/report_tables.log",
     params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
+        code=code("report-tables"),
+        raw=raw_dir,
+        ingest=stage_dir("ingest"),
+        metrics=stage_dir("metrics"),
+        out=stage_dir("report"),
     resources:
         mem_mb=1000,
         runtime=5,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} report-tables --dataset-dir {params.raw:q} '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--metrics-dir {PROCESSED}/{wildcards.dataset}/metrics "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/report"
+        "python -m pipeline --log {log:q} report-tables --dataset-dir {params.raw:q} "
+        "--ingest-dir {params.ingest:q} --metrics-dir {params.metrics:q} "
+        "--out-dir {params.out:q}"

@@ -13,17 +13,19 @@ rule fit_aero:
     log:
         f"{LOGS}/{{dataset}}/fit_aero.log",
     params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
+        code=code("fit-aero"),
+        raw=raw_dir,
+        ingest=stage_dir("ingest"),
+        out=stage_dir("fit"),
         options=lambda wc: fit_options(wc.dataset, "steady", "aero"),
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} fit-aero '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/fit "
-        "--dataset-dir {params.raw:q} --options {params.options:q}"
+        "python -m pipeline --log {log:q} fit-aero --ingest-dir {params.ingest:q} "
+        "--out-dir {params.out:q} --dataset-dir {params.raw:q} --options {params.options:q}"
 
 
 rule fit_modal:
@@ -37,12 +39,15 @@ rule fit_modal:
     log:
         f"{LOGS}/{{dataset}}/fit_modal.log",
     params:
-        code=CODE,
+        code=code("fit-modal"),
+        ingest=stage_dir("ingest"),
+        out=stage_dir("fit"),
         options=lambda wc: fit_options(wc.dataset, "modal_basis"),
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} fit-modal '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/fit --options {params.options:q}"
+        "python -m pipeline --log {log:q} fit-modal --ingest-dir {params.ingest:q} "
+        "--out-dir {params.out:q} --options {params.options:q}"

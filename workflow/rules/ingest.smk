@@ -13,14 +13,16 @@ rule ingest_vehicle:
     log:
         f"{LOGS}/{{dataset}}/ingest_vehicle.log",
     params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        out=lambda wc: f"{PROCESSED}/{wc.dataset}/ingest",
+        code=code("ingest"),
+        raw=raw_dir,
+        out=stage_dir("ingest"),
     resources:
         mem_mb=1000,
         runtime=5,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} '
+        "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part vehicle"
 
 
@@ -34,14 +36,16 @@ rule ingest_aero:
     log:
         f"{LOGS}/{{dataset}}/ingest_aero.log",
     params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        out=lambda wc: f"{PROCESSED}/{wc.dataset}/ingest",
+        code=code("ingest"),
+        raw=raw_dir,
+        out=stage_dir("ingest"),
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} '
+        "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part aero"
 
 
@@ -56,12 +60,14 @@ rule ingest_structure:
     log:
         f"{LOGS}/{{dataset}}/ingest_structure.log",
     params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        out=lambda wc: f"{PROCESSED}/{wc.dataset}/ingest",
+        code=code("ingest"),
+        raw=raw_dir,
+        out=stage_dir("ingest"),
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} '
+        "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part structure"

@@ -1,22 +1,6 @@
 # Metrics of the simulated cases, the chaos probe and ensembles of the claim cases, and the
-# paper's claims (pipeline/metrics.py, pipeline/ensembles.py, pipeline/claims.py).
-import shlex
-
-from pipeline.ensembles import claim_cases
-
-
-def claims_json(dataset):
-    """config.yaml's claims section for a dataset, as JSON (a change reruns both rules)."""
-    return json.dumps(dataset_config(config, dataset).get("claims", {}), sort_keys=True)
-
-
-def claim_cases_json(dataset):
-    """The dataset's cases that the claims name, as JSON: a change to another case does
-    not rerun the ensembles."""
-    cases = dataset_config(config, dataset).get("cases", {})
-    run = set(case_names(dataset))
-    return json.dumps(claim_cases({c: o for c, o in cases.items() if c in run}),
-                      sort_keys=True)
+# paper's claims (pipeline/metrics.py, pipeline/ensembles.py, pipeline/claims.py). The
+# functions these rules call are in common.smk.
 
 
 rule ensembles:
@@ -32,18 +16,21 @@ rule ensembles:
     log:
         f"{LOGS}/{{dataset}}/ensembles.log",
     params:
-        code=CODE,
+        code=code("ensembles"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
         cases=lambda wc: claim_cases_json(wc.dataset),
         claims=lambda wc: claims_json(wc.dataset),
     threads: 2
     resources:
         mem_mb=3000,
         runtime=30,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ensembles '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --cases {params.cases:q} "
-        "--options {params.claims:q} --threads {threads} --out {output:q}"
+        "python -m pipeline --log {log:q} ensembles --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --cases {params.cases:q} --options {params.claims:q} "
+        "--threads {threads} --out {output:q}"
 
 
 rule metrics:
@@ -53,8 +40,8 @@ rule metrics:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
         basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
         ensembles=f"{PROCESSED}/{{dataset}}/metrics/ensembles.parquet",
-        roa=lambda wc: roa_files(wc.dataset),  # workflow/rules/roa.smk
-        sims=lambda wc: [f"{PROCESSED}/{wc.dataset}/sim/{c}.nc" for c in case_names(wc.dataset)],
+        roa=lambda wc: roa_files(wc.dataset),
+        sims=sim_files,
     output:
         metrics=f"{PROCESSED}/{{dataset}}/metrics/metrics.parquet",
         claims=f"{PROCESSED}/{{dataset}}/metrics/claims.parquet",
@@ -63,15 +50,18 @@ rule metrics:
     log:
         f"{LOGS}/{{dataset}}/metrics.log",
     params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
+        code=code("metrics"),
+        raw=raw_dir,
+        fit=stage_dir("fit"),
+        out=stage_dir("metrics"),
         claims=lambda wc: claims_json(wc.dataset),
-        roa=lambda wc: " ".join(f"--roa {shlex.quote(f)}" for f in roa_files(wc.dataset)),
+        roa=roa_flags,
     resources:
         mem_mb=4000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} metrics --dataset-dir {params.raw:q} '
-        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --sim {input.sims:q} "
-        "--ensembles {input.ensembles:q} --options {params.claims:q} {params.roa} "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/metrics"
+        "python -m pipeline --log {log:q} metrics --dataset-dir {params.raw:q} "
+        "--fit-dir {params.fit:q} --sim {input.sims:q} --ensembles {input.ensembles:q} "
+        "--options {params.claims:q} {params.roa} --out-dir {params.out:q}"

@@ -10,14 +10,17 @@ rule recordings:
     log:
         f"{LOGS}/{{dataset}}/recordings/{{case}}.log",
     params:
-        code=CODE,
+        code=code("recordings"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
         options=lambda wc: json.dumps(dataset_config(config, wc.dataset).get("recordings", {}),
                                       sort_keys=True),
     resources:
         mem_mb=2000,
         runtime=5,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} recordings '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --sim {input.sim:q} "
-        "--options {params.options:q} --out {output:q}"
+        "python -m pipeline --log {log:q} recordings --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --sim {input.sim:q} --options {params.options:q} "
+        "--out {output:q}"

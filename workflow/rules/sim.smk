@@ -11,14 +11,17 @@ rule warm_cache:
     log:
         f"{LOGS}/{{dataset}}/warm_cache.log",
     params:
-        code=CODE,
+        code=code("warm-cache"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} warm-cache --ingest-dir '
-        "{PROCESSED}/{wildcards.dataset}/ingest --fit-dir {PROCESSED}/{wildcards.dataset}/fit "
-        "--out {output:q}"
+        "python -m pipeline --log {log:q} warm-cache --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --out {output:q}"
 
 
 rule sim:
@@ -33,12 +36,16 @@ rule sim:
     log:
         f"{LOGS}/{{dataset}}/sim/{{case}}.log",
     params:
-        code=CODE,
+        code=code("sim"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
         options=lambda wc: case_options(wc.dataset, wc.case),
     resources:
         mem_mb=2000,
         runtime=20,
+    conda:
+        "../envs/pipeline.yaml"
     shell:
-        '"{PY}" -m pipeline --log {log:q} sim --ingest-dir {PROCESSED}/{wildcards.dataset}/ingest '
-        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --case {wildcards.case} "
-        "--options {params.options:q} --out {output:q}"
+        "python -m pipeline --log {log:q} sim --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --case {wildcards.case} --options {params.options:q} "
+        "--out {output:q}"

@@ -1,5 +1,7 @@
-# Snakemake 9 profile for one machine (this one: 2 cores, 24 GiB).
-# Use:  snakemake --profile workflow/profiles/local [targets]
+# Snakemake 9 profile for one machine (this one: 2 cores, 24 GiB). Snakemake reads it for
+# every run of this workflow (its workflow profile, workflow/profiles/default) without being
+# told; `--workflow-profile workflow/profiles/slurm` replaces it, `--workflow-profile none`
+# drops it.
 # The same per-rule resources as workflow/profiles/slurm, so a run here schedules what a
 # cluster run would, and the memory cap keeps concurrent jobs inside RAM.
 cores: 2
