@@ -27,6 +27,7 @@ from workflow_run import (
     KILLED_DATASET,
     LONG,
     LONG_CASE,
+    SMOKE_FILE,
     copy_tree,
     jobs,
     merged,
@@ -122,7 +123,7 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(workflow_run, tmp_path):
     assert workflow_run.resume_rc == 0, workflow_run.resume_output[-3000:]
     wd = copy_tree(workflow_run.repo, tmp_path / "wf")
     cmd = workflow_run.command
-    smoke = yaml.safe_load((wd / "smoke.yaml").read_text())
+    smoke = yaml.safe_load((wd / SMOKE_FILE).read_text())
     a, b = KILLED_DATASET, "reference"  # the changed dataset, the other one
     code = workflow_run.code
 
@@ -149,7 +150,7 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(workflow_run, tmp_path):
     # one case of one dataset changed (a per-dataset override): that case's sim and what
     # reads every case of a; nothing upstream, no other case, nothing of b
     changed = merged(smoke, {"dataset_overrides": {a: {"cases": {case: {"duration_s": 5.0}}}}})
-    (wd / "smoke.yaml").write_text(yaml.safe_dump(changed))
+    (wd / SMOKE_FILE).write_text(yaml.safe_dump(changed))
     out = dry()
     after_case = jobs(out)
     sims = {j for j in after_case if j[0] == "sim"}
@@ -164,7 +165,7 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(workflow_run, tmp_path):
     # one Fluent report of dataset a changed (issue 16 §5): the aerodynamic ingest, fit_aero
     # and everything that reads them (the simulation reads the aero table), but not the
     # structural ingest, not the vehicle, not fit_modal; nothing of b
-    (wd / "smoke.yaml").write_text(yaml.safe_dump(smoke))
+    (wd / SMOKE_FILE).write_text(yaml.safe_dump(smoke))
     f = sorted((wd / "data/raw" / a / "fluent").glob("*.out"))[0]
     text = f.read_text()
     assert "\n1 " in text

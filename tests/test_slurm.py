@@ -25,7 +25,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 from slurm_cluster import ETC_CONF, ClusterUnavailableError, SlurmCluster, marked_pids, unavailable
-from workflow_run import TINY, TINY_SWEEP, TINY_TABLE, copy_tree
+from workflow_run import SMOKE_FILE, TINY, TINY_SWEEP, TINY_TABLE, copy_tree
 
 from conftest import REPO
 
@@ -58,7 +58,7 @@ VOLATILE = ["wall_time_s"]  # machine-dependent columns (if any), left out of th
 def _snakemake(workdir: Path, profile: str, *args: str) -> list[str]:
     return [SNAKEMAKE, "--snakefile", str(workdir / "workflow" / "Snakefile"),
             "--directory", str(workdir),
-            "--configfile", str(workdir / "smoke.yaml"), "--workflow-profile",
+            "--configfile", str(workdir / SMOKE_FILE), "--workflow-profile",
             str(PROFILES / profile),
             *args]
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from workflow_run import LONG, LONG_CASE, RUN_CASES, SMOKE_FILE, SMOKE_S, TINY, jobs
 
 from conftest import REPO, make_tiny
 
@@ -116,3 +117,45 @@ def test_one_dataset_alone_leaves_the_comparison(workdir):
     assert r.returncode == 0, r.stderr[-2000:]
     out = r.stdout + r.stderr
     assert "ingest_aero" in out and "rule compare" not in out and "\ncompare " not in out
+
+
+def test_the_short_test_run_shortens_every_case_and_sweep():
+    """.test/config.yaml (the short run the suite runs, tests/workflow_run.py) keeps every
+    case and sweep of config.yaml short: one added to config.yaml without its entry there
+    would run at full length in every test run."""
+    cfg = yaml.safe_load((REPO / "config.yaml").read_text())
+    smoke = yaml.safe_load((REPO / SMOKE_FILE).read_text())
+    missing = sorted(set(cfg["cases"]) - set(smoke["cases"]))
+    assert not missing, (f"cases {missing} of config.yaml: add `<case>: {{duration_s: "
+                         f"{SMOKE_S}}}` under cases in {SMOKE_FILE}")
+    missing = sorted(set(cfg.get("sweeps", {})) - set(smoke["sweeps"]))
+    assert not missing, (f"sweeps {missing} of config.yaml: add `<sweep>: {{overrides: "
+                         f"{{duration_s: {SMOKE_S}}}}}` under sweeps in {SMOKE_FILE}")
+    for name, case in smoke["cases"].items():
+        assert case["duration_s"] <= (LONG_CASE["duration_s"] if name == LONG else SMOKE_S)
+    for name, sweep in smoke["sweeps"].items():
+        assert sweep["overrides"]["duration_s"] <= 5.0, name
+    cases = {**cfg["cases"], **smoke["cases"]}
+    for ds, run_cases in RUN_CASES.items():
+        assert ds in cfg["datasets"] and set(run_cases) <= set(cases), (ds, run_cases)
+
+
+def test_the_short_test_run_plans_its_cases():
+    """`snakemake -n --configfile .test/config.yaml` (the suite's run, planned): the
+    simulations of each dataset are its run_cases, the tiny sweep is two chunks, and every
+    stage of the workflow has a job."""
+    r = subprocess.run([SNAKEMAKE, "-n", "--forceall", "--configfile", SMOKE_FILE], cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    planned = jobs(out)
+    sims = {(dict(wc)["dataset"], dict(wc)["case"]) for rule, wc in planned if rule == "sim"}
+    assert sims == {(d, c) for d, cs in RUN_CASES.items() for c in cs}
+    tiny = {dict(wc)["chunk"] for rule, wc in planned
+            if rule == "sweep_chunk" and dict(wc)["sweep"] == TINY}
+    assert tiny == {"0", "1"}
+    assert {rule for rule, _ in planned} >= {
+        "ingest_vehicle", "ingest_aero", "ingest_structure", "fit_aero", "fit_modal",
+        "warm_cache", "sim", "ensembles", "metrics", "figures", "report_tables",
+        "recordings", "sweep_chunk", "sweep_gather", "roa", "analysis_reference",
+        "analysis_skyship_b", "analysis_report", "compare"}

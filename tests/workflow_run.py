@@ -4,13 +4,14 @@ The README's run command (``snakemake --cores 2`` then ``snakemake --report
 data/processed/report.html``, from the repository's root) runs once per test session on
 a copy of the repository (its workflow, configuration, shipped datasets and docs; the
 package is the one installed in this environment, as after the README's install step),
-with a configuration override (Snakemake's ``--configfile``, merged over config.yaml):
+with the workflow's short test run ``.test/config.yaml`` as ``--configfile`` (merged over
+config.yaml):
 
 - every case and sweep shortened to SMOKE_S of simulated time, each dataset running a few
   of its cases (RUN_CASES: the open loop, the PD laws, the LQR, the guided LQR from rest;
   every rule still runs, and every figure, claim and key analysis case has its cases);
-- a case added that fails numerically (an observer whose explicit update is unstable):
-  the workflow must still complete, with that case flagged;
+- a case added that fails numerically (FAILING_CASE: an observer whose explicit update is
+  unstable): the workflow must still complete, with that case flagged;
 - the region of attraction shortened the same way (ROA_SMOKE);
 - a long case (LONG) in skyship_b, in the middle of which the whole workflow is
   SIGKILLed (its process group), then resumed as a user would (``--unlock`` when Snakemake
@@ -47,31 +48,23 @@ GUARD_S = 900.0
 """Hard wall-clock guard of the whole shared run (every Snakemake call in it)."""
 CALL_GUARD_S = 300.0
 """Hard wall-clock guard of one later Snakemake call (a dry run, a touch)."""
+SMOKE_FILE = ".test/config.yaml"
+"""The run's --configfile (relative to the repository), merged over config.yaml: the
+workflow's short test run (its comments say what is in it)."""
+SMOKE = yaml.safe_load((REPO / SMOKE_FILE).read_text())
 SMOKE_S = 4.0
-FAILING = {"controller": "sec", "observer_gain": 1000.0}
+"""Simulated seconds of every case and sweep (but LONG and TINY) in the short run."""
+FAILING_CASE = "unstable_observer"
 LONG = "long"
 # 100 RK4 steps per sample: the compiled loop runs 160 s of this case in a few seconds,
 # long enough for the kill to land inside the loop (KILL_AFTER_S after its first log line)
-LONG_CASE = {"controller": "open_loop", "initial_speed_m_s": 9.0, "duration_s": 160.0,
-             "substeps": 100}
+LONG_CASE = SMOKE["cases"][LONG]
 KILL_AFTER_S = 2.0
 KILLED_DATASET = "skyship_b"
-RUN_CASES = {
-    "reference": ["open_loop_low", "ttc", "sec", "sec_lqr", "sec_lqr_rest",
-                  "unstable_observer"],
-    "skyship_b": ["ttc", "sec_lqr", LONG],
-}
-ROA_SMOKE = {"duration_s": SMOKE_S, "n_starts": 2, "n_starts_by_case": {"sec_lqr": 2}}
-"""The region of attraction shortened as the cases are: 2 starts of SMOKE_S each (the
-mappings merge, so config.yaml's sec_lqr count is overridden by name)."""
+RUN_CASES = {d: o["run_cases"] for d, o in SMOKE["dataset_overrides"].items()}
+ROA_SMOKE = SMOKE["roa"]
 TINY = "tiny"
-TINY_SWEEP = {
-    "bases": ["ttc", "sec_lqr"],
-    "overrides": {"duration_s": 5.0, "wind": {"type": "gust", "start_s": 1.0, "length_m": 10.0}},
-    "parameters": {"wind.amplitude_m_s": [0.5, 2.0]},
-    "chunk_size": 3,
-    "datasets": ["reference"],
-}
+TINY_SWEEP = SMOKE["sweeps"][TINY]
 """2 bases x 2 gust amplitudes = 4 cases of 5 s, in two chunks (3 + 1)."""
 TINY_TABLE = f"data/processed/reference/sweeps/{TINY}/metrics.parquet"
 IGNORE = shutil.ignore_patterns(".venv", ".git", ".snakemake", "logs", "processed",
@@ -122,17 +115,6 @@ def source_hash() -> str:
     """The package's source hash now (the rules' code parameter), from a fresh process."""
     return subprocess.run([sys.executable, "-c", "import pipeline; print(pipeline.SOURCE_HASH)"],
                           capture_output=True, text=True, check=True, cwd=REPO).stdout.strip()
-
-
-def override(cfg: dict) -> dict:
-    """The --configfile of the run (module docstring), for config.yaml's ``cfg``."""
-    cases = {name: {"duration_s": SMOKE_S} for name in cfg["cases"]}
-    cases["unstable_observer"] = {**FAILING, "duration_s": SMOKE_S}
-    cases[LONG] = dict(LONG_CASE)
-    sweeps = {name: {"overrides": {"duration_s": SMOKE_S}} for name in cfg.get("sweeps", {})}
-    sweeps[TINY] = TINY_SWEEP
-    return {"cases": cases, "sweeps": sweeps, "roa": dict(ROA_SMOKE),
-            "dataset_overrides": {d: {"run_cases": c} for d, c in RUN_CASES.items()}}
 
 
 def merged(base: dict, over: dict) -> dict:
@@ -196,7 +178,7 @@ class WorkflowRun:
 
     @property
     def command(self) -> list[str]:
-        return [SNAKEMAKE, "--cores", "2", "--configfile", "smoke.yaml"]
+        return [SNAKEMAKE, "--cores", "2", "--configfile", SMOKE_FILE]
 
     def processed(self, dataset: str) -> Path:
         return self.repo / "data" / "processed" / dataset
@@ -210,9 +192,7 @@ def run_workflow(tmp: Path) -> WorkflowRun:
     shutil.copytree(REPO, repo, ignore=IGNORE)
     assert not (repo / "pipeline").exists() and (repo / "workflow" / "Snakefile").is_file()
     cfg = yaml.safe_load((repo / "config.yaml").read_text())
-    over = override(cfg)
-    (repo / "smoke.yaml").write_text(yaml.safe_dump(over))
-    wf = WorkflowRun(repo=repo, config=merged(cfg, over), code=source_hash(),
+    wf = WorkflowRun(repo=repo, config=merged(cfg, SMOKE), code=source_hash(),
                      killed=None, resume_rc=-1, resume_output="", resume_steps=[],
                      report_rc=-1, report_output="")
     cmd = wf.command
@@ -253,7 +233,7 @@ def run_workflow(tmp: Path) -> WorkflowRun:
     if wf.resume_rc == 0:
         t1 = time.monotonic()
         wf.report_rc, wf.report_output = run(
-            [SNAKEMAKE, "--report", "data/processed/report.html", "--configfile", "smoke.yaml"],
+            [SNAKEMAKE, "--report", "data/processed/report.html", "--configfile", SMOKE_FILE],
             repo, deadline - time.monotonic())
         wf.seconds["report"] = time.monotonic() - t1
     wf.seconds["all"] = time.monotonic() - t0

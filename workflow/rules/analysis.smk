@@ -25,6 +25,11 @@ for _ds in [d for d in config["datasets"] if case_names(d)]:
             analysis_files(_ds),
         log:
             f"{LOGS}/{_ds}/analysis.log",
+        conda:
+            "../envs/pipeline.yaml"
+        resources:
+            mem_mb=2000,
+            runtime=10,
         params:
             code=code("analysis"),
             # the shell command is formatted when the job runs, after the loop has moved on:
@@ -35,11 +40,6 @@ for _ds in [d for d in config["datasets"] if case_names(d)]:
             ingest=lambda wc, input: os.path.dirname(input.vehicle),
             fit=lambda wc, input: os.path.dirname(input.table),
             out=lambda wc, output: os.path.dirname(output[0]),
-        resources:
-            mem_mb=2000,
-            runtime=10,
-        conda:
-            "../envs/pipeline.yaml"
         shell:
             "OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 "
             "python -m pipeline --log {log:q} analysis --ingest-dir {params.ingest:q} "
@@ -76,6 +76,11 @@ rule analysis_report:
         ],
     log:
         f"{LOGS}/{{dataset}}/analysis_report.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=10,
     params:
         code=code("analysis-report"),
         ingest=stage_dir("ingest"),
@@ -84,11 +89,6 @@ rule analysis_report:
         figures=stage_dir("figures"),
         cases=lambda wc: analysis_cases_json(wc.dataset),
         options=lambda wc: analysis_json(wc.dataset),
-    resources:
-        mem_mb=3000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 "
         "python -m pipeline --log {log:q} analysis-report --ingest-dir {params.ingest:q} "

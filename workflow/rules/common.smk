@@ -100,9 +100,12 @@ def case_names(dataset):
         return sorted(cases)
     unknown = sorted(set(run) - set(cases))
     if unknown:
-        raise ConfigError(f"run_cases of dataset {dataset!r} names unknown case(s) {unknown}; "
-                          f"config.yaml cases has {sorted(cases)}", "config.yaml",
-                          column=f"dataset_overrides.{dataset}.run_cases")
+        raise ConfigError(
+            f"run_cases of dataset {dataset!r} names unknown case(s) {unknown}; "
+            f"config.yaml cases has {sorted(cases)}",
+            "config.yaml",
+            column=f"dataset_overrides.{dataset}.run_cases",
+        )
     return sorted(run)
 
 
@@ -110,8 +113,11 @@ def case_options(dataset, case):
     """JSON of one case's configuration: a change reruns that case only."""
     cases = dataset_config(config, dataset).get("cases", {})
     if case not in cases:
-        raise ConfigError(f"no case {case!r} in config.yaml cases ({sorted(cases)})",
-                          "config.yaml", column="cases")
+        raise ConfigError(
+            f"no case {case!r} in config.yaml cases ({sorted(cases)})",
+            "config.yaml",
+            column="cases",
+        )
     return json.dumps(cases[case], sort_keys=True)
 
 
@@ -120,12 +126,26 @@ def all_targets():
     for ds in config["datasets"]:
         out += [f"{PROCESSED}/{ds}/ingest/{t}.parquet" for t in INGEST_TABLES]
         out.append(f"{PROCESSED}/{ds}/ingest/vehicle.json")
-        out += [f"{PROCESSED}/{ds}/fit/{f}" for f in (
-            "steady_coefficients.parquet", "aero_table.nc", "aero_fit_quality.parquet",
-            "aero_fit_points.parquet", "modal_basis.nc")]
-        out += [f"{PROCESSED}/{ds}/metrics/{f}" for f in (
-            "metrics.parquet", "claims.parquet", "claims.md", "comparison.parquet",
-            "ensembles.parquet")]
+        out += [
+            f"{PROCESSED}/{ds}/fit/{f}"
+            for f in (
+                "steady_coefficients.parquet",
+                "aero_table.nc",
+                "aero_fit_quality.parquet",
+                "aero_fit_points.parquet",
+                "modal_basis.nc",
+            )
+        ]
+        out += [
+            f"{PROCESSED}/{ds}/metrics/{f}"
+            for f in (
+                "metrics.parquet",
+                "claims.parquet",
+                "claims.md",
+                "comparison.parquet",
+                "ensembles.parquet",
+            )
+        ]
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
         out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
@@ -152,8 +172,7 @@ def claim_cases_json(dataset):
     not rerun the ensembles."""
     cases = dataset_config(config, dataset).get("cases", {})
     run = set(case_names(dataset))
-    return json.dumps(claim_cases({c: o for c, o in cases.items() if c in run}),
-                      sort_keys=True)
+    return json.dumps(claim_cases({c: o for c, o in cases.items() if c in run}), sort_keys=True)
 
 
 # --- sweeps (workflow/rules/sweeps.smk) -------------------------------------------------
@@ -179,8 +198,11 @@ def sweep_chunk_files(dataset, sweep):
 
 
 def sweep_targets(dataset):
-    return [f"{PROCESSED}/{dataset}/sweeps/{s}/{f}" for s in sweep_names(dataset)
-            for f in ("metrics.parquet", "summary.png")]
+    return [
+        f"{PROCESSED}/{dataset}/sweeps/{s}/{f}"
+        for s in sweep_names(dataset)
+        for f in ("metrics.parquet", "summary.png")
+    ]
 
 
 def chunk_work(wc):
@@ -234,8 +256,7 @@ def roa_flags(wc):
 def roa_targets(dataset):
     if not roa_runs(dataset):
         return []
-    return [f"{PROCESSED}/{dataset}/metrics/roa.parquet",
-            f"{PROCESSED}/{dataset}/figures/roa.png"]
+    return [f"{PROCESSED}/{dataset}/metrics/roa.parquet", f"{PROCESSED}/{dataset}/figures/roa.png"]
 
 
 def roa_work(wc):
@@ -274,6 +295,9 @@ def analysis_targets(dataset):
     """The analysis artifacts of a dataset (none when it has no cases)."""
     if not case_names(dataset):
         return []
-    return [*analysis_files(dataset), f"{PROCESSED}/{dataset}/analysis/predictions.parquet",
-            f"{PROCESSED}/{dataset}/report/predictions.html",
-            *[f"{PROCESSED}/{dataset}/figures/{f}" for f in ANALYSIS_FIGURES]]
+    return [
+        *analysis_files(dataset),
+        f"{PROCESSED}/{dataset}/analysis/predictions.parquet",
+        f"{PROCESSED}/{dataset}/report/predictions.html",
+        *[f"{PROCESSED}/{dataset}/figures/{f}" for f in ANALYSIS_FIGURES],
+    ]

@@ -36,16 +36,16 @@ rule compare:
         ),
     log:
         f"{LOGS}/compare.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("compare"),
         datasets=" ".join(
             f"--dataset {ds} {RAW}/{ds} {PROCESSED}/{ds}" for ds in config["datasets"]
         ),
         out=lambda wc, output: os.path.dirname(output.table),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} compare {params.datasets} --out-dir {params.out:q}"

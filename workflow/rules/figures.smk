@@ -22,17 +22,17 @@ rule figures:
         ],
     log:
         f"{LOGS}/{{dataset}}/figures.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=4000,
+        runtime=10,
     params:
         code=code("figures"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         sim=stage_dir("sim"),
         out=stage_dir("figures"),
-    resources:
-        mem_mb=4000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} figures --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --sim-dir {params.sim:q} --out-dir {params.out:q}"
@@ -61,17 +61,17 @@ rule report_tables:
         ],
     log:
         f"{LOGS}/{{dataset}}/report_tables.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=1000,
+        runtime=5,
     params:
         code=code("report-tables"),
         raw=raw_dir,
         ingest=stage_dir("ingest"),
         metrics=stage_dir("metrics"),
         out=stage_dir("report"),
-    resources:
-        mem_mb=1000,
-        runtime=5,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} report-tables --dataset-dir {params.raw:q} "
         "--ingest-dir {params.ingest:q} --metrics-dir {params.metrics:q} "

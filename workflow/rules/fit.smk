@@ -12,17 +12,17 @@ rule fit_aero:
         points=f"{PROCESSED}/{{dataset}}/fit/aero_fit_points.parquet",
     log:
         f"{LOGS}/{{dataset}}/fit_aero.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("fit-aero"),
         raw=raw_dir,
         ingest=stage_dir("ingest"),
         out=stage_dir("fit"),
         options=lambda wc: fit_options(wc.dataset, "steady", "aero"),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} fit-aero --ingest-dir {params.ingest:q} "
         "--out-dir {params.out:q} --dataset-dir {params.raw:q} --options {params.options:q}"
@@ -38,16 +38,16 @@ rule fit_modal:
         f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
     log:
         f"{LOGS}/{{dataset}}/fit_modal.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("fit-modal"),
         ingest=stage_dir("ingest"),
         out=stage_dir("fit"),
         options=lambda wc: fit_options(wc.dataset, "modal_basis"),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} fit-modal --ingest-dir {params.ingest:q} "
         "--out-dir {params.out:q} --options {params.options:q}"

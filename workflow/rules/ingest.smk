@@ -12,15 +12,15 @@ rule ingest_vehicle:
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
     log:
         f"{LOGS}/{{dataset}}/ingest_vehicle.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=1000,
+        runtime=5,
     params:
         code=code("ingest"),
         raw=raw_dir,
         out=stage_dir("ingest"),
-    resources:
-        mem_mb=1000,
-        runtime=5,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part vehicle"
@@ -35,15 +35,15 @@ rule ingest_aero:
         [f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in AERO_TABLES],
     log:
         f"{LOGS}/{{dataset}}/ingest_aero.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("ingest"),
         raw=raw_dir,
         out=stage_dir("ingest"),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part aero"
@@ -59,15 +59,15 @@ rule ingest_structure:
         [f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in STRUCTURE_TABLES],
     log:
         f"{LOGS}/{{dataset}}/ingest_structure.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("ingest"),
         raw=raw_dir,
         out=stage_dir("ingest"),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part structure"

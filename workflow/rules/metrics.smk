@@ -15,18 +15,18 @@ rule ensembles:
         f"{PROCESSED}/{{dataset}}/metrics/ensembles.parquet",
     log:
         f"{LOGS}/{{dataset}}/ensembles.log",
+    conda:
+        "../envs/pipeline.yaml"
+    threads: 2
+    resources:
+        mem_mb=3000,
+        runtime=30,
     params:
         code=code("ensembles"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         cases=lambda wc: claim_cases_json(wc.dataset),
         claims=lambda wc: claims_json(wc.dataset),
-    threads: 2
-    resources:
-        mem_mb=3000,
-        runtime=30,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} ensembles --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --cases {params.cases:q} --options {params.claims:q} "
@@ -49,6 +49,11 @@ rule metrics:
         comparison=f"{PROCESSED}/{{dataset}}/metrics/comparison.parquet",
     log:
         f"{LOGS}/{{dataset}}/metrics.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=4000,
+        runtime=10,
     params:
         code=code("metrics"),
         raw=raw_dir,
@@ -56,11 +61,6 @@ rule metrics:
         out=stage_dir("metrics"),
         claims=lambda wc: claims_json(wc.dataset),
         roa=roa_flags,
-    resources:
-        mem_mb=4000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} metrics --dataset-dir {params.raw:q} "
         "--fit-dir {params.fit:q} --sim {input.sims:q} --ensembles {input.ensembles:q} "

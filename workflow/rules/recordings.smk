@@ -9,17 +9,18 @@ rule recordings:
         f"{PROCESSED}/{{dataset}}/recordings/{{case}}.rrd",
     log:
         f"{LOGS}/{{dataset}}/recordings/{{case}}.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=5,
     params:
         code=code("recordings"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
-        options=lambda wc: json.dumps(dataset_config(config, wc.dataset).get("recordings", {}),
-                                      sort_keys=True),
-    resources:
-        mem_mb=2000,
-        runtime=5,
-    conda:
-        "../envs/pipeline.yaml"
+        options=lambda wc: json.dumps(
+            dataset_config(config, wc.dataset).get("recordings", {}), sort_keys=True
+        ),
     shell:
         "python -m pipeline --log {log:q} recordings --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --sim {input.sim:q} --options {params.options:q} "

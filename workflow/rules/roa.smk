@@ -21,18 +21,18 @@ rule roa:
         ),
     log:
         f"{LOGS}/{{dataset}}/roa.log",
+    conda:
+        "../envs/pipeline.yaml"
+    threads: 2
+    resources:
+        mem_mb=3000,
+        runtime=roa_runtime,
     params:
         code=code("roa"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         cases=lambda wc: roa_cases_json(wc.dataset),
         options=lambda wc: roa_json(wc.dataset),
-    threads: 2
-    resources:
-        mem_mb=3000,
-        runtime=roa_runtime,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} roa --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --cases {params.cases:q} --options {params.options:q} "

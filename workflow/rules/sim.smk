@@ -10,15 +10,15 @@ rule warm_cache:
         f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
     log:
         f"{LOGS}/{{dataset}}/warm_cache.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("warm-cache"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} warm-cache --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --out {output:q}"
@@ -35,16 +35,16 @@ rule sim:
         f"{PROCESSED}/{{dataset}}/sim/{{case}}.nc",
     log:
         f"{LOGS}/{{dataset}}/sim/{{case}}.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=20,
     params:
         code=code("sim"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         options=lambda wc: case_options(wc.dataset, wc.case),
-    resources:
-        mem_mb=2000,
-        runtime=20,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} sim --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --case {wildcards.case} --options {params.options:q} "

@@ -20,17 +20,17 @@ rule sweep_chunk:
         f"{PROCESSED}/{{dataset}}/sweeps/{{sweep}}/chunks/{{chunk}}.parquet",
     log:
         f"{LOGS}/{{dataset}}/sweeps/{{sweep}}/chunk_{{chunk}}.log",
+    conda:
+        "../envs/pipeline.yaml"
+    threads: 2
+    resources:
+        mem_mb=chunk_mem_mb,
+        runtime=chunk_runtime,
     params:
         code=code("sweep-chunk"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         spec=lambda wc: sweep_json(wc.dataset, wc.sweep),
-    threads: 2
-    resources:
-        mem_mb=chunk_mem_mb,
-        runtime=chunk_runtime,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} sweep-chunk --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --spec {params.spec:q} --chunk {wildcards.chunk} "
@@ -46,15 +46,15 @@ rule sweep_gather:
         summary=f"{PROCESSED}/{{dataset}}/sweeps/{{sweep}}/summary.png",
     log:
         f"{LOGS}/{{dataset}}/sweeps/{{sweep}}/gather.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         code=code("sweep-gather"),
         spec=lambda wc: sweep_json(wc.dataset, wc.sweep),
         out=lambda wc, output: os.path.dirname(output.metrics),
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../envs/pipeline.yaml"
     shell:
         "python -m pipeline --log {log:q} sweep-gather --spec {params.spec:q} "
         "--chunks {input.chunks:q} --out-dir {params.out:q}"
