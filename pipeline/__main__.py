@@ -279,11 +279,27 @@ def _cmd_sweep_gather(a: argparse.Namespace) -> None:
         log.info("wrote %s", p)
 
 
+def package_version() -> str:
+    """The installed package's version (its metadata: what pip installed); the source's
+    ``__version__`` with a note when the package runs from a folder it was not installed
+    from (a conda environment of the workflow, a copy of the sources)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from . import __version__
+
+    try:
+        return version("airship-servoelastic-pipeline")
+    except PackageNotFoundError:
+        return f"{__version__} (not installed: the source's __version__)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line: one subcommand per stage, each calling the stage's function with
     the arguments its Snakemake rule passes (``python -m pipeline <stage> --help``)."""
     p = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"%(prog)s {package_version()}",
+                   help="print the package's version (its installed metadata) and exit")
     p.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     p.add_argument("--log", type=Path, help="also write the log to this file (Snakemake's log:)")
     sub = p.add_subparsers(dest="stage", required=True, metavar="stage")
@@ -324,21 +340,26 @@ def build_parser() -> argparse.ArgumentParser:
                    "is not given (default: the ingest folder's parent's name)")
     s.add_argument("--case", required=True, help="case name (config.yaml cases)")
     s.add_argument("--options", help="the case's configuration, as JSON")
-    s.add_argument("--config", type=Path, default=Path("config.yaml"))
+    s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                   help="configuration file, when --options is not given")
     s.add_argument("--out", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
     s.set_defaults(func=_cmd_sim)
 
     s = sub.add_parser("warm-cache", help="compile the simulation once (numba's cache) before "
                        "parallel jobs would each compile it")
-    s.add_argument("--ingest-dir", required=True, type=Path)
-    s.add_argument("--fit-dir", required=True, type=Path)
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (vehicle.json)")
+    s.add_argument("--fit-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/fit/ (aero_table.nc, modal_basis.nc)")
     s.add_argument("--out", required=True, type=Path,
                    help="a marker (JSON: the time of each compiled path, s)")
     s.set_defaults(func=_cmd_warm_cache)
 
     s = sub.add_parser("metrics", help="metrics and the paper's claims over the cases")
-    s.add_argument("--dataset-dir", required=True, type=Path)
-    s.add_argument("--fit-dir", required=True, type=Path)
+    s.add_argument("--dataset-dir", required=True, type=Path,
+                   help="data/raw/<dataset>/ (its name names the dataset in the tables)")
+    s.add_argument("--fit-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/fit/ (modal_basis.nc)")
     s.add_argument("--sim", required=True, type=Path, nargs="+", help="sim/<case>.nc files")
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/metrics/")
     s.add_argument("--ensembles", type=Path,
@@ -391,8 +412,10 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("figures", help="PNG figures of the FSI data, the fit and the cases")
     s.add_argument("--ingest-dir", required=True, type=Path,
                    help="data/processed/<dataset>/ingest/ (tables and vehicle.json)")
-    s.add_argument("--fit-dir", required=True, type=Path)
-    s.add_argument("--sim-dir", required=True, type=Path)
+    s.add_argument("--fit-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/fit/ (the table, its fit quality, the basis)")
+    s.add_argument("--sim-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/sim/ (every <case>.nc in it)")
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/figures/")
     s.set_defaults(func=_cmd_figures)
 
@@ -412,7 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--options", help="config.yaml's analysis section, as JSON")
         s.add_argument("--dataset", help="dataset name for config.yaml's overrides (default: "
                        "the one ingest recorded)")
-        s.add_argument("--config", type=Path, default=Path("config.yaml"))
+        s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                       help="configuration file, when --cases or --options is not given")
         if name == "analysis":
             s.add_argument("--out-dir", required=True, type=Path,
                            help="data/processed/<dataset>/analysis/")
@@ -431,9 +455,12 @@ def build_parser() -> argparse.ArgumentParser:
         s.set_defaults(func=func)
 
     s = sub.add_parser("report-tables", help="HTML tables for the Snakemake report")
-    s.add_argument("--dataset-dir", required=True, type=Path)
-    s.add_argument("--ingest-dir", required=True, type=Path)
-    s.add_argument("--metrics-dir", required=True, type=Path)
+    s.add_argument("--dataset-dir", required=True, type=Path,
+                   help="data/raw/<dataset>/ (its manifest, shown in the provenance table)")
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (vehicle.json, conditions.parquet)")
+    s.add_argument("--metrics-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/metrics/ (metrics, claims, comparison)")
     s.add_argument("--out-dir", required=True, type=Path, help="data/processed/<dataset>/report/")
     s.set_defaults(func=_cmd_report_tables)
 
@@ -447,14 +474,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="data/processed/<dataset>/recordings/<case>.rrd")
     s.add_argument("--options", help="the recordings section of the configuration, as JSON "
                    "(without it, config.yaml's for the dataset ingest recorded)")
-    s.add_argument("--config", type=Path, default=Path("config.yaml"))
+    s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                   help="configuration file, when --options is not given")
     s.set_defaults(func=_cmd_recordings)
 
     s = sub.add_parser("compare", help="the datasets side by side (data/processed/compare/)")
     s.add_argument("--dataset", nargs=3, action="append", required=True,
                    metavar=("NAME", "RAW_DIR", "PROCESSED_DIR"),
                    help="one dataset: its name, raw folder and processed folder")
-    s.add_argument("--out-dir", type=Path, required=True)
+    s.add_argument("--out-dir", type=Path, required=True,
+                   help="data/processed/compare/ (datasets.parquet, datasets.png)")
     s.set_defaults(func=_cmd_compare)
 
     s = sub.add_parser("provenance",
@@ -470,17 +499,22 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--dataset", help="dataset name for config.yaml, when --spec is not given")
         s.add_argument("--sweep", help="sweep name (config.yaml sweeps), when --spec is not given")
         s.add_argument("--spec", help="the resolved sweep (pipeline.sweeps.resolve), as JSON")
-        s.add_argument("--config", type=Path, default=Path("config.yaml"))
+        s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                       help="configuration file, when --spec is not given")
         if name == "sweep-chunk":
             s.add_argument("--ingest-dir", required=True, type=Path,
                            help="data/processed/<dataset>/ingest/ (vehicle.json)")
-            s.add_argument("--fit-dir", required=True, type=Path)
-            s.add_argument("--chunk", required=True, type=int)
+            s.add_argument("--fit-dir", required=True, type=Path,
+                           help="data/processed/<dataset>/fit/ (aero_table.nc, modal_basis.nc)")
+            s.add_argument("--chunk", required=True, type=int,
+                           help="which chunk of the sweep's cases, from 0 "
+                                "(pipeline.sweeps.n_chunks)")
             s.add_argument("--threads", type=int, help="numba threads (default: all cores)")
             s.add_argument("--out", required=True, type=Path,
                            help="data/processed/<dataset>/sweeps/<sweep>/chunks/<chunk>.parquet")
         else:
-            s.add_argument("--chunks", required=True, type=Path, nargs="+")
+            s.add_argument("--chunks", required=True, type=Path, nargs="+",
+                           help="every chunk's chunks/<chunk>.parquet (sweep-chunk's --out)")
             s.add_argument("--out-dir", required=True, type=Path,
                            help="data/processed/<dataset>/sweeps/<sweep>/")
         s.set_defaults(func=func)
