@@ -32,6 +32,13 @@ frequency, densified at the frequencies of the loop's poles):
   needs slycot's mu upper bound for that, which is not installed): conservative.
 
 Margins are NaN when the nominal closed loop is unstable (then they mean nothing).
+
+These are computed here, not by python-control's ``stability_margins``/``disk_margins``:
+the loop-at-a-time channels are frequency responses (L_i = 1 / S_ii - 1), not systems it
+could take, and its ``stability_margins`` misses a -180 deg crossing at the Nyquist
+frequency (where a PD loop behind a zero-order hold has its gain margin). On loops that
+both can take they agree (tests/test_margins.py: gain and phase margins within the grid's
+interpolation error, disk margins to rounding).
 """
 
 from __future__ import annotations

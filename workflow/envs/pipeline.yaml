@@ -23,7 +23,6 @@ dependencies:
       - pyyaml==6.0.4
       - jsonschema==4.26.0
       - matplotlib==3.11.2
-      - tqdm==4.70.1
       - pygments==2.21.0
       - numba==0.68.1
       - control==0.10.2
