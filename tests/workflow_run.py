@@ -72,6 +72,9 @@ IGNORE = shutil.ignore_patterns(".venv", ".git", ".snakemake", "logs", "processe
                                 ".ruff_cache", ".hypothesis")
 JOB = re.compile(r"^(?:local)?rule (\w+):\s*$")
 WILDCARDS = re.compile(r"^\s+wildcards: (.*)$")
+MESSAGE = re.compile(r"^Job \d+: (\w+)(?: (\w+=[^,\s]*(?:,\w+=[^,\s]*)*))?\s*$")
+"""A job's header line: the rule's message, its name and wildcards (workflow/rules/*.smk
+``message: "<rule> {wildcards}"``, Snakemake writes them ``k=v,k=v``)."""
 
 
 def env() -> dict:
@@ -94,9 +97,19 @@ def run(cmd: list[str], cwd: Path, timeout: float = CALL_GUARD_S) -> tuple[int, 
 
 
 def jobs(output: str) -> set[tuple[str, tuple[tuple[str, str], ...]]]:
-    """(rule, sorted wildcards) of every job a Snakemake run or dry run lists."""
+    """(rule, sorted wildcards) of every job a Snakemake run or dry run lists: from its
+    message line (``Job 12: sim case=ttc,dataset=reference``), or from the ``rule`` and
+    ``wildcards`` lines of a rule without a message."""
     found, rule, wc = set(), None, ()
     for line in output.splitlines():
+        msg = MESSAGE.match(line)
+        if msg:
+            if rule is not None:
+                found.add((rule, wc))
+            rule, wc = None, ()
+            kv = msg.group(2).split(",") if msg.group(2) else []
+            found.add((msg.group(1), tuple(sorted(tuple(x.split("=", 1)) for x in kv))))
+            continue
         m = JOB.match(line)
         if m:
             if rule is not None:
@@ -112,7 +125,8 @@ def jobs(output: str) -> set[tuple[str, tuple[tuple[str, str], ...]]]:
 
 
 def source_hash() -> str:
-    """The package's source hash now (the rules' code parameter), from a fresh process."""
+    """The package's source hash now (any edit of the package changes it; the rules' code
+    parameters hash the part each runs), from a fresh process."""
     return subprocess.run([sys.executable, "-c", "import pipeline; print(pipeline.SOURCE_HASH)"],
                           capture_output=True, text=True, check=True, cwd=REPO).stdout.strip()
 

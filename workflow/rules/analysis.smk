@@ -40,6 +40,8 @@ for _ds in [d for d in config["datasets"] if case_names(d)]:
             ingest=lambda wc, input: os.path.dirname(input.vehicle),
             fit=lambda wc, input: os.path.dirname(input.table),
             out=lambda wc, output: os.path.dirname(output[0]),
+        message:
+            f"analysis_{_ds}"
         shell:
             "OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 "
             "python -m pipeline --log {log:q} analysis --ingest-dir {params.ingest:q} "
@@ -89,6 +91,8 @@ rule analysis_report:
         figures=stage_dir("figures"),
         cases=lambda wc: analysis_cases_json(wc.dataset),
         options=lambda wc: analysis_json(wc.dataset),
+    message:
+        "analysis_report {wildcards}"
     shell:
         "OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 "
         "python -m pipeline --log {log:q} analysis-report --ingest-dir {params.ingest:q} "
@@ -101,3 +105,5 @@ rule analysis:
     """Target: the linear analysis of every dataset (snakemake analysis)."""
     input:
         [f for ds in config["datasets"] for f in analysis_targets(ds)],
+    message:
+        "analysis"

@@ -47,5 +47,7 @@ rule compare:
             f"--dataset {ds} {RAW}/{ds} {PROCESSED}/{ds}" for ds in config["datasets"]
         ),
         out=lambda wc, output: os.path.dirname(output.table),
+    message:
+        "compare"
     shell:
         "python -m pipeline --log {log:q} compare {params.datasets} --out-dir {params.out:q}"

@@ -33,6 +33,8 @@ rule figures:
         fit=stage_dir("fit"),
         sim=stage_dir("sim"),
         out=stage_dir("figures"),
+    message:
+        "figures {wildcards}"
     shell:
         "python -m pipeline --log {log:q} figures --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --sim-dir {params.sim:q} --out-dir {params.out:q}"
@@ -72,6 +74,8 @@ rule report_tables:
         ingest=stage_dir("ingest"),
         metrics=stage_dir("metrics"),
         out=stage_dir("report"),
+    message:
+        "report_tables {wildcards}"
     shell:
         "python -m pipeline --log {log:q} report-tables --dataset-dir {params.raw:q} "
         "--ingest-dir {params.ingest:q} --metrics-dir {params.metrics:q} "

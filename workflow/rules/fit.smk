@@ -23,6 +23,8 @@ rule fit_aero:
         ingest=stage_dir("ingest"),
         out=stage_dir("fit"),
         options=lambda wc: fit_options(wc.dataset, "steady", "aero"),
+    message:
+        "fit_aero {wildcards}"
     shell:
         "python -m pipeline --log {log:q} fit-aero --ingest-dir {params.ingest:q} "
         "--out-dir {params.out:q} --dataset-dir {params.raw:q} --options {params.options:q}"
@@ -48,6 +50,8 @@ rule fit_modal:
         ingest=stage_dir("ingest"),
         out=stage_dir("fit"),
         options=lambda wc: fit_options(wc.dataset, "modal_basis"),
+    message:
+        "fit_modal {wildcards}"
     shell:
         "python -m pipeline --log {log:q} fit-modal --ingest-dir {params.ingest:q} "
         "--out-dir {params.out:q} --options {params.options:q}"

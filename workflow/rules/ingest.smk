@@ -21,6 +21,8 @@ rule ingest_vehicle:
         code=code("ingest"),
         raw=raw_dir,
         out=stage_dir("ingest"),
+    message:
+        "ingest_vehicle {wildcards}"
     shell:
         "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part vehicle"
@@ -44,6 +46,8 @@ rule ingest_aero:
         code=code("ingest"),
         raw=raw_dir,
         out=stage_dir("ingest"),
+    message:
+        "ingest_aero {wildcards}"
     shell:
         "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part aero"
@@ -68,6 +72,8 @@ rule ingest_structure:
         code=code("ingest"),
         raw=raw_dir,
         out=stage_dir("ingest"),
+    message:
+        "ingest_structure {wildcards}"
     shell:
         "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part structure"

@@ -27,6 +27,8 @@ rule ensembles:
         fit=stage_dir("fit"),
         cases=lambda wc: claim_cases_json(wc.dataset),
         claims=lambda wc: claims_json(wc.dataset),
+    message:
+        "ensembles {wildcards}"
     shell:
         "python -m pipeline --log {log:q} ensembles --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --cases {params.cases:q} --options {params.claims:q} "
@@ -61,6 +63,8 @@ rule metrics:
         out=stage_dir("metrics"),
         claims=lambda wc: claims_json(wc.dataset),
         roa=roa_flags,
+    message:
+        "metrics {wildcards}"
     shell:
         "python -m pipeline --log {log:q} metrics --dataset-dir {params.raw:q} "
         "--fit-dir {params.fit:q} --sim {input.sims:q} --ensembles {input.ensembles:q} "

@@ -21,6 +21,8 @@ rule recordings:
         options=lambda wc: json.dumps(
             dataset_config(config, wc.dataset).get("recordings", {}), sort_keys=True
         ),
+    message:
+        "recordings {wildcards}"
     shell:
         "python -m pipeline --log {log:q} recordings --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --sim {input.sim:q} --options {params.options:q} "

@@ -33,6 +33,8 @@ rule roa:
         fit=stage_dir("fit"),
         cases=lambda wc: roa_cases_json(wc.dataset),
         options=lambda wc: roa_json(wc.dataset),
+    message:
+        "roa {wildcards}"
     shell:
         "python -m pipeline --log {log:q} roa --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --cases {params.cases:q} --options {params.options:q} "

@@ -19,6 +19,8 @@ rule warm_cache:
         code=code("warm-cache"),
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
+    message:
+        "warm_cache {wildcards}"
     shell:
         "python -m pipeline --log {log:q} warm-cache --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --out {output:q}"
@@ -45,6 +47,8 @@ rule sim:
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         options=lambda wc: case_options(wc.dataset, wc.case),
+    message:
+        "sim {wildcards}"
     shell:
         "python -m pipeline --log {log:q} sim --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --case {wildcards.case} --options {params.options:q} "

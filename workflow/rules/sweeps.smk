@@ -31,6 +31,8 @@ rule sweep_chunk:
         ingest=stage_dir("ingest"),
         fit=stage_dir("fit"),
         spec=lambda wc: sweep_json(wc.dataset, wc.sweep),
+    message:
+        "sweep_chunk {wildcards}"
     shell:
         "python -m pipeline --log {log:q} sweep-chunk --ingest-dir {params.ingest:q} "
         "--fit-dir {params.fit:q} --spec {params.spec:q} --chunk {wildcards.chunk} "
@@ -55,6 +57,8 @@ rule sweep_gather:
         code=code("sweep-gather"),
         spec=lambda wc: sweep_json(wc.dataset, wc.sweep),
         out=lambda wc, output: os.path.dirname(output.metrics),
+    message:
+        "sweep_gather {wildcards}"
     shell:
         "python -m pipeline --log {log:q} sweep-gather --spec {params.spec:q} "
         "--chunks {input.chunks:q} --out-dir {params.out:q}"

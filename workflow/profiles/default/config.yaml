@@ -9,7 +9,13 @@ resources:
   - mem_mb=16000              # total over concurrent jobs
 keep-going: true              # one failed case does not stop the other jobs of a sweep
 rerun-incomplete: true
-printshellcmds: true
+# A quiet, informative log: each job one line, its rule and wildcards (the rules'
+# `message:`), without the file lists of its inputs, outputs and reasons (up to 10,000
+# characters a job) nor its shell command; a failed job's error shows its command, and its
+# log below it. `--quiet progress` on the command line shows the reasons again.
+printshellcmds: false
+quiet: [reason]
+show-failed-logs: true
 rerun-triggers: [mtime, params, input, code, software-env]
 default-resources:
   - mem_mb=1000
