@@ -8,14 +8,16 @@ covers the files of that closure, every parent package's ``__init__.py`` (import
 runs them) and the package's YAML files (the option schemas). Editing the figures' code
 then reruns the figures, not the ingest, fit and simulations.
 
-The closure is read from the sources (``ast``), without importing them: about 0.1 s for
-every command, computed once when the workflow starts.
+The closure is read from the sources without importing them (their import lines; the
+command line's functions parsed with ``ast``): about 0.3 s for every command together,
+computed once when the workflow starts.
 """
 
 from __future__ import annotations
 
 import ast
 import hashlib
+import re
 from functools import cache
 from pathlib import Path
 
@@ -56,11 +58,43 @@ def _imported(nodes, name: str, is_package: bool, root: Path) -> set[str]:
 
 
 @cache
+def _tree(path: Path) -> ast.Module:
+    return ast.parse(path.read_bytes(), filename=str(path))
+
+
+_FROM = re.compile(r"^[ \t]*from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)", re.M)
+_IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n]*)", re.M)
+
+
+def _names(text: str) -> list[str]:
+    """The imported names of an import list (``a as b, c`` or a parenthesised one, comments
+    and aliases dropped)."""
+    text = re.sub(r"#[^\n]*", "", text).replace("(", " ").replace(")", " ")
+    words = (part.split() for part in text.replace("\\", " ").split(","))
+    return [w[0] for w in words if w and re.fullmatch(r"[\w.]+", w[0])]
+
+
+def scanned_imports(text: str) -> list[ast.stmt]:
+    """The import statements of a module's source, found line by line (a regular
+    expression, 20 times faster than parsing it): every ``import`` and ``from ... import``
+    at the start of a line, at any indentation. A line of a docstring that reads like an
+    import counts too, which can only add a module to a hash, never leave one out
+    (tests/test_code_hash.py checks every module against the parsed source)."""
+    out: list[ast.stmt] = []
+    for m in _FROM.finditer(text):
+        out.append(ast.ImportFrom(module=m.group(2) or None, level=len(m.group(1)),
+                                  names=[ast.alias(name=n) for n in _names(m.group(3))]))
+    for m in _IMPORT.finditer(text):
+        out.append(ast.Import(names=[ast.alias(name=n) for n in _names(m.group(1))]))
+    return out
+
+
+@cache
 def module_imports(name: str, root: Path = ROOT) -> frozenset[str]:
     """The package's modules that module ``name`` imports anywhere in its source."""
     path = module_file(name, root)
-    tree = ast.parse(path.read_bytes(), filename=str(path))
-    return frozenset(_imported(ast.walk(tree), name, path.name == "__init__.py", root))
+    nodes = scanned_imports(path.read_text(encoding="utf-8"))
+    return frozenset(_imported(nodes, name, path.name == "__init__.py", root))
 
 
 def closure(entries: set[str], root: Path = ROOT) -> set[str]:
@@ -82,21 +116,27 @@ def closure(entries: set[str], root: Path = ROOT) -> set[str]:
     return seen
 
 
+@cache
+def _command_functions() -> dict[str, str]:
+    """Subcommand -> the name of the function of pipeline/__main__.py it calls."""
+    from pipeline.__main__ import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "stage")
+    return {c: p.get_default("func").__name__ for c, p in sub.choices.items()}
+
+
 def command_entries(command: str, root: Path = ROOT) -> set[str]:
     """The modules ``python -m pipeline <command>`` starts from: __main__ with its
     module-level imports, and what the command's function and the helpers of __main__ it
     calls import. The command's function is found through the parser (its ``func``
     default), so a new subcommand needs nothing here."""
-    from pipeline.__main__ import build_parser
-
-    sub = next(a for a in build_parser()._actions if a.dest == "stage")
-    if command not in sub.choices:
+    functions = _command_functions()
+    if command not in functions:
         raise KeyError(f"no subcommand {command!r} of python -m pipeline "
-                       f"(there are {sorted(sub.choices)})")
-    func = sub.choices[command].get_default("func").__name__
+                       f"(there are {sorted(functions)})")
+    func = functions[command]
     main = f"{root.name}.__main__"
-    path = module_file(main, root)
-    tree = ast.parse(path.read_bytes(), filename=str(path))
+    tree = _tree(module_file(main, root))
     functions = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
     entries = {main} | _imported(tree.body, main, False, root)
     done: set[str] = set()
@@ -106,7 +146,7 @@ def command_entries(command: str, root: Path = ROOT) -> set[str]:
         if f in done or f not in functions:
             continue
         done.add(f)
-        body = list(ast.walk(functions[f]))
+        body = list(ast.walk(functions[f]))  # calls too: the helpers of __main__ it uses
         entries |= _imported(body, main, False, root)
         todo += [n.func.id for n in body
                  if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)]

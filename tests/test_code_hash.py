@@ -108,3 +108,27 @@ def test_every_rule_hashes_the_command_it_runs():
                 assert runs[0] in COMMANDS
                 seen += 1
     assert seen >= 17  # every stage rule
+
+
+def test_the_import_scan_finds_every_import_the_parser_finds():
+    """module_imports reads import lines with a regular expression (fast); for every module
+    of the package it finds at least what Python's parser finds (more only from a docstring
+    line that reads like an import: harmless, a module more in a hash)."""
+    for f in sorted(ch.ROOT.rglob("*.py")):
+        name = ".".join(f.relative_to(ch.ROOT.parent).with_suffix("").parts)
+        name = name.removesuffix(".__init__")
+        parsed = ch._imported(ast.walk(ast.parse(f.read_bytes())), name,
+                              f.name == "__init__.py", ch.ROOT)
+        assert parsed <= ch.module_imports(name), (name, parsed - ch.module_imports(name))
+
+
+def test_the_import_scan_reads_every_form_of_import():
+    text = ("import os\nimport pipeline.io as pio, pipeline.errors\n"
+            "from . import config\nfrom ..sim import (\n    loop,  # the loop\n    plant,\n)\n"
+            "def f():\n    from .fit.stage import run_aero as r\n")
+    got = [(type(n).__name__, getattr(n, "module", None), getattr(n, "level", 0),
+            [a.name for a in n.names]) for n in ch.scanned_imports(text)]
+    assert sorted(got, key=str) == sorted([
+        ("ImportFrom", None, 1, ["config"]), ("ImportFrom", "sim", 2, ["loop", "plant"]),
+        ("ImportFrom", "fit.stage", 1, ["run_aero"]), ("Import", None, 0, ["os"]),
+        ("Import", None, 0, ["pipeline.io", "pipeline.errors"])], key=str)
