@@ -16,8 +16,8 @@
 #   which the SLURM test runs again.
 #
 # The test suite runs it once per session on a copy of the repository (tests/workflow_run.py;
-# tests/test_lint.py plans it with `snakemake -n`). A case or sweep added to config.yaml
-# needs its entry here (tests/test_lint.py says which is missing).
+# tests/test_workflow.py plans it with `snakemake -n`). A case or sweep added to config.yaml
+# needs its entry here (tests/test_workflow.py says which is missing).
 cases:
   open_loop_low: {duration_s: 4.0}
   open_loop_high: {duration_s: 4.0}
