@@ -142,12 +142,17 @@ def test_the_short_test_run_shortens_every_case_and_sweep():
 
 def test_the_short_test_run_plans_its_cases():
     """`snakemake -n --configfile .test/config.yaml` (the suite's run, planned): the
-    simulations of each dataset are its run_cases, the tiny sweep is two chunks, and every
-    stage of the workflow has a job."""
+    simulations of each dataset are its run_cases, the tiny sweep is two chunks, every
+    stage of the workflow has a job, and the log is quiet."""
     r = subprocess.run([SNAKEMAKE, "-n", "--forceall", "--configfile", SMOKE_FILE], cwd=REPO,
                        capture_output=True, text=True, timeout=300)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
+    # workflow/profiles/default applies without --profile, and its job headers are one line
+    # each, without the file lists (up to 10,347 characters a job without it)
+    assert "workflow specific profile workflow/profiles/default" in out
+    longest = max(out.splitlines(), key=len)
+    assert len(longest) < 1000, longest[:300]
     planned = jobs(out)
     sims = {(dict(wc)["dataset"], dict(wc)["case"]) for rule, wc in planned if rule == "sim"}
     assert sims == {(d, c) for d, cs in RUN_CASES.items() for c in cs}
