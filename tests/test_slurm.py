@@ -1,9 +1,9 @@
 """The SLURM profile, for real: a single-node cluster on localhost (munged, slurmctld,
 slurmd; tests/slurm_cluster.py) runs the workflow through
-``snakemake --profile workflow/profiles/slurm``, and the gathered metrics must equal
-those of the same workflow run locally: the shared README run (tests/workflow_run.py,
-Snakemake's local executor; tests/test_interruption.py checks workflow/profiles/local
-on its finished tree).
+``snakemake --workflow-profile workflow/profiles/slurm`` (in place of
+workflow/profiles/default), and the gathered metrics must equal those of the same workflow
+run locally: the shared README run (tests/workflow_run.py, Snakemake's local executor with
+workflow/profiles/default).
 
 One command (as root, after ``scripts/system-deps.sh``)::
 
@@ -25,7 +25,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 from slurm_cluster import ETC_CONF, ClusterUnavailableError, SlurmCluster, marked_pids, unavailable
-from workflow_run import TINY, TINY_SWEEP, TINY_TABLE, copy_tree
+from workflow_run import SMOKE_FILE, TINY, TINY_SWEEP, TINY_TABLE, copy_tree
 
 from conftest import REPO
 
@@ -56,8 +56,10 @@ VOLATILE = ["wall_time_s"]  # machine-dependent columns (if any), left out of th
 
 
 def _snakemake(workdir: Path, profile: str, *args: str) -> list[str]:
-    return [SNAKEMAKE, "--snakefile", str(workdir / "Snakefile"), "--directory", str(workdir),
-            "--configfile", str(workdir / "smoke.yaml"), "--profile", str(PROFILES / profile),
+    return [SNAKEMAKE, "--snakefile", str(workdir / "workflow" / "Snakefile"),
+            "--directory", str(workdir),
+            "--configfile", str(workdir / SMOKE_FILE), "--workflow-profile",
+            str(PROFILES / profile),
             *args]
 
 

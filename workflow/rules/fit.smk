@@ -12,18 +12,22 @@ rule fit_aero:
         points=f"{PROCESSED}/{{dataset}}/fit/aero_fit_points.parquet",
     log:
         f"{LOGS}/{{dataset}}/fit_aero.log",
-    params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        options=lambda wc: fit_options(wc.dataset, "steady", "aero"),
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code("fit-aero"),
+        raw=raw_dir,
+        ingest=stage_dir("ingest"),
+        out=stage_dir("fit"),
+        options=lambda wc: fit_options(wc.dataset, "steady", "aero"),
+    message:
+        "fit_aero {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} fit-aero '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/fit "
-        "--dataset-dir {params.raw:q} --options {params.options:q}"
+        "python -m pipeline --log {log:q} fit-aero --ingest-dir {params.ingest:q} "
+        "--out-dir {params.out:q} --dataset-dir {params.raw:q} --options {params.options:q}"
 
 
 rule fit_modal:
@@ -36,13 +40,18 @@ rule fit_modal:
         f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
     log:
         f"{LOGS}/{{dataset}}/fit_modal.log",
-    params:
-        code=CODE,
-        options=lambda wc: fit_options(wc.dataset, "modal_basis"),
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code("fit-modal"),
+        ingest=stage_dir("ingest"),
+        out=stage_dir("fit"),
+        options=lambda wc: fit_options(wc.dataset, "modal_basis"),
+    message:
+        "fit_modal {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} fit-modal '
-        "--ingest-dir {PROCESSED}/{wildcards.dataset}/ingest "
-        "--out-dir {PROCESSED}/{wildcards.dataset}/fit --options {params.options:q}"
+        "python -m pipeline --log {log:q} fit-modal --ingest-dir {params.ingest:q} "
+        "--out-dir {params.out:q} --options {params.options:q}"

@@ -12,15 +12,19 @@ rule ingest_vehicle:
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
     log:
         f"{LOGS}/{{dataset}}/ingest_vehicle.log",
-    params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        out=lambda wc: f"{PROCESSED}/{wc.dataset}/ingest",
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        code=code("ingest"),
+        raw=raw_dir,
+        out=stage_dir("ingest"),
+    message:
+        "ingest_vehicle {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} '
+        "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part vehicle"
 
 
@@ -33,15 +37,19 @@ rule ingest_aero:
         [f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in AERO_TABLES],
     log:
         f"{LOGS}/{{dataset}}/ingest_aero.log",
-    params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        out=lambda wc: f"{PROCESSED}/{wc.dataset}/ingest",
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code("ingest"),
+        raw=raw_dir,
+        out=stage_dir("ingest"),
+    message:
+        "ingest_aero {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} '
+        "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part aero"
 
 
@@ -55,13 +63,17 @@ rule ingest_structure:
         [f"{PROCESSED}/{{dataset}}/ingest/{t}.parquet" for t in STRUCTURE_TABLES],
     log:
         f"{LOGS}/{{dataset}}/ingest_structure.log",
-    params:
-        code=CODE,
-        raw=lambda wc: f"{RAW}/{wc.dataset}",
-        out=lambda wc: f"{PROCESSED}/{wc.dataset}/ingest",
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code("ingest"),
+        raw=raw_dir,
+        out=stage_dir("ingest"),
+    message:
+        "ingest_structure {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} '
+        "python -m pipeline --log {log:q} ingest --dataset-dir {params.raw:q} "
         "--out-dir {params.out:q} --part structure"

@@ -10,15 +10,20 @@ rule warm_cache:
         f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
     log:
         f"{LOGS}/{{dataset}}/warm_cache.log",
-    params:
-        code=CODE,
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        code=code("warm-cache"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
+    message:
+        "warm_cache {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} warm-cache --ingest-dir '
-        "{PROCESSED}/{wildcards.dataset}/ingest --fit-dir {PROCESSED}/{wildcards.dataset}/fit "
-        "--out {output:q}"
+        "python -m pipeline --log {log:q} warm-cache --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --out {output:q}"
 
 
 rule sim:
@@ -32,14 +37,20 @@ rule sim:
         f"{PROCESSED}/{{dataset}}/sim/{{case}}.nc",
     log:
         f"{LOGS}/{{dataset}}/sim/{{case}}.log",
-    params:
-        code=CODE,
-        options=lambda wc: case_options(wc.dataset, wc.case),
-        output=json.dumps(config.get("sim_output", {}), sort_keys=True),
+    conda:
+        "../envs/pipeline.yaml"
     resources:
         mem_mb=2000,
         runtime=20,
+    params:
+        code=code("sim"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
+        options=lambda wc: case_options(wc.dataset, wc.case),
+        output=json.dumps(config.get("sim_output", {}), sort_keys=True),
+    message:
+        "sim {wildcards}"
     shell:
-        '"{PY}" -m pipeline --log {log:q} sim --ingest-dir {PROCESSED}/{wildcards.dataset}/ingest '
-        "--fit-dir {PROCESSED}/{wildcards.dataset}/fit --case {wildcards.case} "
-        "--options {params.options:q} --output-options {params.output:q} --out {output:q}"
+        "python -m pipeline --log {log:q} sim --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --case {wildcards.case} --options {params.options:q} "
+        "--output-options {params.output:q} --out {output:q}"

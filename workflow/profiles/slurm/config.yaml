@@ -1,5 +1,6 @@
 # Snakemake 9 profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in
-# pyproject.toml). Use:  snakemake --profile workflow/profiles/slurm [targets]
+# pyproject.toml). Use:  snakemake --workflow-profile workflow/profiles/slurm [targets]
+# (in place of workflow/profiles/default; docs/cluster.md)
 # Keys are Snakemake's long command-line options; a command-line option overrides the
 # same key here. docs/cluster.md explains every choice.
 executor: slurm
@@ -7,7 +8,13 @@ jobs: 50                      # SLURM jobs in flight at once
 latency-wait: 60              # shared file systems show outputs late
 keep-going: true              # one failed case does not stop the other jobs of a sweep
 rerun-incomplete: true
-printshellcmds: true
+# A quiet, informative log: each job one line, its rule and wildcards (the rules'
+# `message:`), without the file lists of its inputs, outputs and reasons (up to 10,000
+# characters a job) nor its shell command; a failed job's error shows its command, and its
+# log below it. `--quiet progress` on the command line shows the reasons again.
+printshellcmds: false
+quiet: [reason]
+show-failed-logs: true
 rerun-triggers: [mtime, params, input, code, software-env]
 
 # --- the one trap -----------------------------------------------------------------

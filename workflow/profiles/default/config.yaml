@@ -1,5 +1,7 @@
-# Snakemake 9 profile for one machine (this one: 2 cores, 24 GiB).
-# Use:  snakemake --profile workflow/profiles/local [targets]
+# Snakemake 9 profile for one machine (this one: 2 cores, 24 GiB). Snakemake reads it for
+# every run of this workflow (its workflow profile, workflow/profiles/default) without being
+# told; `--workflow-profile workflow/profiles/slurm` replaces it, `--workflow-profile none`
+# drops it.
 # The same per-rule resources as workflow/profiles/slurm, so a run here schedules what a
 # cluster run would, and the memory cap keeps concurrent jobs inside RAM.
 cores: 2
@@ -7,7 +9,13 @@ resources:
   - mem_mb=16000              # total over concurrent jobs
 keep-going: true              # one failed case does not stop the other jobs of a sweep
 rerun-incomplete: true
-printshellcmds: true
+# A quiet, informative log: each job one line, its rule and wildcards (the rules'
+# `message:`), without the file lists of its inputs, outputs and reasons (up to 10,000
+# characters a job) nor its shell command; a failed job's error shows its command, and its
+# log below it. `--quiet progress` on the command line shows the reasons again.
+printshellcmds: false
+quiet: [reason]
+show-failed-logs: true
 rerun-triggers: [mtime, params, input, code, software-env]
 default-resources:
   - mem_mb=1000
