@@ -2,7 +2,7 @@
 # when the workflow starts.
 
 # Dataset folders under raw_root; each is processed independently.
-datasets: [reference, skyship_b]
+datasets: [reference, skyship_b, lowalt_a]
 raw_root: data/raw
 processed_root: data/processed
 log_root: logs
@@ -168,3 +168,10 @@ dataset_overrides:
     # run flagged (every artifact reports the fraction outside the table), not refused, so
     # that both datasets fly the same cases (docs/simulation.md, the aerodynamic table's range)
     case_defaults: {outside_table: flag}
+  # The third (docs/lowalt_a_dataset.md): a low-altitude vehicle at 1 km, FSI conditions on
+  # a full grid of 3 to 30 m/s (the default cubic fit; the 5 m/s track inside the table),
+  # the same reduced cases; its region of attraction 8 starts per closed-loop case (not
+  # the 64 of sec_lqr elsewhere): 24 runs, fewer than skyship_b's 80
+  lowalt_a:
+    run_cases: [open_loop_low, ttc, sec, sec_lqr]
+    roa: {n_starts_by_case: {sec_lqr: 8}}

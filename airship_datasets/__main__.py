@@ -29,6 +29,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder to write (replaced when complete)")
     s.add_argument("--nodes", type=int, default=None, help="surface-mesh nodes")
     s.add_argument("--seed", type=int, default=None, help="random seed")
+    s = sub.add_parser("lowalt_a", help="a 45 m low-altitude vehicle, 1 km, 5-30 m/s "
+                       "(data/raw/lowalt_a, docs/lowalt_a_dataset.md)")
+    s.add_argument("--out-dir", type=Path, default=Path("data/raw/lowalt_a"),
+                   help="folder to write (replaced when complete)")
     s = sub.add_parser("vehicle", help="a plausible random vehicle drawn from a seed "
                        "(docs/generated_vehicles.md)")
     s.add_argument("--seed", type=int, required=True, help="the draw's seed")
@@ -47,6 +51,10 @@ def main(argv: list[str] | None = None) -> int:
         from .generate import generate
 
         generate(a.out_dir, n_nodes=a.nodes, seed=a.seed, name=a.name)
+    elif a.dataset == "lowalt_a":
+        from . import third
+
+        third.generate(a.out_dir)
     elif a.dataset == "vehicle":
         from .vehicles import describe, draw, write
 

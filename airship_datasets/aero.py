@@ -575,6 +575,46 @@ class AeroelasticModel:
         rot[..., 2] = slope[..., 1]
         return disp, rot
 
+    def divergence_q_pa(self, V: float = 10.0, n_iter: int = 200, rtol: float = 1e-6) -> float:
+        """Static aeroelastic divergence pressure of this structure, Pa.
+
+        The equilibrium :meth:`solve` iterates is x = q T(x) (x the stations'
+        displacements and rotations, T the loads per unit q fed through the structure);
+        it diverges where q times the spectral radius of T's linearisation about the
+        undeformed hull at zero incidence reaches 1: q_D = 1 / rho(dT/dx), found by power
+        iteration on a small finite-difference perturbation (the Munk moment is linear in
+        the incidence there; the viscous cross-flow, quadratic, does not contribute). V
+        only sets the axial drag's Reynolds number.
+        """
+        n = self._n_st
+        direction = np.array([[1.0, 0.0, 0.0]])
+        cd0 = np.asarray(self.params.cd0_breakdown(np.array([float(V)]))["total"],
+                         dtype=float).reshape(1)
+        zero = np.zeros((1, n, 3))
+
+        def t(disp, rot):
+            return self._section_state(self._loads(direction, cd0, disp, rot)[2])
+
+        d0, r0 = t(zero, zero)
+        rng = np.random.default_rng(0)
+        x = rng.standard_normal((2, n, 3))
+        x[:, :, 0] = 0.0  # axial: no aeroelastic feedback
+        x /= np.linalg.norm(x)
+        eps = 1e-5 / max(float(self.params.hull.length_m), 1.0)  # rotations of ~1e-5 rad
+        lam = 0.0
+        for _ in range(n_iter):
+            d1, r1 = t(eps * x[0][None], eps * x[1][None])
+            y = np.stack([(d1 - d0)[0], (r1 - r0)[0]]) / eps
+            new = float(np.linalg.norm(y))
+            if new == 0.0:
+                return math.inf
+            x = y / new
+            if abs(new - lam) <= rtol * new:
+                return 1.0 / new
+            lam = new
+        raise RuntimeError(f"divergence pressure: power iteration did not settle in {n_iter} "
+                           f"iterations (last spectral radius {lam:.4g} 1/Pa)")
+
     # ---- aerodynamics ---------------------------------------------------------------------
 
     def _loads(self, direction: np.ndarray, cd0: np.ndarray, disp: np.ndarray,
@@ -901,16 +941,23 @@ MONITOR_NOISE_FLOOR_M = 2e-6
 
 
 def transient_period_s(V: float | np.ndarray,
-                       first_mode_hz: float = FIRST_MODE_HZ) -> float | np.ndarray:
+                       first_mode_hz: float = FIRST_MODE_HZ, *,
+                       density_kg_m3: float = RHO_KG_M3,
+                       divergence_q_pa: float = DIVERGENCE_Q_PA) -> float | np.ndarray:
     """Period of the decaying FSI oscillation, s: 2 pi / omega_d.
 
     omega_n = 2 pi f1 sqrt(1 - q / q_D) (the destabilising Munk aerodynamic
-    stiffness lowers the frequency with the dynamic pressure q),
-    omega_d = omega_n sqrt(1 - zeta^2). About 0.80 s at 5 m/s, 0.89 s at 20 m/s.
+    stiffness lowers the frequency with the dynamic pressure q = rho V^2 / 2),
+    omega_d = omega_n sqrt(1 - zeta^2). About 0.80 s at 5 m/s, 0.89 s at 20 m/s
+    (the defaults: 20 km density, q_D = 120 Pa; a vehicle may pass its own density
+    and divergence pressure, :meth:`AeroelasticModel.divergence_q_pa`).
     """
     V = np.asarray(V, dtype=float)
-    q = 0.5 * RHO_KG_M3 * V**2
-    wn = 2.0 * np.pi * first_mode_hz * np.sqrt(1.0 - q / DIVERGENCE_Q_PA)
+    q = 0.5 * density_kg_m3 * V**2
+    if np.any(q >= divergence_q_pa):
+        raise ValueError(f"dynamic pressure {float(np.max(q)):.4g} Pa reaches the divergence "
+                         f"pressure q_D = {divergence_q_pa:.4g} Pa: no FSI oscillation")
+    wn = 2.0 * np.pi * first_mode_hz * np.sqrt(1.0 - q / divergence_q_pa)
     wd = wn * np.sqrt(1.0 - transient_damping_ratio(V) ** 2)
     out = 2.0 * np.pi / wd
     return float(out) if out.ndim == 0 else out
@@ -922,10 +969,12 @@ def transient_damping_ratio(V: float | np.ndarray) -> float | np.ndarray:
     return float(out) if np.ndim(out) == 0 else out
 
 
-def _mode(V: float, first_mode_hz: float = FIRST_MODE_HZ) -> tuple[float, float]:
-    """(decay rate sigma 1/s, damped angular frequency omega_d rad/s) at airspeed V."""
+def _mode(V: float, first_mode_hz: float = FIRST_MODE_HZ,
+          **transient: float) -> tuple[float, float]:
+    """(decay rate sigma 1/s, damped angular frequency omega_d rad/s) at airspeed V
+    (``transient``: density_kg_m3, divergence_q_pa of :func:`transient_period_s`)."""
     zeta = transient_damping_ratio(V)
-    wd = 2.0 * np.pi / transient_period_s(V, first_mode_hz)
+    wd = 2.0 * np.pi / transient_period_s(V, first_mode_hz, **transient)
     wn = wd / math.sqrt(1.0 - zeta**2)
     return zeta * wn, wd
 
@@ -934,7 +983,8 @@ def coefficient_history(steady: Mapping[str, float], scale: Mapping[str, float],
                         rng: np.random.Generator,
                         baseline: Mapping[str, float] | None = None, n_steps: int = N_STEPS,
                         dt: float = TIME_STEP_S,
-                        first_mode_hz: float = FIRST_MODE_HZ) -> dict[str, np.ndarray]:
+                        first_mode_hz: float = FIRST_MODE_HZ,
+                        **transient: float) -> dict[str, np.ndarray]:
     """Synthetic FSI convergence history of the coefficients (paper Fig. 5).
 
     c(t) = c_s + A e^(-sigma t) cos(omega_d t + phi) + B e^(-t / 0.04 s) + n(t),
@@ -958,13 +1008,15 @@ def coefficient_history(steady: Mapping[str, float], scale: Mapping[str, float],
         Zero-incidence values c_0 at the same V; None: zero.
     n_steps, dt : int, float
         Coupling steps (rows are 0..n_steps) and step, s.
+    **transient : float
+        ``density_kg_m3``, ``divergence_q_pa`` of :func:`transient_period_s`.
 
     Returns
     -------
     dict of str to (n_steps + 1,) float
     """
     t = np.arange(n_steps + 1) * dt
-    sigma, wd = _mode(V, first_mode_hz)
+    sigma, wd = _mode(V, first_mode_hz, **transient)
     out = {}
     base = baseline or {}
     for c, cs in steady.items():
@@ -985,7 +1037,8 @@ def coefficient_history(steady: Mapping[str, float], scale: Mapping[str, float],
 
 def monitor_history(displacement: np.ndarray, V: float, rng: np.random.Generator,
                     n_steps: int = N_STEPS, dt: float = TIME_STEP_S,
-                    first_mode_hz: float = FIRST_MODE_HZ) -> np.ndarray:
+                    first_mode_hz: float = FIRST_MODE_HZ,
+                    **transient: float) -> np.ndarray:
     """Synthetic deformation-magnitude histories of the monitor points (paper Fig. 4).
 
     The structure starts undeformed and approaches its static displacement
@@ -1002,6 +1055,8 @@ def monitor_history(displacement: np.ndarray, V: float, rng: np.random.Generator
         Airspeed, m/s.
     rng : numpy Generator
         Seeded generator.
+    **transient : float
+        ``density_kg_m3``, ``divergence_q_pa`` of :func:`transient_period_s`.
 
     Returns
     -------
@@ -1009,7 +1064,7 @@ def monitor_history(displacement: np.ndarray, V: float, rng: np.random.Generator
         Deformation magnitude, m.
     """
     t = np.arange(n_steps + 1) * dt
-    sigma, wd = _mode(V, first_mode_hz)
+    sigma, wd = _mode(V, first_mode_hz, **transient)
     step = 1.0 - np.exp(-sigma * t) * (np.cos(wd * t) + sigma / wd * np.sin(wd * t))
     u_s = np.asarray(displacement, dtype=float).reshape(-1, 3)
     mag = np.linalg.norm(u_s, axis=1)

@@ -531,17 +531,25 @@ STEPS = (0.005, 0.01, 0.02, 0.05)
 oscillation with at least 25 steps per period."""
 
 
-def record(spec: VehicleSpec, first_mode_hz: float) -> tuple[float, int]:
+def record(spec: VehicleSpec, first_mode_hz: float, **transient: float) -> tuple[float, int]:
     """(coupling step s, steps) of every run: ``record_periods`` periods of the slowest
-    FSI oscillation (:func:`.aero.transient_period_s`), 25 steps per period at least."""
-    period = float(np.max(transient_period_s(np.asarray(spec.v_levels), first_mode_hz)))
-    fast = float(np.min(transient_period_s(np.asarray(spec.v_levels), first_mode_hz)))
+    FSI oscillation (:func:`.aero.transient_period_s`, ``transient`` its density and
+    divergence pressure), 25 steps per period at least."""
+    v = np.asarray(spec.v_levels)
+    period = float(np.max(transient_period_s(v, first_mode_hz, **transient)))
+    fast = float(np.min(transient_period_s(v, first_mode_hz, **transient)))
     dt = max([s for s in STEPS if s <= min(spec.time_step_s, fast / 25.0)] or [STEPS[0]])
     return dt, int(math.ceil(spec.record_periods * period / dt))
 
 
-def _write_fluent(spec: VehicleSpec, model, out: Path) -> dict:
-    """The Fluent report and monitor files of the condition grid; the manifest's aero."""
+def _write_fluent(spec: VehicleSpec, model, out: Path, own_transient: bool = False
+                  ) -> tuple[dict, dict, dict]:
+    """The Fluent report and monitor files of the condition grid; the manifest's aero,
+    the monitors and the FSI transient's parameters.
+
+    ``own_transient``: the transient's q = rho V^2 / 2 at the spec's density and q_D its
+    structure's static divergence pressure (:meth:`.aero.AeroelasticModel.divergence_q_pa`)
+    instead of the module's 20 km constants (the drawn vehicles' default)."""
     hull = spec.hull
     atm = spec.atmosphere
     fins = _fins(hull)
@@ -563,7 +571,9 @@ def _write_fluent(spec: VehicleSpec, model, out: Path) -> dict:
     cols = {c: (OWN_COLUMNS[c] if spec.own_columns else (c, 1.0)) for c in COEFFICIENTS}
     c_mom = np.asarray(spec.moment_center_m, float)
     l_ref = params.l_ref_m
-    dt, n_steps = record(spec, float(f1))
+    transient = ({"density_kg_m3": float(atm["density_kg_m3"]),
+                  "divergence_q_pa": float(aero.divergence_q_pa())} if own_transient else {})
+    dt, n_steps = record(spec, float(f1), **transient)
     conds = []
     for i, (v, a, b) in enumerate(grid):
         cid = condition_id(v, a, b)
@@ -571,7 +581,7 @@ def _write_fluent(spec: VehicleSpec, model, out: Path) -> dict:
         steady = {c: float(state.coefficients[c][i]) for c in COEFFICIENTS}
         base = {c: float(zero.coefficients[c][speeds.index(v)]) for c in COEFFICIENTS}
         h = coefficient_history(steady, scale, v, rng, base, n_steps=n_steps, dt=dt,
-                                first_mode_hz=float(f1))
+                                first_mode_hz=float(f1), **transient)
         force = np.stack([h["cx"], h["cy"], h["cz"]])
         mom = np.stack([h["cl"], h["cm"], h["cn"]]) - np.cross(c_mom[:, None], force,
                                                                axis=0) / l_ref
@@ -583,7 +593,7 @@ def _write_fluent(spec: VehicleSpec, model, out: Path) -> dict:
                           _fmt(round(k * dt, 12))]) for k in range(n_steps + 1)]
         _lines(out / "fluent" / f"{cid}.out", head + rows, spec.crlf)
         mags = monitor_history(state.monitor_displacement_m[i], v, rng, n_steps=n_steps,
-                               dt=dt, first_mode_hz=float(f1))
+                               dt=dt, first_mode_hz=float(f1), **transient)
         order = [list(aero.monitor_names).index(c) for c in ("disp-nose", "disp-tail",
                                                              "disp-top")]
         mhead = [f'"{spec.name}-{cid}-disp-rfile"', '"Time Step" "disp-nose etc.."',
@@ -601,7 +611,7 @@ def _write_fluent(spec: VehicleSpec, model, out: Path) -> dict:
         "conditions": conds,
     }, {n: [float(x) for x in points[c]] for n, c in (("nose", "disp-nose"),
                                                          ("tail", "disp-tail"),
-                                                         ("top", "disp-top"))}
+                                                         ("top", "disp-top"))}, transient
 
 
 HEADER = """\
@@ -655,7 +665,7 @@ def write(spec: VehicleSpec, folder: str | Path) -> Path:
         shapes = _bending_modes(model, spec.n_extra_modes)
         structure = _write_mechanical(spec, model, tmp, shapes)
         structure["mass_model"] = _mass_model(spec, model)
-        aero, monitors = _write_fluent(spec, model, tmp)
+        aero, monitors, _ = _write_fluent(spec, model, tmp)
         hull = spec.hull
         gas = ("volume" if spec.gas_location == "volume"
                else "envelope (FE non-structural mass)")
