@@ -213,6 +213,16 @@ def skyship_b_processed(request, tmp_path_factory) -> Path:
     return _process("skyship_b", tmp_path_factory.getbasetemp() / "skyship_b_processed")
 
 
+@pytest.fixture(scope="session")
+def lowalt_a_processed(request, tmp_path_factory) -> Path:
+    """Ingest and fit artifacts of the shipped ``lowalt_a`` dataset (config.yaml's options
+    for it), built once per session (or prepared by tests/warm_numba.py)."""
+    shared = prepared_dir(request.config)
+    if shared is not None and (shared / "lowalt_a" / "fit" / "modal_basis.nc").is_file():
+        return shared / "lowalt_a"
+    return _process("lowalt_a", tmp_path_factory.getbasetemp() / "lowalt_a_processed")
+
+
 def _load(root: Path, name: str):
     import xarray as xr
 
@@ -233,6 +243,12 @@ def reference_data(reference_processed):
 def skyship_b_data(skyship_b_processed):
     """(Vehicle, aero table, modal basis) of the shipped skyship_b dataset."""
     return _load(skyship_b_processed, "skyship_b")
+
+
+@pytest.fixture(scope="session")
+def lowalt_a_data(lowalt_a_processed):
+    """(Vehicle, aero table, modal basis) of the shipped lowalt_a dataset."""
+    return _load(lowalt_a_processed, "lowalt_a")
 
 
 NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")

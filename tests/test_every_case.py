@@ -1,4 +1,4 @@
-"""Every configured case runs, on both shipped datasets, on whatever machine runs the
+"""Every configured case runs, on every shipped dataset, on whatever machine runs the
 tests (issue 14 §3).
 
 Each case of ``config.yaml`` (all of ``cases``, not only a dataset's ``run_cases``),
@@ -29,8 +29,8 @@ FAILED = {STATUS[s] for s in NUMERICAL} | {SETUP_FAILED}
 
 
 @pytest.fixture(scope="module")
-def datasets(reference_data, skyship_b_data):
-    out = {"reference": reference_data, "skyship_b": skyship_b_data}
+def datasets(reference_data, skyship_b_data, lowalt_a_data):
+    out = {"reference": reference_data, "skyship_b": skyship_b_data, "lowalt_a": lowalt_a_data}
     assert set(CFG["datasets"]) <= set(out), "a dataset of config.yaml has no fixture here"
     return out
 

@@ -5,7 +5,8 @@ and the simulation compiled into numba's on-disk cache.
     python tests/warm_numba.py OUT_DIR
 
 Writes ``OUT_DIR/reference/{ingest,fit}`` (as the ``reference_processed`` fixture builds
-it), ``OUT_DIR/skyship_b/{ingest,fit}`` (``skyship_b_processed``), compiles every path of
+it), ``OUT_DIR/skyship_b/{ingest,fit}`` (``skyship_b_processed``), ``OUT_DIR/lowalt_a/{ingest,fit}``
+(``lowalt_a_processed``), compiles every path of
 the loop (pipeline.warm, into the NUMBA_CACHE_DIR of this environment), then writes
 ``OUT_DIR/done.json`` (the seconds of each step). Run under the second rounding
 configuration (tests/other_cpu.py), it fills that configuration's cache instead.
@@ -40,6 +41,9 @@ def main(argv: list[str]) -> int:
     t0 = time.perf_counter()
     _process("skyship_b", out / "skyship_b")
     times["skyship_b ingest + fit"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    _process("lowalt_a", out / "lowalt_a")
+    times["lowalt_a ingest + fit"] = time.perf_counter() - t0
     (out / "done.json").write_text(json.dumps(times, indent=1) + "\n")
     print("prepared:", ", ".join(f"{k} {v:.1f} s" for k, v in times.items()), flush=True)
     return 0

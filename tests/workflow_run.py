@@ -60,6 +60,7 @@ RUN_CASES = {
     "reference": ["open_loop_low", "ttc", "sec", "sec_lqr", "sec_lqr_rest",
                   "unstable_observer"],
     "skyship_b": ["ttc", "sec_lqr", LONG],
+    "lowalt_a": ["ttc", "sec_lqr"],
 }
 ROA_SMOKE = {"duration_s": SMOKE_S, "n_starts": 2, "n_starts_by_case": {"sec_lqr": 2}}
 """The region of attraction shortened as the cases are: 2 starts of SMOKE_S each (the
