@@ -6,7 +6,7 @@
 
 The block sits between ``<!-- rulegraph:start -->`` and ``<!-- rulegraph:end -->``;
 a test runs ``--check`` so the diagram cannot drift from the workflow. The graph is the
-workflow's with the shipped datasets (``--config datasets=[reference,skyship_b]``), and
+workflow's with the shipped datasets (``--config datasets=[reference,skyship_b,lowalt_a]``), and
 the per-dataset analysis rules (``analysis_<dataset>``) are drawn as one, so a dataset a
 user adds to config.yaml changes neither.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 START, END = "<!-- rulegraph:start -->", "<!-- rulegraph:end -->"
-SHIPPED = ("reference", "skyship_b")
+SHIPPED = ("reference", "skyship_b", "lowalt_a")
 """The datasets the README's diagram is drawn with."""
 
 
