@@ -1,7 +1,8 @@
 """Cross-dataset comparison: the datasets of one run side by side.
 
 One row per dataset in ``compare/datasets.parquet`` (units in the column
-names): the vehicle (``ingest/vehicle.json``), the FSI conditions (count, levels, whether
+names): the vehicle (``ingest/vehicle.json``; its altitude and air density), the FSI
+conditions (count, levels, the dynamic pressure at the top speed, whether
 they form a full grid, restarted files, files in the older format, record
 length), the structural mesh and the
 modes of the reduced basis, the fit (interpolant, steady estimators, leave-one-
@@ -140,6 +141,7 @@ def _vehicle(a: DatasetArtifacts) -> dict:
             "f_max_N": float(v.thrust_limits.f_max_N),
             "buoyancy_over_weight": float(atm.density_kg_m3 * v.volume_m3 / v.mass_kg),
             "altitude_m": np.nan if atm.altitude_m is None else float(atm.altitude_m),
+            "density_kg_m3": float(atm.density_kg_m3),
             "time_step_s": float(load_manifest(a.raw_dir).data["aero"].get("time_step_s",
                                                                           np.nan))}
 
@@ -164,6 +166,8 @@ def compare_datasets(datasets: list[DatasetArtifacts]) -> tuple[pd.DataFrame, di
         m, claims = _metrics(a)
         row.update(veh)
         row.update(cond)
+        # the dynamic pressure the FSI conditions reach (the loads the structure carries)
+        row["q_max_Pa"] = 0.5 * veh["density_kg_m3"] * cond["V_max_m_s"] ** 2
         row.update(struct)
         row.update(fit)
         row.update(claims)

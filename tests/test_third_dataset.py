@@ -155,3 +155,40 @@ def test_the_pipeline_finds_its_mass_and_volume(lowalt_a_processed, manifest):
     with xr.open_dataset(lowalt_a_processed / "fit/aero_table.nc") as t:
         assert t.attrs["method"] == "cubic"
         assert float(t["V"].min()) < 5.0 and float(t["V"].max()) >= 30.0
+
+
+def test_the_comparison_shows_the_three_datasets_side_by_side(
+        reference_processed, skyship_b_processed, lowalt_a_processed, tmp_path):
+    """compare/datasets.parquet of the three shipped datasets' ingest and fit (the metrics
+    made up: only the per-dataset columns are checked): one row each, the low-altitude
+    one at about 12.5 x the density and 20-40 x the dynamic pressure of the other two."""
+    import shutil
+
+    from pipeline.compare import DatasetArtifacts, run_compare
+
+    arts = []
+    for name, root in (("reference", reference_processed), ("skyship_b", skyship_b_processed),
+                       (NAME, lowalt_a_processed)):
+        d = tmp_path / name
+        for sub in ("ingest", "fit"):
+            shutil.copytree(root / sub, d / sub)
+        (d / "metrics").mkdir()
+        pd.DataFrame([{"case": "ttc", "status": "ok", "rms_position_error_m": 1.0,
+                       "rms_disp_mean_m": 0.01, "saturation_fraction": 0.0,
+                       "simulated_s": 300.0}]).to_parquet(d / "metrics/metrics.parquet")
+        pd.DataFrame({"claim": ["x"], "holds": [True]}).to_parquet(d / "metrics/claims.parquet")
+        arts.append(DatasetArtifacts(name, REPO / "data/raw" / name, d))
+    table_path, png = run_compare(arts, tmp_path / "cmp")
+    t = pd.read_parquet(table_path).set_index("dataset")
+    assert list(t.index) == ["reference", "skyship_b", NAME]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    low, high = t.loc[NAME], t.drop(index=NAME)
+    assert low["altitude_m"] == 1000.0 and (high["altitude_m"] == 20000.0).all()
+    # the density ratio of ISA at 1 km and at 20 km: 1.1117 / 0.08891
+    assert (low["density_kg_m3"] / high["density_kg_m3"]).to_numpy() == pytest.approx(
+        isa_density(1000.0) / 0.08891, rel=1e-4)
+    q = 0.5 * t["density_kg_m3"] * t["V_max_m_s"] ** 2
+    assert t["q_max_Pa"].to_numpy() == pytest.approx(q.to_numpy(), rel=1e-12)
+    assert low["q_max_Pa"] >= 500.0 and (high["q_max_Pa"] < 20.0).all()
+    assert low["full_grid"] and low["aero_method"] == "cubic"
+    assert low["n_propellers"] == 6 and low["buoyancy_over_weight"] == pytest.approx(1, abs=1e-3)
