@@ -100,7 +100,8 @@ sweeps:
       reference_speed_m_s: [5.0, 10.0, 15.0, 20.0]
       stiffness_scale: [0.03, 0.1, 0.3, 1.0]
     chunk_size: 24
-    datasets: [reference]
+    # lowalt_a flies it to 30 m/s, 500 Pa (its dataset_overrides: 72 cases, 3 chunks)
+    datasets: [reference, lowalt_a]
     summary:
       x: reference_speed_m_s
       hue: stiffness_scale
@@ -175,3 +176,7 @@ dataset_overrides:
   lowalt_a:
     run_cases: [open_loop_low, ttc, sec, sec_lqr]
     roa: {n_starts_by_case: {sec_lqr: 8}}
+    # the servo-elastic sweep over its FSI speeds: 5 to 30 m/s, q = 14 to 500 Pa
+    sweeps:
+      servo_elastic:
+        parameters: {reference_speed_m_s: [5.0, 10.0, 15.0, 20.0, 25.0, 30.0]}
