@@ -59,7 +59,8 @@ V_MAX_M_S = 30.0
 V_LEVELS = (3.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
 """FSI speeds, m/s: 5 to 30 in steps of 5, and 3 m/s below the slowest flown speed (the
 cases track 5 m/s and dip below it: the table covers them without extrapolating)."""
-ALPHA_LEVELS = (-16.0, -8.0, 0.0, 8.0, 16.0)
+ALPHA_LEVELS = (-20.0, -10.0, 0.0, 10.0, 20.0)
+"""deg: the reference's extent (its cases reach 19 deg at 5 m/s)"""
 BETA_LEVELS = (0.0, 10.0, 20.0)
 PRESSURE_MARGIN = 1.25
 """Envelope overpressure over the top speed's dynamic pressure: a head-on gust of 3.5 m/s

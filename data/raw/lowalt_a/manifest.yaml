@@ -44,7 +44,7 @@ generator:
     crlf: true
     moment_center_m: [0.0, 0.0, 0.0]
     v_levels: [3.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0]
-    alpha_levels: [-16.0, -8.0, 0.0, 8.0, 16.0]
+    alpha_levels: [-20.0, -10.0, 0.0, 10.0, 20.0]
     beta_levels: [0.0, 10.0, 20.0]
     time_step_s: 0.02
     record_periods: 4.0
@@ -94,150 +94,169 @@ aero:
     cn: {column: cn, scale: 1.0}
   time_step_s: 0.02
   conditions:
-  - {id: v03_a-16_b+00, V_m_s: 3.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v03_a-16_b+00.out, monitor_file: monitors/v03_a-16_b+00.out}
-  - {id: v03_a-16_b+10, V_m_s: 3.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v03_a-16_b+10.out,
-    monitor_file: monitors/v03_a-16_b+10.out}
-  - {id: v03_a-16_b+20, V_m_s: 3.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v03_a-16_b+20.out,
-    monitor_file: monitors/v03_a-16_b+20.out}
-  - {id: v03_a-08_b+00, V_m_s: 3.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v03_a-08_b+00.out, monitor_file: monitors/v03_a-08_b+00.out}
-  - {id: v03_a-08_b+10, V_m_s: 3.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v03_a-08_b+10.out, monitor_file: monitors/v03_a-08_b+10.out}
-  - {id: v03_a-08_b+20, V_m_s: 3.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v03_a-08_b+20.out, monitor_file: monitors/v03_a-08_b+20.out}
+  - {id: v03_a-20_b+00, V_m_s: 3.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v03_a-20_b+00.out, monitor_file: monitors/v03_a-20_b+00.out}
+  - {id: v03_a-20_b+10, V_m_s: 3.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v03_a-20_b+10.out,
+    monitor_file: monitors/v03_a-20_b+10.out}
+  - {id: v03_a-20_b+20, V_m_s: 3.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v03_a-20_b+20.out,
+    monitor_file: monitors/v03_a-20_b+20.out}
+  - {id: v03_a-10_b+00, V_m_s: 3.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v03_a-10_b+00.out, monitor_file: monitors/v03_a-10_b+00.out}
+  - {id: v03_a-10_b+10, V_m_s: 3.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v03_a-10_b+10.out,
+    monitor_file: monitors/v03_a-10_b+10.out}
+  - {id: v03_a-10_b+20, V_m_s: 3.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v03_a-10_b+20.out,
+    monitor_file: monitors/v03_a-10_b+20.out}
   - {id: v03_a+00_b+00, V_m_s: 3.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v03_a+00_b+00.out, monitor_file: monitors/v03_a+00_b+00.out}
   - {id: v03_a+00_b+10, V_m_s: 3.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v03_a+00_b+10.out, monitor_file: monitors/v03_a+00_b+10.out}
   - {id: v03_a+00_b+20, V_m_s: 3.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v03_a+00_b+20.out, monitor_file: monitors/v03_a+00_b+20.out}
-  - {id: v03_a+08_b+00, V_m_s: 3.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v03_a+08_b+00.out, monitor_file: monitors/v03_a+08_b+00.out}
-  - {id: v03_a+08_b+10, V_m_s: 3.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v03_a+08_b+10.out, monitor_file: monitors/v03_a+08_b+10.out}
-  - {id: v03_a+08_b+20, V_m_s: 3.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v03_a+08_b+20.out, monitor_file: monitors/v03_a+08_b+20.out}
-  - {id: v03_a+16_b+00, V_m_s: 3.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v03_a+16_b+00.out, monitor_file: monitors/v03_a+16_b+00.out}
-  - {id: v03_a+16_b+10, V_m_s: 3.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v03_a+16_b+10.out, monitor_file: monitors/v03_a+16_b+10.out}
-  - {id: v03_a+16_b+20, V_m_s: 3.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v03_a+16_b+20.out, monitor_file: monitors/v03_a+16_b+20.out}
-  - {id: v05_a-16_b+00, V_m_s: 5.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v05_a-16_b+00.out, monitor_file: monitors/v05_a-16_b+00.out}
-  - {id: v05_a-16_b+10, V_m_s: 5.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v05_a-16_b+10.out,
-    monitor_file: monitors/v05_a-16_b+10.out}
-  - {id: v05_a-16_b+20, V_m_s: 5.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v05_a-16_b+20.out,
-    monitor_file: monitors/v05_a-16_b+20.out}
-  - {id: v05_a-08_b+00, V_m_s: 5.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v05_a-08_b+00.out, monitor_file: monitors/v05_a-08_b+00.out}
-  - {id: v05_a-08_b+10, V_m_s: 5.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v05_a-08_b+10.out, monitor_file: monitors/v05_a-08_b+10.out}
-  - {id: v05_a-08_b+20, V_m_s: 5.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v05_a-08_b+20.out, monitor_file: monitors/v05_a-08_b+20.out}
+  - {id: v03_a+10_b+00, V_m_s: 3.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v03_a+10_b+00.out, monitor_file: monitors/v03_a+10_b+00.out}
+  - {id: v03_a+10_b+10, V_m_s: 3.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v03_a+10_b+10.out, monitor_file: monitors/v03_a+10_b+10.out}
+  - {id: v03_a+10_b+20, V_m_s: 3.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v03_a+10_b+20.out, monitor_file: monitors/v03_a+10_b+20.out}
+  - {id: v03_a+20_b+00, V_m_s: 3.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v03_a+20_b+00.out, monitor_file: monitors/v03_a+20_b+00.out}
+  - {id: v03_a+20_b+10, V_m_s: 3.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v03_a+20_b+10.out, monitor_file: monitors/v03_a+20_b+10.out}
+  - {id: v03_a+20_b+20, V_m_s: 3.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v03_a+20_b+20.out, monitor_file: monitors/v03_a+20_b+20.out}
+  - {id: v05_a-20_b+00, V_m_s: 5.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v05_a-20_b+00.out, monitor_file: monitors/v05_a-20_b+00.out}
+  - {id: v05_a-20_b+10, V_m_s: 5.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v05_a-20_b+10.out,
+    monitor_file: monitors/v05_a-20_b+10.out}
+  - {id: v05_a-20_b+20, V_m_s: 5.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v05_a-20_b+20.out,
+    monitor_file: monitors/v05_a-20_b+20.out}
+  - {id: v05_a-10_b+00, V_m_s: 5.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v05_a-10_b+00.out, monitor_file: monitors/v05_a-10_b+00.out}
+  - {id: v05_a-10_b+10, V_m_s: 5.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v05_a-10_b+10.out,
+    monitor_file: monitors/v05_a-10_b+10.out}
+  - {id: v05_a-10_b+20, V_m_s: 5.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v05_a-10_b+20.out,
+    monitor_file: monitors/v05_a-10_b+20.out}
   - {id: v05_a+00_b+00, V_m_s: 5.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v05_a+00_b+00.out, monitor_file: monitors/v05_a+00_b+00.out}
   - {id: v05_a+00_b+10, V_m_s: 5.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v05_a+00_b+10.out, monitor_file: monitors/v05_a+00_b+10.out}
   - {id: v05_a+00_b+20, V_m_s: 5.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v05_a+00_b+20.out, monitor_file: monitors/v05_a+00_b+20.out}
-  - {id: v05_a+08_b+00, V_m_s: 5.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v05_a+08_b+00.out, monitor_file: monitors/v05_a+08_b+00.out}
-  - {id: v05_a+08_b+10, V_m_s: 5.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v05_a+08_b+10.out, monitor_file: monitors/v05_a+08_b+10.out}
-  - {id: v05_a+08_b+20, V_m_s: 5.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v05_a+08_b+20.out, monitor_file: monitors/v05_a+08_b+20.out}
-  - {id: v05_a+16_b+00, V_m_s: 5.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v05_a+16_b+00.out, monitor_file: monitors/v05_a+16_b+00.out}
-  - {id: v05_a+16_b+10, V_m_s: 5.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v05_a+16_b+10.out, monitor_file: monitors/v05_a+16_b+10.out}
-  - {id: v05_a+16_b+20, V_m_s: 5.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v05_a+16_b+20.out, monitor_file: monitors/v05_a+16_b+20.out}
-  - {id: v10_a-16_b+00, V_m_s: 10.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v10_a-16_b+00.out,
-    monitor_file: monitors/v10_a-16_b+00.out}
-  - {id: v10_a-16_b+10, V_m_s: 10.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v10_a-16_b+10.out,
-    monitor_file: monitors/v10_a-16_b+10.out}
-  - {id: v10_a-16_b+20, V_m_s: 10.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v10_a-16_b+20.out,
-    monitor_file: monitors/v10_a-16_b+20.out}
-  - {id: v10_a-08_b+00, V_m_s: 10.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v10_a-08_b+00.out, monitor_file: monitors/v10_a-08_b+00.out}
-  - {id: v10_a-08_b+10, V_m_s: 10.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v10_a-08_b+10.out,
-    monitor_file: monitors/v10_a-08_b+10.out}
-  - {id: v10_a-08_b+20, V_m_s: 10.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v10_a-08_b+20.out,
-    monitor_file: monitors/v10_a-08_b+20.out}
+  - {id: v05_a+10_b+00, V_m_s: 5.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v05_a+10_b+00.out, monitor_file: monitors/v05_a+10_b+00.out}
+  - {id: v05_a+10_b+10, V_m_s: 5.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v05_a+10_b+10.out, monitor_file: monitors/v05_a+10_b+10.out}
+  - {id: v05_a+10_b+20, V_m_s: 5.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v05_a+10_b+20.out, monitor_file: monitors/v05_a+10_b+20.out}
+  - {id: v05_a+20_b+00, V_m_s: 5.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v05_a+20_b+00.out, monitor_file: monitors/v05_a+20_b+00.out}
+  - {id: v05_a+20_b+10, V_m_s: 5.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v05_a+20_b+10.out, monitor_file: monitors/v05_a+20_b+10.out}
+  - {id: v05_a+20_b+20, V_m_s: 5.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v05_a+20_b+20.out, monitor_file: monitors/v05_a+20_b+20.out}
+  - {id: v10_a-20_b+00, V_m_s: 10.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v10_a-20_b+00.out,
+    monitor_file: monitors/v10_a-20_b+00.out}
+  - {id: v10_a-20_b+10, V_m_s: 10.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v10_a-20_b+10.out,
+    monitor_file: monitors/v10_a-20_b+10.out}
+  - {id: v10_a-20_b+20, V_m_s: 10.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v10_a-20_b+20.out,
+    monitor_file: monitors/v10_a-20_b+20.out}
+  - {id: v10_a-10_b+00, V_m_s: 10.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v10_a-10_b+00.out,
+    monitor_file: monitors/v10_a-10_b+00.out}
+  - {id: v10_a-10_b+10, V_m_s: 10.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v10_a-10_b+10.out,
+    monitor_file: monitors/v10_a-10_b+10.out}
+  - {id: v10_a-10_b+20, V_m_s: 10.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v10_a-10_b+20.out,
+    monitor_file: monitors/v10_a-10_b+20.out}
   - {id: v10_a+00_b+00, V_m_s: 10.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v10_a+00_b+00.out, monitor_file: monitors/v10_a+00_b+00.out}
   - {id: v10_a+00_b+10, V_m_s: 10.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v10_a+00_b+10.out, monitor_file: monitors/v10_a+00_b+10.out}
   - {id: v10_a+00_b+20, V_m_s: 10.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v10_a+00_b+20.out, monitor_file: monitors/v10_a+00_b+20.out}
-  - {id: v10_a+08_b+00, V_m_s: 10.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v10_a+08_b+00.out, monitor_file: monitors/v10_a+08_b+00.out}
-  - {id: v10_a+08_b+10, V_m_s: 10.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v10_a+08_b+10.out, monitor_file: monitors/v10_a+08_b+10.out}
-  - {id: v10_a+08_b+20, V_m_s: 10.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v10_a+08_b+20.out, monitor_file: monitors/v10_a+08_b+20.out}
-  - {id: v10_a+16_b+00, V_m_s: 10.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v10_a+16_b+00.out, monitor_file: monitors/v10_a+16_b+00.out}
-  - {id: v10_a+16_b+10, V_m_s: 10.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v10_a+16_b+10.out,
-    monitor_file: monitors/v10_a+16_b+10.out}
-  - {id: v10_a+16_b+20, V_m_s: 10.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v10_a+16_b+20.out,
-    monitor_file: monitors/v10_a+16_b+20.out}
-  - {id: v15_a-16_b+00, V_m_s: 15.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v15_a-16_b+00.out,
-    monitor_file: monitors/v15_a-16_b+00.out}
-  - {id: v15_a-16_b+10, V_m_s: 15.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v15_a-16_b+10.out,
-    monitor_file: monitors/v15_a-16_b+10.out}
-  - {id: v15_a-16_b+20, V_m_s: 15.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v15_a-16_b+20.out,
-    monitor_file: monitors/v15_a-16_b+20.out}
-  - {id: v15_a-08_b+00, V_m_s: 15.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v15_a-08_b+00.out, monitor_file: monitors/v15_a-08_b+00.out}
-  - {id: v15_a-08_b+10, V_m_s: 15.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v15_a-08_b+10.out,
-    monitor_file: monitors/v15_a-08_b+10.out}
-  - {id: v15_a-08_b+20, V_m_s: 15.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v15_a-08_b+20.out,
-    monitor_file: monitors/v15_a-08_b+20.out}
+  - {id: v10_a+10_b+00, V_m_s: 10.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v10_a+10_b+00.out, monitor_file: monitors/v10_a+10_b+00.out}
+  - {id: v10_a+10_b+10, V_m_s: 10.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v10_a+10_b+10.out,
+    monitor_file: monitors/v10_a+10_b+10.out}
+  - {id: v10_a+10_b+20, V_m_s: 10.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v10_a+10_b+20.out,
+    monitor_file: monitors/v10_a+10_b+20.out}
+  - {id: v10_a+20_b+00, V_m_s: 10.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v10_a+20_b+00.out, monitor_file: monitors/v10_a+20_b+00.out}
+  - {id: v10_a+20_b+10, V_m_s: 10.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v10_a+20_b+10.out,
+    monitor_file: monitors/v10_a+20_b+10.out}
+  - {id: v10_a+20_b+20, V_m_s: 10.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v10_a+20_b+20.out,
+    monitor_file: monitors/v10_a+20_b+20.out}
+  - {id: v15_a-20_b+00, V_m_s: 15.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v15_a-20_b+00.out,
+    monitor_file: monitors/v15_a-20_b+00.out}
+  - {id: v15_a-20_b+10, V_m_s: 15.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v15_a-20_b+10.out,
+    monitor_file: monitors/v15_a-20_b+10.out}
+  - {id: v15_a-20_b+20, V_m_s: 15.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v15_a-20_b+20.out,
+    monitor_file: monitors/v15_a-20_b+20.out}
+  - {id: v15_a-10_b+00, V_m_s: 15.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v15_a-10_b+00.out,
+    monitor_file: monitors/v15_a-10_b+00.out}
+  - {id: v15_a-10_b+10, V_m_s: 15.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v15_a-10_b+10.out,
+    monitor_file: monitors/v15_a-10_b+10.out}
+  - {id: v15_a-10_b+20, V_m_s: 15.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v15_a-10_b+20.out,
+    monitor_file: monitors/v15_a-10_b+20.out}
   - {id: v15_a+00_b+00, V_m_s: 15.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v15_a+00_b+00.out, monitor_file: monitors/v15_a+00_b+00.out}
   - {id: v15_a+00_b+10, V_m_s: 15.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v15_a+00_b+10.out, monitor_file: monitors/v15_a+00_b+10.out}
   - {id: v15_a+00_b+20, V_m_s: 15.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v15_a+00_b+20.out, monitor_file: monitors/v15_a+00_b+20.out}
-  - {id: v15_a+08_b+00, V_m_s: 15.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v15_a+08_b+00.out, monitor_file: monitors/v15_a+08_b+00.out}
-  - {id: v15_a+08_b+10, V_m_s: 15.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v15_a+08_b+10.out, monitor_file: monitors/v15_a+08_b+10.out}
-  - {id: v15_a+08_b+20, V_m_s: 15.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v15_a+08_b+20.out, monitor_file: monitors/v15_a+08_b+20.out}
-  - {id: v15_a+16_b+00, V_m_s: 15.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v15_a+16_b+00.out, monitor_file: monitors/v15_a+16_b+00.out}
-  - {id: v15_a+16_b+10, V_m_s: 15.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v15_a+16_b+10.out,
-    monitor_file: monitors/v15_a+16_b+10.out}
-  - {id: v15_a+16_b+20, V_m_s: 15.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v15_a+16_b+20.out,
-    monitor_file: monitors/v15_a+16_b+20.out}
-  - {id: v20_a-16_b+00, V_m_s: 20.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v20_a-16_b+00.out,
-    monitor_file: monitors/v20_a-16_b+00.out}
-  - {id: v20_a-16_b+10, V_m_s: 20.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v20_a-16_b+10.out,
-    monitor_file: monitors/v20_a-16_b+10.out}
-  - {id: v20_a-16_b+20, V_m_s: 20.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v20_a-16_b+20.out,
-    monitor_file: monitors/v20_a-16_b+20.out}
-  - {id: v20_a-08_b+00, V_m_s: 20.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v20_a-08_b+00.out, monitor_file: monitors/v20_a-08_b+00.out}
-  - {id: v20_a-08_b+10, V_m_s: 20.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v20_a-08_b+10.out,
-    monitor_file: monitors/v20_a-08_b+10.out}
-  - {id: v20_a-08_b+20, V_m_s: 20.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v20_a-08_b+20.out,
-    monitor_file: monitors/v20_a-08_b+20.out}
+  - {id: v15_a+10_b+00, V_m_s: 15.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v15_a+10_b+00.out, monitor_file: monitors/v15_a+10_b+00.out}
+  - {id: v15_a+10_b+10, V_m_s: 15.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v15_a+10_b+10.out,
+    monitor_file: monitors/v15_a+10_b+10.out}
+  - {id: v15_a+10_b+20, V_m_s: 15.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v15_a+10_b+20.out,
+    monitor_file: monitors/v15_a+10_b+20.out}
+  - {id: v15_a+20_b+00, V_m_s: 15.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v15_a+20_b+00.out, monitor_file: monitors/v15_a+20_b+00.out}
+  - {id: v15_a+20_b+10, V_m_s: 15.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v15_a+20_b+10.out,
+    monitor_file: monitors/v15_a+20_b+10.out}
+  - {id: v15_a+20_b+20, V_m_s: 15.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v15_a+20_b+20.out,
+    monitor_file: monitors/v15_a+20_b+20.out}
+  - {id: v20_a-20_b+00, V_m_s: 20.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v20_a-20_b+00.out,
+    monitor_file: monitors/v20_a-20_b+00.out}
+  - {id: v20_a-20_b+10, V_m_s: 20.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v20_a-20_b+10.out,
+    monitor_file: monitors/v20_a-20_b+10.out}
+  - {id: v20_a-20_b+20, V_m_s: 20.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v20_a-20_b+20.out,
+    monitor_file: monitors/v20_a-20_b+20.out}
+  - {id: v20_a-10_b+00, V_m_s: 20.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v20_a-10_b+00.out,
+    monitor_file: monitors/v20_a-10_b+00.out}
+  - {id: v20_a-10_b+10, V_m_s: 20.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v20_a-10_b+10.out,
+    monitor_file: monitors/v20_a-10_b+10.out}
+  - {id: v20_a-10_b+20, V_m_s: 20.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v20_a-10_b+20.out,
+    monitor_file: monitors/v20_a-10_b+20.out}
   - {id: v20_a+00_b+00, V_m_s: 20.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v20_a+00_b+00.out, monitor_file: monitors/v20_a+00_b+00.out}
   - {id: v20_a+00_b+10, V_m_s: 20.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v20_a+00_b+10.out, monitor_file: monitors/v20_a+00_b+10.out}
   - {id: v20_a+00_b+20, V_m_s: 20.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v20_a+00_b+20.out, monitor_file: monitors/v20_a+00_b+20.out}
-  - {id: v20_a+08_b+00, V_m_s: 20.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v20_a+08_b+00.out, monitor_file: monitors/v20_a+08_b+00.out}
-  - {id: v20_a+08_b+10, V_m_s: 20.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v20_a+08_b+10.out, monitor_file: monitors/v20_a+08_b+10.out}
-  - {id: v20_a+08_b+20, V_m_s: 20.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v20_a+08_b+20.out, monitor_file: monitors/v20_a+08_b+20.out}
-  - {id: v20_a+16_b+00, V_m_s: 20.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v20_a+16_b+00.out, monitor_file: monitors/v20_a+16_b+00.out}
-  - {id: v20_a+16_b+10, V_m_s: 20.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v20_a+16_b+10.out,
-    monitor_file: monitors/v20_a+16_b+10.out}
-  - {id: v20_a+16_b+20, V_m_s: 20.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v20_a+16_b+20.out,
-    monitor_file: monitors/v20_a+16_b+20.out}
-  - {id: v25_a-16_b+00, V_m_s: 25.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v25_a-16_b+00.out,
-    monitor_file: monitors/v25_a-16_b+00.out}
-  - {id: v25_a-16_b+10, V_m_s: 25.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v25_a-16_b+10.out,
-    monitor_file: monitors/v25_a-16_b+10.out}
-  - {id: v25_a-16_b+20, V_m_s: 25.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v25_a-16_b+20.out,
-    monitor_file: monitors/v25_a-16_b+20.out}
-  - {id: v25_a-08_b+00, V_m_s: 25.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v25_a-08_b+00.out, monitor_file: monitors/v25_a-08_b+00.out}
-  - {id: v25_a-08_b+10, V_m_s: 25.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v25_a-08_b+10.out,
-    monitor_file: monitors/v25_a-08_b+10.out}
-  - {id: v25_a-08_b+20, V_m_s: 25.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v25_a-08_b+20.out,
-    monitor_file: monitors/v25_a-08_b+20.out}
+  - {id: v20_a+10_b+00, V_m_s: 20.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v20_a+10_b+00.out, monitor_file: monitors/v20_a+10_b+00.out}
+  - {id: v20_a+10_b+10, V_m_s: 20.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v20_a+10_b+10.out,
+    monitor_file: monitors/v20_a+10_b+10.out}
+  - {id: v20_a+10_b+20, V_m_s: 20.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v20_a+10_b+20.out,
+    monitor_file: monitors/v20_a+10_b+20.out}
+  - {id: v20_a+20_b+00, V_m_s: 20.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v20_a+20_b+00.out, monitor_file: monitors/v20_a+20_b+00.out}
+  - {id: v20_a+20_b+10, V_m_s: 20.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v20_a+20_b+10.out,
+    monitor_file: monitors/v20_a+20_b+10.out}
+  - {id: v20_a+20_b+20, V_m_s: 20.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v20_a+20_b+20.out,
+    monitor_file: monitors/v20_a+20_b+20.out}
+  - {id: v25_a-20_b+00, V_m_s: 25.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v25_a-20_b+00.out,
+    monitor_file: monitors/v25_a-20_b+00.out}
+  - {id: v25_a-20_b+10, V_m_s: 25.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v25_a-20_b+10.out,
+    monitor_file: monitors/v25_a-20_b+10.out}
+  - {id: v25_a-20_b+20, V_m_s: 25.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v25_a-20_b+20.out,
+    monitor_file: monitors/v25_a-20_b+20.out}
+  - {id: v25_a-10_b+00, V_m_s: 25.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v25_a-10_b+00.out,
+    monitor_file: monitors/v25_a-10_b+00.out}
+  - {id: v25_a-10_b+10, V_m_s: 25.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v25_a-10_b+10.out,
+    monitor_file: monitors/v25_a-10_b+10.out}
+  - {id: v25_a-10_b+20, V_m_s: 25.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v25_a-10_b+20.out,
+    monitor_file: monitors/v25_a-10_b+20.out}
   - {id: v25_a+00_b+00, V_m_s: 25.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v25_a+00_b+00.out, monitor_file: monitors/v25_a+00_b+00.out}
   - {id: v25_a+00_b+10, V_m_s: 25.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v25_a+00_b+10.out, monitor_file: monitors/v25_a+00_b+10.out}
   - {id: v25_a+00_b+20, V_m_s: 25.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v25_a+00_b+20.out, monitor_file: monitors/v25_a+00_b+20.out}
-  - {id: v25_a+08_b+00, V_m_s: 25.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v25_a+08_b+00.out, monitor_file: monitors/v25_a+08_b+00.out}
-  - {id: v25_a+08_b+10, V_m_s: 25.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v25_a+08_b+10.out, monitor_file: monitors/v25_a+08_b+10.out}
-  - {id: v25_a+08_b+20, V_m_s: 25.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v25_a+08_b+20.out, monitor_file: monitors/v25_a+08_b+20.out}
-  - {id: v25_a+16_b+00, V_m_s: 25.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v25_a+16_b+00.out, monitor_file: monitors/v25_a+16_b+00.out}
-  - {id: v25_a+16_b+10, V_m_s: 25.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v25_a+16_b+10.out,
-    monitor_file: monitors/v25_a+16_b+10.out}
-  - {id: v25_a+16_b+20, V_m_s: 25.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v25_a+16_b+20.out,
-    monitor_file: monitors/v25_a+16_b+20.out}
-  - {id: v30_a-16_b+00, V_m_s: 30.0, alpha_deg: -16.0, beta_deg: 0.0, file: fluent/v30_a-16_b+00.out,
-    monitor_file: monitors/v30_a-16_b+00.out}
-  - {id: v30_a-16_b+10, V_m_s: 30.0, alpha_deg: -16.0, beta_deg: 10.0, file: fluent/v30_a-16_b+10.out,
-    monitor_file: monitors/v30_a-16_b+10.out}
-  - {id: v30_a-16_b+20, V_m_s: 30.0, alpha_deg: -16.0, beta_deg: 20.0, file: fluent/v30_a-16_b+20.out,
-    monitor_file: monitors/v30_a-16_b+20.out}
-  - {id: v30_a-08_b+00, V_m_s: 30.0, alpha_deg: -8.0, beta_deg: 0.0, file: fluent/v30_a-08_b+00.out, monitor_file: monitors/v30_a-08_b+00.out}
-  - {id: v30_a-08_b+10, V_m_s: 30.0, alpha_deg: -8.0, beta_deg: 10.0, file: fluent/v30_a-08_b+10.out,
-    monitor_file: monitors/v30_a-08_b+10.out}
-  - {id: v30_a-08_b+20, V_m_s: 30.0, alpha_deg: -8.0, beta_deg: 20.0, file: fluent/v30_a-08_b+20.out,
-    monitor_file: monitors/v30_a-08_b+20.out}
+  - {id: v25_a+10_b+00, V_m_s: 25.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v25_a+10_b+00.out, monitor_file: monitors/v25_a+10_b+00.out}
+  - {id: v25_a+10_b+10, V_m_s: 25.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v25_a+10_b+10.out,
+    monitor_file: monitors/v25_a+10_b+10.out}
+  - {id: v25_a+10_b+20, V_m_s: 25.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v25_a+10_b+20.out,
+    monitor_file: monitors/v25_a+10_b+20.out}
+  - {id: v25_a+20_b+00, V_m_s: 25.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v25_a+20_b+00.out, monitor_file: monitors/v25_a+20_b+00.out}
+  - {id: v25_a+20_b+10, V_m_s: 25.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v25_a+20_b+10.out,
+    monitor_file: monitors/v25_a+20_b+10.out}
+  - {id: v25_a+20_b+20, V_m_s: 25.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v25_a+20_b+20.out,
+    monitor_file: monitors/v25_a+20_b+20.out}
+  - {id: v30_a-20_b+00, V_m_s: 30.0, alpha_deg: -20.0, beta_deg: 0.0, file: fluent/v30_a-20_b+00.out,
+    monitor_file: monitors/v30_a-20_b+00.out}
+  - {id: v30_a-20_b+10, V_m_s: 30.0, alpha_deg: -20.0, beta_deg: 10.0, file: fluent/v30_a-20_b+10.out,
+    monitor_file: monitors/v30_a-20_b+10.out}
+  - {id: v30_a-20_b+20, V_m_s: 30.0, alpha_deg: -20.0, beta_deg: 20.0, file: fluent/v30_a-20_b+20.out,
+    monitor_file: monitors/v30_a-20_b+20.out}
+  - {id: v30_a-10_b+00, V_m_s: 30.0, alpha_deg: -10.0, beta_deg: 0.0, file: fluent/v30_a-10_b+00.out,
+    monitor_file: monitors/v30_a-10_b+00.out}
+  - {id: v30_a-10_b+10, V_m_s: 30.0, alpha_deg: -10.0, beta_deg: 10.0, file: fluent/v30_a-10_b+10.out,
+    monitor_file: monitors/v30_a-10_b+10.out}
+  - {id: v30_a-10_b+20, V_m_s: 30.0, alpha_deg: -10.0, beta_deg: 20.0, file: fluent/v30_a-10_b+20.out,
+    monitor_file: monitors/v30_a-10_b+20.out}
   - {id: v30_a+00_b+00, V_m_s: 30.0, alpha_deg: 0.0, beta_deg: 0.0, file: fluent/v30_a+00_b+00.out, monitor_file: monitors/v30_a+00_b+00.out}
   - {id: v30_a+00_b+10, V_m_s: 30.0, alpha_deg: 0.0, beta_deg: 10.0, file: fluent/v30_a+00_b+10.out, monitor_file: monitors/v30_a+00_b+10.out}
   - {id: v30_a+00_b+20, V_m_s: 30.0, alpha_deg: 0.0, beta_deg: 20.0, file: fluent/v30_a+00_b+20.out, monitor_file: monitors/v30_a+00_b+20.out}
-  - {id: v30_a+08_b+00, V_m_s: 30.0, alpha_deg: 8.0, beta_deg: 0.0, file: fluent/v30_a+08_b+00.out, monitor_file: monitors/v30_a+08_b+00.out}
-  - {id: v30_a+08_b+10, V_m_s: 30.0, alpha_deg: 8.0, beta_deg: 10.0, file: fluent/v30_a+08_b+10.out, monitor_file: monitors/v30_a+08_b+10.out}
-  - {id: v30_a+08_b+20, V_m_s: 30.0, alpha_deg: 8.0, beta_deg: 20.0, file: fluent/v30_a+08_b+20.out, monitor_file: monitors/v30_a+08_b+20.out}
-  - {id: v30_a+16_b+00, V_m_s: 30.0, alpha_deg: 16.0, beta_deg: 0.0, file: fluent/v30_a+16_b+00.out, monitor_file: monitors/v30_a+16_b+00.out}
-  - {id: v30_a+16_b+10, V_m_s: 30.0, alpha_deg: 16.0, beta_deg: 10.0, file: fluent/v30_a+16_b+10.out,
-    monitor_file: monitors/v30_a+16_b+10.out}
-  - {id: v30_a+16_b+20, V_m_s: 30.0, alpha_deg: 16.0, beta_deg: 20.0, file: fluent/v30_a+16_b+20.out,
-    monitor_file: monitors/v30_a+16_b+20.out}
+  - {id: v30_a+10_b+00, V_m_s: 30.0, alpha_deg: 10.0, beta_deg: 0.0, file: fluent/v30_a+10_b+00.out, monitor_file: monitors/v30_a+10_b+00.out}
+  - {id: v30_a+10_b+10, V_m_s: 30.0, alpha_deg: 10.0, beta_deg: 10.0, file: fluent/v30_a+10_b+10.out,
+    monitor_file: monitors/v30_a+10_b+10.out}
+  - {id: v30_a+10_b+20, V_m_s: 30.0, alpha_deg: 10.0, beta_deg: 20.0, file: fluent/v30_a+10_b+20.out,
+    monitor_file: monitors/v30_a+10_b+20.out}
+  - {id: v30_a+20_b+00, V_m_s: 30.0, alpha_deg: 20.0, beta_deg: 0.0, file: fluent/v30_a+20_b+00.out, monitor_file: monitors/v30_a+20_b+00.out}
+  - {id: v30_a+20_b+10, V_m_s: 30.0, alpha_deg: 20.0, beta_deg: 10.0, file: fluent/v30_a+20_b+10.out,
+    monitor_file: monitors/v30_a+20_b+10.out}
+  - {id: v30_a+20_b+20, V_m_s: 30.0, alpha_deg: 20.0, beta_deg: 20.0, file: fluent/v30_a+20_b+20.out,
+    monitor_file: monitors/v30_a+20_b+20.out}
 monitors:
 - name: nose
   column: disp-nose
