@@ -132,8 +132,10 @@ def override(cfg: dict) -> dict:
     cases[LONG] = dict(LONG_CASE)
     sweeps = {name: {"overrides": {"duration_s": SMOKE_S}} for name in cfg.get("sweeps", {})}
     sweeps[TINY] = TINY_SWEEP
+    # a dataset's own roa override (lowalt_a's start counts) is shortened the same way
     return {"cases": cases, "sweeps": sweeps, "roa": dict(ROA_SMOKE),
-            "dataset_overrides": {d: {"run_cases": c} for d, c in RUN_CASES.items()}}
+            "dataset_overrides": {d: {"run_cases": c, "roa": dict(ROA_SMOKE)}
+                                  for d, c in RUN_CASES.items()}}
 
 
 def merged(base: dict, over: dict) -> dict:
