@@ -472,12 +472,15 @@ def test_limits_are_read_from_the_environment(monkeypatch):
         limit("export_bytes")
 
 
+SHIPPED = ("reference", "skyship_b", "lowalt_a")
+
+
 def test_real_exports_and_shipped_datasets_are_far_within_the_limits():
     """The limits are generous: every shipped and real export is at least 100 times below
     its limit, and the shipped manifests below theirs."""
     from pipeline.safety import LIMITS
 
-    files = [p for d in ("reference", "skyship_b") for p in (REPO / "data" / "raw" / d).rglob("*")
+    files = [p for d in SHIPPED for p in (REPO / "data" / "raw" / d).rglob("*")
              if p.is_file() and p.name != MANIFEST]
     real = REPO / ".." / "shared" / "real-exports"
     files += [p for p in real.rglob("*") if p.is_file() and p.suffix != ".md"]
@@ -486,7 +489,7 @@ def test_real_exports_and_shipped_datasets_are_far_within_the_limits():
         assert p.stat().st_size * 100 < cap, p
         longest = max(map(len, p.read_bytes().split(b"\n")))
         assert longest * 100 < LIMITS["line_bytes"].default or p.suffix == ".rst", p
-    for d in ("reference", "skyship_b"):
+    for d in SHIPPED:
         doc = yaml.safe_load((REPO / "data" / "raw" / d / MANIFEST).read_text())
         assert len(doc["aero"]["conditions"]) * 10 < LIMITS["conditions"].default
         assert len(doc["structure"].get("modes", [])) * 10 < LIMITS["modes"].default
