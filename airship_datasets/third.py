@@ -18,7 +18,7 @@ to make a pipeline result come out:
   top speed, 0.1 kg per newton, fins 1 % of the mass);
 - the FSI transient at this density, its q_D the structure's own static divergence
   pressure (:meth:`.aero.AeroelasticModel.divergence_q_pa`; the reference's 120 Pa
-  constant would be exceeded by q at 16 m/s here).
+  constant is exceeded by q above 14.7 m/s here).
 
 Export layout of a third team: Mechanical's solution in (mm, t), deformation exports in
 mm, participation factors about the model's origin at the nose, the frequency table as
