@@ -2,7 +2,7 @@
 # when the workflow starts.
 
 # Dataset folders under raw_root; each is processed independently.
-datasets: [reference, skyship_b]
+datasets: [reference, skyship_b, lowalt_a]
 raw_root: data/raw
 processed_root: data/processed
 log_root: logs
@@ -100,7 +100,8 @@ sweeps:
       reference_speed_m_s: [5.0, 10.0, 15.0, 20.0]
       stiffness_scale: [0.03, 0.1, 0.3, 1.0]
     chunk_size: 24
-    datasets: [reference]
+    # lowalt_a flies it to 30 m/s, 500 Pa (its dataset_overrides: 72 cases, 3 chunks)
+    datasets: [reference, lowalt_a]
     summary:
       x: reference_speed_m_s
       hue: stiffness_scale
@@ -168,3 +169,14 @@ dataset_overrides:
     # run flagged (every artifact reports the fraction outside the table), not refused, so
     # that both datasets fly the same cases (docs/simulation.md, the aerodynamic table's range)
     case_defaults: {outside_table: flag}
+  # The third (docs/lowalt_a_dataset.md): a low-altitude vehicle at 1 km, FSI conditions on
+  # a full grid of 3 to 30 m/s (the default cubic fit; the 5 m/s track inside the table),
+  # the same reduced cases; its region of attraction 8 starts per closed-loop case (not
+  # the 64 of sec_lqr elsewhere): 24 runs, fewer than skyship_b's 80
+  lowalt_a:
+    run_cases: [open_loop_low, ttc, sec, sec_lqr]
+    roa: {n_starts_by_case: {sec_lqr: 8}}
+    # the servo-elastic sweep over its FSI speeds: 5 to 30 m/s, q = 14 to 500 Pa
+    sweeps:
+      servo_elastic:
+        parameters: {reference_speed_m_s: [5.0, 10.0, 15.0, 20.0, 25.0, 30.0]}
