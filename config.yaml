@@ -15,9 +15,12 @@ fit:
   modal_basis: {selection: paper, orders: [1, 2], directions: [y, z], zeta: 0.02,
                 allocation_shapes: axis}
 
-# Rerun recordings, one per case (defaults shown, as above; docs/recordings.md).
-recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 600, arrow_m_per_N: 0.02,
-             trajectory_rate_hz: 2.0}
+# Rerun recordings, one per case, and the comparison recording of the cases named in
+# comparison, side by side (defaults shown, as above; docs/recordings.md). The full-rate
+# file of before (35 MB per 300 s case): series_rate_hz: null, quantize: false, 600 vertices.
+recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 300, arrow_m_per_N: 0.02,
+             trajectory_rate_hz: 2.0, series_rate_hz: 10.0, quantize: true,
+             comparison: [ttc, sec, sec_lqr]}
 
 # Simulation cases (MODEL.md section 5), 300 s each, controller at 100 Hz.
 cases:

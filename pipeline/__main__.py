@@ -240,6 +240,33 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
     run_recording(a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
 
 
+def _cmd_recordings_comparison(a: argparse.Namespace) -> None:
+    from .config import dataset_config, load_config
+    from .errors import ConfigError
+    from .recordings.stage import comparison_of, run_comparison
+
+    cfg = None
+    if a.options is not None:
+        opts = _json_option(a.options, "--options")
+    else:
+        cfg = dataset_config(load_config(a.config), a.dataset or _dataset_name(a))
+        opts = cfg.get("recordings", {})
+    if a.sim:
+        sims = list(a.sim)
+    elif a.sim_dir is not None:
+        if a.case:
+            names = list(a.case)
+        else:
+            cfg = cfg or dataset_config(load_config(a.config), a.dataset or _dataset_name(a))
+            names = list(comparison_of({**cfg, "recordings": opts}, a.dataset or
+                                       _dataset_name(a), str(a.config)))
+        sims = [a.sim_dir / f"{n}.nc" for n in names]
+    else:
+        raise ConfigError("give --sim FILE... or --sim-dir DIR", "command line",
+                          column="--sim")
+    run_comparison(a.ingest_dir, a.fit_dir, sims, a.out, opts)
+
+
 def _cmd_compare(a: argparse.Namespace) -> None:
     from .compare import DatasetArtifacts, run_compare
 
@@ -449,6 +476,27 @@ def build_parser() -> argparse.ArgumentParser:
                    "(without it, config.yaml's for the dataset ingest recorded)")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.set_defaults(func=_cmd_recordings)
+
+    s = sub.add_parser("recordings-comparison",
+                       help="one Rerun recording (.rrd) of several cases side by side")
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet, vehicle.json)")
+    s.add_argument("--fit-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/fit/ (modal_basis.nc)")
+    s.add_argument("--sim", type=Path, nargs="+",
+                   help="sim/<case>.nc files, in the order shown (each named by its stem)")
+    s.add_argument("--sim-dir", type=Path, help="data/processed/<dataset>/sim/, with --case "
+                   "or config.yaml's recordings.comparison, when --sim is not given")
+    s.add_argument("--case", action="append", help="a case of --sim-dir (repeatable; "
+                   "default: config.yaml's recordings.comparison for the dataset)")
+    s.add_argument("--dataset", help="dataset name for config.yaml's overrides (default: "
+                   "the one ingest recorded)")
+    s.add_argument("--out", required=True, type=Path,
+                   help="data/processed/<dataset>/recordings/comparison.rrd")
+    s.add_argument("--options", help="the recordings section of the configuration, as JSON "
+                   "(without it, config.yaml's for the dataset)")
+    s.add_argument("--config", type=Path, default=Path("config.yaml"))
+    s.set_defaults(func=_cmd_recordings_comparison)
 
     s = sub.add_parser("compare", help="the datasets side by side (data/processed/compare/)")
     s.add_argument("--dataset", nargs=3, action="append", required=True,

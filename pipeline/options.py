@@ -1052,23 +1052,52 @@ class RecordingOptions:
         Drawn arrow length per newton of thrust, m/N, > 0.
     trajectory_rate_hz : float
         Sample rate of the static trajectory polylines, Hz, > 0.
+    series_rate_hz : float or None
+        Bins per second of the time series' min-max decimation: each bin keeps its
+        smallest and largest sample of every series, in the order they occurred (the
+        envelope a plot draws, at two rows per bin), and the body pose goes at
+        ``mesh_rate_hz``; None: every simulation sample of both (the full-rate file).
+    quantize : bool
+        Round the drawn vertex positions to a power-of-two grid of at most the hull length
+        / 2048 and the time series to a power-of-two step of at most 2^-16 of each
+        series' largest magnitude (the file compresses the zero bits); False: as computed.
+    comparison : tuple of str
+        The cases of the comparison recording (``recordings/comparison.rrd``), side by
+        side in this order; each must be one of the dataset's cases (empty: none).
     """
 
     exaggeration: float = 20.0
     mesh_rate_hz: float = 10.0
-    max_vertices: int = 600
+    max_vertices: int = 300
     arrow_m_per_N: float = 0.02
     trajectory_rate_hz: float = 2.0
+    series_rate_hz: float | None = 10.0
+    quantize: bool = True
+    comparison: tuple[str, ...] = ("ttc", "sec", "sec_lqr")
 
     def __post_init__(self) -> None:
-        for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz"):
+        for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz",
+                     "series_rate_hz"):
             v = getattr(self, name)
+            if v is None and name == "series_rate_hz":
+                continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"recordings.{name} = {v!r}; expected a finite number > 0",
-                                  column=f"recordings.{name}")
+                raise ConfigError(f"recordings.{name} = {v!r}; expected a finite number > 0"
+                                  + (" or null (every sample)" if name == "series_rate_hz"
+                                     else ""), column=f"recordings.{name}")
         if int(self.max_vertices) != self.max_vertices or self.max_vertices < 20:
             raise ConfigError(f"recordings.max_vertices = {self.max_vertices!r}; expected an "
                               "integer >= 20", column="recordings.max_vertices")
+        if not isinstance(self.quantize, bool):
+            raise ConfigError(f"recordings.quantize = {self.quantize!r}; expected true or "
+                              "false", column="recordings.quantize")
+        cmp = self.comparison
+        if (isinstance(cmp, str) or not isinstance(cmp, (list, tuple))
+                or not all(isinstance(c, str) and c for c in cmp) or len(set(cmp)) != len(cmp)):
+            raise ConfigError(f"recordings.comparison = {cmp!r}; expected a list of distinct "
+                              "case names (config.yaml cases; empty: no comparison)",
+                              column="recordings.comparison")
+        object.__setattr__(self, "comparison", tuple(cmp))
 
     @classmethod
     def from_dict(cls, d: dict | None) -> RecordingOptions:

@@ -69,7 +69,9 @@ def recording(tmp_path_factory):
                                              "thrust_model": "paper", "mount_shapes": "axis"}),
                       name="sec").to_xarray()
         write_netcdf(ds, sim_nc, {"stage": "test"})
-    opts = RecordingOptions(max_vertices=300)
+    # the full-rate, unrounded file: every sample, values as computed (the defaults' smaller
+    # file is checked against it in test_default_file_is_the_full_one_within_its_precision)
+    opts = RecordingOptions(max_vertices=300, series_rate_hz=None, quantize=False)
     out = root / "recordings" / "sec.rrd"
     summary = write_recording(sim_nc, root / "fit" / "modal_basis.nc",
                               root / "ingest" / "mode_shapes.parquet", root / "ingest", out,
@@ -278,7 +280,8 @@ def test_exaggeration_scales_only_the_drawing(recording, tmp_path):
     out = tmp_path / "x5.rrd"
     write_recording(recording["sim_nc"], root / "fit" / "modal_basis.nc",
                     root / "ingest" / "mode_shapes.parquet", root / "ingest", out,
-                    RecordingOptions(max_vertices=300, exaggeration=5.0))
+                    RecordingOptions(max_vertices=300, exaggeration=5.0, series_rate_hz=None,
+                                     quantize=False))
     ch5 = read_chunks(out)
     h20, h5 = timed(recording["chunks"], "/world/body/hull"), timed(ch5, "/world/body/hull")
     k = h20.num_rows - 1

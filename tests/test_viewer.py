@@ -40,19 +40,58 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def drive(rrd: Path, out: Path, t_late: float) -> dict:
-    """Start a headless viewer, open ``rrd`` at ``t_late`` s, screenshot it, report."""
-    from rerun.experimental import ViewerClient
+def end_group(pgid: int, grace_s: float = 3.0) -> None:
+    """End the process group ``pgid``: SIGTERM, then SIGKILL whatever is left after
+    ``grace_s`` (the ``rerun`` script and the viewer binary it starts are one group)."""
+    for sig, wait in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 0.0)):
+        try:
+            os.killpg(pgid, sig)
+        except (ProcessLookupError, PermissionError):
+            return
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(pgid, 0)
+            except (ProcessLookupError, PermissionError):
+                return
+            time.sleep(0.1)
 
+
+def _raise_exit(signum, frame):  # SIGTERM/SIGHUP to the driver: unwind, run the finally
+    raise SystemExit(128 + signum)
+
+
+def start_viewer(out: Path, port: int) -> subprocess.Popen:
+    """The headless viewer in its own process group, its group id written to
+    ``out/viewer.pgid`` (so that whoever kills the driver can end it too)."""
     exe = Path(sys.executable).parent / "rerun"
     subprocess.run([str(exe), "analytics", "disable"], check=False, capture_output=True,
                    timeout=30)
-    port = _free_port()
-    log = open(out / "viewer.log", "w")
-    viewer = subprocess.Popen([str(exe), "--headless", "--renderer", "vulkan", "--bind",
-                               "127.0.0.1", "--port", str(port), "--window-size", "1920x1080",
-                               "--hide-welcome-screen"],
-                              stdout=log, stderr=subprocess.STDOUT)
+    with open(out / "viewer.log", "w") as log:
+        viewer = subprocess.Popen([str(exe), "--headless", "--renderer", "vulkan", "--bind",
+                                   "127.0.0.1", "--port", str(port), "--window-size",
+                                   "1920x1080", "--hide-welcome-screen"],
+                                  stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    (out / "viewer.pgid").write_text(str(viewer.pid))
+    return viewer
+
+
+def drive(rrd: Path, out: Path, t_late: float) -> dict:
+    """Start a headless viewer, open ``rrd`` at ``t_late`` s, screenshot it, report; the
+    viewer's process group is ended on the way out, whatever happens."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _raise_exit)
+    viewer = start_viewer(out, port := _free_port())
+    try:
+        return _drive(viewer, port, rrd, out, t_late)
+    finally:
+        end_group(viewer.pid)
+        viewer.wait(timeout=10)
+
+
+def _drive(viewer: subprocess.Popen, port: int, rrd: Path, out: Path, t_late: float) -> dict:
+    from rerun.experimental import ViewerClient
+
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     client = None
     for _ in range(120):
@@ -93,14 +132,13 @@ def drive(rrd: Path, out: Path, t_late: float) -> dict:
     errors = [e.message for e in client.get_logs() if e.level == "ERROR"]
     result = {"views": views, "view_shots": shots, "viewer_errors": errors,
               "viewer_version": st.viewer_version,
+              "recordings": len(st.recordings),
               "timeline": rec.current_timeline if rec else None,
               "time": rec.current_time if rec else None}
     try:
         client.quit(wait=True, timeout=5.0)
     except Exception:
         pass
-    if viewer.poll() is None:
-        viewer.terminate()
     return result
 
 
@@ -130,23 +168,66 @@ def _missing_packages() -> list[str]:
     return out
 
 
-def _run_guarded(cmd: list[str], timeout: float) -> subprocess.CompletedProcess:
-    """Run ``cmd`` in its own process group; SIGKILL the group on timeout and afterwards."""
+def _run_guarded(cmd: list[str], timeout: float, out: Path) -> subprocess.CompletedProcess:
+    """Run the driver ``cmd`` in its own process group; on timeout and always afterwards
+    SIGKILL that group and end the viewer's (its own group: ``out/viewer.pgid``)."""
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE,
                          stderr=subprocess.STDOUT, text=True)
     try:
-        out, _ = p.communicate(timeout=timeout)
+        out_text, _ = p.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
-        out, _ = p.communicate()
+        out_text, _ = p.communicate()
         pytest.fail(f"the viewer driver did not finish within {timeout} s (killed); "
-                    f"output:\n{out[-3000:]}")
+                    f"output:\n{out_text[-3000:]}")
     finally:
         try:
-            os.killpg(p.pid, signal.SIGKILL)  # the viewer and its launcher, always
+            os.killpg(p.pid, signal.SIGKILL)  # the driver and anything left in its group
         except ProcessLookupError:
             pass
-    return subprocess.CompletedProcess(cmd, p.returncode, out, "")
+        pgid = out / "viewer.pgid"
+        if pgid.is_file():
+            end_group(int(pgid.read_text()), grace_s=1.0)  # the viewer and its launcher
+    return subprocess.CompletedProcess(cmd, p.returncode, out_text, "")
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _shoot(rrd: Path, out: Path, t_late: float) -> dict:
+    """Screenshots of ``rrd`` at ``t_late`` through the driver (guarded), the artifacts
+    copied to test-artifacts/ with ``prefix``; the driver's result, after checking that
+    no process it started is left."""
+    r = _run_guarded([sys.executable, __file__, str(rrd), str(out), repr(t_late)], GUARD_S,
+                     out)
+    assert r.returncode == 0, f"viewer driver failed:\n{r.stdout[-3000:]}"
+    pgid = int((out / "viewer.pgid").read_text())
+    assert not _group_alive(pgid), f"the viewer's process group {pgid} is still running"
+    return json.loads((out / "result.json").read_text())
+
+
+def _keep(out: Path, prefix: str = "") -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    for f in out.glob("*"):  # kept for a human to look at (git-ignored)
+        name = f.name if f.name.startswith("view") else f"viewer_{f.name}"
+        shutil.copy(f, ARTIFACTS / f"{prefix}{name}")
+
+
+def _needs_viewer() -> None:
+    if os.environ.get("AIRSHIP_SKIP_VIEWER") == "1":
+        pytest.skip("AIRSHIP_SKIP_VIEWER=1")
+    missing = _missing_packages()
+    if missing:
+        pytest.fail(f"Debian package(s) {missing} missing: the headless viewer needs a "
+                    "software Vulkan renderer; run scripts/system-deps.sh (as root), or set "
+                    "AIRSHIP_SKIP_VIEWER=1 to skip this test")
 
 
 def _content_fraction(png: Path) -> tuple[float, float]:
@@ -165,24 +246,15 @@ def _content_fraction(png: Path) -> tuple[float, float]:
 
 
 def test_viewer_shows_the_recording_late_in_the_run(recording, tmp_path):  # noqa: F811
-    if os.environ.get("AIRSHIP_SKIP_VIEWER") == "1":
-        pytest.skip("AIRSHIP_SKIP_VIEWER=1")
-    missing = _missing_packages()
-    if missing:
-        pytest.fail(f"Debian package(s) {missing} missing: the headless viewer needs a "
-                    "software Vulkan renderer; run scripts/system-deps.sh (as root), or set "
-                    "AIRSHIP_SKIP_VIEWER=1 to skip this test")
+    _needs_viewer()
     summary = recording["summary"]
     t_late = summary.t_start + 0.9 * (summary.t_end - summary.t_start)
     out = tmp_path / "viewer"
     out.mkdir()
-    r = _run_guarded([sys.executable, __file__, str(summary.path), str(out), repr(t_late)],
-                     GUARD_S)
-    ARTIFACTS.mkdir(exist_ok=True)
-    for f in out.glob("*"):  # kept for a human to look at (git-ignored)
-        shutil.copy(f, ARTIFACTS / (f.name if f.name.startswith("view") else f"viewer_{f.name}"))
-    assert r.returncode == 0, f"viewer driver failed:\n{r.stdout[-3000:]}"
-    res = json.loads((out / "result.json").read_text())
+    try:
+        res = _shoot(summary.path, out, t_late)
+    finally:
+        _keep(out)
     assert (out / "viewer.png").stat().st_size > 10_000
     # the cursor sits where we put it, on the recording's own timeline
     assert res["timeline"] == "sim_time"

@@ -61,6 +61,12 @@ SIM_VARIABLES = ("position", "quaternion", "q", "X", "X_ref", "f", "mu", "satura
 FORCE_ROWS = ("Fx", "Fy", "Fz")
 MOMENT_ROWS = ("L", "M", "N")
 
+# size (docs/recordings.md, "Size"): with ``quantize`` the drawn vertex positions are rounded
+# to a power-of-two grid of at most the hull length / 2048, the time series to a
+# power-of-two step of at most 2^-16 of each series' largest magnitude
+VERTEX_GRID_PER_LENGTH = 2048
+SERIES_BITS = 16
+
 # colours (RGBA)
 C_ACTUAL = (31, 119, 180, 255)
 C_REFERENCE = (150, 150, 150, 255)
@@ -190,6 +196,52 @@ def thrust_vectors(f: np.ndarray, mu: np.ndarray, slopes: np.ndarray, model: str
     raise InputError(f"thrust_model = {model!r}; expected paper or full")
 
 
+def minmax_decimate(t: np.ndarray, y: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Min-max decimation of the time series ``y`` (n, k) sampled at ``t`` (n).
+
+    The samples are cut into bins of ``width`` consecutive samples (the last one may be
+    shorter); each bin gives two rows, at its first sample's time and at its middle
+    sample's: per series, its smallest and its largest value in the bin, in the order
+    they occurred. So every extreme of every series is in the output exactly, and an
+    oscillation slower than the bins is traced in its own order; what the viewer's min-max
+    plot draws at any zoom coarser than a bin is unchanged. ``width`` < 3 returns the
+    input (two rows per bin would not be fewer). NaN (a series' gap) propagates.
+    """
+    y = np.asarray(y, float)
+    squeeze = y.ndim == 1
+    y = y.reshape(len(t), -1)
+    n, k = y.shape
+    if width < 3 or n <= width:
+        return t, (y[:, 0] if squeeze else y)
+    nb = -(-n // width)
+    pad = nb * width - n
+    yp = np.concatenate([y, np.repeat(y[-1:], pad, axis=0)]) if pad else y
+    yb = yp.reshape(nb, width, k)
+    imin, imax = np.argmin(yb, axis=1), np.argmax(yb, axis=1)  # (nb, k), first NaN wins
+    vmin = np.take_along_axis(yb, imin[:, None, :], axis=1)[:, 0]
+    vmax = np.take_along_axis(yb, imax[:, None, :], axis=1)[:, 0]
+    first = np.where(imin <= imax, vmin, vmax)
+    second = np.where(imin <= imax, vmax, vmin)
+    start = np.arange(nb) * width
+    mid = np.minimum(start + width // 2, n - 1)
+    tt = np.column_stack([t[start], t[mid]]).reshape(-1)
+    yy = np.stack([first, second], axis=1).reshape(-1, k)
+    if mid[-1] == start[-1]:  # a one-sample last bin: one row
+        tt, yy = tt[:-1], yy[:-1]
+    return tt, (yy[:, 0] if squeeze else yy)
+
+
+def quantize_series(y: np.ndarray, bits: int) -> np.ndarray:
+    """Each column of ``y`` rounded to a power-of-two step of at most 2^-bits of its largest
+    finite magnitude (trailing mantissa bits zero: the file compresses them away)."""
+    y = np.asarray(y, float)
+    big = np.nanmax(np.where(np.isfinite(y), np.abs(y), np.nan), axis=0, initial=0.0) \
+        if y.size else np.zeros(y.shape[1:])
+    big = np.where(np.isfinite(big) & (big > 0), big, 1.0)
+    step = np.exp2(np.floor(np.log2(big)) - bits)
+    return np.round(y / step) * step
+
+
 # --------------------------------------------------------------------------------------------
 # inputs
 
@@ -265,8 +317,110 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     """
     t0 = time.perf_counter()
     opts = options or RecordingOptions()
-    sim_nc, basis_nc, shapes_pq, out_rrd = map(Path, (sim_nc, basis_nc, mode_shapes_parquet,
-                                                      out_rrd))
+    c = load_case(sim_nc, basis_nc, mode_shapes_parquet, vehicle, opts)
+    out_rrd = Path(out_rrd)
+    rid = f"{c.vehicle.name}/{c.case}"
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid, send_properties=False)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    info = c.info(opts)
+    with atomic_path(out_rrd) as tmp:
+        rec.save(tmp, default_blueprint=blueprint(float(c.t[0]), float(c.t[-1]), c.v0))
+        rec.send_property("pipeline", rr.AnyValues(info=json.dumps(info, sort_keys=True,
+                                                                   default=str)))
+        _log_static(rec, info, opts, c)
+        _log_scene(rec, c, opts, c.cmax)
+        _log_series(rec, c, opts)
+        rec.flush()
+        rec.disconnect()
+    size = out_rrd.stat().st_size
+    wt = time.perf_counter() - t0
+    log.info("wrote %s: %d samples, %d mesh frames of %d vertices (%d triangles, %d unused), "
+             "exaggeration %g, %.1f MB in %.2f s", out_rrd, c.n, len(c.km), c.v0.shape[0],
+             c.tri.shape[0], c.unused, opts.exaggeration, size / 1e6, wt)
+    return RecordingSummary(path=out_rrd, n_samples=c.n, n_mesh_frames=len(c.km),
+                            n_vertices=int(c.v0.shape[0]), n_triangles=int(c.tri.shape[0]),
+                            n_surface_nodes=int(c.xyz.shape[0]), t_start=float(c.t[0]),
+                            t_end=float(c.t[-1]), exaggeration=opts.exaggeration,
+                            mesh_rate_hz=c.mesh_rate_hz, color_max_m=c.cmax,
+                            write_time_s=wt, size_bytes=size, nodes=c.node[c.sel])
+
+
+@dataclass
+class CaseData:
+    """One simulated case, ready to log: its arrays (the finite prefix), the decimated hull
+    and the 3-D scene's frames (:func:`load_case`)."""
+
+    case: str
+    vehicle: Vehicle
+    sim: xr.Dataset
+    basis: xr.Dataset
+    inputs: tuple[Path, ...]
+    n: int
+    t: np.ndarray
+    dt: float
+    pos: np.ndarray
+    quat: np.ndarray
+    q: np.ndarray
+    X: np.ndarray
+    Xr: np.ndarray
+    f: np.ndarray
+    mu: np.ndarray
+    sat: np.ndarray
+    D: np.ndarray
+    Ft: np.ndarray
+    rows: list
+    dm: np.ndarray
+    model: str
+    modes: list
+    pnames: list
+    lim: dict
+    node: np.ndarray
+    xyz: np.ndarray
+    sel: np.ndarray
+    v0: np.ndarray
+    tri: np.ndarray
+    unused: int
+    stride: int
+    km: np.ndarray
+    u: np.ndarray
+    umag: np.ndarray
+    cmax: float
+    st_x: np.ndarray
+    F: np.ndarray
+    origins: np.ndarray
+    arms: np.ndarray
+
+    @property
+    def mesh_rate_hz(self) -> float:
+        return 1.0 / (self.stride * self.dt)
+
+    @property
+    def vertex_quantum_m(self) -> float:
+        """The grid the drawn vertex positions are rounded to (``quantize``): the largest
+        power of two m not above the hull's length / 2048 (1/64 m on the 50 m hull)."""
+        length = float(np.ptp(self.v0[:, 0])) or 1.0
+        return float(2.0 ** math.floor(math.log2(length / VERTEX_GRID_PER_LENGTH)))
+
+    def info(self, opts: RecordingOptions, cmax: float | None = None) -> dict:
+        return {"case": self.case, "dataset": self.vehicle.name,
+                "controller": self.sim.attrs.get("controller"),
+                "status": self.sim.attrs.get("status"), "thrust_model": self.model,
+                "exaggeration": opts.exaggeration, "mesh_rate_hz": self.mesh_rate_hz,
+                "series_rate_hz": opts.series_rate_hz, "quantize": opts.quantize,
+                "vertex_quantum_m": self.vertex_quantum_m if opts.quantize else 0.0,
+                "mesh_vertices": int(self.v0.shape[0]), "mesh_triangles": int(self.tri.shape[0]),
+                "surface_nodes": int(self.xyz.shape[0]),
+                "color_max_m": self.cmax if cmax is None else cmax,
+                "arrow_m_per_N": opts.arrow_m_per_N, "package_version": __version__,
+                "options": asdict(opts),
+                "inputs": {p.name: file_sha256(p) for p in self.inputs}}
+
+
+def load_case(sim_nc: str | Path, basis_nc: str | Path, mode_shapes_parquet: str | Path,
+              vehicle: Vehicle | str | Path, opts: RecordingOptions) -> CaseData:
+    """Read and check one case's artifacts and compute what a recording of it shows."""
+    sim_nc, basis_nc, shapes_pq = map(Path, (sim_nc, basis_nc, mode_shapes_parquet))
     if not isinstance(vehicle, Vehicle):
         vehicle = load_vehicle(vehicle)
     for p in (sim_nc, basis_nc, shapes_pq):
@@ -326,15 +480,12 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     km = np.arange(0, n, stride)
     if km[-1] != n - 1:
         km = np.append(km, n - 1)  # the last state is always shown
-    tm = t[km]
     u = (q[km] @ phi_v.reshape(phi_v.shape[0], -1)).reshape(len(km), -1, 3)  # true, m
     umag = np.linalg.norm(u, axis=2)
     # colour scale: the 95th percentile over the frames of each frame's largest |u| (one
     # outlier frame does not wash out the rest; larger values show in the top colour)
     cmax = float(np.percentile(umag.max(axis=1), 95)) if umag.size else 0.0
     cmax = cmax if cmax > 0 else max(float(umag.max()) if umag.size else 0.0, 1e-12)
-    verts = (v0[None] + opts.exaggeration * u).astype(np.float32)
-    colors = rainbow(umag / cmax)
 
     # elastic axis (stations) and mount kinematics from the basis
     st_x = basis["station_x"].values.astype(float)
@@ -350,56 +501,42 @@ def write_recording(sim_nc: str | Path, basis_nc: str | Path,
     root = np.zeros_like(r_m)
     root[:, 0] = r_m[:, 0]
     arms = np.stack([root, r_m], axis=1).astype(np.float32)  # (p, 2, 3)
+    return CaseData(case, vehicle, sim, basis, (sim_nc, basis_nc, shapes_pq), n, t, dt, pos,
+                    quat, q, X, Xr, f, mu, sat, D, Ft, rows, dm, model, basis_modes, pnames,
+                    lim, node, xyz, sel, v0, tri, unused, stride, km, u, umag, cmax, st_x, F,
+                    origins, arms)
 
-    # ---- stream
-    rid = f"{vehicle.name}/{case}"
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid, send_properties=False)
-    rec.set_log_time_enabled(False)
-    rec.set_log_tick_enabled(False)
-    info = {"case": case, "dataset": vehicle.name, "controller": sim.attrs.get("controller"),
-            "status": sim.attrs.get("status"), "thrust_model": model,
-            "exaggeration": opts.exaggeration, "mesh_rate_hz": 1.0 / (stride * dt),
-            "mesh_vertices": int(v0.shape[0]), "mesh_triangles": int(tri.shape[0]),
-            "surface_nodes": int(xyz.shape[0]), "color_max_m": cmax,
-            "arrow_m_per_N": opts.arrow_m_per_N, "package_version": __version__,
-            "options": asdict(opts),
-            "inputs": {p.name: file_sha256(p) for p in (sim_nc, basis_nc, shapes_pq)}}
-    with atomic_path(out_rrd) as tmp:
-        rec.save(tmp, default_blueprint=blueprint(float(t[0]), float(t[-1]), v0))
-        rec.send_property("pipeline", rr.AnyValues(info=json.dumps(info, sort_keys=True,
-                                                                   default=str)))
-        _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, node[sel], st_x,
-                    pnames, lim, t, basis_modes, arms)
-        T = [rr.TimeColumn(TIMELINE, duration=t)]
-        TM = [rr.TimeColumn(TIMELINE, duration=tm)]
-        rec.send_columns("world/body", T, rr.Transform3D.columns(
-            translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
-        rec.send_columns("world/body/hull", TM, rr.Mesh3D.columns(
-            vertex_positions=verts.reshape(-1, 3), vertex_colors=colors.reshape(-1, 4)
-        ).partition([v0.shape[0]] * len(km)))
-        # the deformed elastic axis is not sent per frame: a 101-point strip per 10 Hz frame
-        # made `rerun rrd verify` take 25 s per file (nested lists verify slowly) for a line
-        # the opaque hull hides; its straight, undeformed axis stays as a static reference
-        rec.send_columns("world/body/thrust", TM, rr.Arrows3D.columns(
-            vectors=(F * opts.arrow_m_per_N).reshape(-1, 3).astype(np.float32),
-            origins=origins.reshape(-1, 3).astype(np.float32),
-            colors=np.where(sat[km].reshape(-1, 1), np.array(C_THRUST_SAT, np.uint8),
-                            np.array(C_THRUST, np.uint8)),
-        ).partition([len(pnames)] * len(km)))
-        _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, basis_modes, lim)
-        rec.flush()
-        rec.disconnect()
-    size = out_rrd.stat().st_size
-    wt = time.perf_counter() - t0
-    log.info("wrote %s: %d samples, %d mesh frames of %d vertices (%d triangles, %d unused), "
-             "exaggeration %g, %.1f MB in %.2f s", out_rrd, n, len(km), v0.shape[0],
-             tri.shape[0], unused, opts.exaggeration, size / 1e6, wt)
-    return RecordingSummary(path=out_rrd, n_samples=n, n_mesh_frames=len(km),
-                            n_vertices=int(v0.shape[0]), n_triangles=int(tri.shape[0]),
-                            n_surface_nodes=int(xyz.shape[0]), t_start=float(t[0]),
-                            t_end=float(t[-1]), exaggeration=opts.exaggeration,
-                            mesh_rate_hz=1.0 / (stride * dt), color_max_m=cmax,
-                            write_time_s=wt, size_bytes=size, nodes=node[sel])
+
+def _pose_rows(c: CaseData, opts: RecordingOptions) -> np.ndarray:
+    """The samples the body pose is logged at: every one (full rate) or the 3-D scene's."""
+    return np.arange(c.n) if opts.series_rate_hz is None else c.km
+
+
+def _log_scene(rec, c: CaseData, opts: RecordingOptions, cmax: float, prefix: str = "",
+               ) -> None:
+    """The timed 3-D scene: body pose, hull mesh (coloured on the scale ``cmax``), thrust."""
+    kp = _pose_rows(c, opts)
+    rec.send_columns(f"{prefix}world/body", [rr.TimeColumn(TIMELINE, duration=c.t[kp])],
+                     rr.Transform3D.columns(translation=c.pos[kp],
+                                            quaternion=c.quat[kp][:, [1, 2, 3, 0]]))
+    TM = [rr.TimeColumn(TIMELINE, duration=c.t[c.km])]
+    verts = c.v0[None] + opts.exaggeration * c.u
+    if opts.quantize:  # on a power-of-two grid: the file compresses the zero mantissa bits
+        verts = np.round(verts / c.vertex_quantum_m) * c.vertex_quantum_m
+    verts = verts.astype(np.float32)
+    colors = rainbow(c.umag / cmax)
+    rec.send_columns(f"{prefix}world/body/hull", TM, rr.Mesh3D.columns(
+        vertex_positions=verts.reshape(-1, 3), vertex_colors=colors.reshape(-1, 4)
+    ).partition([c.v0.shape[0]] * len(c.km)))
+    # the deformed elastic axis is not sent per frame: a 101-point strip per 10 Hz frame
+    # made `rerun rrd verify` take 25 s per file (nested lists verify slowly) for a line
+    # the opaque hull hides; its straight, undeformed axis stays as a static reference
+    rec.send_columns(f"{prefix}world/body/thrust", TM, rr.Arrows3D.columns(
+        vectors=(c.F * opts.arrow_m_per_N).reshape(-1, 3).astype(np.float32),
+        origins=c.origins.reshape(-1, 3).astype(np.float32),
+        colors=np.where(c.sat[c.km].reshape(-1, 1), np.array(C_THRUST_SAT, np.uint8),
+                        np.array(C_THRUST, np.uint8)),
+    ).partition([len(c.pnames)] * len(c.km)))
 
 
 def _series_style(rec, path: str, names, colors, width: float = 1.5) -> None:
@@ -412,42 +549,47 @@ def _series_style(rec, path: str, names, colors, width: float = 1.5) -> None:
             static=True)
 
 
-def _log_static(rec, info, opts, sim, basis, Xr, pos, dt, v0, tri, nodes, st_x, pnames, lim,
-                t, modes, arms) -> None:
-    rec.log("world", rr.ViewCoordinates.FRD, static=True)  # x north, y east, z down
-    rec.log("world/body", rr.ViewCoordinates.FRD, static=True)  # x fwd, y starboard, z down
+def _log_static(rec, info, opts, c: CaseData, prefix: str = "",
+                traj_color=C_TRAJ) -> None:
+    v0, tri, nodes, st_x, pnames, t = c.v0, c.tri, c.node[c.sel], c.st_x, c.pnames, c.t
+    dt, pos, Xr, arms = c.dt, c.pos, c.Xr, c.arms
+    rec.log(f"{prefix}world", rr.ViewCoordinates.FRD, static=True)  # x north, y east, z down
+    # x fwd, y starboard, z down
+    rec.log(f"{prefix}world/body", rr.ViewCoordinates.FRD, static=True)
     # body axes triad (x forward red, y starboard green, z down blue), a quarter hull long
-    rec.log("world/body", rr.TransformAxes3D(0.25 * float(np.ptp(v0[:, 0]))), static=True)
+    rec.log(f"{prefix}world/body", rr.TransformAxes3D(0.25 * float(np.ptp(v0[:, 0]))), static=True)
     # topology and styles only as static: a static copy of a timed component (positions,
     # strips, vectors) would hide every timed update of it
     # static normals of the undeformed mesh: shading only (the deformation is small)
-    rec.log("world/body/hull", rr.Mesh3D.from_fields(
+    rec.log(f"{prefix}world/body/hull", rr.Mesh3D.from_fields(
         triangle_indices=tri, vertex_normals=vertex_normals(v0, tri).astype(np.float32)),
         static=True)
-    rec.log("world/body/hull", rr.AnyValues(node_id=nodes.astype(np.int64),
+    rec.log(f"{prefix}world/body/hull", rr.AnyValues(node_id=nodes.astype(np.int64),
                                             exaggeration=float(opts.exaggeration),
                                             color_max_m=float(info["color_max_m"])),
             static=True)
     edges = np.unique(np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]),
                               axis=1), axis=0)
-    rec.log("world/body/hull_undeformed", rr.LineStrips3D(
+    rec.log(f"{prefix}world/body/hull_undeformed", rr.LineStrips3D(
         v0[edges].astype(np.float32), colors=[(200, 200, 200, 90)], radii=[0.03]), static=True)
-    rec.log("world/body/elastic_axis_undeformed",
+    rec.log(f"{prefix}world/body/elastic_axis_undeformed",
             rr.LineStrips3D([np.column_stack([st_x, 0 * st_x, 0 * st_x])], colors=[C_AXIS0],
                             radii=[0.08]), static=True)
-    rec.log("world/body/outriggers", rr.LineStrips3D(
+    rec.log(f"{prefix}world/body/outriggers", rr.LineStrips3D(
         list(arms), colors=[(170, 170, 170, 255)], radii=[0.12]), static=True)
-    rec.log("world/body/thrust", rr.Arrows3D.from_fields(labels=pnames, radii=[0.25],
+    rec.log(f"{prefix}world/body/thrust", rr.Arrows3D.from_fields(labels=pnames, radii=[0.25],
                                                          show_labels=False), static=True)
     step = max(1, int(round(1.0 / (opts.trajectory_rate_hz * dt))))
     idx = np.unique(np.append(np.arange(0, len(t), step), len(t) - 1))
-    rec.log("world/reference_trajectory",
+    rec.log(f"{prefix}world/reference_trajectory",
             rr.LineStrips3D([Xr[idx, :3]], colors=[C_REF_TRAJ], radii=[0.6],
                             labels=["reference"]), static=True)
-    rec.log("world/trajectory", rr.LineStrips3D([pos[idx]], colors=[C_TRAJ], radii=[0.6],
-                                                labels=["flown"]), static=True)
-    rec.log("info", rr.TextDocument(_info_markdown(info, sim, basis, lim, t, modes),
-                                    media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.log(f"{prefix}world/trajectory", rr.LineStrips3D(
+        [pos[idx]], colors=[traj_color], radii=[0.6],
+        labels=["flown" if not prefix else f"flown: {c.case}"]), static=True)
+    rec.log(f"{prefix}info", rr.TextDocument(
+        _info_markdown(info, c.sim, c.basis, c.lim, t, c.modes),
+        media_type=rr.MediaType.MARKDOWN), static=True)
 
 
 def _info_markdown(info, sim, basis, lim, t, modes) -> str:
@@ -481,19 +623,39 @@ theoretical fault (N, N m, N kg^-1/2), mount displacement (m, true scale).
 """
 
 
-def _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, modes, lim) -> None:
+def _series_width(c: CaseData, opts: RecordingOptions) -> int:
+    """Samples per min-max bin of the time series (1: every sample)."""
+    if opts.series_rate_hz is None:
+        return 1
+    return max(1, int(round(1.0 / (opts.series_rate_hz * c.dt))))
+
+
+def _send_series(rec, c: CaseData, opts: RecordingOptions, path: str, data) -> None:
+    """One entity's series on sim_time: every sample, or min-max decimated."""
+    tt, yy = minmax_decimate(c.t, np.asarray(data, float).reshape(c.n, -1),
+                             _series_width(c, opts))
+    if opts.quantize:
+        yy = quantize_series(yy, SERIES_BITS)
+    rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=tt)],
+                     rr.Scalars.columns(scalars=yy))
+
+
+def _log_series(rec, c: CaseData, opts: RecordingOptions) -> None:
     """Time series, few entities with several series each (fewer rows: smaller file)."""
+    t, X, Xr, q, f, mu, D, Ft, rows = c.t, c.X, c.Xr, c.q, c.f, c.mu, c.D, c.Ft, c.rows
+    dm, pnames, modes, lim = c.dm, c.pnames, c.modes, c.lim
+
     def send(path, names, colors, data, width=1.5):
         _series_style(rec, path, names, colors, width)
-        rec.send_columns(path, T, rr.Scalars.columns(scalars=np.asarray(data, float)))
+        _send_series(rec, c, opts, path, data)
 
     pair_c = [C for k in range(3) for C in (C_XYZ[k], C_REFERENCE)]
     send("timeseries/position",
          [f"{n}{s}" for n in POSITION_NAMES for s in ("", " reference")], pair_c,
-         np.column_stack([c for k in range(3) for c in (X[:, k], Xr[:, k])]))
+         np.column_stack([v for k in range(3) for v in (X[:, k], Xr[:, k])]))
     send("timeseries/attitude",
          [f"{n}{s} (deg)" for n in ATTITUDE_NAMES for s in ("", " reference")], pair_c,
-         np.degrees(np.column_stack([c for k in range(3) for c in (X[:, 3 + k], Xr[:, 3 + k])])))
+         np.degrees(np.column_stack([v for k in range(3) for v in (X[:, 3 + k], Xr[:, 3 + k])])))
     send("timeseries/modal", list(modes), [C_PROP[j % len(C_PROP)] for j in range(len(modes))],
          q.reshape(len(t), -1))
     ends = [rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])]
@@ -514,9 +676,9 @@ def _log_series(rec, T, t, X, Xr, q, f, mu, D, Ft, rows, dm, pnames, modes, lim)
         if not ks:
             continue
         names = [f"{s} {rows[k]}" for k in ks for s in ("D", "fault")]
-        colors = [c for j in range(len(ks)) for c in (C_PROP[j % 6], _lighter(C_PROP[j % 6]))]
+        colors = [v for j in range(len(ks)) for v in (C_PROP[j % 6], _lighter(C_PROP[j % 6]))]
         send(f"timeseries/observer/{g}", names, colors,
-             np.column_stack([c for k in ks for c in (D[:, k], Ft[:, k])]))
+             np.column_stack([v for k in ks for v in (D[:, k], Ft[:, k])]))
     for a, ax in enumerate(AXES):
         send(f"timeseries/mount_displacement/{ax}", [f"d{ax} {p} (m)" for p in pnames], pc,
              dm[:, :, a])
@@ -526,14 +688,19 @@ def _lighter(c):
     return tuple(int(v + (255 - v) * 0.55) for v in c[:3]) + (255,)
 
 
+def hull_eye(hull_xyz: np.ndarray) -> rrb.EyeControls3D:
+    """The hull view's camera, in body axes (x fwd, y starboard, z down): aft, to port and
+    above, so the port-side mounts, the top of the hull and the vertical and lateral
+    bending show."""
+    length = float(np.ptp(hull_xyz[:, 0])) or 1.0
+    return rrb.EyeControls3D(position=[-0.45 * length, -0.55 * length, -0.6 * length],
+                             look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0])
+
+
 def blueprint(t0: float, t1: float, hull_xyz: np.ndarray) -> rrb.Blueprint:
     """Default layout: the hull in body axes, the trajectory and the info text on the left,
     a grid of grouped time-series views (whole run on the time axis) on the right."""
-    length = float(np.ptp(hull_xyz[:, 0])) or 1.0
-    # camera in body axes (x fwd, y starboard, z down): aft, to port and above, so the
-    # port-side mounts, the top of the hull and the vertical and lateral bending show
-    eye = rrb.EyeControls3D(position=[-0.45 * length, -0.55 * length, -0.6 * length],
-                            look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0])
+    eye = hull_eye(hull_xyz)
     close = rrb.Spatial3DView(origin="/world/body", name="Hull in body axes",
                               eye_controls=eye, background=(30, 30, 40))
     overview = rrb.Spatial3DView(origin="/world", name="Trajectory", background=(30, 30, 40))

@@ -96,6 +96,7 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
         out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
+        out += comparison_targets(ds)  # workflow/rules/recordings.smk
         out += sweep_targets(ds)  # workflow/rules/sweeps.smk
         out += roa_targets(ds)  # workflow/rules/roa.smk
         out += analysis_targets(ds)  # workflow/rules/analysis.smk

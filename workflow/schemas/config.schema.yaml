@@ -285,6 +285,26 @@ properties:
         description: sample rate of the static trajectory polylines, Hz
         type: number
         exclusiveMinimum: 0
+      series_rate_hz:
+        description: >
+          bins per second of the time series' min-max decimation (each bin keeps every
+          series' smallest and largest sample, in order; the body pose then goes at
+          mesh_rate_hz), Hz; null: every simulation sample (the full-rate file)
+        type: [number, "null"]
+        exclusiveMinimum: 0
+      quantize:
+        description: >
+          round drawn vertex positions to a power-of-two grid of at most the hull length /
+          2048 and the time series to 2^-16 of each series' largest magnitude (smaller
+          files); false: as computed
+        type: boolean
+      comparison:
+        description: >
+          the cases of the comparison recording (recordings/comparison.rrd), side by side
+          in this order; each one of the dataset's cases (run_cases); empty: none written
+        type: array
+        uniqueItems: true
+        items: {type: string}
   run_cases:
     description: >
       names of the cases (keys of cases) to run; absent: every case. Typically set per
