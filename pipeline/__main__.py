@@ -106,7 +106,30 @@ def _cmd_sim(a: argparse.Namespace) -> None:
             raise ConfigError(f"no case {a.case!r}; cases: {sorted(cases)}", a.config,
                               column="cases")
         case = cases[a.case]
-    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out)
+    live = None
+    if a.connect is not None or a.serve_web:
+        from .config import dataset_config, load_config
+        from .errors import ConfigError
+
+        if not (a.segment_s > 0 and a.segment_s < float("inf")):
+            raise ConfigError(f"--segment-s {a.segment_s}; expected a number of seconds > 0",
+                              "command line", column="--segment-s")
+
+        if a.recordings is not None:
+            ropts = _json_option(a.recordings, "--recordings")
+        else:
+            dataset = a.dataset or a.ingest_dir.resolve().parent.name
+            ropts = dataset_config(load_config(a.config), dataset).get("recordings", {})
+        live = {"connect": a.connect, "serve_web": a.serve_web, "web_port": a.web_port,
+                "grpc_port": a.grpc_port, "segment_s": a.segment_s, "recordings": ropts}
+    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, live=live)
+    if live is not None and a.serve_web and a.keep_serving:
+        log.info("live view: the case is done; serving until interrupted (Ctrl-C)")
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
 
 
 def _cmd_warm_cache(a: argparse.Namespace) -> None:
@@ -353,6 +376,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--options", help="the case's configuration, as JSON")
     s.add_argument("--config", type=Path, default=Path("config.yaml"))
     s.add_argument("--out", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
+    g = s.add_argument_group("live view (docs/recordings.md): stream the case to a Rerun "
+                             "viewer while it runs; the artifact is the same")
+    g.add_argument("--connect", nargs="?", const="", metavar="URL",
+                   help="send to the viewer at URL (default rerun+http://127.0.0.1:9876/proxy, "
+                        "where `rerun` listens)")
+    g.add_argument("--serve-web", action="store_true",
+                   help="serve the stream over gRPC and a web viewer (http://127.0.0.1:"
+                        "9090 by default: open it in a browser, or forward the port)")
+    g.add_argument("--web-port", type=int, help="the web viewer's HTTP port (default 9090)")
+    g.add_argument("--grpc-port", type=int, help="the gRPC port --serve-web serves on "
+                   "(default 9876)")
+    g.add_argument("--keep-serving", action="store_true",
+                   help="with --serve-web: keep serving after the case is done, until Ctrl-C")
+    g.add_argument("--segment-s", type=float, default=10.0,
+                   help="simulated seconds per segment sent (default 10)")
+    g.add_argument("--recordings", help="config.yaml's recordings section, as JSON (default: "
+                   "the configuration file's for the dataset)")
     s.set_defaults(func=_cmd_sim)
 
     s = sub.add_parser("warm-cache", help="compile the simulation once (numba's cache) before "

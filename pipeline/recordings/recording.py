@@ -417,19 +417,36 @@ class CaseData:
                 "inputs": {p.name: file_sha256(p) for p in self.inputs}}
 
 
-def load_case(sim_nc: str | Path, basis_nc: str | Path, mode_shapes_parquet: str | Path,
-              vehicle: Vehicle | str | Path, opts: RecordingOptions) -> CaseData:
-    """Read and check one case's artifacts and compute what a recording of it shows."""
-    sim_nc, basis_nc, shapes_pq = map(Path, (sim_nc, basis_nc, mode_shapes_parquet))
+def load_case(sim_nc: str | Path | xr.Dataset, basis_nc: str | Path,
+              mode_shapes_parquet: str | Path, vehicle: Vehicle | str | Path,
+              opts: RecordingOptions, *, basis: xr.Dataset | None = None,
+              shapes: pd.DataFrame | None = None) -> CaseData:
+    """Read and check one case's artifacts and compute what a recording of it shows.
+
+    ``sim_nc`` may be the simulation's Dataset itself (the live view: a segment of a run
+    in progress); ``basis`` and ``shapes``, when given, are the already read
+    ``basis_nc`` and ``mode_shapes_parquet`` (named in messages)."""
+    live = isinstance(sim_nc, xr.Dataset)
+    basis_nc, shapes_pq = Path(basis_nc), Path(mode_shapes_parquet)
     if not isinstance(vehicle, Vehicle):
         vehicle = load_vehicle(vehicle)
-    for p in (sim_nc, basis_nc, shapes_pq):
+    files = (basis_nc, shapes_pq) if live else (Path(sim_nc), basis_nc, shapes_pq)
+    for p in files:
         if not p.is_file():
             raise InputError("file not found", p)
-    with xr.open_dataset(sim_nc) as s, xr.open_dataset(basis_nc) as b:
-        sim, basis = s.load(), b.load()
+    if live:
+        sim = sim_nc
+        sim_nc = Path(f"<{sim.attrs.get('case', 'case')} in progress>")
+    else:
+        sim_nc = Path(sim_nc)
+        with xr.open_dataset(sim_nc) as s:
+            sim = s.load()
+    if basis is None:
+        with xr.open_dataset(basis_nc) as b:
+            basis = b.load()
     _need(sim, SIM_VARIABLES, sim_nc)
-    shapes = pd.read_parquet(shapes_pq)
+    if shapes is None:
+        shapes = pd.read_parquet(shapes_pq)
 
     # ---- simulation arrays (trimmed to the finite prefix: a diverged run stops there)
     t = sim["time"].values.astype(float)
@@ -501,7 +518,7 @@ def load_case(sim_nc: str | Path, basis_nc: str | Path, mode_shapes_parquet: str
     root = np.zeros_like(r_m)
     root[:, 0] = r_m[:, 0]
     arms = np.stack([root, r_m], axis=1).astype(np.float32)  # (p, 2, 3)
-    return CaseData(case, vehicle, sim, basis, (sim_nc, basis_nc, shapes_pq), n, t, dt, pos,
+    return CaseData(case, vehicle, sim, basis, files, n, t, dt, pos,
                     quat, q, X, Xr, f, mu, sat, D, Ft, rows, dm, model, basis_modes, pnames,
                     lim, node, xyz, sel, v0, tri, unused, stride, km, u, umag, cmax, st_x, F,
                     origins, arms)

@@ -214,18 +214,20 @@ def record_into(H, k, plant, x, cs, ps, W, slopes, t):
 
 
 @kernel
-def run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, state, H, acc, ring, ps,
-                cs, als, os, zq, W, slopes):
-    """Samples 0 .. N - 1 of the loop (module docstring), in place in x, the controller's
-    state (pipeline.sim.scratch.ControllerState), the histories
+def run_samples(plant, ctrl, Ts, k0, k1, N, n_sub, bounds, record, shared, x, state, H, acc,
+                ring, ps, cs, als, os, zq, W, slopes):
+    """Samples k0 .. k1 - 1 of the N of the loop (module docstring), in place in x, the
+    controller's state (pipeline.sim.scratch.ControllerState), the histories
     H (when ``record``) and the metric accumulators acc, ring; ``shared`` 1: the
     controller's model is the plant, so the modelled forces at the sample serve both the
-    observer and the first RK4 stage."""
+    observer and the first RK4 stage. Everything a sample carries to the next is in those
+    arguments (the scratch is written before it is read), so samples 0 .. N - 1 in one call
+    and in consecutive segments are the same operations: the same numbers."""
     nq = plant.structure.K.shape[0]
     n = N_RIGID + nq
     phi = plant.mounts.phi
     h = Ts / n_sub
-    for k in range(N):
+    for k in range(k0, k1):
         t = k * Ts
         als.status[0] = 0.0
         control_step_into(ctrl, t, x, state, cs, als)
@@ -272,6 +274,23 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
     """Simulate n_steps samples from x0; ``record`` 1 keeps every history, 0 none;
     ``shared`` 1 when the controller's model is the plant (module docstring). Returns a
     :data:`Run`. Releases the GIL: the batch runs cases on threads."""
+    L = loop_start(plant, ctrl, x0, Ts, n_steps, record)
+    N = n_steps + 1
+    run_samples(plant, ctrl, Ts, 0, N, N, n_sub, bounds, record, shared, L.x, L.state, L.H,
+                L.acc, L.ring, L.ps, L.cs, L.als, L.os, L.zq, L.W, L.slopes)
+    return loop_end(plant, L, Ts)
+
+
+LoopState = namedtuple("LoopState", ["H", "x", "state", "acc", "ring", "ps", "cs", "als", "os",
+                                     "zq", "W", "slopes"])
+"""Everything :func:`run_samples` reads and writes, between two of its calls: the
+histories, the plant state, the controller's state, the metric accumulators, the
+scratch."""
+
+
+@numba.njit(**JIT)
+def loop_start(plant, ctrl, x0, Ts, n_steps, record):
+    """The :data:`LoopState` of a run from x0 (histories kept when ``record`` is 1)."""
     nq = plant.structure.K.shape[0]
     n_prop = plant.mounts.r.shape[0]
     n = N_RIGID + nq
@@ -289,16 +308,46 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
     acc = np.zeros(n_accumulators(n_prop, nq))
     metrics_start(acc, x0[2], n_steps * Ts)
     ring = np.zeros(ring_size(Ts))
-    ps = plant_scratch(nq, n_prop)
-    cs = control_scratch(nq, n_prop)
-    als = alloc_scratch(nq, n_prop)
-    os = observer_scratch(nq)
-    zq = np.zeros(nq)
-    W = np.zeros((3, n))
-    slopes = np.zeros(n_prop)
-    run_samples(plant, ctrl, Ts, N, n_sub, bounds, record, shared, x, state, H, acc, ring, ps,
-                cs, als, os, zq, W, slopes)
+    return LoopState(H, x, state, acc, ring, plant_scratch(nq, n_prop),
+                     control_scratch(nq, n_prop), alloc_scratch(nq, n_prop),
+                     observer_scratch(nq), np.zeros(nq), np.zeros((3, n)), np.zeros(n_prop))
+
+
+@numba.njit(**JIT)
+def loop_end(plant, L, Ts):
+    """The :data:`Run` of a finished (or stopped) loop."""
+    nq = plant.structure.K.shape[0]
+    n_prop = plant.mounts.r.shape[0]
     out = np.zeros(n_metrics(n_prop, nq))
-    metrics_final(acc, ring, Ts, n_prop, nq, out)
-    return Run(H, out, int(acc[A_STATUS]), int(acc[A_LAST]), x, state)
+    metrics_final(L.acc, L.ring, Ts, n_prop, nq, out)
+    return Run(L.H, out, int(L.acc[A_STATUS]), int(L.acc[A_LAST]), L.x, L.state)
+
+
+@numba.njit(**JIT, nogil=True)
+def drive_segment(plant, ctrl, L, Ts, k0, k1, N, n_sub, bounds, shared):
+    """Samples k0 .. k1 - 1 of a recorded run's N into its :data:`LoopState` L; returns
+    the status so far (OK: go on)."""
+    run_samples(plant, ctrl, Ts, k0, k1, N, n_sub, bounds, 1, shared, L.x, L.state, L.H,
+                L.acc, L.ring, L.ps, L.cs, L.als, L.os, L.zq, L.W, L.slopes)
+    return int(L.acc[A_STATUS])
+
+
+def drive_segments(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, shared, segment_steps: int,
+                   on_segment=None):
+    """:func:`drive` with every history kept, in segments of ``segment_steps`` samples:
+    after each, ``on_segment(H, k0, k1, status)`` sees the histories of samples k0 .. k1 - 1
+    (the live view, pipeline.recordings.live). The same :data:`Run`, number for number,
+    as one call of :func:`drive` (one loop, cut between samples)."""
+    L = loop_start(plant, ctrl, x0, Ts, n_steps, 1)
+    N = n_steps + 1
+    step = max(1, int(segment_steps))
+    for k0 in range(0, N, step):
+        k1 = min(N, k0 + step)
+        status = drive_segment(plant, ctrl, L, Ts, k0, k1, N, n_sub, bounds, shared)
+        if on_segment is not None:
+            last = int(L.acc[A_LAST]) if status != OK else k1 - 1
+            on_segment(L.H, k0, min(k1, last + 1), status)
+        if status != OK:
+            break
+    return loop_end(plant, L, Ts)
 

@@ -54,7 +54,7 @@ from .build import (
     trim_thrust,
     with_truth,
 )
-from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive
+from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive, drive_segments
 from .result import SimulationResult
 from .run_metrics import names as metric_names
 from .table_range import check_speeds, table_range
@@ -175,9 +175,16 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G, table_reason)
 
 
-def run(s: CaseSetup, record: int = 1):
-    """The compiled loop of a prepared case (:func:`pipeline.sim.loop.drive`)."""
+def run(s: CaseSetup, record: int = 1, on_segment=None, segment_s: float = 10.0):
+    """The compiled loop of a prepared case (:func:`pipeline.sim.loop.drive`); with
+    ``on_segment``, recorded in segments of ``segment_s`` simulated seconds, each handed to
+    ``on_segment(H, k0, k1, status)`` when done (:func:`pipeline.sim.loop.drive_segments`:
+    the same numbers)."""
     rc = s.resolved
+    if on_segment is not None:
+        return drive_segments(s.plant, s.ctrl, s.x0, rc.Ts_s, rc.n_steps, rc.substeps,
+                              s.bounds, s.shared, max(1, int(round(segment_s / rc.Ts_s))),
+                              on_segment)
     return drive(s.plant, s.ctrl, s.x0, rc.Ts_s, rc.n_steps, rc.substeps, s.bounds,
                  int(record), s.shared)
 
@@ -212,15 +219,21 @@ def stop_reason(status: int, t_stop: float, x: np.ndarray, rc: ResolvedCase) -> 
 
 
 def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOptions,
-             name: str = "case") -> SimulationResult:
+             name: str = "case", on_segment=None, segment_s: float = 10.0
+             ) -> SimulationResult:
     """Run one case (the module docstring): its :class:`pipeline.sim.result
-    .SimulationResult`, whose ``to_xarray()`` is the Dataset the ``sim`` stage writes."""
+    .SimulationResult`, whose ``to_xarray()`` is the Dataset the ``sim`` stage writes.
+    ``on_segment(H, k0, k1, status)``, when given, sees each ``segment_s`` of the run as it
+    completes (the live view; the result is the same); its ``start(setup)``, if it has
+    one, is called first with the prepared case (:class:`CaseSetup`)."""
     try:
         s = prepare(vehicle, table, basis, case, name=name)
     except NumericalError as exc:
         return _setup_failure(vehicle, table, basis, case, name, exc)
+    if on_segment is not None and hasattr(on_segment, "start"):
+        on_segment.start(s)  # e.g. pipeline.recordings.live.LiveView: the prepared case
     t0 = time.perf_counter()
-    r = run(s, 1)
+    r = run(s, 1, on_segment, segment_s)
     wall = time.perf_counter() - t0
     rc = s.resolved
     H = r.history

@@ -40,13 +40,36 @@ def load_inputs(ingest_dir: str | Path, fit_dir: str | Path):
 
 
 def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
-             out: str | Path) -> Path:
+             out: str | Path, live: dict | None = None) -> Path:
     """Simulate the case ``name`` (its config dict, validated here) and write its NetCDF
-    artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
+    artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc.
+
+    ``live`` (the ``sim --connect/--serve-web`` options: ``connect`` URL or "" for the
+    default, ``serve_web``, ``web_port``, ``grpc_port``, ``segment_s``, ``recordings``
+    config.yaml's recordings section) streams the case to a Rerun viewer as it runs
+    (pipeline.recordings.live); the artifact is the same."""
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
     vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
-    ds = simulate(vehicle, table, basis, opts, name=name).to_xarray()
+    view = rec = None
+    if live is not None:
+        from ..options import RecordingOptions
+        from ..recordings.live import LiveView, open_stream
+
+        ropts = RecordingOptions.from_dict(live.get("recordings"))
+        shapes = Path(ingest_dir) / "mode_shapes.parquet"
+        require([shapes], "run ingest first (the live view draws the hull from it)")
+        rec = open_stream(name, vehicle.name, live.get("connect"),
+                          bool(live.get("serve_web")), live.get("web_port"),
+                          live.get("grpc_port"))
+        view = LiveView(rec, name, vehicle, basis, Path(fit_dir) / "modal_basis.nc", shapes,
+                        {"controller": case.get("controller")}, ropts)
+    try:
+        ds = simulate(vehicle, table, basis, opts, name=name, on_segment=view,
+                      segment_s=float((live or {}).get("segment_s", 10.0))).to_xarray()
+    finally:
+        if rec is not None:
+            rec.flush()
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),
