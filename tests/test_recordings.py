@@ -372,3 +372,177 @@ def test_cli_and_config(recording, tmp_path):
     cfg = load_config(REPO / "config.yaml")
     assert RecordingOptions.from_dict(cfg["recordings"]) == RecordingOptions()
     assert math.isclose(RecordingOptions().mesh_rate_hz, 10.0)
+
+
+# --------------------------------------------------------------------------------------------
+# the default (smaller) file, and the comparison recording (issue 27)
+
+PLANT = {"duration_s": DURATION_S, "thrust_model": "paper", "mount_shapes": "axis"}
+COMPARED = {"ttc": {"controller": "ttc", **PLANT},
+            "sec_lqr": {"controller": "lqr", "allocation": "constrained",
+                        "feedforward": "keep_restoring", **PLANT}}
+
+
+def test_minmax_decimate_keeps_every_extreme_in_order():
+    from pipeline.recordings.recording import minmax_decimate
+
+    dt = 0.01
+    t = np.arange(3001) * dt
+    # a 2.8 Hz modal oscillation under 50 Hz switching of a saturating thrust
+    y = np.column_stack([np.sin(2 * np.pi * 2.8 * t), np.where(np.arange(t.size) % 2, 500.0, 0)])
+    td, yd = minmax_decimate(t, y, 10)
+    assert len(td) == 2 * 300 + 1  # two rows per 0.1 s bin, one for the last lone sample
+    # each bin: its first sample's time and its middle one's; the min and the max of each
+    # series in it, in the order they occurred
+    for b in (0, 7, 151, 299):
+        seg = y[10 * b: 10 * b + 10]
+        assert td[2 * b] == t[10 * b] and td[2 * b + 1] == t[10 * b + 5]
+        for j in range(2):
+            lo, hi = seg[:, j].min(), seg[:, j].max()
+            order = (lo, hi) if np.argmin(seg[:, j]) <= np.argmax(seg[:, j]) else (hi, lo)
+            assert tuple(yd[2 * b: 2 * b + 2, j]) == order
+    # what a min-max plot draws at any coarser zoom (5 bins per pixel column) is unchanged
+    for j in range(2):
+        full = y[:3000, j].reshape(-1, 50)
+        dec = yd[:600, j].reshape(-1, 10)
+        np.testing.assert_array_equal(dec.min(1), full.min(1))
+        np.testing.assert_array_equal(dec.max(1), full.max(1))
+    # the switching stays a 0-500 N band, the oscillation keeps its sign changes
+    assert set(np.unique(yd[:, 1])) == {0.0, 500.0}
+    assert np.sum(np.diff(np.sign(yd[:, 0])) != 0) >= 2 * 2.8 * 30 - 2
+    # too narrow a bin changes nothing
+    assert minmax_decimate(t, y, 2)[1] is y or np.array_equal(minmax_decimate(t, y, 2)[1], y)
+
+
+def test_default_file_is_the_full_one_within_its_precision(recording, tmp_path):
+    from pipeline.recordings.recording import SERIES_BITS, VERTEX_GRID_PER_LENGTH
+
+    root, sim, full = recording["root"], recording["sim"], recording["chunks"]
+    out = tmp_path / "default.rrd"
+    s = write_recording(recording["sim_nc"], root / "fit" / "modal_basis.nc",
+                        root / "ingest" / "mode_shapes.parquet", root / "ingest", out,
+                        RecordingOptions())  # config.yaml's defaults: 300 vertices
+    ch = read_chunks(out)
+    n = sim.sizes["time"]
+    # series: two rows per 0.1 s bin (10 samples), each bin's min and max in order, rounded
+    # to at most 2^-16 of the series' largest magnitude
+    modal = timed(ch, "/timeseries/modal")
+    assert modal.num_rows == 2 * ((n - 1) // 10) + 1
+    q = np.array([vals(modal["Scalars:scalars"], i) for i in range(modal.num_rows)])
+    qs = sim["q"].values
+    tol = np.abs(qs).max(axis=0) * 2.0 ** -SERIES_BITS
+    for b in range(0, (n - 1) // 10):
+        seg = qs[10 * b: 10 * b + 10]
+        first = np.where(seg.argmin(0) <= seg.argmax(0), seg.min(0), seg.max(0))
+        second = np.where(seg.argmin(0) <= seg.argmax(0), seg.max(0), seg.min(0))
+        assert np.all(np.abs(q[2 * b] - first) <= tol), b
+        assert np.all(np.abs(q[2 * b + 1] - second) <= tol), b
+    # the pose with the 3-D scene, at 10 Hz, the simulation's
+    body = timed(ch, "/world/body")
+    assert body.num_rows == s.n_mesh_frames == int(DURATION_S * 10) + 1
+    k = body.num_rows - 1
+    np.testing.assert_allclose(vals(body["Transform3D:translation"], k).ravel(),
+                               sim["position"].values[-1], rtol=1e-6, atol=1e-4)
+    # hull vertices: the full file's, on a power-of-two grid of at most length / 2048
+    h, hf = timed(ch, "/world/body/hull"), timed(full, "/world/body/hull")
+    v0 = vec3(hf["Mesh3D:vertex_positions"], 0)
+    grid = 2.0 ** np.floor(np.log2(np.ptp(v0[:, 0]) / VERTEX_GRID_PER_LENGTH))
+    assert grid <= np.ptp(v0[:, 0]) / 2048
+    for k in (0, h.num_rows // 2, h.num_rows - 1):
+        a, b = vec3(h["Mesh3D:vertex_positions"], k), vec3(hf["Mesh3D:vertex_positions"], k)
+        assert np.abs(a - b).max() <= grid / 2 + 1e-5
+        np.testing.assert_array_equal(a / grid, np.round(a / grid))
+    # the same colours (true |u|, unrounded)
+    assert h["Mesh3D:vertex_colors"][k].as_py() == hf["Mesh3D:vertex_colors"][k].as_py()
+    # and a much smaller file
+    assert s.size_bytes * 3 < recording["summary"].size_bytes, (s.size_bytes,
+                                                                recording["summary"].size_bytes)
+
+
+@pytest.fixture(scope="session")
+def compared(recording):
+    """TTC and the LQR case beside the fixture's SEC (30 s each, the same plant), and their
+    comparison recording with the default options."""
+    from pipeline.recordings import write_comparison
+
+    root = recording["root"]
+    with xr.open_dataset(root / "fit" / "aero_table.nc") as t:
+        table = t.load()
+    for name, case in COMPARED.items():
+        nc = root / "sim" / f"{name}.nc"
+        if not nc.exists():
+            ds = simulate(load_vehicle(root / "ingest"), table, recording["basis"],
+                          CaseOptions.from_dict(case), name=name).to_xarray()
+            write_netcdf(ds, nc, {"stage": "test"})
+    names = ["ttc", "sec", "sec_lqr"]
+    out = root / "recordings" / "comparison.rrd"
+    res = write_comparison({n: root / "sim" / f"{n}.nc" for n in names},
+                           root / "fit" / "modal_basis.nc",
+                           root / "ingest" / "mode_shapes.parquet", root / "ingest", out,
+                           RecordingOptions())
+    return {"names": names, "result": res, "chunks": read_chunks(out), "path": out}
+
+
+def test_comparison_puts_the_cases_side_by_side_on_one_timeline(recording, compared, tmp_path):
+    from rerun.chunk import RrdReader
+
+    root, ch, names = recording["root"], compared["chunks"], compared["names"]
+    (entry,) = RrdReader(compared["path"]).recordings()
+    assert entry.recording_id == "reference/comparison"
+    sims = {n: xr.open_dataset(root / "sim" / f"{n}.nc").load() for n in names}
+    scales = []
+    for n in names:
+        # each case under its own prefix, the whole run on the one sim_time timeline
+        hull = timed(ch, f"/{n}/world/body/hull")
+        tm = seconds(hull["sim_time"])
+        assert len(tm) == int(DURATION_S * 10) + 1 and tm[-1] == pytest.approx(DURATION_S)
+        # the case's own motion: its pose at the end is its simulation's
+        body = timed(ch, f"/{n}/world/body")
+        np.testing.assert_allclose(vals(body["Transform3D:translation"], body.num_rows - 1)
+                                   .ravel(), sims[n]["position"].values[-1], rtol=1e-6,
+                                   atol=1e-4)
+        own = write_recording(root / "sim" / f"{n}.nc", root / "fit" / "modal_basis.nc",
+                              root / "ingest" / "mode_shapes.parquet", root / "ingest",
+                              tmp_path / f"{n}.rrd", RecordingOptions())
+        scales.append(own.color_max_m)
+        # overlaid series: one entity per quantity and case, named by the case; the
+        # position error's largest value is the simulation's |p - p_ref|
+        pe = timed(ch, f"/timeseries/position_error/{n}")
+        e = np.linalg.norm(sims[n]["X"].values[:, :3] - sims[n]["X_ref"].values[:, :3], axis=1)
+        got = np.array([vals(pe["Scalars:scalars"], i)[0] for i in range(pe.num_rows)])
+        assert got.max() == pytest.approx(e.max(), rel=2.0 ** -15)
+        assert static(ch, f"/timeseries/position_error/{n}", "SeriesLines:names") == [n]
+        for key in ("pitch", "modal/q1y", "thrust_total", "mount_displacement"):
+            assert f"/timeseries/{key}/{n}" in ch, key
+    # the controllers differ: their position errors are not the same series
+    assert len({round(float(timed(ch, f"/timeseries/position_error/{n}")
+                            ["Scalars:scalars"][-1].as_py()[0]), 6) for n in names}) == 3
+    # one colour scale for the three hull views: the largest of the cases' own
+    for n in names:
+        assert float(static(ch, f"/{n}/world/body/hull", "color_max_m")[0]) == \
+            pytest.approx(max(scales), rel=1e-12)
+
+
+def test_comparison_cases_are_checked_against_the_dataset(recording, compared, tmp_path):
+    from pipeline.__main__ import main
+    from pipeline.config import dataset_config
+    from pipeline.recordings.stage import comparison_of
+
+    cfg = dataset_config(load_config(REPO / "config.yaml"), "skyship_b")
+    assert comparison_of(cfg, "skyship_b") == ("ttc", "sec", "sec_lqr")
+    bad = {**cfg, "recordings": {"comparison": ["ttc", "sec_pitch", "sec"]}}
+    with pytest.raises(ConfigError, match=r"skyship_b.*\['sec_pitch'\].*does not run"):
+        comparison_of(bad, "skyship_b")
+    with pytest.raises(ConfigError, match="comparison"):
+        RecordingOptions(comparison="ttc")
+    root = recording["root"]
+    out = tmp_path / "cmp" / "comparison.rrd"
+    args = ["recordings-comparison", "--ingest-dir", str(root / "ingest"),
+            "--fit-dir", str(root / "fit"), "--sim-dir", str(root / "sim"),
+            "--case", "ttc", "--case", "sec", "--options", json.dumps({"max_vertices": 50}),
+            "--out", str(out)]
+    assert main(args) == 0 and out.is_file()
+    assert {"/ttc/world/body/hull", "/sec/world/body/hull"} <= set(read_chunks(out))
+    out.unlink()
+    assert main(args[:-4] + ["--case", "missing_case", *args[-4:]]) == 2  # no sim file
+    assert not out.exists() and not any(out.parent.glob("*"))

@@ -153,7 +153,7 @@ if __name__ == "__main__":
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from test_recordings import recording  # noqa: E402, F401 - fixture
+from test_recordings import compared, recording  # noqa: E402, F401 - fixtures
 
 
 def _missing_packages() -> list[str]:
@@ -230,6 +230,31 @@ def _needs_viewer() -> None:
                     "AIRSHIP_SKIP_VIEWER=1 to skip this test")
 
 
+def _gray(png: Path, f: int = 1) -> np.ndarray:
+    """The image as grey levels, averaged over f x f blocks."""
+    from PIL import Image
+
+    with Image.open(png) as im:
+        a = np.asarray(im.convert("L"), dtype=float)
+    h, w = (a.shape[0] // f) * f, (a.shape[1] // f) * f
+    return a[:h, :w].reshape(h // f, f, w // f, f).mean(axis=(1, 3))
+
+
+def _locate(view_png: Path, whole_png: Path, f: int = 4) -> tuple[int, int, float]:
+    """Where one view's own screenshot sits in the whole viewer's: (x, y) of its top left
+    corner in pixels and the normalised cross-correlation there (1: identical)."""
+    from scipy.signal import fftconvolve
+
+    t, img = _gray(view_png, f)[2:-2, 2:-2], _gray(whole_png, f)
+    tz = t - t.mean()
+    num = fftconvolve(img, tz[::-1, ::-1], mode="valid")
+    ones = np.ones_like(t)
+    s1, s2 = fftconvolve(img, ones, mode="valid"), fftconvolve(img ** 2, ones, mode="valid")
+    ncc = num / (np.sqrt(np.maximum(s2 - s1 ** 2 / t.size, 1e-9)) * np.sqrt((tz ** 2).sum()))
+    y, x = np.unravel_index(np.argmax(ncc), ncc.shape)
+    return int(x * f) - 2 * f, int(y * f) - 2 * f, float(ncc[y, x])
+
+
 def _content_fraction(png: Path) -> tuple[float, float]:
     """Fraction of pixels differing from the view's background, and the pixel std."""
     from PIL import Image
@@ -272,3 +297,50 @@ def test_viewer_shows_the_recording_late_in_the_run(recording, tmp_path):  # noq
     assert set(res["view_shots"]) == {"Hull in body axes", "Trajectory"}
     frac, std = _content_fraction(Path(res["view_shots"]["Hull in body axes"]))
     assert frac > 0.05 and std > 10, (frac, std)
+
+
+def test_viewer_shows_the_comparison_side_by_side(compared, tmp_path):  # noqa: F811
+    _needs_viewer()
+    names = compared["names"]
+    t_late = 0.9 * 30.0
+    out = tmp_path / "comparison"
+    out.mkdir()
+    try:
+        res = _shoot(compared["path"], out, t_late)
+    finally:
+        _keep(out, prefix="comparison_")
+    assert res["recordings"] == 1  # one recording: the cases share the views and the cursor
+    assert res["timeline"] == "sim_time"
+    assert res["time"] == pytest.approx(t_late * 1e9, rel=1e-6, abs=1e6)
+    bad = [(v["name"], rep) for v in res["views"] for rep in v["reports"]
+           if rep["severity"] == "error"]
+    assert not bad, f"views report errors: {bad}"
+    assert not res["viewer_errors"], f"viewer logged errors: {res['viewer_errors']}"
+    hulls = [f"Hull: {n}" for n in names]
+    assert set(res["view_shots"]) == {*hulls, "Trajectories"}
+    series = {v["name"] for v in res["views"] if v["class"] == "TimeSeries"}
+    assert {"Position error |p - p_ref| (m)", "Pitch (deg)",
+            "Modal coordinate q1y (m kg^1/2)", "Total thrust sum f (N)"} <= series
+    # each hull view shows a hull (not a blank background), and not the same picture
+    shots = {h: Path(res["view_shots"][h]) for h in hulls}
+    for h, p in shots.items():
+        frac, std = _content_fraction(p)
+        assert frac > 0.05 and std > 10, (h, frac, std)
+    g = {h: _gray(p) for h, p in shots.items()}
+    hh, ww = min(a.shape[0] for a in g.values()), min(a.shape[1] for a in g.values())
+    for i, a in enumerate(hulls):
+        for b in hulls[i + 1:]:
+            diff = float(np.abs(g[a][:hh, :ww] - g[b][:hh, :ww]).mean())
+            assert diff > 0.5, (a, b, diff)  # three controllers, three states at 27 s
+    # side by side in the whole viewer: each view's own screenshot found in it, on one row
+    # at the top, left to right in the comparison's order, not overlapping
+    whole = out / "viewer.png"
+    H, W = _gray(whole).shape
+    at = {h: _locate(p, whole) for h, p in shots.items()}
+    for h, (_, _, score) in at.items():
+        assert score > 0.8, (h, at)
+    xs, ys = [at[h][0] for h in hulls], [at[h][1] for h in hulls]
+    assert max(ys) - min(ys) <= 8, at
+    assert max(ys) + g[hulls[0]].shape[0] <= 0.6 * H, at
+    assert all(xs[i + 1] - xs[i] >= 0.9 * ww for i in range(len(xs) - 1)), at
+    assert xs[0] >= -16 and xs[-1] + ww <= W + 16, at
