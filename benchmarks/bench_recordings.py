@@ -1,9 +1,14 @@
-"""Benchmark: write the Rerun recording of a 300 s case (issue 6 §1 target: < 5 s, < 50 MB).
+"""Benchmark: write the Rerun recording of a 300 s case (issue 6 §1 target: < 5 s, < 50 MB;
+issue 27: < 10 MB with the defaults).
 
 On demand, not part of the test suite::
 
     .venv/bin/python benchmarks/bench_recordings.py [--case sec] [--repeat 3]
-        [--dataset reference] [--max-vertices 600] [--mesh-rate 10]
+        [--dataset reference] [--dir data/processed/reference] [--max-vertices 300]
+        [--mesh-rate 10] [--full]
+
+``--full``: the full-rate, unrounded file of before issue 27 (``series_rate_hz: null``,
+``quantize: false``, 600 vertices unless --max-vertices says otherwise).
 
 Needs the processed artifacts of the dataset (ingest/, fit/, sim/<case>.nc;
 ``snakemake --cores 2`` makes them). Times :func:`write_recording` end to end
@@ -33,12 +38,17 @@ def main() -> None:
     ap.add_argument("--dataset", default="reference")
     ap.add_argument("--case", default="sec")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--max-vertices", type=int, default=RecordingOptions.max_vertices)
+    ap.add_argument("--dir", type=Path, help="the dataset's processed folder (default "
+                    "data/processed/<dataset>)")
+    ap.add_argument("--max-vertices", type=int)
     ap.add_argument("--mesh-rate", type=float, default=RecordingOptions.mesh_rate_hz)
+    ap.add_argument("--full", action="store_true", help="every sample, values unrounded")
     a = ap.parse_args()
-    proc = Path("data/processed") / a.dataset
+    proc = a.dir or Path("data/processed") / a.dataset
     sim = proc / "sim" / f"{a.case}.nc"
-    opts = RecordingOptions(max_vertices=a.max_vertices, mesh_rate_hz=a.mesh_rate)
+    full = {"series_rate_hz": None, "quantize": False} if a.full else {}
+    nv = a.max_vertices or (600 if a.full else RecordingOptions.max_vertices)
+    opts = RecordingOptions(max_vertices=nv, mesh_rate_hz=a.mesh_rate, **full)
     args = (sim, proc / "fit" / "modal_basis.nc", proc / "ingest" / "mode_shapes.parquet",
             proc / "ingest")
     walls, cpus = [], []
@@ -57,7 +67,7 @@ def main() -> None:
           f"({s.n_triangles} triangles; {s.n_surface_nodes} surface nodes)")
     print(f"write: median {statistics.median(walls):.2f} s wall (best {min(walls):.2f} s), "
           f"median {statistics.median(cpus):.2f} s cpu; size {s.size_bytes / 1e6:.1f} MB "
-          f"(target < 5 s, < 50 MB)")
+          f"(target < 5 s; < 10 MB with the defaults)")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
@@ -57,8 +58,8 @@ def open_stream(case: str, dataset: str, connect: str | None = None,
     if serve_web:
         url = rec.serve_grpc(grpc_port=grpc_port)
         rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
-        log.info("live view: web viewer at http://127.0.0.1:%s/?url=%s (gRPC %s)",
-                 web_port or 9090, url, url)
+        log.info("live view: web viewer at http://127.0.0.1:%s/?url=%s (its data: %s)",
+                 web_port or 9090, quote(url, safe=""), url)
     return rec
 
 
