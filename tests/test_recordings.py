@@ -535,6 +535,11 @@ def test_comparison_cases_are_checked_against_the_dataset(recording, compared, t
         comparison_of(bad, "skyship_b")
     with pytest.raises(ConfigError, match="comparison"):
         RecordingOptions(comparison="ttc")
+    # not set: the default cases the dataset runs, none unless two do (no error)
+    unset = {**cfg, "recordings": {}}
+    assert comparison_of({**unset, "run_cases": ["sec", "sec_lqr", "open_loop_low"]},
+                         "skyship_b") == ("sec", "sec_lqr")
+    assert comparison_of({**unset, "run_cases": ["sec", "open_loop_low"]}, "skyship_b") == ()
     root = recording["root"]
     out = tmp_path / "cmp" / "comparison.rrd"
     args = ["recordings-comparison", "--ingest-dir", str(root / "ingest"),

@@ -34,10 +34,17 @@ def dataset_case_names(cfg: dict) -> list[str]:
 
 def comparison_of(cfg: dict, dataset: str, source: str = "config.yaml") -> tuple[str, ...]:
     """The comparison recording's cases of a dataset (its merged configuration):
-    ``recordings.comparison``, each checked to be one of the cases it runs (a ConfigError
-    naming the missing ones)."""
-    opts = RecordingOptions.from_dict(cfg.get("recordings"))
-    return comparison_cases(opts.comparison, dataset_case_names(cfg), dataset, source)
+    ``recordings.comparison`` when the configuration sets it, each checked to be one of
+    the cases the dataset runs (a ConfigError naming the missing ones); when it does not,
+    the default cases (RecordingOptions.comparison) the dataset runs, none unless two
+    of them do (a configuration without those cases gets no comparison, not an error)."""
+    rec = cfg.get("recordings") or {}
+    opts = RecordingOptions.from_dict(rec)
+    have = dataset_case_names(cfg)
+    if "comparison" in rec:
+        return comparison_cases(opts.comparison, have, dataset, source)
+    cases = tuple(c for c in opts.comparison if c in have)
+    return cases if len(cases) >= 2 else ()
 
 
 def run_comparison(ingest_dir: str | Path, fit_dir: str | Path, sims: list[str | Path],
