@@ -1,12 +1,18 @@
-"""The real Rerun viewer opens a recording, headless (issue 6 §1).
+"""The real Rerun viewer opens a recording, headless (issue 6 §1; issue 27).
 
 The viewer (``rerun --headless --renderer vulkan``, Mesa's software Vulkan from
 Debian's ``mesa-vulkan-drivers`` and ``libvulkan1``; ``scripts/system-deps.sh``)
 is started and driven by this file run as a script (``python tests/test_viewer.py
-<rrd> <out-dir> <time>``) in its own process group; the test SIGKILLs the group
-on a timeout and always afterwards, so it can never hang. The driver opens the
-recording, puts the time cursor late in the run, saves a screenshot of the
-whole viewer and one of the 3-D view, and reports every view's errors.
+<rrd> <out-dir> <time>``). The driver starts the viewer in its own process group,
+writes the group's id to ``<out-dir>/viewer.pgid`` and ends that group in a
+``finally`` (SIGTERM, then SIGKILL): after a normal run, on an error and on
+SIGTERM/SIGHUP to the driver, also when run by hand. The test runs the driver in
+its own process group, SIGKILLs it on a timeout and always afterwards, ends the
+viewer's group too and checks it is gone, so it can never hang or leave a viewer.
+The driver opens the recording, puts the time cursor late in the run, saves a
+screenshot of the whole viewer and one of each 3-D view, and reports every view's
+errors. The comparison recording's three hull views are found side by side in the
+whole viewer's screenshot.
 
 Set ``AIRSHIP_SKIP_VIEWER=1`` to skip it on a machine without the packages.
 """
