@@ -121,15 +121,9 @@ def _cmd_sim(a: argparse.Namespace) -> None:
             dataset = a.dataset or a.ingest_dir.resolve().parent.name
             ropts = dataset_config(load_config(a.config), dataset).get("recordings", {})
         live = {"connect": a.connect, "serve_web": a.serve_web, "web_port": a.web_port,
-                "grpc_port": a.grpc_port, "segment_s": a.segment_s, "recordings": ropts}
+                "grpc_port": a.grpc_port, "keep_serving": a.keep_serving,
+                "segment_s": a.segment_s, "recordings": ropts}
     run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, live=live)
-    if live is not None and a.serve_web and a.keep_serving:
-        log.info("live view: the case is done; serving until interrupted (Ctrl-C)")
-        try:
-            while True:
-                time.sleep(3600)
-        except KeyboardInterrupt:
-            pass
 
 
 def _cmd_warm_cache(a: argparse.Namespace) -> None:
@@ -382,13 +376,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="send to the viewer at URL (default rerun+http://127.0.0.1:9876/proxy, "
                         "where `rerun` listens)")
     g.add_argument("--serve-web", action="store_true",
-                   help="serve the stream over gRPC and a web viewer (http://127.0.0.1:"
-                        "9090 by default: open it in a browser, or forward the port)")
+                   help="start `rerun --serve-web` on 127.0.0.1 and stream to it: a web viewer "
+                        "at http://127.0.0.1:9090 (open it in a browser, or forward ports "
+                        "9090 and 9876); the server ends with the command")
     g.add_argument("--web-port", type=int, help="the web viewer's HTTP port (default 9090)")
     g.add_argument("--grpc-port", type=int, help="the gRPC port --serve-web serves on "
                    "(default 9876)")
     g.add_argument("--keep-serving", action="store_true",
-                   help="with --serve-web: keep serving after the case is done, until Ctrl-C")
+                   help="with --serve-web: keep serving after the case is done (the NetCDF "
+                        "written), until Ctrl-C or SIGTERM")
     g.add_argument("--segment-s", type=float, default=10.0,
                    help="simulated seconds per segment sent (default 10)")
     g.add_argument("--recordings", help="config.yaml's recordings section, as JSON (default: "

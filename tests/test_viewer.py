@@ -31,6 +31,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 ARTIFACTS = REPO / "test-artifacts"
 GUARD_S = 120
+LIVE_GUARD_S = 600  # the live case: a cold numba cache compiles the segmented loop first
 VULKAN_PACKAGES = ("mesa-vulkan-drivers", "libvulkan1")
 
 
@@ -82,7 +83,7 @@ def start_viewer(out: Path, port: int) -> subprocess.Popen:
     return viewer
 
 
-def drive(rrd: Path, out: Path, t_late: float) -> dict:
+def drive(rrd: Path | str, out: Path, t_late: float) -> dict:
     """Start a headless viewer, open ``rrd`` at ``t_late`` s, screenshot it, report; the
     viewer's process group is ended on the way out, whatever happens."""
     for sig in (signal.SIGTERM, signal.SIGHUP):
@@ -95,7 +96,8 @@ def drive(rrd: Path, out: Path, t_late: float) -> dict:
         viewer.wait(timeout=10)
 
 
-def _drive(viewer: subprocess.Popen, port: int, rrd: Path, out: Path, t_late: float) -> dict:
+def _drive(viewer: subprocess.Popen, port: int, rrd: Path | str, out: Path,
+           t_late: float) -> dict:
     from rerun.experimental import ViewerClient
 
     url = f"rerun+http://127.0.0.1:{port}/proxy"
@@ -149,7 +151,8 @@ def _drive(viewer: subprocess.Popen, port: int, rrd: Path, out: Path, t_late: fl
 
 
 if __name__ == "__main__":
-    res = drive(Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3]))
+    src = sys.argv[1]  # a .rrd file, or a server's rerun+http:// address (kept as given)
+    res = drive(src if "://" in src else Path(src), Path(sys.argv[2]), float(sys.argv[3]))
     (Path(sys.argv[2]) / "result.json").write_text(json.dumps(res, indent=1))
     sys.exit(0)
 
@@ -350,3 +353,67 @@ def test_viewer_shows_the_comparison_side_by_side(compared, tmp_path):  # noqa: 
     assert max(ys) + g[hulls[0]].shape[0] <= 0.6 * H, at
     assert all(xs[i + 1] - xs[i] >= 0.9 * ww for i in range(len(xs) - 1)), at
     assert xs[0] >= -16 and xs[-1] + ww <= W + 16, at
+
+
+def test_live_view_served_to_a_web_viewer_reaches_the_viewer(recording, tmp_path):  # noqa: F811
+    """``sim --serve-web --keep-serving``: the web viewer's page is served on 127.0.0.1,
+    the real viewer connected to the served stream shows the case's live recording, and
+    SIGTERM ends the command and the server it started."""
+    import re
+    import urllib.request
+
+    _needs_viewer()
+    root = recording["root"]
+    grpc, web = _free_port(), _free_port()
+    case = {"controller": "sec", "duration_s": 12.0, "thrust_model": "paper",
+            "mount_shapes": "axis"}
+    log_path = tmp_path / "sim.log"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    sim = subprocess.Popen(
+        [sys.executable, "-m", "pipeline", "sim", "--ingest-dir", str(root / "ingest"),
+         "--fit-dir", str(root / "fit"), "--case", "sec", "--options", json.dumps(case),
+         "--recordings", "{}", "--out", str(tmp_path / "sec.nc"), "--segment-s", "4",
+         "--serve-web", "--grpc-port", str(grpc), "--web-port", str(web), "--keep-serving"],
+        stdout=open(log_path, "w"), stderr=subprocess.STDOUT, start_new_session=True,
+        env=env, cwd=REPO)
+    server = None
+    out = tmp_path / "live"
+    out.mkdir()
+    try:
+        deadline = time.monotonic() + LIVE_GUARD_S
+        while "serving until" not in log_path.read_text():
+            assert sim.poll() is None, log_path.read_text()[-3000:]
+            assert time.monotonic() < deadline, "the case did not finish within the guard"
+            time.sleep(0.5)
+        text = log_path.read_text()
+        server = int(re.search(r"server pid (\d+)", text).group(1))
+        with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=10) as r:
+            assert r.status == 200 and b"<html" in r.read(2000).lower()
+        try:
+            res = _shoot(f"rerun+http://127.0.0.1:{grpc}/proxy", out, 10.0)
+        finally:
+            _keep(out, prefix="live_")
+        assert res["recordings"] == 1 and res["timeline"] == "sim_time"
+        assert {"Hull in body axes", "Position vs reference (m)"} <= {v["name"] for v in
+                                                                     res["views"]}
+        frac, std = _content_fraction(Path(res["view_shots"]["Hull in body axes"]))
+        assert frac > 0.05 and std > 10, (frac, std)
+        # SIGTERM: the command ends, and with it the server it started
+        os.killpg(sim.pid, signal.SIGTERM)
+        assert sim.wait(timeout=30) == 0, log_path.read_text()[-3000:]
+        t_end = time.monotonic() + 10
+        while _group_alive(server) and time.monotonic() < t_end:
+            time.sleep(0.2)
+        assert not _group_alive(server), f"the server's process group {server} is still running"
+    finally:
+        end_group(sim.pid, grace_s=1.0)
+        if server is not None:
+            end_group(server, grace_s=1.0)
+        try:
+            sim.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            pass
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "sec.nc") as ds:  # written before serving on
+        assert ds.attrs["status"] == "ok" and float(ds["time"][-1]) == 12.0

@@ -22,6 +22,7 @@ import pandas as pd
 import rerun as rr
 import xarray as xr
 
+from ..errors import InputError
 from ..options import RecordingOptions
 from ..vehicle import Vehicle
 from .recording import (
@@ -41,26 +42,119 @@ DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 default gRPC port 9876)."""
 
 
-def open_stream(case: str, dataset: str, connect: str | None = None,
-                serve_web: bool = False, web_port: int | None = None,
-                grpc_port: int | None = None) -> rr.RecordingStream:
-    """A recording stream for the live view of ``dataset/case``: connected to the viewer
-    at ``connect`` (a URL, or "" for :data:`DEFAULT_URL`), and/or serving it over gRPC
-    with a web viewer (``serve_web``: open the printed address in a browser)."""
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"{dataset}/{case}/live",
-                             send_properties=False)
-    rec.set_log_time_enabled(False)
-    rec.set_log_tick_enabled(False)
-    if connect is not None:
-        url = connect or DEFAULT_URL
-        rec.connect_grpc(url)
-        log.info("live view: streaming %s/%s to %s", dataset, case, url)
-    if serve_web:
-        url = rec.serve_grpc(grpc_port=grpc_port)
-        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
-        log.info("live view: web viewer at http://127.0.0.1:%s/?url=%s (its data: %s)",
-                 web_port or 9090, quote(url, safe=""), url)
-    return rec
+def _listening(port: int) -> bool:
+    import socket
+
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def end_group(pgid: int, grace_s: float = 3.0) -> None:
+    """End the process group ``pgid``: SIGTERM, SIGKILL what is left after ``grace_s``."""
+    import os
+    import signal
+    import time
+
+    for sig, wait in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 0.0)):
+        try:
+            os.killpg(pgid, sig)
+        except (ProcessLookupError, PermissionError):
+            return
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(pgid, 0)
+            except (ProcessLookupError, PermissionError):
+                return
+            time.sleep(0.1)
+
+
+def start_web_server(grpc_port: int | None = None, web_port: int | None = None):
+    """``rerun --serve-web`` on 127.0.0.1 (gRPC ``grpc_port``, default 9876; web viewer
+    ``web_port``, default 9090) in its own process group: (the process, its gRPC URL)."""
+    import subprocess
+    import sys
+    import time
+
+    g, w = grpc_port or 9876, web_port or 9090
+    for port in (g, w):
+        if _listening(port):
+            raise InputError(f"port {port} on 127.0.0.1 is in use (another viewer or server?); "
+                             "stop it, pass --grpc-port/--web-port, or --connect to it",
+                             "--serve-web")
+    exe = Path(sys.executable).parent / "rerun"
+    p = subprocess.Popen([str(exe), "--serve-web", "--bind", "127.0.0.1", "--port", str(g),
+                          "--web-viewer-port", str(w)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 30.0
+    while not _listening(g):
+        if p.poll() is not None or time.monotonic() > deadline:
+            end_group(p.pid)
+            raise InputError(f"`rerun --serve-web` did not start listening on 127.0.0.1:{g}",
+                             str(exe))
+        time.sleep(0.1)
+    return p, f"rerun+http://127.0.0.1:{g}/proxy"
+
+
+class LiveSink:
+    """Where the live view goes: a recording stream connected to a viewer (``connect``: a
+    URL, or "" for :data:`DEFAULT_URL`) and/or to a ``rerun --serve-web`` this process
+    starts on 127.0.0.1 (``serve_web``; the browser opens
+    ``http://127.0.0.1:<web_port>``). :meth:`close` flushes and ends the server."""
+
+    def __init__(self, case: str, dataset: str, connect: str | None = None,
+                 serve_web: bool = False, web_port: int | None = None,
+                 grpc_port: int | None = None):
+        self.server = None
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"{dataset}/{case}/live",
+                                      send_properties=False)
+        self.rec.set_log_time_enabled(False)
+        self.rec.set_log_tick_enabled(False)
+        urls = []
+        if connect is not None:
+            urls.append(connect or DEFAULT_URL)
+        if serve_web:
+            self.server, url = start_web_server(grpc_port, web_port)
+            urls.append(url)
+            w = web_port or 9090
+            g = url.rsplit(":", 1)[1].split("/")[0]
+            log.info("live view: web viewer at http://127.0.0.1:%d/?url=%s (server pid %d, "
+                     "its data at %s; forward ports %d and %s to view from elsewhere)", w,
+                     quote(url, safe=""), self.server.pid, url, w, g)
+        if len(urls) == 1:
+            self.rec.connect_grpc(urls[0])
+        else:  # both: one stream, two sinks
+            self.rec.set_sinks(*(rr.GrpcSink(u) for u in urls))
+        for u in urls:
+            log.info("live view: streaming %s/%s to %s", dataset, case, u)
+
+    def close(self, keep_serving: bool = False) -> None:
+        """Flush; with ``keep_serving`` wait (serving) until Ctrl-C or SIGTERM; end the
+        server this process started."""
+        import signal
+        import time
+
+        self.rec.flush()
+        if self.server is None:
+            return
+        try:
+            if keep_serving:
+                def stop(signum, frame):
+                    raise KeyboardInterrupt
+                old = signal.signal(signal.SIGTERM, stop)
+                log.info("live view: the case is done; serving until Ctrl-C")
+                try:
+                    while self.server.poll() is None:
+                        time.sleep(0.5)
+                except KeyboardInterrupt:
+                    pass
+                finally:
+                    signal.signal(signal.SIGTERM, old)
+        finally:
+            self.rec.disconnect()  # nothing left to send to the server about to end
+            end_group(self.server.pid)
+            self.server.wait(timeout=10)
+            self.server = None
 
 
 class LiveView:

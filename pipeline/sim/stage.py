@@ -45,31 +45,40 @@ def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
     artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc.
 
     ``live`` (the ``sim --connect/--serve-web`` options: ``connect`` URL or "" for the
-    default, ``serve_web``, ``web_port``, ``grpc_port``, ``segment_s``, ``recordings``
-    config.yaml's recordings section) streams the case to a Rerun viewer as it runs
-    (pipeline.recordings.live); the artifact is the same."""
+    default, ``serve_web``, ``web_port``, ``grpc_port``, ``keep_serving``, ``segment_s``,
+    ``recordings`` config.yaml's recordings section) streams the case to a Rerun viewer
+    as it runs (pipeline.recordings.live); the artifact is the same."""
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
     vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
-    view = rec = None
+    view = sink = None
     if live is not None:
         from ..options import RecordingOptions
-        from ..recordings.live import LiveView, open_stream
+        from ..recordings.live import LiveSink, LiveView
 
         ropts = RecordingOptions.from_dict(live.get("recordings"))
         shapes = Path(ingest_dir) / "mode_shapes.parquet"
         require([shapes], "run ingest first (the live view draws the hull from it)")
-        rec = open_stream(name, vehicle.name, live.get("connect"),
-                          bool(live.get("serve_web")), live.get("web_port"),
-                          live.get("grpc_port"))
-        view = LiveView(rec, name, vehicle, basis, Path(fit_dir) / "modal_basis.nc", shapes,
-                        {"controller": case.get("controller")}, ropts)
+        sink = LiveSink(name, vehicle.name, live.get("connect"), bool(live.get("serve_web")),
+                        live.get("web_port"), live.get("grpc_port"))
     try:
+        if sink is not None:
+            view = LiveView(sink.rec, name, vehicle, basis, Path(fit_dir) / "modal_basis.nc",
+                            shapes, {"controller": case.get("controller")}, ropts)
         ds = simulate(vehicle, table, basis, opts, name=name, on_segment=view,
                       segment_s=float((live or {}).get("segment_s", 10.0))).to_xarray()
-    finally:
-        if rec is not None:
-            rec.flush()
+        p = _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle)
+    except BaseException:
+        if sink is not None:
+            sink.close()
+        raise
+    if sink is not None:
+        sink.close(keep_serving=bool(live.get("keep_serving")))
+    return p
+
+
+def _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle) -> Path:
+    """The case's NetCDF artifact, with its provenance."""
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),
