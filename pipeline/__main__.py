@@ -120,10 +120,40 @@ def _cmd_sim(a: argparse.Namespace) -> None:
         else:
             dataset = a.dataset or a.ingest_dir.resolve().parent.name
             ropts = dataset_config(load_config(a.config), dataset).get("recordings", {})
-        live = {"connect": a.connect, "serve_web": a.serve_web, "web_port": a.web_port,
-                "grpc_port": a.grpc_port, "keep_serving": a.keep_serving,
-                "segment_s": a.segment_s, "recordings": ropts}
-    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, live=live)
+        live = _live_view(a, ropts)
+    if live is None:
+        run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out)
+        return
+    sink, view = live
+    try:
+        run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, on_segment=view,
+                 segment_s=a.segment_s)
+    except BaseException:
+        sink.close()
+        raise
+    sink.close(keep_serving=a.keep_serving)
+
+
+def _live_view(a: argparse.Namespace, recordings: dict):
+    """The live view of ``sim --connect/--serve-web``: (its LiveSink, its LiveView)."""
+    from .options import RecordingOptions
+    from .provenance import require
+    from .recordings.live import LiveSink, LiveView
+    from .vehicle import load_vehicle
+
+    ropts = RecordingOptions.from_dict(recordings)
+    shapes = a.ingest_dir / "mode_shapes.parquet"
+    basis = a.fit_dir / "modal_basis.nc"
+    require([shapes], "run ingest first (the live view draws the hull from it)")
+    require([basis], "run fit-modal first")
+    vehicle = load_vehicle(a.ingest_dir)
+    sink = LiveSink(a.case, vehicle.name, a.connect, a.serve_web, a.web_port, a.grpc_port)
+    try:
+        view = LiveView(sink.rec, a.case, vehicle, basis, shapes, {}, ropts)
+    except BaseException:
+        sink.close()
+        raise
+    return sink, view
 
 
 def _cmd_warm_cache(a: argparse.Namespace) -> None:

@@ -162,10 +162,12 @@ class LiveView:
     of the run to ``rec`` as the case's recording shows it."""
 
     def __init__(self, rec: rr.RecordingStream, case: str, vehicle: Vehicle,
-                 basis: xr.Dataset, basis_nc: str | Path, shapes_parquet: str | Path,
-                 attrs: dict, options: RecordingOptions | None = None):
-        self.rec, self.case, self.vehicle, self.basis = rec, case, vehicle, basis
+                 basis_nc: str | Path, shapes_parquet: str | Path, attrs: dict,
+                 options: RecordingOptions | None = None):
+        self.rec, self.case, self.vehicle = rec, case, vehicle
         self.basis_nc, self.shapes_pq = Path(basis_nc), Path(shapes_parquet)
+        with xr.open_dataset(self.basis_nc) as b:
+            self.basis = b.load()
         self.shapes = pd.read_parquet(self.shapes_pq)
         self.mount_phi: np.ndarray | None = None
         self.Ts = self.duration_s = 0.0
@@ -182,6 +184,7 @@ class LiveView:
         self.Ts = float(setup.resolved.Ts_s)
         self.duration_s = float(setup.resolved.duration_s)
         self.attrs["thrust_model"] = str(setup.resolved.thrust_model)  # as the artifact's
+        self.attrs["controller"] = str(setup.resolved.controller)  # as the artifact's
 
     def __call__(self, H, k0: int, k1: int, status: int) -> None:
         from ..sim.loop import History

@@ -40,41 +40,19 @@ def load_inputs(ingest_dir: str | Path, fit_dir: str | Path):
 
 
 def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
-             out: str | Path, live: dict | None = None) -> Path:
+             out: str | Path, on_segment=None, segment_s: float = 10.0) -> Path:
     """Simulate the case ``name`` (its config dict, validated here) and write its NetCDF
     artifact. Reads ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc.
 
-    ``live`` (the ``sim --connect/--serve-web`` options: ``connect`` URL or "" for the
-    default, ``serve_web``, ``web_port``, ``grpc_port``, ``keep_serving``, ``segment_s``,
-    ``recordings`` config.yaml's recordings section) streams the case to a Rerun viewer
-    as it runs (pipeline.recordings.live); the artifact is the same."""
+    ``on_segment`` (the live view, pipeline.recordings.live.LiveView) sees each
+    ``segment_s`` of the run as it completes (:func:`pipeline.sim.simulate.simulate`);
+    the artifact is the same."""
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
     vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
-    view = sink = None
-    if live is not None:
-        from ..options import RecordingOptions
-        from ..recordings.live import LiveSink, LiveView
-
-        ropts = RecordingOptions.from_dict(live.get("recordings"))
-        shapes = Path(ingest_dir) / "mode_shapes.parquet"
-        require([shapes], "run ingest first (the live view draws the hull from it)")
-        sink = LiveSink(name, vehicle.name, live.get("connect"), bool(live.get("serve_web")),
-                        live.get("web_port"), live.get("grpc_port"))
-    try:
-        if sink is not None:
-            view = LiveView(sink.rec, name, vehicle, basis, Path(fit_dir) / "modal_basis.nc",
-                            shapes, {"controller": case.get("controller")}, ropts)
-        ds = simulate(vehicle, table, basis, opts, name=name, on_segment=view,
-                      segment_s=float((live or {}).get("segment_s", 10.0))).to_xarray()
-        p = _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle)
-    except BaseException:
-        if sink is not None:
-            sink.close()
-        raise
-    if sink is not None:
-        sink.close(keep_serving=bool(live.get("keep_serving")))
-    return p
+    ds = simulate(vehicle, table, basis, opts, name=name, on_segment=on_segment,
+                  segment_s=segment_s).to_xarray()
+    return _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle)
 
 
 def _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle) -> Path:
