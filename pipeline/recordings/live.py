@@ -28,6 +28,7 @@ from ..vehicle import Vehicle
 from .recording import (
     APPLICATION_ID,
     C_TRAJ,
+    _info_markdown,
     _log_scene,
     _log_series,
     _log_static,
@@ -205,14 +206,18 @@ class LiveView:
         rec = self.rec
         if self.segments == 0:
             rec.send_blueprint(blueprint(0.0, self.duration_s, c.v0))
-            info = {**c.info(self.opts, self.cmax), "inputs": {}}
-            _log_static(rec, info, self.opts, c)
+            _log_static(rec, {**c.info(self.opts, self.cmax), "inputs": {}}, self.opts, c)
         # the flown path so far (static: replaced by the longer one each segment)
         step = max(1, int(round(1.0 / (self.opts.trajectory_rate_hz * self.Ts))))
         idx = np.unique(np.append(np.arange(0, k1, step), k1 - 1))
         rec.log("world/trajectory", rr.LineStrips3D([H.X[idx, :3]], colors=[C_TRAJ],
                                                     radii=[0.6], labels=["flown"]),
                 static=True)
+        # the info text: the run so far, its colour scale so far
+        info = {**c.info(self.opts, self.cmax), "inputs": {}}
+        rec.log("info", rr.TextDocument(
+            _info_markdown(info, c.sim, c.basis, c.lim, np.array([0.0, (k1 - 1) * self.Ts]),
+                           c.modes), media_type=rr.MediaType.MARKDOWN), static=True)
         _log_scene(rec, c, self.opts, self.cmax)
         _log_series(rec, c, self.opts)
         rec.flush()
