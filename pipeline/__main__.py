@@ -108,7 +108,54 @@ def _cmd_sim(a: argparse.Namespace) -> None:
         case = cases[a.case]
     output = (_json_option(a.output_options, "--output-options") if a.output_options is not None
               else load_config(a.config).get("sim_output", {}) if a.options is None else {})
-    run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, output=output)
+    live = None
+    if a.connect is not None or a.serve_web:
+        from .config import dataset_config, load_config
+        from .errors import ConfigError
+
+        if not (a.segment_s > 0 and a.segment_s < float("inf")):
+            raise ConfigError(f"--segment-s {a.segment_s}; expected a number of seconds > 0",
+                              "command line", column="--segment-s")
+
+        if a.recordings is not None:
+            ropts = _json_option(a.recordings, "--recordings")
+        else:
+            dataset = a.dataset or a.ingest_dir.resolve().parent.name
+            ropts = dataset_config(load_config(a.config), dataset).get("recordings", {})
+        live = _live_view(a, ropts)
+    if live is None:
+        run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, output=output)
+        return
+    sink, view = live
+    try:
+        run_case(a.ingest_dir, a.fit_dir, a.case, case, a.out, output=output, on_segment=view,
+                 segment_s=a.segment_s)
+    except BaseException:
+        sink.close()
+        raise
+    sink.close(keep_serving=a.keep_serving)
+
+
+def _live_view(a: argparse.Namespace, recordings: dict):
+    """The live view of ``sim --connect/--serve-web``: (its LiveSink, its LiveView)."""
+    from .options import RecordingOptions
+    from .provenance import require
+    from .recordings.live import LiveSink, LiveView
+    from .vehicle import load_vehicle
+
+    ropts = RecordingOptions.from_dict(recordings)
+    shapes = a.ingest_dir / "mode_shapes.parquet"
+    basis = a.fit_dir / "modal_basis.nc"
+    require([shapes], "run ingest first (the live view draws the hull from it)")
+    require([basis], "run fit-modal first")
+    vehicle = load_vehicle(a.ingest_dir)
+    sink = LiveSink(a.case, vehicle.name, a.connect, a.serve_web, a.web_port, a.grpc_port)
+    try:
+        view = LiveView(sink.rec, a.case, vehicle, basis, shapes, {}, ropts)
+    except BaseException:
+        sink.close()
+        raise
+    return sink, view
 
 
 def _cmd_warm_cache(a: argparse.Namespace) -> None:
@@ -249,6 +296,33 @@ def _cmd_recordings(a: argparse.Namespace) -> None:
     run_recording(a.ingest_dir, a.fit_dir, a.sim, a.out, opts)
 
 
+def _cmd_recordings_comparison(a: argparse.Namespace) -> None:
+    from .config import dataset_config, load_config
+    from .errors import ConfigError
+    from .recordings.stage import comparison_of, run_comparison
+
+    cfg = None
+    if a.options is not None:
+        opts = _json_option(a.options, "--options")
+    else:
+        cfg = dataset_config(load_config(a.config), a.dataset or _dataset_name(a))
+        opts = cfg.get("recordings", {})
+    if a.sim:
+        sims = list(a.sim)
+    elif a.sim_dir is not None:
+        if a.case:
+            names = list(a.case)
+        else:
+            cfg = cfg or dataset_config(load_config(a.config), a.dataset or _dataset_name(a))
+            names = list(comparison_of({**cfg, "recordings": opts}, a.dataset or
+                                       _dataset_name(a), str(a.config)))
+        sims = [a.sim_dir / f"{n}.nc" for n in names]
+    else:
+        raise ConfigError("give --sim FILE... or --sim-dir DIR", "command line",
+                          column="--sim")
+    run_comparison(a.ingest_dir, a.fit_dir, sims, a.out, opts)
+
+
 def _cmd_compare(a: argparse.Namespace) -> None:
     from .compare import DatasetArtifacts, run_compare
 
@@ -360,6 +434,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, type=Path, help="data/processed/<dataset>/sim/<case>.nc")
     s.add_argument("--output-options", help="how to store the run, as JSON (config.yaml "
                    "sim_output: precision single|double, complevel 0-9; default single, 4)")
+    g = s.add_argument_group("live view (docs/recordings.md): stream the case to a Rerun "
+                             "viewer while it runs; the artifact is the same")
+    g.add_argument("--connect", nargs="?", const="", metavar="URL",
+                   help="send to the viewer at URL (default rerun+http://127.0.0.1:9876/proxy, "
+                        "where `rerun` listens)")
+    g.add_argument("--serve-web", action="store_true",
+                   help="start `rerun --serve-web` on 127.0.0.1 and stream to it: a web viewer "
+                        "at http://127.0.0.1:9090 (open it in a browser, or forward ports "
+                        "9090 and 9876); the server ends with the command")
+    g.add_argument("--web-port", type=int, help="the web viewer's HTTP port (default 9090)")
+    g.add_argument("--grpc-port", type=int, help="the gRPC port --serve-web serves on "
+                   "(default 9876)")
+    g.add_argument("--keep-serving", action="store_true",
+                   help="with --serve-web: keep serving after the case is done (the NetCDF "
+                        "written), until Ctrl-C or SIGTERM")
+    g.add_argument("--segment-s", type=float, default=10.0,
+                   help="simulated seconds per segment sent (default 10)")
+    g.add_argument("--recordings", help="config.yaml's recordings section, as JSON (default: "
+                   "the configuration file's for the dataset)")
     s.set_defaults(func=_cmd_sim)
 
     s = sub.add_parser("warm-cache", help="compile the simulation once (numba's cache) before "
@@ -499,6 +592,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", type=Path, default=Path("config.yaml"),
                    help="configuration file, when --options is not given")
     s.set_defaults(func=_cmd_recordings)
+
+    s = sub.add_parser("recordings-comparison",
+                       help="one Rerun recording (.rrd) of several cases side by side")
+    s.add_argument("--ingest-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/ingest/ (mode_shapes.parquet, vehicle.json)")
+    s.add_argument("--fit-dir", required=True, type=Path,
+                   help="data/processed/<dataset>/fit/ (modal_basis.nc)")
+    s.add_argument("--sim", type=Path, nargs="+",
+                   help="sim/<case>.nc files, in the order shown (each named by its stem)")
+    s.add_argument("--sim-dir", type=Path, help="data/processed/<dataset>/sim/, with --case "
+                   "or config.yaml's recordings.comparison, when --sim is not given")
+    s.add_argument("--case", action="append", help="a case of --sim-dir (repeatable; "
+                   "default: config.yaml's recordings.comparison for the dataset)")
+    s.add_argument("--dataset", help="dataset name for config.yaml's overrides (default: "
+                   "the one ingest recorded)")
+    s.add_argument("--out", required=True, type=Path,
+                   help="data/processed/<dataset>/recordings/comparison.rrd")
+    s.add_argument("--options", help="the recordings section of the configuration, as JSON "
+                   "(without it, config.yaml's for the dataset)")
+    s.add_argument("--config", type=Path, default=Path("config.yaml"))
+    s.set_defaults(func=_cmd_recordings_comparison)
 
     s = sub.add_parser("compare", help="the datasets side by side (data/processed/compare/)")
     s.add_argument("--dataset", nargs=3, action="append", required=True,

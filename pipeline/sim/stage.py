@@ -41,16 +41,30 @@ def load_inputs(ingest_dir: str | Path, fit_dir: str | Path):
 
 
 def run_case(ingest_dir: str | Path, fit_dir: str | Path, name: str, case: dict,
-             out: str | Path, output: dict | None = None) -> Path:
+             out: str | Path, output: dict | None = None, on_segment=None,
+             segment_s: float = 10.0) -> Path:
     """Simulate the case ``name`` (its config dict, validated here) and write its NetCDF
     artifact, stored as ``output`` says (config.yaml ``sim_output``,
     pipeline.options.SimOutputOptions; its metrics computed before, in double). Reads
-    ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc."""
+    ingest/vehicle.json, fit/aero_table.nc and fit/modal_basis.nc.
+
+    ``on_segment`` (the live view, pipeline.recordings.live.LiveView) sees each
+    ``segment_s`` of the run as it completes (:func:`pipeline.sim.simulate.simulate`);
+    the artifact is the same."""
     opts = CaseOptions.from_dict(case, where=f"cases.{name}")
     store = SimOutputOptions.from_dict(output)
     vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
     log.info("case %s: %s", name, case)
-    ds = stored_metrics(simulate(vehicle, table, basis, opts, name=name).to_xarray())
+    ds = simulate(vehicle, table, basis, opts, name=name, on_segment=on_segment,
+                  segment_s=segment_s).to_xarray()
+    return _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle, store)
+
+
+def _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle,
+           store: SimOutputOptions) -> Path:
+    """The case's NetCDF artifact, with its provenance, stored as ``store`` says (its
+    metrics computed first, from the histories as computed)."""
+    ds = stored_metrics(ds)
     ds.attrs["stored_precision"] = store.precision
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),

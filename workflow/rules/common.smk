@@ -149,6 +149,7 @@ def all_targets():
         out += [f"{PROCESSED}/{ds}/figures/{f}" for f in FIGURE_FILES]
         out += [f"{PROCESSED}/{ds}/report/{t}" for t in REPORT_TABLES]
         out += [f"{PROCESSED}/{ds}/recordings/{c}.rrd" for c in case_names(ds)]
+        out += comparison_targets(ds)
         out += sweep_targets(ds)
         out += roa_targets(ds)
         out += analysis_targets(ds)
@@ -312,3 +313,21 @@ def analysis_targets(dataset):
         f"{PROCESSED}/{dataset}/report/predictions.html",
         *[f"{PROCESSED}/{dataset}/figures/{f}" for f in ANALYSIS_FIGURES],
     ]
+
+
+def comparison_sims(wildcards):
+    """sim/<case>.nc of the dataset's recordings.comparison, each checked to be a case the
+    dataset runs (pipeline.recordings.stage.comparison_of names any that is not)."""
+    from pipeline.recordings.stage import comparison_of
+
+    cases = comparison_of(dataset_config(config, wildcards.dataset), wildcards.dataset)
+    return [f"{PROCESSED}/{wildcards.dataset}/sim/{c}.nc" for c in cases]
+
+
+def comparison_targets(dataset):
+    """recordings/comparison.rrd, unless the dataset's recordings.comparison is empty."""
+    from pipeline.recordings.stage import comparison_of
+
+    if not comparison_of(dataset_config(config, dataset), dataset):
+        return []
+    return [f"{PROCESSED}/{dataset}/recordings/comparison.rrd"]
