@@ -68,7 +68,9 @@ dataset_overrides:
     run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_lqr_rest, unstable_observer]
   skyship_b:
     run_cases: [ttc, sec_lqr, long]
+    recordings: {comparison: [ttc, sec_lqr]}  # the two of its short cases that are laws
   lowalt_a:
     run_cases: [ttc, sec_lqr]
+    recordings: {comparison: [ttc, sec_lqr]}
     # its own region-of-attraction override (8 starts of sec_lqr) shortened the same way
     roa: {duration_s: 4.0, n_starts: 2, n_starts_by_case: {sec_lqr: 2}}

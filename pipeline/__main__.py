@@ -611,7 +611,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="data/processed/<dataset>/recordings/comparison.rrd")
     s.add_argument("--options", help="the recordings section of the configuration, as JSON "
                    "(without it, config.yaml's for the dataset)")
-    s.add_argument("--config", type=Path, default=Path("config.yaml"))
+    s.add_argument("--config", type=Path, default=Path("config.yaml"),
+                   help="configuration file, when --options or --case is not given")
     s.set_defaults(func=_cmd_recordings_comparison)
 
     s = sub.add_parser("compare", help="the datasets side by side (data/processed/compare/)")
