@@ -23,9 +23,10 @@ def _tool(name: str, *args: str, timeout: float = 120) -> subprocess.CompletedPr
 
 
 def test_the_workflow_is_formatted_by_snakefmt():
-    r = _tool("snakefmt", "--check", "--diff", "workflow/")
+    r = _tool("snakefmt", "--check", "--diff", "Snakefile", "workflow/")
     assert r.returncode == 0, ("snakefmt would change the workflow; run "
-                               f"`.venv/bin/snakefmt workflow/`:\n{(r.stdout + r.stderr)[-4000:]}")
+                               "`.venv/bin/snakefmt Snakefile workflow/`:\n"
+                               f"{(r.stdout + r.stderr)[-4000:]}")
 
 
 def test_the_python_sources_are_clean_for_ruff():

@@ -19,7 +19,7 @@ SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
 
 def _snakemake(workdir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
-    return subprocess.run([SNAKEMAKE, "--snakefile", str(REPO / "workflow" / "Snakefile"),
+    return subprocess.run([SNAKEMAKE, "--snakefile", str(REPO / "Snakefile"),
                            "--directory",
                            str(workdir), "--cores", "1", *args], capture_output=True, text=True,
                           timeout=timeout, env=env)
@@ -148,9 +148,9 @@ def test_the_short_test_run_plans_its_cases():
                        capture_output=True, text=True, timeout=300)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
-    # workflow/profiles/default applies without --profile, and its job headers are one line
+    # profiles/default applies without --profile, and its job headers are one line
     # each, without the file lists (up to 10,347 characters a job without it)
-    assert "workflow specific profile workflow/profiles/default" in out
+    assert "workflow specific profile profiles/default" in out
     longest = max(out.splitlines(), key=len)
     assert len(longest) < 1000, longest[:300]
     planned = jobs(out)

@@ -204,7 +204,7 @@ def run_workflow(tmp: Path) -> WorkflowRun:
     deadline = t0 + GUARD_S
     repo = tmp / "repo"
     shutil.copytree(REPO, repo, ignore=IGNORE)
-    assert not (repo / "pipeline").exists() and (repo / "workflow" / "Snakefile").is_file()
+    assert not (repo / "pipeline").exists() and (repo / "Snakefile").is_file()
     cfg = yaml.safe_load((repo / "config.yaml").read_text())
     wf = WorkflowRun(repo=repo, config=merged(cfg, SMOKE), code=source_hash(),
                      killed=None, resume_rc=-1, resume_output="", resume_steps=[],

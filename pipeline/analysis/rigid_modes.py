@@ -147,7 +147,7 @@ def approximations(A: np.ndarray, nq: int, M: np.ndarray, W: float, z_G: float
     n0 = N_RIGID + nq
     iu, iv, iw, ip, iq, ir = n0, n0 + 1, n0 + 2, n0 + 3, n0 + 4, n0 + 5
     F = M @ A[n0:2 * n0, :]  # generalised forces' derivatives (rows u v w p q r, modes)
-    u, v, w, p, q, r = range(6)
+    u, v, w, p, q, r = range(N_RIGID)  # the rigid rows of F, M
 
     def small(dofs, states, angle_rates=()):
         """Roots of M[dofs, dofs] x_dot = F[dofs, states] x over ``states`` (the dofs'

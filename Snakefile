@@ -10,30 +10,30 @@ min_version("9.0")
 # the package beside the workflow (the repository's pipeline/) before an installed one, as
 # for the jobs (`python -m pipeline` from the repository's root); a copy of the workflow
 # without it (the tests' runs) uses the installed package
-sys.path.insert(0, str(Path(workflow.basedir).parent))
+sys.path.insert(0, str(Path(workflow.basedir)))
 
 
 configfile: "config.yaml"
 
 
-report: "report/workflow.rst"
+report: "workflow/report/workflow.rst"
 
 
-validate(config, "schemas/config.schema.yaml")
+validate(config, "workflow/schemas/config.schema.yaml")
 
 
-include: "rules/common.smk"
-include: "rules/ingest.smk"
-include: "rules/fit.smk"
-include: "rules/sim.smk"
-include: "rules/metrics.smk"
-include: "rules/figures.smk"
-include: "rules/compare.smk"
-include: "rules/recordings.smk"
-include: "rules/sweeps.smk"
-include: "rules/roa.smk"
-include: "rules/analysis.smk"
-include: "rules/answer.smk"
+include: "workflow/rules/common.smk"
+include: "workflow/rules/ingest.smk"
+include: "workflow/rules/fit.smk"
+include: "workflow/rules/sim.smk"
+include: "workflow/rules/metrics.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/compare.smk"
+include: "workflow/rules/recordings.smk"
+include: "workflow/rules/sweeps.smk"
+include: "workflow/rules/roa.smk"
+include: "workflow/rules/analysis.smk"
+include: "workflow/rules/answer.smk"
 
 
 rule all:
