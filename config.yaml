@@ -23,9 +23,10 @@ recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 300, arrow_m_
              comparison: [ttc, sec, sec_lqr]}
 
 # How a run is stored (docs/simulation.md, "What a run writes"): every history at the full
-# controller rate in IEEE single, zlib-compressed (about 5 MB per 300 s case; double: 35 MB);
-# the metrics are computed in double before storing
-sim_output: {precision: single, complevel: 4}
+# controller rate, the tracked positions in double, the others in IEEE single with 14
+# mantissa bits (within 3.1e-5, relatively), zlib-compressed: 3.6-9 MB per 300 s case
+# (double: 35 MB); the metrics are computed in double before storing
+sim_output: {precision: single, complevel: 4, significant_bits: 14}
 
 # Simulation cases (MODEL.md section 5), 300 s each, controller at 100 Hz.
 cases:

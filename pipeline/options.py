@@ -1118,25 +1118,35 @@ class SimOutputOptions:
     Attributes
     ----------
     precision : str
-        ``single``: every history stored as IEEE single (about 7 significant digits: a
-        position of 3 km to 0.2 mm, a mount displacement of 1 cm to 1 nm) at the full
-        controller rate, about 5 MB per 300 s case instead of 35 MB; the metrics are
-        computed in double before storing (pipeline.sim.summary). ``double``: as computed.
+        ``single``: the histories other than the tracked positions stored as IEEE single
+        at the full controller rate, their mantissas rounded to ``significant_bits`` (the
+        netCDF-C BitRound quantisation, its attribute on each variable) so that they
+        compress; ``position``, ``X`` and ``X_ref`` stay double (:data:`DOUBLE_VARIABLES`:
+        single resolves a position of 3 km to 0.2 mm, coarser than a good law's tracking
+        error). The metrics are computed in double before storing (pipeline.sim.summary).
+        ``double``: every history as computed.
     complevel : int
         zlib level 0-9 of the HDF5 chunks (with the shuffle filter); 0 stores uncompressed.
+    significant_bits : int
+        Mantissa bits kept of the single histories, 1-23 (23: every bit of single); each
+        stored value is within 2^-(significant_bits + 1) of the computed one, relatively
+        (14: 3.1e-5, four and a half significant digits).
     """
 
     precision: str = "single"
     complevel: int = 4
+    significant_bits: int = 14
 
     def __post_init__(self) -> None:
         if self.precision not in ("single", "double"):
             raise ConfigError(f"sim_output.precision = {self.precision!r}; expected 'single' "
                               "or 'double'", column="sim_output.precision")
-        if isinstance(self.complevel, bool) or int(self.complevel) != self.complevel \
-                or not 0 <= self.complevel <= 9:
-            raise ConfigError(f"sim_output.complevel = {self.complevel!r}; expected an "
-                              "integer 0-9", column="sim_output.complevel")
+        for name, lo, hi in (("complevel", 0, 9), ("significant_bits", 1, 23)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v \
+                    or not lo <= v <= hi:
+                raise ConfigError(f"sim_output.{name} = {v!r}; expected an integer {lo}-{hi}",
+                                  column=f"sim_output.{name}")
 
     @classmethod
     def from_dict(cls, d: dict | None) -> SimOutputOptions:
@@ -1147,6 +1157,11 @@ class SimOutputOptions:
                               f"{sorted(cls.__dataclass_fields__)}", column="sim_output")
         return cls(**d)
 
+    def rounded(self, name: str, values) -> bool:
+        """Whether the history ``name`` is stored in single with rounded mantissas."""
+        return (self.precision == "single" and name not in DOUBLE_VARIABLES
+                and getattr(values, "dtype", None) is not None and values.dtype.kind == "f")
+
     def encoding(self, ds) -> dict:
         """The NetCDF encoding of ``ds``'s data variables (xarray ``to_netcdf``)."""
         enc = {}
@@ -1156,10 +1171,37 @@ class SimOutputOptions:
             e = {"zlib": self.complevel > 0, "shuffle": self.complevel > 0}
             if self.complevel > 0:
                 e["complevel"] = int(self.complevel)
-            if v.dtype.kind == "f" and self.precision == "single":
+            if self.rounded(k, v):
                 e["dtype"] = "float32"
             enc[k] = e
         return enc
+
+
+DOUBLE_VARIABLES = frozenset({"position", "X", "X_ref"})
+"""The histories a single-precision file keeps in double: the positions whose difference
+is the tracking error (SimOutputOptions)."""
+
+
+def bitround(values, significant_bits: int):
+    """``values`` as float32 with their mantissas rounded to ``significant_bits`` bits
+    (round half up on the bit pattern, as netCDF-C's BitRound: each finite value within
+    2^-(significant_bits + 1) of the float32, relatively; inf and NaN unchanged)."""
+    import numpy as np
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        a = np.array(values, dtype=np.float32)
+    drop = 23 - int(significant_bits)
+    if drop <= 0:
+        return a
+    bits = a.view(np.uint32)
+    fin = np.isfinite(a)
+    half = np.uint32(1 << (drop - 1))
+    mask = np.uint32((0xFFFFFFFF << drop) & 0xFFFFFFFF)
+    rounded = (bits[fin] + half) & mask
+    # a carry into an all-ones exponent would make a finite value inf: keep it finite
+    ok = (rounded & np.uint32(0x7F800000)) != np.uint32(0x7F800000)
+    bits[fin] = np.where(ok, rounded, bits[fin] & mask)
+    return a
 
 
 # --------------------------------------------------------------------------------------------

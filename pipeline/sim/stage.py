@@ -9,7 +9,7 @@ from pathlib import Path
 import xarray as xr
 
 from ..io import machine_record, provenance, write_netcdf
-from ..options import CaseOptions, SimOutputOptions
+from ..options import CaseOptions, SimOutputOptions, bitround
 from ..provenance import input_record, require
 from ..vehicle import VEHICLE_FILE, load_vehicle
 from .simulate import simulate
@@ -66,6 +66,12 @@ def _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle,
     metrics computed first, from the histories as computed)."""
     ds = stored_metrics(ds)
     ds.attrs["stored_precision"] = store.precision
+    for k in list(ds.data_vars):
+        if store.rounded(k, ds[k]) and store.significant_bits < 23:
+            v = ds[k]
+            ds[k] = (v.dims, bitround(v.values, store.significant_bits),
+                     {**v.attrs, "_QuantizeBitRoundNumberOfSignificantBits":
+                      int(store.significant_bits)})
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),

@@ -313,13 +313,18 @@ properties:
     additionalProperties: false
     properties:
       precision:
-        description: "single: histories as IEEE single at the full rate (metrics computed in double first); double: as computed"
+        description: "single: histories but the tracked positions as IEEE single at the full rate, their mantissas rounded to significant_bits (metrics computed in double first); double: as computed"
         enum: [single, double]
       complevel:
         description: zlib level of the HDF5 chunks (0 stores uncompressed)
         type: integer
         minimum: 0
         maximum: 9
+      significant_bits:
+        description: mantissa bits kept of the single histories (netCDF BitRound; 23 keeps every bit of single)
+        type: integer
+        minimum: 1
+        maximum: 23
   run_cases:
     description: >
       names of the cases (keys of cases) to run; absent: every case. Typically set per
