@@ -66,6 +66,12 @@ cases:
                  initial: rest, guidance: {type: line_of_sight}}
   sec_lqr_unguided_rest: {controller: lqr, allocation: constrained,
                           feedforward: keep_restoring, initial: rest}
+  # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
+  # the LQR's model and weights, the thrust disc and the vectoring rate as hard constraints,
+  # the thrust lag in the prediction; the actuators of sec_lqr_actuators
+  sec_mpc: {controller: mpc, actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_mpc_rest: {controller: mpc, initial: rest, guidance: {type: line_of_sight},
+                 actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
 
 # Sweeps (docs/sweeps.md): every parameter point runs every base case (paired comparison);
 # chunks of chunk_size cases are one job each, integrated together (pipeline/sim/batch.py).

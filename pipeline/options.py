@@ -287,6 +287,7 @@ class Controller(StrEnum):
     SEC = "sec"
     SEC_PITCH = "sec_pitch"
     LQR = "lqr"
+    MPC = "mpc"
 
 
 class Allocation(_Coded):
@@ -412,6 +413,7 @@ class LawKind(_Coded):
     OPEN_LOOP = "open_loop"
     COMPUTED_TORQUE = "computed_torque"
     LQR = "lqr"
+    MPC = "mpc"
 
 
 class ObserverKind(_Coded):
@@ -431,8 +433,12 @@ GAINS: dict[Controller, tuple[tuple[float, ...], tuple[float, ...]]] = {
 """The paper's gains (MODEL.md §4) over the channels [x y z phi theta psi q1y q2y q1z q2z]:
 K_P (1/s^2), K_D (1/s). The open loop and the LQR borrow TTC's and SEC-with-pitch's when
 a PD law is asked of them (the LQR's state feedback is designed, pipeline.sim.lqr)."""
-PRESET = {Controller.OPEN_LOOP: Controller.TTC, Controller.LQR: Controller.SEC_PITCH}
-SEC_FAMILY = (Controller.SEC, Controller.SEC_PITCH, Controller.LQR)
+PRESET = {Controller.OPEN_LOOP: Controller.TTC, Controller.LQR: Controller.SEC_PITCH,
+          Controller.MPC: Controller.SEC_PITCH}
+SEC_FAMILY = (Controller.SEC, Controller.SEC_PITCH, Controller.LQR, Controller.MPC)
+DESIGNED = (Controller.LQR, Controller.MPC)
+"""Controllers designed on the linearised plant (pipeline.sim.lqr; the MPC on the LQR's
+model, pipeline.sim.mpc)."""
 """Controllers whose defaults are the paper's SEC ingredients: elastic gains, deformed
 allocation, observer."""
 
@@ -534,6 +540,24 @@ class LQRWeights:
 DEFAULT_SCHEDULE_M_S = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
 """Gain-schedule speeds with guidance: from near hover (0.5 m/s; at 0 the lateral channel
 loses its aerodynamic side force and the design its rank) to above the catch-up speed."""
+
+
+@dataclass(frozen=True)
+class MPCOptions:
+    """The constrained MPC (pipeline.sim.mpc) on the LQR's linearised plant and weights
+    (``lqr``): its horizon, sample time, mount-displacement weight and solver budget."""
+
+    horizon: int = 10
+    """prediction steps N (the terminal cost is the discrete Riccati matrix beyond them)"""
+    sample_s: float = 0.1
+    """the MPC's sample time (s): a whole number of the loop's Ts; the command is held"""
+    mount_displacement_m: float | None = None
+    """Bryson's excursion of the modal deformation at each mount (m); None: no such term
+    (the LQR's modal weights alone)"""
+    max_iterations: int = 200
+    """the projected-gradient solver's iteration budget per solve"""
+    tolerance_N: float = 1e-3
+    """the solver stops when no thrust component of the plan moved more than this (N)"""
 
 
 @dataclass(frozen=True)
@@ -681,6 +705,7 @@ class CaseOptions:
     bounds: tuple[float, float, float, float] = (2000.0, 100.0, 10.0, 1e4)
     on_divergence: OnDivergence = OnDivergence.TRUNCATE
     lqr: LQRWeights = field(default_factory=LQRWeights)
+    mpc: MPCOptions = field(default_factory=MPCOptions)
     guidance: GuidanceOptions = field(default_factory=GuidanceOptions)
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
     truth: TruthOptions = field(default_factory=TruthOptions)
@@ -715,6 +740,8 @@ class CaseOptions:
         if "lqr" in d:
             lq = {k: tuple(v) if isinstance(v, list) else v for k, v in d["lqr"].items()}
             d["lqr"] = LQRWeights(**lq)
+        if "mpc" in d:
+            d["mpc"] = MPCOptions(**d["mpc"])
         if "actuators" in d:
             d["actuators"] = ActuatorOptions(**d["actuators"])
         if "truth" in d:
@@ -900,6 +927,7 @@ class ResolvedCase:
     open_loop_thrust: str
     wind: WindOptions
     lqr: LQRWeights
+    mpc: MPCOptions
     guidance: GuidanceOptions
     guided: bool
     actuators: ActuatorOptions
@@ -984,17 +1012,27 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         speed = float(case.initial_speed_m_s)
         v_ref = speed * np.array([math.cos(psi_ref), math.sin(psi_ref), 0.0])
     guided = case.guidance.type != GuidanceType.NONE
-    if case.allocation == Allocation.DIRECT and c != Controller.LQR:
+    if case.allocation == Allocation.DIRECT and c not in DESIGNED:
         raise ConfigError(f"allocation: direct applies a law's own thrust; controller {c} "
                           "commands a wrench (use pinv, prioritized or constrained, or the "
                           "lqr)", "config.yaml", column="cases.allocation")
     if guided and c == Controller.OPEN_LOOP:
         raise ConfigError("guidance needs a closed-loop controller (open_loop has none)",
                           "config.yaml", column="cases.guidance")
-    law = {Controller.OPEN_LOOP: LawKind.OPEN_LOOP, Controller.LQR: LawKind.LQR}.get(
-        c, LawKind.COMPUTED_TORQUE)
+    law = {Controller.OPEN_LOOP: LawKind.OPEN_LOOP, Controller.LQR: LawKind.LQR,
+           Controller.MPC: LawKind.MPC}.get(c, LawKind.COMPUTED_TORQUE)
     obs = ObserverKind.NONE if not observer else ObserverKind(str(case.observer_type))
-    designed = c == Controller.LQR
+    designed = c in DESIGNED
+    if c == Controller.MPC:
+        hold = case.mpc.sample_s / case.Ts_s
+        if not (abs(hold - round(hold)) < 1e-9 and round(hold) >= 1):
+            raise ConfigError(f"mpc.sample_s = {case.mpc.sample_s:g} s is not a whole number "
+                              f"of the loop's Ts_s = {case.Ts_s:g} s", "config.yaml",
+                              column="cases.mpc.sample_s",
+                              hint="give a multiple of Ts_s (0.1 with the default 0.01)")
+        if int(case.mpc.horizon) < 1 or int(case.mpc.max_iterations) < 1:
+            raise ConfigError("mpc.horizon and mpc.max_iterations must be at least 1",
+                              "config.yaml", column="cases.mpc")
     mtm = case.model_thrust_model or (case.thrust_model if designed else ThrustModel.PAPER)
     mms = case.model_mount_shapes or (case.mount_shapes if designed else MountShapes.AXIS)
     if case.lqr.clip_mode not in ("vector", "channel"):
@@ -1020,7 +1058,7 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         reference_velocity_m_s=tuple(float(x) for x in v_ref), speed_m_s=speed,
         psi_ref_rad=psi_ref, duration_s=float(case.duration_s), Ts_s=float(case.Ts_s),
         n_steps=int(round(case.duration_s / case.Ts_s)), substeps=int(case.substeps),
-        open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr,
+        open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr, mpc=case.mpc,
         guidance=case.guidance, guided=guided, actuators=case.actuators, truth=case.truth,
         structural_filter=case.structural_filter,
         outside_table=str(case.outside_table),

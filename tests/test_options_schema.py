@@ -33,6 +33,7 @@ BLOCKS: dict[str, type] = {
     "cases.*": opt.CaseOptions,
     "cases.*.wind": opt.WindOptions,
     "cases.*.lqr": opt.LQRWeights,
+    "cases.*.mpc": opt.MPCOptions,
     "cases.*.guidance": opt.GuidanceOptions,
     "cases.*.actuators": opt.ActuatorOptions,
     "cases.*.truth": opt.TruthOptions,

@@ -260,7 +260,8 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     cs, als = op.scratch
     # the controller's state the sample starts from: the observer's, the integral, the
     # actuators', the previous sample's thrust and saturation flags, identity warm starts
-    state = controller_state(xi, nq, n_prop, op.layout.n_filt // 2)
+    state = controller_state(xi, nq, n_prop, op.layout.n_filt // 2, ctrl.mpc.H.shape[1],
+                             ctrl.mpc.F.shape[2])
     if op.layout.n_filt:
         state.filt[:] = zf.reshape(-1, 2)
     state.zi[:] = zi if zi.size else 0.0

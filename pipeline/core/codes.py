@@ -19,7 +19,7 @@ THRUST_MODEL = {"paper": 0, "full": 1}
 """How a mount's rotation turns the thrust (MODEL.md §3)."""
 ALLOCATION = {"pinv": 0, "prioritized": 1, "constrained": 2, "direct": 3}
 """The allocators (MODEL.md §4, §7)."""
-LAW = {"open_loop": 0, "computed_torque": 1, "lqr": 2}
+LAW = {"open_loop": 0, "computed_torque": 1, "lqr": 2, "mpc": 3}
 """The control laws the compiled controller runs."""
 OBSERVER = {"none": 0, "paper": 1, "eso": 2}
 """The disturbance observers."""
@@ -31,7 +31,8 @@ CODES = {"ThrustModel": THRUST_MODEL, "Allocation": ALLOCATION, "LawKind": LAW,
 PAPER_THRUST, FULL_THRUST = THRUST_MODEL["paper"], THRUST_MODEL["full"]
 PINV, PRIORITIZED, CONSTRAINED, DIRECT = (ALLOCATION["pinv"], ALLOCATION["prioritized"],
                                           ALLOCATION["constrained"], ALLOCATION["direct"])
-OPEN_LOOP, COMPUTED_TORQUE, LQR = LAW["open_loop"], LAW["computed_torque"], LAW["lqr"]
+OPEN_LOOP, COMPUTED_TORQUE, LQR, MPC = (LAW["open_loop"], LAW["computed_torque"], LAW["lqr"],
+                                        LAW["mpc"])
 NO_OBSERVER, PAPER_OBSERVER, ESO = OBSERVER["none"], OBSERVER["paper"], OBSERVER["eso"]
 
 # the terms of MODEL.md §3 the generalised force sums (pipeline.sim.forces), as bits

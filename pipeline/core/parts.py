@@ -98,12 +98,23 @@ Filter = namedtuple("Filter", ["sos", "channels"])
 channels (int array); their states are the controller state's ``filt`` (channels.size
 ns, 2), the section k of channel i at row i ns + k (transposed direct form II)."""
 
+MPC = namedtuple("MPC", ["H", "F", "G", "L", "horizon", "hold", "max_iter", "tol", "lag",
+                         "half_step"])
+"""The constrained MPC's condensed QPs (pipeline.sim.mpc), one per schedule speed of the
+law (``law.speeds``; the nearest is used): 0.5 U' H U + (F s + G D)' U over the plan U
+(horizon N times 2 n_prop), H (ns, N m, N m), F (ns, N m, n_s) on the error state s
+(2 (6 + nq) + 3, then the actuators' thrust minus the trim (2 n_prop) when ``lag`` is 1),
+G (ns, N m, 6 + nq) on the observer's estimate D, L (ns,) their largest eigenvalues; a
+new plan every ``hold`` loop samples (the first move held in between), the solver's
+max_iter and tol (N); half_step: the vectoring angle's largest turn per MPC sample (rad;
+inf: no rate limit). Size 0 (H (1, 0, 0)) for the other laws."""
+
 Controller = namedtuple("Controller", ["model", "reference", "law", "allocator", "observer",
-                                       "limits", "filter"])
+                                       "limits", "filter", "mpc"])
 """The sampled controller: its model of the plant (a Plant: F_com, B and the observer's
 model forces come from it), the reference, the law, the allocator, the observer, the
-thrust limits (the constraint set of the allocation and of the saturation) and the
-structural filters on its measured rates."""
+thrust limits (the constraint set of the allocation and of the saturation), the
+structural filters on its measured rates and the MPC's QPs (pipeline.sim.mpc)."""
 
 
 def sizes(plant) -> tuple[int, int]:

@@ -17,6 +17,7 @@ import xarray as xr
 from ..core.codes import FEEDFORWARD, MODELLED, N_RIGID
 from ..core.geometry import allocation_matrix
 from ..core.parts import (
+    MPC,
     Aero,
     Allocator,
     Controller,
@@ -394,10 +395,11 @@ feasible thrust stays near the law's where the wrench cannot tell them apart."""
 def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: np.ndarray,
                      lqr: list | None = None, guidance: np.ndarray | None = None,
                      qp_iter: int = 300, qp_tol: float = 1e-7,
-                     model: Plant | None = None) -> Controller:
+                     model: Plant | None = None, mpc: list | None = None) -> Controller:
     """The Controller of a resolved case. ``model``: the controller's model of the plant
     (default the plant itself); ``lqr``: the gain schedule's designs in ascending speed
-    (pipeline.sim.lqr.design_schedule); ``guidance``: the sampled command (N, 12)."""
+    (pipeline.sim.lqr.design_schedule); ``guidance``: the sampled command (N, 12); ``mpc``:
+    the MPC's QPs of the same speeds (pipeline.sim.mpc.design), for controller: mpc."""
     model = plant if model is None else model
     nq = model.structure.K.shape[0]
     n = N_RIGID + nq
@@ -438,4 +440,21 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
         limits=limits_part(vehicle, rc.actuators),
         filter=design_filter(model.inertia.M, model.structure.K, rc.Ts_s,
                              rc.structural_filter),
+        mpc=mpc_part(mpc, rc, limits_part(vehicle, rc.actuators)),
     )
+
+
+def mpc_part(designs: list | None, rc: ResolvedCase, limits: Limits) -> MPC:
+    """The MPC part of the designs (pipeline.sim.mpc.MPCDesign, one per schedule speed), or
+    the empty one (size 0) for another law."""
+    if not designs:
+        return MPC(H=np.zeros((1, 0, 0)), F=np.zeros((1, 0, 0)), G=np.zeros((1, 0, 0)),
+                   L=np.ones(1), horizon=0, hold=1, max_iter=0, tol=1.0, lag=0,
+                   half_step=np.inf)
+    d0 = designs[0]
+    hold = int(round(d0.sample_s / rc.Ts_s))
+    return MPC(H=_c(np.stack([d.H for d in designs])), F=_c(np.stack([d.F for d in designs])),
+               G=_c(np.stack([d.G for d in designs])), L=_c([d.L for d in designs]),
+               horizon=int(d0.horizon), hold=hold, max_iter=int(rc.mpc.max_iterations),
+               tol=float(rc.mpc.tolerance_N), lag=int(limits.tau_f > 0),
+               half_step=float(limits.mu_rate_max * d0.sample_s))

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from ..core.codes import COMPUTED_TORQUE, LQR, N_RIGID, OPEN_LOOP
+from ..core.codes import COMPUTED_TORQUE, LQR, MPC, N_RIGID, OPEN_LOOP
 from ..core.geometry import allocation_matrix_into
 from ..core.jit import helper, kernel, wrapper
 from ..core.layout import MODES, RATE, VEL
@@ -37,6 +37,7 @@ from ..core.rigid import (
 from .allocation import allocate_into
 from .forces import generalized_forces_into
 from .limits import actuate_into, saturate_into
+from .mpc import solve_into
 from .observer import estimate_into, observer_init
 from .scratch import controller_state
 
@@ -155,21 +156,16 @@ def _schedule(speeds, speed):
 
 
 @helper
-def lqr_into(law, reference, x, nq, state, cs):
-    """F_c = B (T_trim + K s (z_ref - z)) - D (pipeline.sim.lqr): the gains and trims of the
-    schedule interpolated on the command speed; the error turned into the heading the
-    design was made at (the dynamics are invariant under a rotation about the vertical)
-    and limited: scaled as a whole so that its largest component relative to its clip is
-    at most 1 (the direction of the correction is kept; ``law.clip_channel`` 0), or each
-    component saturated at its own clip (1; the attitude and rate errors' clips are inf).
-    The integral of the position error is
-    the controller's state (``state.zi``), held while a propeller saturated at the previous
-    sample (``state.sat``)."""
+def lqr_error_into(law, reference, x, nq, state, cs):
+    """The designed laws' error (the LQR's and the MPC's, :func:`lqr_into`): z and z_ref
+    (the schedule's trims interpolated on the command speed) into cs.z, cs.zr, the error
+    z_ref - z turned into the design heading into cs.e, the trim thrust into cs.Tt, the
+    integral state.zi advanced; returns the schedule's (j, a) (:func:`_schedule`)."""
     X, Xc, Xcd = cs.X, cs.Xc, cs.Xcd
-    z, zr, e, Tl, Tt, B = cs.z, cs.zr, cs.e, cs.Tl, cs.Tt, cs.B
+    z, zr, e, Tt = cs.z, cs.zr, cs.e, cs.Tt
     n = N_RIGID + nq
     m2 = 2 * n
-    mt = Tl.size
+    mt = Tt.size
     for r in range(n):
         z[r] = X[r]
     for r in range(N_RIGID):
@@ -177,7 +173,6 @@ def lqr_into(law, reference, x, nq, state, cs):
     for j in range(nq):
         z[n + N_RIGID + j] = x[MODES + nq + j]
     jg, ag = _schedule(law.speeds, math.hypot(Xcd[0], Xcd[1]))
-    Kl = law.K
     zt = law.z_trim
     Ttr = law.T_trim
     if ag < 0:
@@ -216,6 +211,27 @@ def lqr_into(law, reference, x, nq, state, cs):
     for i in range(3):
         if i_clip[i] > 0.0 and free:
             zi[i] = min(i_clip[i], max(-i_clip[i], zi[i] + reference.Ts * e[i]))
+    return jg, ag
+
+
+@helper
+def lqr_into(law, reference, x, nq, state, cs):
+    """F_c = B (T_trim + K s (z_ref - z)) - D (pipeline.sim.lqr): the gains and trims of the
+    schedule interpolated on the command speed; the error turned into the heading the
+    design was made at (the dynamics are invariant under a rotation about the vertical)
+    and limited: scaled as a whole so that its largest component relative to its clip is
+    at most 1 (the direction of the correction is kept; ``law.clip_channel`` 0), or each
+    component saturated at its own clip (1; the attitude and rate errors' clips are inf).
+    The integral of the position error is
+    the controller's state (``state.zi``), held while a propeller saturated at the previous
+    sample (``state.sat``): :func:`lqr_error_into`."""
+    jg, ag = lqr_error_into(law, reference, x, nq, state, cs)
+    e, Tl, Tt, B = cs.e, cs.Tl, cs.Tt, cs.B
+    zi = state.zi
+    n = N_RIGID + nq
+    m2 = 2 * n
+    mt = Tl.size
+    Kl = law.K
     e_clip = law.e_clip
     if law.clip_channel == 1:  # each channel saturated at its own clip (inf: never)
         for i in range(m2):
@@ -244,6 +260,95 @@ def lqr_into(law, reference, x, nq, state, cs):
         acc = 0.0
         for i in range(mt):
             acc += B[r, i] * Tl[i]
+        cs.Fc[r] = acc - cs.D[r]
+
+
+MPC_MARGIN = 1e-9
+"""The MPC's thrust disc is f_max (1 - MPC_MARGIN): its plan on the disc's edge is not
+clipped (and flagged) by the saturation for a rounding."""
+MPC_STEER_N = 1.0
+"""A propeller whose first move is below this (N) has its (rate-limited) vectoring angle
+steered towards the first thrust of its plan above it, at the move's magnitude (at least
+1e-6 N: a zero command leaves the angle where it is)."""
+
+
+@helper
+def mpc_into(law, mpc, limits, reference, t, x, nq, state, cs):
+    """The constrained MPC (pipeline.sim.mpc): every ``mpc.hold`` samples a new plan from
+    the error of :func:`lqr_error_into` (no clip: the constraints bound the thrust), the
+    integral, the actuators' thrust (with a lag) and the observer's D, the previous plan
+    shifted one step as the warm start; its first move T_trim + u_0 held as the command
+    in between. F_c = B T_cmd - D (what the thrust gives the model, for the record). A
+    state sized for another law (no plan) gives a non-finite command: the loop stops the
+    case with a status."""
+    jg, ag = lqr_error_into(law, reference, x, nq, state, cs)
+    e, Tt, B = cs.e, cs.Tt, cs.B
+    n = N_RIGID + nq
+    m2 = 2 * n
+    mt = Tt.size
+    n_prop = mt // 2
+    U = state.mpc_U
+    nv = U.size
+    if nv == 0 or mpc.H.shape[1] != nv or state.mpc_work.shape[1] < mpc.F.shape[2]:
+        for r in range(mt):
+            cs.Tcmd[r] = math.nan
+        return
+    k = int(t / reference.Ts + 0.5)
+    if k % mpc.hold == 0:
+        w = state.mpc_work
+        j = jg if ag < 0.5 else jg + 1  # the nearest schedule speed's QP
+        for i in range(m2):
+            w[0, i] = -e[i]  # s = z - z_ref, the design's error state
+        for i in range(3):
+            w[0, m2 + i] = state.zi[i]
+        if mpc.lag == 1:
+            for i in range(n_prop):
+                w[0, m2 + 3 + i] = state.Ta[i, 0] - Tt[i]
+                w[0, m2 + 3 + n_prop + i] = state.Ta[i, 1] - Tt[n_prop + i]
+        ns = mpc.F.shape[2]
+        nd = mpc.G.shape[2]
+        for r in range(nv):
+            acc = 0.0
+            for c in range(ns):
+                acc += mpc.F[j, r, c] * w[0, c]
+            for c in range(nd):
+                acc += mpc.G[j, r, c] * cs.D[c]
+            w[1, r] = acc
+        for c in range(nv - mt):  # the warm start: the previous plan one step on
+            U[c] = U[c + mt]
+        for i in range(n_prop):  # the actuators' angles (the vectoring-rate sectors' axes)
+            cs.Tl[i] = math.atan2(state.Ta[i, 1], state.Ta[i, 0])
+        half = mpc.half_step if t > 0.0 else math.inf  # t = 0: the actuators start there
+        f_max = limits.f_max * (1.0 - MPC_MARGIN)
+        it = solve_into(mpc.H, j, mpc.L[j], U, w, Tt, f_max, cs.Tl, half, mpc.horizon,
+                        n_prop, mpc.max_iter, mpc.tol)
+        info = state.mpc_info
+        info[0] = it
+        info[1] = max(info[1], it)
+        info[2] += it
+        info[3] += 1
+        for r in range(mt):
+            state.mpc_u[r] = Tt[r] + U[r]
+        if half < math.pi:  # a rate-limited vectoring angle: steer it where the plan goes
+            for i in range(n_prop):
+                tx, tz = state.mpc_u[i], state.mpc_u[n_prop + i]
+                f0 = math.hypot(tx, tz)
+                if f0 >= MPC_STEER_N:
+                    continue
+                for q in range(1, mpc.horizon):  # the plan's first thrust that counts
+                    px, pz = Tt[i] + U[q * mt + i], Tt[n_prop + i] + U[q * mt + n_prop + i]
+                    if math.hypot(px, pz) >= MPC_STEER_N:
+                        a = math.atan2(pz, px)
+                        f0 = max(f0, 1e-6)
+                        state.mpc_u[i] = f0 * math.cos(a)
+                        state.mpc_u[n_prop + i] = f0 * math.sin(a)
+                        break
+    for r in range(mt):
+        cs.Tcmd[r] = state.mpc_u[r]
+    for r in range(n):
+        acc = 0.0
+        for i in range(mt):
+            acc += B[r, i] * cs.Tcmd[i]
         cs.Fc[r] = acc - cs.D[r]
 
 
@@ -286,6 +391,14 @@ def control_step_into(ctrl, t, x, state, cs, als):
     if law.kind == OPEN_LOOP:  # the trim is not allocated: only the limits apply
         open_loop_into(law, cs)
         saturate_into(ctrl.limits, cs.Tcmd, cs.Tv, cs.sat)
+    elif law.kind == MPC:  # the plan is inside the limits: no allocation, the saturation
+        # only enforces what the QP's convex set leaves out (f_min > 0)
+        mpc_into(law, ctrl.mpc, ctrl.limits, ctrl.reference, t, x, nq, state, cs)
+        saturate_into(ctrl.limits, cs.Tcmd, cs.Tv, cs.sat)
+        n_prop = cs.Tv.shape[0]
+        for i in range(n_prop):  # at the disc's edge: saturated (the integral holds)
+            if math.hypot(cs.Tv[i, 0], cs.Tv[i, 1]) >= ctrl.limits.f_max * (1.0 - 1e-6):
+                cs.sat[i] = 1.0
     else:
         if law.kind == COMPUTED_TORQUE:
             computed_torque_into(law, model, t, x, cs)
@@ -303,11 +416,13 @@ def control_step_into(ctrl, t, x, state, cs, als):
 def start_state(ctrl, x0):
     """The controller's state at t = 0 for the plant state x0 (pipeline.sim.scratch
     .ControllerState): the observer started with D(0) = 0, no integral, no thrust, no
-    saturation, identity warm starts, the filters at rest (what the loop starts from)."""
+    saturation, identity warm starts, the filters at rest, an MPC's plan at zero (what the
+    loop starts from)."""
     nq = ctrl.model.structure.K.shape[0]
     xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)
     return controller_state(xi, nq, ctrl.model.mounts.r.shape[0],
-                            ctrl.filter.sos.shape[0] * ctrl.filter.channels.size)
+                            ctrl.filter.sos.shape[0] * ctrl.filter.channels.size,
+                            ctrl.mpc.H.shape[1], ctrl.mpc.F.shape[2])
 
 
 ControlStep = namedtuple("ControlStep", ["Tcmd", "Tv", "sat", "Fc", "B", "D", "Xc", "X"])

@@ -285,7 +285,8 @@ def drive(plant, ctrl, x0, Ts, n_steps, n_sub, bounds, record, shared):
     x = x0.copy()
     xi = observer_init(ctrl.observer, ctrl.model.inertia.M, x0)  # D(0) = 0
     state = controller_state(xi, nq, n_prop,
-                             ctrl.filter.sos.shape[0] * ctrl.filter.channels.size)
+                             ctrl.filter.sos.shape[0] * ctrl.filter.channels.size,
+                             ctrl.mpc.H.shape[1], ctrl.mpc.F.shape[2])
     acc = np.zeros(n_accumulators(n_prop, nq))
     metrics_start(acc, x0[2], n_steps * Ts)
     ring = np.zeros(ring_size(Ts))

@@ -163,6 +163,9 @@ class LQRDesign:
     speed: float           # the design speed (m/s)
     integral: bool         # integral action on the position error
     modes_about: str       # "undeformed" or "trim"
+    basis: np.ndarray | None = None  # (n + ni, rank) the controllable subspace designed on
+    Q: np.ndarray | None = None      # (n + ni, n + ni) the state weight (Bryson's rule)
+    R: np.ndarray | None = None      # (2 n_prop, 2 n_prop) the thrust weight
 
 
 DEFAULT_WEIGHTS = LQRWeights()
@@ -231,7 +234,8 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> 
         zt, Tt = hold_undeformed(plant, zt, Tt)
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
-                     speed=float(speed), integral=integral, modes_about=w.modes_about)
+                     speed=float(speed), integral=integral, modes_about=w.modes_about,
+                     basis=V, Q=Q, R=R)
 
 
 def _regulate(Aa, Ba, Q, R, V):

@@ -102,7 +102,8 @@ def observer_scratch(nq):
 # --- the controller's state, carried from sample to sample --------------------------------
 
 ControllerState = namedtuple("ControllerState", ["xi", "zi", "Ta", "T", "sat", "V", "Vr",
-                                                 "filt"])
+                                                 "filt", "mpc_U", "mpc_u", "mpc_info",
+                                                 "mpc_work"])
 """What the sampled controller carries from one sample to the next, and nothing else:
 xi (3 (6 + nq)) the observer's state (pipeline.sim.observer); zi (3) the LQR's integral of
 the position error (m s); Ta (n_prop, 2) the actuators' thrust [T_x, T_z] (N, their state
@@ -110,16 +111,22 @@ when they have dynamics); T (n_prop, 2) the applied thrust of the previous sampl
 constrained allocation's warm start); sat (n_prop) its saturation flags (the LQR's
 conditional integration); V (6 + nq, 6 + nq) and Vr (6, 6) the right singular vectors of
 the last Jacobi SVD of B and of its rigid rows (the pseudo-inverses' warm starts); filt
-(n_sections, 2) the structural filters' states. The loop (pipeline.sim.loop) creates it
+(n_sections, 2) the structural filters' states; the MPC's (pipeline.sim.mpc): its plan
+mpc_U (N 2 n_prop, the next solve's warm start), the held first move mpc_u (2 n_prop),
+mpc_info (4: the last solve's iterations, the most, their total, the solves) and its
+work rows mpc_work (5, max(N 2 n_prop, n_s)): s, f, and the solver's three (size 0 for
+the other laws). The loop (pipeline.sim.loop) creates it
 at t = 0, updates it in place and returns it with the run; a linearisation or a restart
 sets it, never the scratch."""
 
 
 @wrapper
-def controller_state(xi, nq, n_prop, n_sections):
+def controller_state(xi, nq, n_prop, n_sections, n_plan=0, n_err=0):
     """The controller's state at t = 0 with the observer state ``xi`` (pipeline.sim.observer
-    .observer_init): no integral, no thrust, no saturation, identity warm starts."""
+    .observer_init): no integral, no thrust, no saturation, identity warm starts; an MPC's
+    plan of n_plan values on an error state of n_err (pipeline.sim.mpc.sizes) at zero."""
     n = N_RIGID + nq
     return ControllerState(xi.copy(), np.zeros(3), np.zeros((n_prop, 2)), np.zeros((n_prop, 2)),
                            np.zeros(n_prop), np.eye(n), np.eye(N_RIGID),
-                           np.zeros((n_sections, 2)))
+                           np.zeros((n_sections, 2)), np.zeros(n_plan), np.zeros(2 * n_prop),
+                           np.zeros(4), np.zeros((5, max(n_plan, n_err))))

@@ -144,7 +144,8 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     plant = with_truth(plant, basis, vehicle, rc.plant, rc.truth)
     designs = design = None
     nq = plant.structure.K.shape[0]
-    if rc.law == LawKind.LQR:
+    mpcs = None
+    if rc.law in (LawKind.LQR, LawKind.MPC):
         speeds = rc.lqr.schedule_m_s or (DEFAULT_SCHEDULE_M_S if rc.guided else ())
         dkey = ("lqr", pkey, rc.model_mount_shapes, rc.model_thrust_model, rc.speed_m_s,
                 rc.psi_ref_rad, rc.lqr, tuple(speeds),
@@ -157,6 +158,14 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
             if cache is not None:
                 cache[dkey] = designs
         design = next(d for d in designs if abs(d.speed - rc.speed_m_s) < 1e-12)
+    if rc.law == LawKind.MPC:
+        mkey = ("mpc", dkey, rc.mpc, rc.Ts_s, rc.actuators)
+        if cache is not None and mkey in cache:
+            mpcs = cache[mkey]
+        else:
+            mpcs = mpc_designs(model, vehicle, rc, designs)
+            if cache is not None:
+                cache[mkey] = mpcs
     q0 = None
     if rc.initial == Initial.ON_TRACK and rc.initial_deformation == Deformation.TRIM:
         q0 = plant_trim(plant, rc.speed_m_s, rc.psi_ref_rad).x[MODES:MODES + nq]
@@ -168,11 +177,33 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
                                   rc.guidance.authority)
         G = line_of_sight(x0, rc.reference_start_m, np.asarray(rc.reference_velocity_m_s),
                           rc.duration_s, rc.Ts_s, rc.guidance, a_max, r_dot_max)
-    ctrl = build_controller(plant, vehicle, rc, trim, lqr=designs, guidance=G, model=model)
+    ctrl = build_controller(plant, vehicle, rc, trim, lqr=designs, guidance=G, model=model,
+                            mpc=mpcs)
     bounds = np.asarray(rc.bounds, float)
     if rc.law == LawKind.OPEN_LOOP:
         bounds[0] = np.inf  # no feedback: drifting off the line is the result, not a failure
     return CaseSetup(rc, plant, ctrl, x0, bounds, designs, design, G, table_reason)
+
+
+def mpc_designs(model: Plant, vehicle: Vehicle, rc: ResolvedCase, designs: list) -> list:
+    """The MPC's QPs (pipeline.sim.mpc.design) on each LQR design of the schedule, with the
+    case's actuators' thrust lag in the prediction; NumericalError when one does not exist
+    (the discrete Riccati equation has no stabilising solution)."""
+    from .build import limits_part
+    from .mpc import design as mpc_design
+
+    tau = limits_part(vehicle, rc.actuators).tau_f
+    o = rc.mpc
+    d_max = math.inf if o.mount_displacement_m is None else float(o.mount_displacement_m)
+    out = []
+    for d in designs:
+        try:
+            out.append(mpc_design(d, model.inertia.Minv, model.mounts.phi, tau, int(o.horizon),
+                                  float(o.sample_s), d_max))
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+            raise NumericalError(f"the MPC design at {d.speed} m/s failed ({exc}); try other "
+                                 "lqr weights or mpc.sample_s (cases.<case>.mpc)") from None
+    return out
 
 
 def run(s: CaseSetup, record: int = 1):

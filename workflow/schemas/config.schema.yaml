@@ -131,8 +131,8 @@ properties:
       additionalProperties: false
       properties:
         controller:
-          description: open_loop (constant trim thrust), ttc, sec, sec_pitch (MODEL.md section 4 gains), lqr (designed gains, pipeline/sim/lqr.py)
-          enum: [open_loop, ttc, sec, sec_pitch, lqr]
+          description: open_loop (constant trim thrust), ttc, sec, sec_pitch (MODEL.md section 4 gains), lqr (designed gains, pipeline/sim/lqr.py), mpc (constrained model-predictive control on the LQR's model and weights, pipeline/sim/mpc.py)
+          enum: [open_loop, ttc, sec, sec_pitch, lqr, mpc]
         elastic_gains: {type: boolean, description: "modal-channel gains on (default: see pipeline/options.py)"}
         deformed_allocation: {type: boolean, description: "allocate with the deformed B (default: see pipeline/options.py)"}
         observer: {type: boolean, description: "disturbance observer on (default: see pipeline/options.py)"}
@@ -218,6 +218,16 @@ properties:
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
             trim: {enum: [equilibrium, drag], description: "the design point: equilibrium (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
+        mpc:
+          type: object
+          additionalProperties: false
+          description: "the constrained MPC (controller: mpc; pipeline/sim/mpc.py, docs/simulation.md): on the LQR's linearised plant and weights (lqr)"
+          properties:
+            horizon: {type: integer, minimum: 1, maximum: 200, description: "prediction steps; the discrete Riccati matrix is the terminal cost"}
+            sample_s: {type: number, exclusiveMinimum: 0, maximum: 10, description: "the MPC's sample time (s), a whole number of Ts_s; the command is held in between"}
+            mount_displacement_m: {type: [number, "null"], exclusiveMinimum: 0, description: "Bryson's excursion of the modal deformation at each mount (m); null: no such term"}
+            max_iterations: {type: integer, minimum: 1, maximum: 100000, description: "the solver's iteration budget per solve"}
+            tolerance_N: {type: number, exclusiveMinimum: 0, description: "the solver stops when no thrust component of the plan moved more than this (N)"}
         actuators:
           type: object
           additionalProperties: false
