@@ -1,0 +1,253 @@
+"""The constrained MPC (pipeline.sim.mpc): its unconstrained first move against the LQR,
+its compiled QP solver against Clarabel on problems of the real size, the constraints on
+a run's applied signals, and degenerate input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.options import CaseOptions
+from pipeline.sim import mpc
+from pipeline.sim.simulate import prepare, run
+
+SEC_MPC = {"controller": "mpc",
+           "actuators": {"mu_rate_max_deg_s": 20.0, "thrust_time_constant_s": 0.25}}
+"""config.yaml's sec_mpc (its actuators those of sec_lqr_actuators)."""
+
+
+@pytest.fixture(scope="module")
+def setup(reference_data):
+    m, table, basis = reference_data
+    s = prepare(m, table, basis, CaseOptions.from_dict({**SEC_MPC, "duration_s": 30.0}))
+    return m, table, basis, s
+
+
+def _design(s, tau, horizon, Tm):
+    M = s.ctrl.model
+    return mpc.design(s.design, M.inertia.Minv, M.mounts.phi, tau, horizon, Tm)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.25])
+def test_unconstrained_first_move_is_the_discrete_lqr(setup, tau):
+    """With no constraint active the condensed QP's first move -(H^-1 F)_0 is the discrete
+    LQR's feedback of the same sampled problem (the terminal cost is its Riccati matrix:
+    dynamic programming, any horizon). Measured agreement 1e-12 relative; cond(H) < 50, so
+    1e-8 leaves four orders for other CPUs' rounding."""
+    s = setup[3]
+    for N in (1, 10):
+        d = _design(s, tau, N, 0.1)
+        Kd = d.Kd @ d.W.T
+        assert np.linalg.norm(d.K0 + Kd) < 1e-8 * np.linalg.norm(Kd)
+
+
+def test_unconstrained_mpc_tends_to_the_continuous_lqr(setup):
+    """Without an actuator lag, the sampled problem (cost Q Tm, R Tm, zero-order hold)
+    tends to the continuous one the LQR solves as Tm -> 0, to first order in Tm: the gap
+    halves with Tm (measured 10.2 Tm relative, the closed loop's fastest eigenvalues
+    about 26 rad/s, so Tm |lambda| sets the scale)."""
+    s = setup[3]
+    d = s.design
+    K0c = np.concatenate([-d.K[:, :-3], d.K[:, -3:]], axis=1)  # u = K0c [z - z_ref; int]
+    gap = {}
+    for Tm in (0.002, 0.001):
+        K0 = _design(s, 0.0, 3, Tm).K0
+        gap[Tm] = np.linalg.norm(K0 - K0c) / np.linalg.norm(K0c)
+        assert gap[Tm] < 15 * Tm
+    assert 0.4 < gap[0.001] / gap[0.002] < 0.6
+
+
+def test_the_solver_on_an_inactive_problem_gives_the_unconstrained_move(setup):
+    """A small error: the plan stays inside the discs and the compiled solver returns the
+    unconstrained minimiser (to its stopping tolerance, 1e-9 N per iteration's step)."""
+    s = setup[3]
+    d = _design(s, 0.25, 10, 0.1)
+    Tt = s.design.T_trim
+    n_prop = Tt.size // 2
+    st = np.zeros(d.F.shape[1])
+    st[5] = 0.002  # rad of heading
+    st[0] = 0.05   # m along x
+    f = d.F @ st
+    U, it = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, np.zeros(n_prop), np.inf,
+                      10, n_prop, 100000, 1e-9)
+    U_free = -np.linalg.solve(d.H, f)
+    Tk = Tt + U_free.reshape(10, 2 * n_prop)
+    assert np.hypot(Tk[:, :n_prop], Tk[:, n_prop:]).max() < 400.0  # inside every disc
+    assert np.abs(U - U_free).max() < 1e-5 * np.abs(U_free).max()
+    assert it < 1000
+
+
+def _clarabel(H, f, Tt, f_max, mu0, half_step, N, n_prop):
+    """The same QP by Clarabel: each (k, i)'s disc a second-order cone, its sector two
+    half-planes."""
+    import clarabel
+    from scipy import sparse
+
+    nv = f.size
+    m = 2 * n_prop
+    rows, b, cones = [], [], []
+    lin_rows, lin_b = [], []
+    for k in range(N):
+        half = min((k + 1) * half_step, math.pi / 2) if np.isfinite(half_step) else None
+        for i in range(n_prop):
+            jx, jz = k * m + i, k * m + n_prop + i
+            if half is not None:
+                for ang, sgn in ((mu0[i] - half, 1.0), (mu0[i] + half, -1.0)):
+                    # sgn (-sin a, cos a) . T >= 0: on the sector's side of the edge at a
+                    a = sgn * np.array([-math.sin(ang), math.cos(ang)])
+                    r = np.zeros(nv)
+                    r[jx], r[jz] = -a[0], -a[1]
+                    lin_rows.append(r)
+                    lin_b.append(a[0] * Tt[i] + a[1] * Tt[n_prop + i])
+            blk = np.zeros((3, nv))
+            blk[1, jx] = -1.0
+            blk[2, jz] = -1.0
+            rows.append(blk)
+            b.extend([f_max, Tt[i], Tt[n_prop + i]])
+            cones.append(clarabel.SecondOrderConeT(3))
+    A = np.vstack(([np.array(lin_rows)] if lin_rows else []) + rows)
+    bb = np.array(lin_b + b)
+    if lin_rows:
+        cones = [clarabel.NonnegativeConeT(len(lin_rows))] + cones
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-11
+    sol = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(H)), f, sparse.csc_matrix(A), bb,
+                                 cones, st).solve()
+    assert str(sol.status) in ("Solved", "AlmostSolved"), sol.status
+    return np.array(sol.x)
+
+
+def _violation(U, Tt, f_max, mu0, half_step, N, n_prop):
+    """The largest constraint violation of a plan (N): beyond the disc, outside the
+    sector (the distance across its edge)."""
+    m = 2 * n_prop
+    worst = 0.0
+    for k in range(N):
+        half = min((k + 1) * half_step, math.pi / 2) if np.isfinite(half_step) else None
+        for i in range(n_prop):
+            T = np.array([Tt[i] + U[k * m + i], Tt[n_prop + i] + U[k * m + n_prop + i]])
+            worst = max(worst, np.hypot(*T) - f_max)
+            if half is not None:
+                for ang, sgn in ((mu0[i] - half, 1.0), (mu0[i] + half, -1.0)):
+                    a = sgn * np.array([-math.sin(ang), math.cos(ang)])
+                    worst = max(worst, -(a @ T))
+    return worst
+
+
+@pytest.mark.parametrize("rate", [False, True], ids=["discs", "discs+sectors"])
+def test_compiled_solver_matches_clarabel_on_problems_of_the_real_size(setup, rate):
+    """Random error states of sec_mpc's QP (horizon 10, 6 propellers: 120 variables,
+    60 discs, with the vectoring-rate sectors 120 half-planes more), large enough that
+    many constraints are active: the objective within 1e-6 relative of Clarabel's, the
+    plan's constraints within 1e-8 N."""
+    s = setup[3]
+    d = _design(s, 0.25, 10, 0.1)
+    Tt = s.design.T_trim
+    n_prop = Tt.size // 2
+    rng = np.random.default_rng(20261224)
+    half_step = math.radians(20.0) * 0.1 if rate else np.inf
+    active = 0
+    for _ in range(6):
+        st = np.zeros(d.F.shape[1])
+        st[:3] = rng.uniform(-5.0, 5.0, 3)       # m
+        st[3:6] = rng.uniform(-0.1, 0.1, 3)      # rad
+        n = (st.size - 3 - 2 * n_prop) // 2
+        st[n:n + 3] = rng.uniform(-0.5, 0.5, 3)  # m/s
+        st[-2 * n_prop:] = rng.uniform(-200.0, 200.0, 2 * n_prop)  # the actuators' thrust
+        f = d.F @ st
+        mu0 = rng.uniform(-math.pi, math.pi, n_prop)
+        U, it = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, mu0, half_step, 10,
+                          n_prop, 200000, 1e-12)
+        Uc = _clarabel(d.H, f, Tt, 500.0, mu0, half_step, 10, n_prop)
+
+        def J(u):
+            return 0.5 * u @ d.H @ u + f @ u
+        assert abs(J(U) - J(Uc)) <= 1e-6 * abs(J(Uc))
+        assert _violation(U, Tt, 500.0, mu0, half_step, 10, n_prop) < 1e-8
+        assert _violation(Uc, Tt, 500.0, mu0, half_step, 10, n_prop) < 1e-6
+        Tk = (Tt + U.reshape(10, 2 * n_prop)).reshape(10, 2, n_prop)
+        active += int(np.sum(np.hypot(Tk[:, 0], Tk[:, 1]) > 500.0 * (1 - 1e-6)))
+    assert active > 0  # the problems did reach the discs
+
+
+def test_constraints_hold_on_the_applied_signals_of_a_run(setup):
+    """sec_mpc for 30 s: every command inside its disc, every move of a commanded angle
+    within the vectoring rate from the actuator's angle (the QP's sector), and the applied
+    thrust (after the actuators) never beyond f_max nor turning faster than 20 deg/s."""
+    s = setup[3]
+    r = run(s, 1)
+    assert r.status == 0
+    H = r.history
+    n_prop = H.T_cmd.shape[1] // 2
+    k = np.arange(r.last + 1)
+    Tc = H.T_cmd[k]
+    Ta = H.T_applied[k]
+    fc = np.hypot(Tc[:, :n_prop], Tc[:, n_prop:])
+    fa = np.hypot(Ta[:, :n_prop], Ta[:, n_prop:])
+    assert fc.max() <= 500.0 * (1 + 1e-12)
+    assert fa.max() <= 500.0 * (1 + 1e-12)
+    assert fc.max() > 100.0  # the start's transient does ask for thrust
+    rate = math.radians(20.0)
+    mu_a = np.arctan2(Ta[:, n_prop:], Ta[:, :n_prop])
+    turn = np.abs((np.diff(mu_a, axis=0) + np.pi) % (2 * np.pi) - np.pi)
+    both = (fa[1:] > 1e-3) & (fa[:-1] > 1e-3)
+    both[0] = False  # t = 0: the actuators start at the first command
+    assert turn[both].max() <= rate * 0.01 * (1 + 1e-9)
+    # the MPC's own command at each new plan (every 10 samples) against the actuator's
+    # angle the plan started from (the previous sample's applied thrust)
+    mu_c = np.arctan2(Tc[:, n_prop:], Tc[:, :n_prop])
+    for j in range(10, r.last + 1, 10):
+        on = (fc[j] > 1.0) & (fa[j - 1] > 1e-3)
+        d = np.abs((mu_c[j] - mu_a[j - 1] + np.pi) % (2 * np.pi) - np.pi)
+        assert np.all(d[on] <= rate * 0.1 * (1 + 1e-9))
+    assert H.saturated[k].max() == 0.0  # nothing for the saturation to clip
+
+
+def test_zero_error_keeps_the_trim_and_a_degenerate_disc_does_not_crash(setup):
+    """f = 0 (no error, no disturbance): the trim itself is the plan (u = 0 is feasible and
+    the QP's minimiser). f_max = 0 (no thrust at all can be given): the only feasible plan,
+    zero thrust, finite, no exception."""
+    s = setup[3]
+    d = _design(s, 0.25, 10, 0.1)
+    Tt = s.design.T_trim
+    n_prop = Tt.size // 2
+    U, it = mpc.solve(d.H, np.zeros(d.H.shape[0]), d.L, np.zeros(d.H.shape[0]), Tt, 500.0,
+                      np.zeros(n_prop), np.inf, 10, n_prop, 1000, 1e-9)
+    assert np.abs(U).max() == 0.0 and it == 1
+    f = d.F @ np.ones(d.F.shape[1])
+    U, _ = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 0.0, np.zeros(n_prop), np.inf,
+                     10, n_prop, 1000, 1e-9)
+    assert np.all(np.isfinite(U))
+    assert np.abs(Tt + U.reshape(10, 2 * n_prop)).max() < 1e-12
+
+
+def test_a_nan_state_stops_the_case_with_a_status(setup):
+    """A NaN in the state the controller measures: the case ends flagged at its first
+    sample (a numerical-failure status), nothing raises."""
+    from pipeline.sim.loop import NUMERICAL
+
+    s = setup[3]
+    x0 = s.x0.copy()
+    x0[8] = np.nan
+    s2 = type(s)(**{**s.__dict__, "x0": x0})
+    r = run(s2, 0)
+    assert r.status in NUMERICAL and r.last == -1
+
+
+def test_a_state_without_a_plan_gives_a_non_finite_command(setup):
+    """The controller's state sized for another law (no plan): the MPC commands NaN, which
+    the loop turns into a status (pipeline.sim.loop.control_failure), never a read out of
+    bounds."""
+    from pipeline.sim.control import control_step
+    from pipeline.sim.scratch import alloc_scratch, control_scratch, controller_state
+
+    s = setup[3]
+    nq = s.plant.structure.K.shape[0]
+    n_prop = s.plant.mounts.r.shape[0]
+    state = controller_state(np.zeros(3 * (6 + nq)), nq, n_prop, 0)
+    out = control_step(s.ctrl, 0.0, s.x0, state, control_scratch(nq, n_prop),
+                       alloc_scratch(nq, n_prop))
+    assert np.all(np.isnan(out.Tcmd))
