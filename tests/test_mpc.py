@@ -159,13 +159,12 @@ def test_compiled_solver_matches_clarabel_on_problems_of_the_real_size(setup, ra
         st[-2 * n_prop:] = rng.uniform(-200.0, 200.0, 2 * n_prop)  # the actuators' thrust
         f = d.F @ st
         mu0 = rng.uniform(-math.pi, math.pi, n_prop)
-        U, it = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, mu0, half_step, 10,
-                          n_prop, 200000, 1e-12)
+        U, _ = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, mu0, half_step, 10,
+                         n_prop, 200000, 1e-12)
         Uc = _clarabel(d.H, f, Tt, 500.0, mu0, half_step, 10, n_prop)
 
-        def J(u):
-            return 0.5 * u @ d.H @ u + f @ u
-        assert abs(J(U) - J(Uc)) <= 1e-6 * abs(J(Uc))
+        J, Jc = (0.5 * u @ d.H @ u + f @ u for u in (U, Uc))
+        assert abs(J - Jc) <= 1e-6 * abs(Jc)
         assert _violation(U, Tt, 500.0, mu0, half_step, 10, n_prop) < 1e-8
         assert _violation(Uc, Tt, 500.0, mu0, half_step, 10, n_prop) < 1e-6
         Tk = (Tt + U.reshape(10, 2 * n_prop)).reshape(10, 2, n_prop)
