@@ -558,6 +558,9 @@ class MPCOptions:
     """the projected-gradient solver's iteration budget per solve"""
     tolerance_N: float = 1e-3
     """the solver stops when no thrust component of the plan moved more than this (N)"""
+    blocks: tuple[int, ...] = ()
+    """move blocking: how many MPC samples each move of the plan is held for (their count
+    replaces ``horizon``, their sum the predicted steps); empty: ``horizon`` moves of one"""
 
 
 @dataclass(frozen=True)
@@ -741,7 +744,8 @@ class CaseOptions:
             lq = {k: tuple(v) if isinstance(v, list) else v for k, v in d["lqr"].items()}
             d["lqr"] = LQRWeights(**lq)
         if "mpc" in d:
-            d["mpc"] = MPCOptions(**d["mpc"])
+            mo = {k: tuple(v) if isinstance(v, list) else v for k, v in d["mpc"].items()}
+            d["mpc"] = MPCOptions(**mo)
         if "actuators" in d:
             d["actuators"] = ActuatorOptions(**d["actuators"])
         if "truth" in d:

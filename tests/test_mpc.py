@@ -71,7 +71,7 @@ def test_the_solver_on_an_inactive_problem_gives_the_unconstrained_move(setup):
     st[0] = 0.05   # m along x
     f = d.F @ st
     U, it = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, np.zeros(n_prop), np.inf,
-                      10, n_prop, 100000, 1e-9)
+                      d.start, n_prop, 100000, 1e-9)
     U_free = -np.linalg.solve(d.H, f)
     Tk = Tt + U_free.reshape(10, 2 * n_prop)
     assert np.hypot(Tk[:, :n_prop], Tk[:, n_prop:]).max() < 400.0  # inside every disc
@@ -159,7 +159,7 @@ def test_compiled_solver_matches_clarabel_on_problems_of_the_real_size(setup, ra
         st[-2 * n_prop:] = rng.uniform(-200.0, 200.0, 2 * n_prop)  # the actuators' thrust
         f = d.F @ st
         mu0 = rng.uniform(-math.pi, math.pi, n_prop)
-        U, _ = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, mu0, half_step, 10,
+        U, _ = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 500.0, mu0, half_step, d.start,
                          n_prop, 200000, 1e-12)
         Uc = _clarabel(d.H, f, Tt, 500.0, mu0, half_step, 10, n_prop)
 
@@ -214,11 +214,11 @@ def test_zero_error_keeps_the_trim_and_a_degenerate_disc_does_not_crash(setup):
     Tt = s.design.T_trim
     n_prop = Tt.size // 2
     U, it = mpc.solve(d.H, np.zeros(d.H.shape[0]), d.L, np.zeros(d.H.shape[0]), Tt, 500.0,
-                      np.zeros(n_prop), np.inf, 10, n_prop, 1000, 1e-9)
+                      np.zeros(n_prop), np.inf, d.start, n_prop, 1000, 1e-9)
     assert np.abs(U).max() == 0.0 and it == 1
     f = d.F @ np.ones(d.F.shape[1])
     U, _ = mpc.solve(d.H, f, d.L, np.zeros(f.size), Tt, 0.0, np.zeros(n_prop), np.inf,
-                     10, n_prop, 1000, 1e-9)
+                     d.start, n_prop, 1000, 1e-9)
     assert np.all(np.isfinite(U))
     assert np.abs(Tt + U.reshape(10, 2 * n_prop)).max() < 1e-12
 

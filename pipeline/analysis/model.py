@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.codes import ESO, LQR, MODELLED, N_RIGID, PAPER_OBSERVER
+from ..core.codes import ESO, LQR, MODELLED, MPC, N_RIGID, PAPER_OBSERVER
 from ..core.geometry import allocation_matrix
 from ..core.layout import MODES, VEL
 from ..core.parts import Controller, Plant, Wind
@@ -114,7 +114,7 @@ def controller_layout(ctrl, modes: list[str]) -> ControllerLayout:
         obs = [f"{k}_{r}" for k in ("p_hat", "D_hat", "D_dot_hat") for r in rows]
     else:
         obs = []
-    integ = ([f"int_{a}" for a in "xyz"] if ctrl.law.kind == LQR
+    integ = ([f"int_{a}" for a in "xyz"] if ctrl.law.kind in (LQR, MPC)
              and float(np.max(ctrl.law.i_clip)) > 0 else [])
     act = ([f"Ta_T{i + 1}{a}" for a in "xz" for i in range(n_prop)]
            if ctrl.limits.tau_f > 0 else [])
@@ -219,6 +219,13 @@ def operating_point(vehicle, table, basis, case: CaseOptions, speed: float, lqr_
                                 guidance=None, model=ctrl.model)
     ref = ctrl.reference._replace(guided=0, G=np.zeros((1, 12)))
     ctrl = ctrl._replace(reference=ref)
+    if rc.law == LawKind.MPC:  # the QP solved every sample, to rounding: at the trim no
+        # constraint is active, the MPC is the LTI law u = K0 s (pipeline.sim.mpc), whose
+        # central differences a loose solver tolerance would swamp (the hold over
+        # mpc.sample_s, a periodic law, is not modelled: the analysis's law updates each Ts;
+        # nor is the vectoring-rate sector, a limit as the actuators' rate limit is)
+        ctrl = ctrl._replace(mpc=ctrl.mpc._replace(hold=1, tol=1e-11, max_iter=1000000,
+                                                   half_step=np.inf))
     tr = plant_trim(s.plant, rc.speed_m_s, rc.psi_ref_rad)
     if not np.all(np.isfinite(tr.x)) or not np.all(np.isfinite(tr.Tv)):
         raise NumericalError(f"the trim at {speed:g} m/s is not finite")

@@ -99,7 +99,7 @@ channels (int array); their states are the controller state's ``filt`` (channels
 ns, 2), the section k of channel i at row i ns + k (transposed direct form II)."""
 
 MPC = namedtuple("MPC", ["H", "F", "G", "L", "horizon", "hold", "max_iter", "tol", "lag",
-                         "half_step"])
+                         "half_step", "start", "shift"])
 """The constrained MPC's condensed QPs (pipeline.sim.mpc), one per schedule speed of the
 law (``law.speeds``; the nearest is used): 0.5 U' H U + (F s + G D)' U over the plan U
 (horizon N times 2 n_prop), H (ns, N m, N m), F (ns, N m, n_s) on the error state s
@@ -107,7 +107,9 @@ law (``law.speeds``; the nearest is used): 0.5 U' H U + (F s + G D)' U over the 
 G (ns, N m, 6 + nq) on the observer's estimate D, L (ns,) their largest eigenvalues; a
 new plan every ``hold`` loop samples (the first move held in between), the solver's
 max_iter and tol (N); half_step: the vectoring angle's largest turn per MPC sample (rad;
-inf: no rate limit). Size 0 (H (1, 0, 0)) for the other laws."""
+inf: no rate limit); start (horizon,): the MPC sample each move of the plan begins at
+(move blocking), shift 1: the warm start is the previous plan one move on (moves of one
+sample each), 0: the previous plan. Size 0 (H (1, 0, 0)) for the other laws."""
 
 Controller = namedtuple("Controller", ["model", "reference", "law", "allocator", "observer",
                                        "limits", "filter", "mpc"])

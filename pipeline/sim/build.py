@@ -450,11 +450,12 @@ def mpc_part(designs: list | None, rc: ResolvedCase, limits: Limits) -> MPC:
     if not designs:
         return MPC(H=np.zeros((1, 0, 0)), F=np.zeros((1, 0, 0)), G=np.zeros((1, 0, 0)),
                    L=np.ones(1), horizon=0, hold=1, max_iter=0, tol=1.0, lag=0,
-                   half_step=np.inf)
+                   half_step=np.inf, start=np.zeros(0), shift=1)
     d0 = designs[0]
     hold = int(round(d0.sample_s / rc.Ts_s))
     return MPC(H=_c(np.stack([d.H for d in designs])), F=_c(np.stack([d.F for d in designs])),
                G=_c(np.stack([d.G for d in designs])), L=_c([d.L for d in designs]),
                horizon=int(d0.horizon), hold=hold, max_iter=int(rc.mpc.max_iterations),
                tol=float(rc.mpc.tolerance_N), lag=int(limits.tau_f > 0),
-               half_step=float(limits.mu_rate_max * d0.sample_s))
+               half_step=float(limits.mu_rate_max * d0.sample_s), start=_c(d0.start),
+               shift=int(np.all(np.diff(d0.start) == 1)))

@@ -268,8 +268,10 @@ MPC_MARGIN = 1e-9
 clipped (and flagged) by the saturation for a rounding."""
 MPC_STEER_N = 1.0
 """A propeller whose first move is below this (N) has its (rate-limited) vectoring angle
-steered towards the first thrust of its plan above it, at the move's magnitude (at least
-1e-6 N: a zero command leaves the angle where it is)."""
+steered towards the first move of the plan without the rate limit when that one is above
+it, at the move's own magnitude (at least 1e-6 N: a zero command leaves the angle where
+it is): else a propeller pointing the wrong way stays idle and never turns (measured:
+the heading diverges from a 0.3 m lateral offset)."""
 
 
 @helper
@@ -314,13 +316,14 @@ def mpc_into(law, mpc, limits, reference, t, x, nq, state, cs):
             for c in range(nd):
                 acc += mpc.G[j, r, c] * cs.D[c]
             w[1, r] = acc
-        for c in range(nv - mt):  # the warm start: the previous plan one step on
-            U[c] = U[c + mt]
+        if mpc.shift == 1:  # the warm start: the previous plan one step on
+            for c in range(nv - mt):
+                U[c] = U[c + mt]
         for i in range(n_prop):  # the actuators' angles (the vectoring-rate sectors' axes)
             cs.Tl[i] = math.atan2(state.Ta[i, 1], state.Ta[i, 0])
         half = mpc.half_step if t > 0.0 else math.inf  # t = 0: the actuators start there
         f_max = limits.f_max * (1.0 - MPC_MARGIN)
-        it = solve_into(mpc.H, j, mpc.L[j], U, w, Tt, f_max, cs.Tl, half, mpc.horizon,
+        it = solve_into(mpc.H, j, mpc.L[j], U, w, Tt, f_max, cs.Tl, half, mpc.start,
                         n_prop, mpc.max_iter, mpc.tol)
         info = state.mpc_info
         info[0] = it
@@ -329,20 +332,25 @@ def mpc_into(law, mpc, limits, reference, t, x, nq, state, cs):
         info[3] += 1
         for r in range(mt):
             state.mpc_u[r] = Tt[r] + U[r]
-        if half < math.pi:  # a rate-limited vectoring angle: steer it where the plan goes
+        if half < math.pi:  # a rate-limited vectoring angle: steer an idle propeller
+            # towards where the plan without the rate limit (its own warm start) wants it
+            V = state.mpc_V
+            if mpc.shift == 1:
+                for c in range(nv - mt):
+                    V[c] = V[c + mt]
+            solve_into(mpc.H, j, mpc.L[j], V, w, Tt, f_max, cs.Tl, math.inf, mpc.start,
+                       n_prop, mpc.max_iter, mpc.tol)
             for i in range(n_prop):
                 tx, tz = state.mpc_u[i], state.mpc_u[n_prop + i]
                 f0 = math.hypot(tx, tz)
                 if f0 >= MPC_STEER_N:
                     continue
-                for q in range(1, mpc.horizon):  # the plan's first thrust that counts
-                    px, pz = Tt[i] + U[q * mt + i], Tt[n_prop + i] + U[q * mt + n_prop + i]
-                    if math.hypot(px, pz) >= MPC_STEER_N:
-                        a = math.atan2(pz, px)
-                        f0 = max(f0, 1e-6)
-                        state.mpc_u[i] = f0 * math.cos(a)
-                        state.mpc_u[n_prop + i] = f0 * math.sin(a)
-                        break
+                px, pz = Tt[i] + V[i], Tt[n_prop + i] + V[n_prop + i]
+                if math.hypot(px, pz) >= MPC_STEER_N:
+                    a = math.atan2(pz, px)
+                    f0 = max(f0, 1e-6)
+                    state.mpc_u[i] = f0 * math.cos(a)
+                    state.mpc_u[n_prop + i] = f0 * math.sin(a)
     for r in range(mt):
         cs.Tcmd[r] = state.mpc_u[r]
     for r in range(n):

@@ -61,9 +61,10 @@ class MPCDesign:
     W: np.ndarray        # (ns, nr) reduced coordinates: w = W' s
     Qd: np.ndarray       # (nr, nr) the stage weights (sampled)
     Rd: np.ndarray       # (m, m)
-    horizon: int
+    horizon: int         # moves of the plan
     sample_s: float
     speed: float
+    start: np.ndarray    # (horizon,) the MPC sample each move starts at (move blocking)
 
 
 def _sampled(Ac, Bc, Ec, Tm):
@@ -90,10 +91,14 @@ def mount_weight(phi: np.ndarray, n: int, d_max: float, ns: int) -> np.ndarray:
 
 
 def design(lqr_design, Minv: np.ndarray, phi: np.ndarray, tau_f: float, horizon: int,
-           sample_s: float, mount_displacement_m: float = math.inf) -> MPCDesign:
+           sample_s: float, mount_displacement_m: float = math.inf,
+           blocks: tuple[int, ...] = ()) -> MPCDesign:
     """The MPC's condensed QP on the LQR design ``lqr_design`` (pipeline.sim.lqr.LQRDesign:
     its A, B, Q, R and controllable basis); ``Minv`` the controller's model's M_sys^-1 (the
-    disturbance's input), ``phi`` its mount shapes, ``tau_f`` the thrust lag (s; 0: none)."""
+    disturbance's input), ``phi`` its mount shapes, ``tau_f`` the thrust lag (s; 0: none).
+    ``blocks``: move blocking, the number of MPC samples each move of the plan is held
+    for (its length the number of moves; the predicted horizon their sum); empty: horizon
+    moves of one sample each."""
     d = lqr_design
     A, B, V = d.A, d.B, d.basis
     n2 = A.shape[0]
@@ -137,32 +142,38 @@ def design(lqr_design, Minv: np.ndarray, phi: np.ndarray, tau_f: float, horizon:
     P = sla.solve_discrete_are(Ad, Bd, Qd, Rd)
     P = 0.5 * (P + P.T)
     Kd = np.linalg.solve(Rd + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
-    N = int(horizon)
+    blk = [int(b) for b in blocks] if len(blocks) else [1] * int(horizon)
+    N = sum(blk)  # predicted steps
+    nb = len(blk)  # moves
+    move = np.repeat(np.arange(nb), blk)  # the move each step holds
     Sx = np.zeros((N * nr, nr))
-    Su = np.zeros((N * nr, N * m))
+    Su = np.zeros((N * nr, nb * m))
     Sd = np.zeros((N * nr, n))
     Ak = np.eye(nr)
     acc_d = np.zeros((nr, n))
-    for k in range(N):  # x_{k+1} = Ad^{k+1} x_0 + sum_j Ad^{k-j} Bd u_j + sum Ad^j Ed D
+    for k in range(N):  # x_{k+1} = Ad x_k + Bd u_move(k) + Ed D
         acc_d = Ad @ acc_d + Ed
         Ak = Ad @ Ak
         Sx[k * nr:(k + 1) * nr] = Ak
         Sd[k * nr:(k + 1) * nr] = acc_d
-        for j in range(k + 1):
-            Su[k * nr:(k + 1) * nr, j * m:(j + 1) * m] = (
-                np.linalg.matrix_power(Ad, k - j) @ Bd)
+        if k:
+            Su[k * nr:(k + 1) * nr] = Ad @ Su[(k - 1) * nr:k * nr]
+        j = move[k]
+        Su[k * nr:(k + 1) * nr, j * m:(j + 1) * m] += Bd
     Qb = np.zeros((N * nr, N * nr))
     for k in range(N - 1):
         Qb[k * nr:(k + 1) * nr, k * nr:(k + 1) * nr] = Qd
     Qb[(N - 1) * nr:, (N - 1) * nr:] = P
-    H = 2 * (Su.T @ Qb @ Su + np.kron(np.eye(N), Rd))
+    H = 2 * (Su.T @ Qb @ Su + np.kron(np.diag(np.asarray(blk, float)), Rd))
     H = 0.5 * (H + H.T)
     F = 2 * Su.T @ Qb @ Sx @ W.T
     G = 2 * Su.T @ Qb @ Sd
     K0 = -np.linalg.solve(H, F)[:m]
     L = float(np.linalg.eigvalsh(H)[-1])
+    start = np.concatenate([[0], np.cumsum(blk)[:-1]]).astype(float)
     return MPCDesign(H=H, F=F, G=G, L=L, K0=K0, Kd=Kd, Ad=Ad, Bd=Bd, Ed=Ed, P=P, W=W,
-                     Qd=Qd, Rd=Rd, horizon=N, sample_s=float(sample_s), speed=d.speed)
+                     Qd=Qd, Rd=Rd, horizon=nb, sample_s=float(sample_s), speed=d.speed,
+                     start=start)
 
 
 # --- the compiled solver -----------------------------------------------------------------
@@ -195,13 +206,15 @@ def _project_point(tx, tz, f_max, mu0, half):
 
 
 @helper
-def project_plan_into(U, Tt, f_max, mu0, half_step, N, n_prop):
-    """Each step k's thrust T_trim + u_k of the plan U (N 2 n_prop), in place, onto its
-    propellers' sets: the disc, and with a finite half_step (rad per MPC sample) the sector
-    of half-width min((k + 1) half_step, pi / 2) about mu0[i]."""
+def project_plan_into(U, Tt, f_max, mu0, half_step, start, n_prop):
+    """Each move k's thrust T_trim + u_k of the plan U (N 2 n_prop, N = start.size), in
+    place, onto its propellers' sets: the disc, and with a finite half_step (rad per MPC
+    sample) the sector of half-width min((start[k] + 1) half_step, pi / 2) about mu0[i]
+    (start[k]: the MPC sample the move begins at)."""
     m = 2 * n_prop
+    N = start.size
     for k in range(N):
-        half = (k + 1) * half_step
+        half = (start[k] + 1) * half_step
         if half > 0.5 * math.pi:
             half = 0.5 * math.pi if half_step < 1e300 else math.pi
         if half_step >= 1e300:
@@ -216,13 +229,13 @@ def project_plan_into(U, Tt, f_max, mu0, half_step, N, n_prop):
 
 
 @helper
-def solve_into(H, j, L, U, w, Tt, f_max, mu0, half_step, N, n_prop, max_iter, tol):
+def solve_into(H, j, L, U, w, Tt, f_max, mu0, half_step, start, n_prop, max_iter, tol):
     """Minimise 0.5 U' H[j] U + f' U over the plan's sets (:func:`project_plan_into`) by
     FISTA with gradient restart, from U (the warm start; projected first), in place; f is
     w[1], w[2:5] scratch (each row at least U.size long). Stops when no component moved
     more than tol (N) in an iteration, or after max_iter; returns the iterations done."""
     nv = U.size
-    project_plan_into(U, Tt, f_max, mu0, half_step, N, n_prop)
+    project_plan_into(U, Tt, f_max, mu0, half_step, start, n_prop)
     for c in range(nv):
         w[2, c] = U[c]  # Y, the extrapolated point
     t = 1.0
@@ -238,7 +251,7 @@ def solve_into(H, j, L, U, w, Tt, f_max, mu0, half_step, N, n_prop, max_iter, to
         for c in range(nv):
             w[3, c] = U[c]  # the previous iterate
             U[c] = w[2, c] - step * w[4, c]
-        project_plan_into(U, Tt, f_max, mu0, half_step, N, n_prop)
+        project_plan_into(U, Tt, f_max, mu0, half_step, start, n_prop)
         up = 0.0  # restart when the momentum points uphill: g(Y)' (U - U_prev) > 0
         dmax = 0.0
         for c in range(nv):
@@ -261,16 +274,18 @@ def solve_into(H, j, L, U, w, Tt, f_max, mu0, half_step, N, n_prop, max_iter, to
 
 
 @wrapper
-def solve(H, f, L, U0, Tt, f_max, mu0, half_step, N, n_prop, max_iter, tol):
+def solve(H, f, L, U0, Tt, f_max, mu0, half_step, start, n_prop, max_iter, tol):
     """(U, iterations) of :func:`solve_into` on the QP (H (N m, N m), f) from the warm start
-    U0: for Python callers (tests, benchmarks)."""
+    U0, the moves starting at the MPC samples ``start`` (N,): for Python callers (tests,
+    benchmarks)."""
     U = U0.copy()
     nv = U.size
     w = np.zeros((5, nv))
     w[1] = f
     H3 = np.zeros((1, nv, nv))
     H3[0] = H
-    it = solve_into(H3, 0, L, U, w, Tt, f_max, mu0, half_step, N, n_prop, max_iter, tol)
+    it = solve_into(H3, 0, L, U, w, Tt, f_max, mu0, half_step, start, n_prop, max_iter,
+                    tol)
     return U, it
 
 

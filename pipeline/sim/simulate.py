@@ -199,7 +199,7 @@ def mpc_designs(model: Plant, vehicle: Vehicle, rc: ResolvedCase, designs: list)
     for d in designs:
         try:
             out.append(mpc_design(d, model.inertia.Minv, model.mounts.phi, tau, int(o.horizon),
-                                  float(o.sample_s), d_max))
+                                  float(o.sample_s), d_max, tuple(o.blocks)))
         except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
             raise NumericalError(f"the MPC design at {d.speed} m/s failed ({exc}); try other "
                                  "lqr weights or mpc.sample_s (cases.<case>.mpc)") from None
