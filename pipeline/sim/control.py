@@ -268,10 +268,11 @@ MPC_MARGIN = 1e-9
 clipped (and flagged) by the saturation for a rounding."""
 MPC_STEER_N = 1.0
 """A propeller whose first move is below this (N) has its (rate-limited) vectoring angle
-steered towards the first move of the plan without the rate limit when that one is above
-it, at the move's own magnitude (at least 1e-6 N: a zero command leaves the angle where
-it is): else a propeller pointing the wrong way stays idle and never turns (measured:
-the heading diverges from a 0.3 m lateral offset)."""
+steered, at the move's own magnitude (at least 1e-6 N: a zero command leaves the angle
+where it is), towards its plan's first later thrust above it: else a propeller the plan
+wants turned stays idle and never turns (measured: the on-track start loses the track).
+Steering towards a second plan without the rate limit when the plan has no such thrust
+(tried) tracked 4/64 of skyship_b's box against 33/64 without it: not kept."""
 
 
 @helper
@@ -333,24 +334,20 @@ def mpc_into(law, mpc, limits, reference, t, x, nq, state, cs):
         for r in range(mt):
             state.mpc_u[r] = Tt[r] + U[r]
         if half < math.pi:  # a rate-limited vectoring angle: steer an idle propeller
-            # towards where the plan without the rate limit (its own warm start) wants it
-            V = state.mpc_V
-            if mpc.shift == 1:
-                for c in range(nv - mt):
-                    V[c] = V[c + mt]
-            solve_into(mpc.H, j, mpc.L[j], V, w, Tt, f_max, cs.Tl, math.inf, mpc.start,
-                       n_prop, mpc.max_iter, mpc.tol)
-            for i in range(n_prop):
+            for i in range(n_prop):  # towards its plan's first later thrust that counts
                 tx, tz = state.mpc_u[i], state.mpc_u[n_prop + i]
                 f0 = math.hypot(tx, tz)
                 if f0 >= MPC_STEER_N:
                     continue
-                px, pz = Tt[i] + V[i], Tt[n_prop + i] + V[n_prop + i]
-                if math.hypot(px, pz) >= MPC_STEER_N:
-                    a = math.atan2(pz, px)
-                    f0 = max(f0, 1e-6)
-                    state.mpc_u[i] = f0 * math.cos(a)
-                    state.mpc_u[n_prop + i] = f0 * math.sin(a)
+                for q in range(1, mpc.horizon):
+                    px = Tt[i] + U[q * mt + i]
+                    pz = Tt[n_prop + i] + U[q * mt + n_prop + i]
+                    if math.hypot(px, pz) >= MPC_STEER_N:
+                        a = math.atan2(pz, px)
+                        f0 = max(f0, 1e-6)
+                        state.mpc_u[i] = f0 * math.cos(a)
+                        state.mpc_u[n_prop + i] = f0 * math.sin(a)
+                        break
     for r in range(mt):
         cs.Tcmd[r] = state.mpc_u[r]
     for r in range(n):

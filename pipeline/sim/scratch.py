@@ -103,7 +103,7 @@ def observer_scratch(nq):
 
 ControllerState = namedtuple("ControllerState", ["xi", "zi", "Ta", "T", "sat", "V", "Vr",
                                                  "filt", "mpc_U", "mpc_u", "mpc_info",
-                                                 "mpc_work", "mpc_V"])
+                                                 "mpc_work"])
 """What the sampled controller carries from one sample to the next, and nothing else:
 xi (3 (6 + nq)) the observer's state (pipeline.sim.observer); zi (3) the LQR's integral of
 the position error (m s); Ta (n_prop, 2) the actuators' thrust [T_x, T_z] (N, their state
@@ -114,11 +114,9 @@ the last Jacobi SVD of B and of its rigid rows (the pseudo-inverses' warm starts
 (n_sections, 2) the structural filters' states; the MPC's (pipeline.sim.mpc): its plan
 mpc_U (N 2 n_prop, the next solve's warm start), the held first move mpc_u (2 n_prop),
 mpc_info (4: the last solve's iterations, the most, their total, the solves) and its
-work rows mpc_work (5, max(N 2 n_prop, n_s)): s, f, and the solver's three; mpc_V
-(N 2 n_prop) the plan without the vectoring-rate sectors, whose direction steers a
-propeller the rate-limited plan leaves idle (size 0 for the other laws). The loop
-(pipeline.sim.loop) creates it at t = 0, updates it in place and returns it with the
-run; a linearisation or a restart sets it, never the scratch."""
+work rows mpc_work (5, max(N 2 n_prop, n_s)): s, f, and the solver's three (size 0 for
+the other laws). The loop (pipeline.sim.loop) creates it at t = 0, updates it in place
+and returns it with the run; a linearisation or a restart sets it, never the scratch."""
 
 
 @wrapper
@@ -130,5 +128,4 @@ def controller_state(xi, nq, n_prop, n_sections, n_plan=0, n_err=0):
     return ControllerState(xi.copy(), np.zeros(3), np.zeros((n_prop, 2)), np.zeros((n_prop, 2)),
                            np.zeros(n_prop), np.eye(n), np.eye(N_RIGID),
                            np.zeros((n_sections, 2)), np.zeros(n_plan), np.zeros(2 * n_prop),
-                           np.zeros(4), np.zeros((5, max(n_plan, n_err))),
-                           np.zeros(n_plan))
+                           np.zeros(4), np.zeros((5, max(n_plan, n_err))))
