@@ -135,9 +135,11 @@ sweeps:
 # (metrics/roa.parquet, figures/roa.png, the tracked fraction in metrics.parquet). 8 starts
 # per case and the issue's 64 for sec_lqr keep the default run about 2-3 minutes longer on
 # 2 cores (docs/benchmarks.md); n_starts alone is 64 (pipeline/options.py RoaOptions).
+# sec_mpc's 32 (13-29 s on 2 cores) keep the MPC's cases under a minute of the default run;
+# its 64-start fractions on both datasets: benchmarks/bench_roa.py (docs/benchmarks.md)
 roa:
   n_starts: 8
-  n_starts_by_case: {sec_lqr: 64}
+  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32}
   seed: 20261224
   box: {heading_deg: [-5.0, 5.0], lateral_m: [-5.0, 5.0], vertical_m: [-2.0, 2.0],
         sideslip_deg: [-5.0, 5.0], speed_error_m_s: [0.0, 0.0]}

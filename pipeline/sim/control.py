@@ -9,7 +9,8 @@ Sampled at Ts with a zero-order hold on the thrust:
   feedback), :func:`computed_torque_into` (a_d = X_c_ddot + K_P X_e + K_D X_e_dot
   mapped to body and modal accelerations with the J_dot nu terms, U = M_sys nu_dot_d,
   F_c = U - F_com - D, F_com the controller's model under its feedforward policy) and
-  :func:`lqr_into` (T = T_trim + K s (z_ref - z), F_c = B T - D; pipeline.sim.lqr);
+  :func:`lqr_into` (T = T_trim + K s (z_ref - z), F_c = B T - D; pipeline.sim.lqr),
+  :func:`mpc_into` (the constrained MPC's first move, pipeline.sim.mpc; not allocated);
 - the allocation of F_c (pipeline.sim.allocation) with the undeformed or the deformed
   B of the controller's model of the mounts, then the limits (pipeline.sim.limits).
 
