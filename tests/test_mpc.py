@@ -250,3 +250,27 @@ def test_a_state_without_a_plan_gives_a_non_finite_command(setup):
     out = control_step(s.ctrl, 0.0, s.x0, state, control_scratch(nq, n_prop),
                        alloc_scratch(nq, n_prop))
     assert np.all(np.isnan(out.Tcmd))
+
+
+def test_the_linear_analysis_sees_the_unconstrained_mpc_as_its_lti_law(reference_data):
+    """At the trim no constraint is active: the analysis's central differences of one
+    controller sample give the MPC's first-move gain K0 = -(H^-1 F)_0 of its own QP (the
+    integral advanced by Ts e before the move, as in the loop: the position columns carry
+    -Ts times the integral's). FD steps 1e-6 on a map linear to the solver's 1e-11 N:
+    1e-5 relative leaves room for rounding."""
+    from pipeline.analysis.model import _initial_c, controller_jacobians, operating_point
+
+    m, table, basis = reference_data
+    case = CaseOptions.from_dict({"controller": "mpc", "observer": False})
+    op = operating_point(m, table, basis, case, 5.0, "redesign", {})
+    n2 = 2 * (6 + op.nq)
+    e = np.zeros(n2)
+    c = _initial_c(op, e)
+    assert c.size == 3  # the integral only (no observer, no lag)
+    Kx, Kc, _, _ = controller_jacobians(op, e, c, 1e-6)
+    P = op.ctrl.mpc
+    K0 = -np.linalg.solve(P.H[0], P.F[0])[:2 * op.n_prop]
+    Kx0 = K0[:, :n2].copy()
+    Kx0[:, :3] -= op.Ts * K0[:, n2:n2 + 3]
+    assert np.linalg.norm(Kx - Kx0) < 1e-5 * np.linalg.norm(Kx0)
+    assert np.linalg.norm(Kc - K0[:, n2:n2 + 3]) < 1e-5 * np.linalg.norm(K0[:, n2:n2 + 3])
