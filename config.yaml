@@ -67,10 +67,14 @@ cases:
   sec_lqr_unguided_rest: {controller: lqr, allocation: constrained,
                           feedforward: keep_restoring, initial: rest}
   # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
-  # the LQR's model and weights, the thrust disc and the vectoring rate as hard constraints,
-  # the thrust lag in the prediction; the actuators of sec_lqr_actuators
-  sec_mpc: {controller: mpc, actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
-  sec_mpc_rest: {controller: mpc, initial: rest, guidance: {type: line_of_sight},
+  # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: 1 m
+  # tracked 33/64 of skyship_b's box, 5 m 15/16 in a first look), the thrust disc and the
+  # vectoring rate as hard constraints, the thrust lag in the prediction; the actuators of
+  # sec_lqr_actuators
+  sec_mpc: {controller: mpc, lqr: {position_m: 5.0},
+            actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_mpc_rest: {controller: mpc, lqr: {position_m: 5.0}, initial: rest,
+                 guidance: {type: line_of_sight},
                  actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
 
 # Sweeps (docs/sweeps.md): every parameter point runs every base case (paired comparison);

@@ -9,12 +9,14 @@ import math
 import numpy as np
 import pytest
 
+from pipeline.config import load_config
 from pipeline.options import CaseOptions
 from pipeline.sim import mpc
 from pipeline.sim.simulate import prepare, run
 
-SEC_MPC = {"controller": "mpc",
-           "actuators": {"mu_rate_max_deg_s": 20.0, "thrust_time_constant_s": 0.25}}
+from conftest import REPO
+
+SEC_MPC = load_config(REPO / "config.yaml")["cases"]["sec_mpc"]
 """config.yaml's sec_mpc (its actuators those of sec_lqr_actuators)."""
 
 
