@@ -67,10 +67,10 @@ cases:
   sec_lqr_unguided_rest: {controller: lqr, allocation: constrained,
                           feedforward: keep_restoring, initial: rest}
   # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
-  # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: 1 m
-  # tracked 33/64 of skyship_b's box, 5 m 15/16 in a first look), the thrust disc and the
-  # vectoring rate as hard constraints, the thrust lag in the prediction; the actuators of
-  # sec_lqr_actuators
+  # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: of
+  # skyship_b's box 1 m tracked 33/64, 5 m 61/64; the reference's 0/64 either way), the
+  # thrust disc and the vectoring rate as hard constraints, the thrust lag in the
+  # prediction; the actuators of sec_lqr_actuators
   sec_mpc: {controller: mpc, lqr: {position_m: 5.0},
             actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
   sec_mpc_rest: {controller: mpc, lqr: {position_m: 5.0}, initial: rest,
