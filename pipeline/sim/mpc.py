@@ -16,11 +16,12 @@ finite; the terminal cost is the discrete Riccati matrix P of the same problem, 
 with no constraint active the MPC's first move is the discrete LQR's feedback
 (tests/test_mpc.py checks it), the continuous LQR's as Tm -> 0.
 
-Condensed over the horizon N: U = [u_0 .. u_{N-1}] (u the thrust T_xz minus the trim),
+Condensed over the horizon N: U = [u_0 .. u_{N-1}] (u the thrust T_xz minus the trim;
+with move blocking, ``blocks``, move k held over several MPC samples from sample start_k),
 minimise 0.5 U' H U + f' U with f = F s + G D, subject to, for each step k and
 propeller i, (T_trim + u_k)_i in the disc |T_i| <= f_max (the thrust magnitude, exact:
 no polygon) and, with a vectoring-rate limit, in the sector of half-width
-min((k + 1) mu_rate Tm, pi / 2) about the actuator's present angle (convex: a sector
+min((start_k + 1) mu_rate Tm, pi / 2) about the actuator's present angle (convex: a sector
 no wider than a half-plane; exact for the first move, a relaxation later). f_min > 0
 (an annulus, not convex) is not a constraint of the QP: the loop's saturation holds it.
 The constraints are on the inputs only, so the QP is always feasible (u = the previous
