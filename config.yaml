@@ -139,7 +139,7 @@ sweeps:
 # (metrics/roa.parquet, figures/roa.png, the tracked fraction in metrics.parquet). 8 starts
 # per case and the issue's 64 for sec_lqr keep the default run about 2-3 minutes longer on
 # 2 cores (docs/benchmarks.md); n_starts alone is 64 (pipeline/options.py RoaOptions).
-# sec_mpc's 32 (13-29 s on 2 cores) keep the MPC's cases under a minute of the default run;
+# sec_mpc's 32 (about half of 17-58 s on 2 cores) keep the MPC's cases within about a minute;
 # its 64-start fractions on both datasets: benchmarks/bench_roa.py (docs/benchmarks.md)
 roa:
   n_starts: 8
