@@ -75,6 +75,16 @@ cases:
                  initial: rest, guidance: {type: line_of_sight}}
   sec_lqr_unguided_rest: {controller: lqr, allocation: constrained,
                           feedforward: keep_restoring, initial: rest}
+  # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
+  # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: of
+  # skyship_b's box 1 m tracked 33/64, 5 m 61/64; the reference's 0/64 either way), the
+  # thrust disc and the vectoring rate as hard constraints, the thrust lag in the
+  # prediction; the actuators of sec_lqr_actuators
+  sec_mpc: {controller: mpc, lqr: {position_m: 5.0},
+            actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_mpc_rest: {controller: mpc, lqr: {position_m: 5.0}, initial: rest,
+                 guidance: {type: line_of_sight},
+                 actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
 
 # Sweeps (docs/sweeps.md): every parameter point runs every base case (paired comparison);
 # chunks of chunk_size cases are one job each, integrated together (pipeline/sim/batch.py).
@@ -139,9 +149,11 @@ sweeps:
 # (metrics/roa.parquet, figures/roa.png, the tracked fraction in metrics.parquet). 8 starts
 # per case and the issue's 64 for sec_lqr keep the default run about 2-3 minutes longer on
 # 2 cores (docs/benchmarks.md); n_starts alone is 64 (pipeline/options.py RoaOptions).
+# sec_mpc's 32 (about half of 17-58 s on 2 cores) keep the MPC's cases within about a minute;
+# its 64-start fractions on both datasets: benchmarks/bench_roa.py (docs/benchmarks.md)
 roa:
   n_starts: 8
-  n_starts_by_case: {sec_lqr: 64}
+  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32}
   seed: 20261224
   box: {heading_deg: [-5.0, 5.0], lateral_m: [-5.0, 5.0], vertical_m: [-2.0, 2.0],
         sideslip_deg: [-5.0, 5.0], speed_error_m_s: [0.0, 0.0]}
