@@ -153,7 +153,7 @@ sweeps:
 # its 64-start fractions on both datasets: benchmarks/bench_roa.py (docs/benchmarks.md)
 roa:
   n_starts: 8
-  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32}
+  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32, sec_mpc_rest: 16}
   seed: 20261224
   box: {heading_deg: [-5.0, 5.0], lateral_m: [-5.0, 5.0], vertical_m: [-2.0, 2.0],
         sideslip_deg: [-5.0, 5.0], speed_error_m_s: [0.0, 0.0]}

@@ -41,6 +41,8 @@ cases:
   sec_lqr_undeformed: {duration_s: 4.0}
   sec_lqr_rest: {duration_s: 4.0}
   sec_lqr_unguided_rest: {duration_s: 4.0}
+  sec_mpc: {duration_s: 4.0}
+  sec_mpc_rest: {duration_s: 4.0}
   unstable_observer: {controller: sec, observer_gain: 1000.0, duration_s: 4.0}
   long: {controller: open_loop, initial_speed_m_s: 9.0, duration_s: 160.0, substeps: 100}
 sweeps:
