@@ -24,7 +24,7 @@ recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 300, arrow_m_
 
 # How a run is stored (docs/simulation.md, "What a run writes"): every history at the full
 # controller rate, the tracked positions in double, the others in IEEE single with 14
-# mantissa bits (within 3.1e-5, relatively), zlib-compressed: 3.6-9 MB per 300 s case
+# mantissa bits (within 3.1e-5, relatively), zlib-compressed: 3.6-9.1 MB per 300 s case
 # (double: 35 MB); the metrics are computed in double before storing
 sim_output: {precision: single, complevel: 4, significant_bits: 14}
 

@@ -1221,27 +1221,35 @@ class SimOutputOptions:
 
 DOUBLE_VARIABLES = frozenset({"position", "X", "X_ref"})
 """The histories a single-precision file keeps in double: the positions whose difference
-is the tracking error (SimOutputOptions)."""
+is the tracking error (SimOutputOptions); of X and X_ref, whose channels are also angles
+and modal coordinates, the channels but x, y, z are rounded in double to the same
+significant bits (:data:`POSITION_CHANNELS`)."""
+POSITION_CHANNELS = ("x", "y", "z")
 
 
-def bitround(values, significant_bits: int):
-    """``values`` as float32 with their mantissas rounded to ``significant_bits`` bits
-    (round half up on the bit pattern, as netCDF-C's BitRound: each finite value within
-    2^-(significant_bits + 1) of the float32, relatively; inf and NaN unchanged)."""
+def bitround(values, significant_bits: int, dtype=None):
+    """``values`` as float32 (or ``dtype``, float64 too) with their mantissas rounded to
+    ``significant_bits`` bits (round half up on the bit pattern, as netCDF-C's BitRound:
+    each finite value within 2^-(significant_bits + 1) of the cast value, relatively; inf
+    and NaN unchanged; the largest finite values stay finite)."""
     import numpy as np
 
+    dt = np.dtype(np.float32 if dtype is None else dtype)
+    uint, mant = {4: (np.uint32, 23), 8: (np.uint64, 52)}[dt.itemsize]
     with np.errstate(over="ignore", invalid="ignore"):
-        a = np.array(values, dtype=np.float32)
-    drop = 23 - int(significant_bits)
+        a = np.array(values, dtype=dt)
+    drop = mant - int(significant_bits)
     if drop <= 0:
         return a
-    bits = a.view(np.uint32)
+    bits = a.view(uint)
     fin = np.isfinite(a)
-    half = np.uint32(1 << (drop - 1))
-    mask = np.uint32((0xFFFFFFFF << drop) & 0xFFFFFFFF)
+    full = (1 << (8 * dt.itemsize)) - 1
+    half = uint(1 << (drop - 1))
+    mask = uint((full << drop) & full)
+    expo = uint(((1 << (8 * dt.itemsize - 1 - mant)) - 1) << mant)  # the exponent field
     rounded = (bits[fin] + half) & mask
     # a carry into an all-ones exponent would make a finite value inf: keep it finite
-    ok = (rounded & np.uint32(0x7F800000)) != np.uint32(0x7F800000)
+    ok = (rounded & expo) != expo
     bits[fin] = np.where(ok, rounded, bits[fin] & mask)
     return a
 

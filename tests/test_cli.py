@@ -133,7 +133,7 @@ def test_a_shown_pipeline_command_parses(where, command, whole):
                          ids=lambda v: v if isinstance(v, str) and len(v) < 60 else None)
 def test_a_shown_snakemake_command_parses(where, command, whole, monkeypatch):
     """Snakemake's own parser from the repository's root, with the profiles it reads
-    (profiles/default, or the one --workflow-profile names): a misspelt option
+    (workflow/profiles/default, or the one --workflow-profile names): a misspelt option
     or profile key fails."""
     from snakemake.cli import parse_args
 

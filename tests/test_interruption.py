@@ -134,7 +134,7 @@ def test_dry_run_reruns_exactly_the_dependent_jobs(workflow_run, tmp_path):
         assert rc == 0, out[-3000:]
         return out
 
-    # (profiles/default applies to every run; without it, the same finished tree)
+    # (workflow/profiles/default applies to every run; without it, the same finished tree)
     out = dry()
     assert "Nothing to be done" in out, out[-3000:]
     out = dry("--workflow-profile", "none")

@@ -70,7 +70,18 @@ def test_single_precision_keeps_the_metrics_and_the_histories_to_their_rounding(
             fin = np.isfinite(b)
             assert np.array_equal(fin, np.isfinite(a)), v
             if v in DOUBLE_VARIABLES:
-                np.testing.assert_array_equal(a, b, err_msg=v)
+                assert s[v].encoding["dtype"] == np.float64, v
+                if "channel" not in d[v].dims:
+                    np.testing.assert_array_equal(a, b, err_msg=v)
+                    continue
+                pos = np.isin(d[v]["channel"].values.astype(str), ["x", "y", "z"])
+                np.testing.assert_array_equal(a[:, pos], b[:, pos], err_msg=v)
+                # its angles and modal channels rounded in double as the single ones are
+                assert s[v].attrs["rounded_significant_bits"] == BITS
+                x, y = a[:, ~pos], b[:, ~pos]
+                ok = np.isfinite(y)
+                assert np.all(np.abs(x[ok] - y[ok]) <= 2.0 ** -(BITS + 1) * np.abs(y[ok])), v
+                assert np.any(x != y), v
                 continue
             assert s[v].attrs["_QuantizeBitRoundNumberOfSignificantBits"] == BITS, v
             assert np.all(np.abs(a[fin] - b[fin]) <= ROUND * np.abs(b[fin]) + 1e-300), v
@@ -108,6 +119,10 @@ def test_bitround_keeps_its_bound_at_every_scale(bits):
     """Within 2^-(bits + 1) of the single value, relatively, from 1e-30 to 1e30, both
     signs; fewer distinct mantissas (what makes it compress); inf, NaN and zero kept; the
     largest single stays finite (a carry into the exponent is not taken)."""
+    d = bitround(np.array([np.pi, -1e300, 1e-300, np.inf]), bits, np.float64)
+    assert d.dtype == np.float64 and d[3] == np.inf
+    assert np.all(np.abs(d[:3] - [np.pi, -1e300, 1e-300]) <= 2.0 ** -(bits + 1)
+                  * np.abs([np.pi, 1e300, 1e-300]))
     rng = np.random.default_rng(7)
     x = (rng.uniform(1, 2, 4000) * 10.0 ** rng.integers(-30, 30, 4000)
          * rng.choice([-1, 1], 4000)).astype(np.float32)

@@ -1,9 +1,9 @@
 """The SLURM profile, for real: a single-node cluster on localhost (munged, slurmctld,
 slurmd; tests/slurm_cluster.py) runs the workflow through
-``snakemake --workflow-profile profiles/slurm`` (in place of
-profiles/default), and the gathered metrics must equal those of the same workflow
+``snakemake --workflow-profile workflow/profiles/slurm`` (in place of
+workflow/profiles/default), and the gathered metrics must equal those of the same workflow
 run locally: the shared README run (tests/workflow_run.py, Snakemake's local executor with
-profiles/default).
+workflow/profiles/default).
 
 One command (as root, after ``scripts/system-deps.sh``)::
 
@@ -31,7 +31,7 @@ from conftest import REPO
 
 VENV_BIN = Path(sys.executable).parent
 SNAKEMAKE = str(VENV_BIN / "snakemake")
-PROFILES = REPO / "profiles"
+PROFILES = REPO / "workflow" / "profiles"
 SLURM_DEADLINE_S = 240  # the cluster, the SLURM run and the shutdown, all together
 
 # What runs: the shared README run (tests/workflow_run.py) is the local run, through

@@ -148,9 +148,9 @@ def test_the_short_test_run_plans_its_cases():
                        capture_output=True, text=True, timeout=300)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
-    # profiles/default applies without --profile, and its job headers are one line
+    # workflow/profiles/default applies without --profile, and its job headers are one line
     # each, without the file lists (up to 10,347 characters a job without it)
-    assert "workflow specific profile profiles/default" in out
+    assert "workflow specific profile profiles/default" in out  # (the link to workflow/profiles)
     longest = max(out.splitlines(), key=len)
     assert len(longest) < 1000, longest[:300]
     planned = jobs(out)

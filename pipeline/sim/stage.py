@@ -6,10 +6,17 @@ import json
 import logging
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from ..io import machine_record, provenance, write_netcdf
-from ..options import CaseOptions, SimOutputOptions, bitround
+from ..options import (
+    DOUBLE_VARIABLES,
+    POSITION_CHANNELS,
+    CaseOptions,
+    SimOutputOptions,
+    bitround,
+)
 from ..provenance import input_record, require
 from ..vehicle import VEHICLE_FILE, load_vehicle
 from .simulate import simulate
@@ -66,12 +73,24 @@ def _write(ds, ingest_dir, fit_dir, name, case, out, table, vehicle,
     metrics computed first, from the histories as computed)."""
     ds = stored_metrics(ds)
     ds.attrs["stored_precision"] = store.precision
+    nsb = int(store.significant_bits)
     for k in list(ds.data_vars):
-        if store.rounded(k, ds[k]) and store.significant_bits < 23:
-            v = ds[k]
-            ds[k] = (v.dims, bitround(v.values, store.significant_bits),
-                     {**v.attrs, "_QuantizeBitRoundNumberOfSignificantBits":
-                      int(store.significant_bits)})
+        v = ds[k]
+        if store.rounded(k, v) and nsb < 23:
+            ds[k] = (v.dims, bitround(v.values, nsb),
+                     {**v.attrs, "_QuantizeBitRoundNumberOfSignificantBits": nsb})
+        elif (store.precision == "single" and k in DOUBLE_VARIABLES and "channel" in v.dims
+              and nsb < 23):
+            # the angles and modal channels of X and X_ref rounded as the single histories
+            # are (in double, so that the positions beside them keep every bit)
+            keep = np.isin(v["channel"].values.astype(str), POSITION_CHANNELS)
+            ax = v.dims.index("channel")
+            vals = np.array(v.values, dtype=np.float64)
+            idx = [slice(None)] * vals.ndim
+            idx[ax] = ~keep
+            vals[tuple(idx)] = bitround(vals[tuple(idx)], nsb, np.float64)
+            ds[k] = (v.dims, vals, {**v.attrs, "rounded_channels": " ".join(
+                map(str, v["channel"].values[~keep])), "rounded_significant_bits": nsb})
     up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
     meta = provenance("sim", **input_record(input_files(ingest_dir, fit_dir), Path(out).parent),
                       case=name, options=case, dataset=up.get("dataset", vehicle.name),

@@ -1,6 +1,6 @@
 # Snakemake 9 profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in
-# pyproject.toml). Use:  snakemake --workflow-profile profiles/slurm [targets]
-# (in place of profiles/default; docs/cluster.md)
+# pyproject.toml). Use:  snakemake --workflow-profile workflow/profiles/slurm [targets]
+# (in place of workflow/profiles/default; docs/cluster.md)
 # Keys are Snakemake's long command-line options; a command-line option overrides the
 # same key here. docs/cluster.md explains every choice.
 executor: slurm

@@ -1,8 +1,8 @@
 # Snakemake 9 profile for one machine (this one: 2 cores, 24 GiB). Snakemake reads it for
-# every run of this workflow (its workflow profile, profiles/default) without being
-# told; `--workflow-profile profiles/slurm` replaces it, `--workflow-profile none`
+# every run of this workflow (its workflow profile, workflow/profiles/default) without being
+# told; `--workflow-profile workflow/profiles/slurm` replaces it, `--workflow-profile none`
 # drops it.
-# The same per-rule resources as profiles/slurm, so a run here schedules what a
+# The same per-rule resources as workflow/profiles/slurm, so a run here schedules what a
 # cluster run would, and the memory cap keeps concurrent jobs inside RAM.
 cores: 2
 resources:
