@@ -115,9 +115,9 @@ def dataset_answer(name: str, metrics: pd.DataFrame, claims: pd.DataFrame | None
     ref = m.loc[REFERENCE_CASE]
     e_ref, d_ref = float(ref[ERROR]), float(ref[DISP])
     ok = closed[(closed["status"] == "ok") & (closed.index != REFERENCE_CASE)]
-    say = [f"TTC (``{REFERENCE_CASE}``) holds the track to {_num(e_ref, 'm')} RMS over the "
-           f"last 100 s, {_num(float(ref['saturation_fraction']) * 100, '%')} of the samples "
-           "with a propeller at its thrust limit."]
+    say = [f"TTC (``{REFERENCE_CASE}``): {_num(e_ref, 'm')} RMS position error over the last "
+           f"100 s, {_num(float(ref['saturation_fraction']) * 100, '%')} of the samples with a "
+           "propeller at its thrust limit."]
     if PAPER_CASE in m.index:
         p = m.loc[PAPER_CASE]
         say.append(f"The paper's SEC (``{PAPER_CASE}``): {_num(float(p[ERROR]), 'm')}, "
