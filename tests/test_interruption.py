@@ -74,7 +74,11 @@ def test_sigkill_mid_simulation_then_rerun_equals_uninterrupted(workflow_run, tm
     assert ("sim", (("case", LONG), ("dataset", KILLED_DATASET))) in rerun
     same_code = source_hash() == wf.code  # an edit to the package reruns everything
     if same_code:
-        assert not {j for j in rerun if j[0] in (*INGEST_RULES, "fit_aero", "fit_modal")}, rerun
+        # the killed dataset's ingest and fit had finished before its simulation began (the
+        # graph's order): they do not rerun (another dataset's may have been in flight at
+        # the kill, and rerun then as incomplete jobs)
+        assert not {j for j in rerun if j[0] in (*INGEST_RULES, "fit_aero", "fit_modal")
+                    and ("dataset", KILLED_DATASET) in j[1]}, rerun
 
     # the uninterrupted run of the same stages, in process, on the workflow's own inputs
     proc = wf.processed(KILLED_DATASET)

@@ -67,7 +67,7 @@ def run_dir(tmp_path_factory) -> Path:
 
     import pipeline.sim.stage as sim_stage
 
-    def fake_simulate(vehicle, table, basis, opts, name):
+    def fake_simulate(vehicle, table, basis, opts, name, **kw):
         t = np.arange(0.0, opts.duration_s + 1e-9, opts.Ts_s)
         ds = xr.Dataset({"x": ("time", np.zeros_like(t))}, coords={"time": t},
                         attrs={"status": "ok", "wall_time_s": 0.0})
@@ -75,6 +75,8 @@ def run_dir(tmp_path_factory) -> Path:
 
     mp = pytest.MonkeyPatch()
     mp.setattr(sim_stage, "simulate", fake_simulate)
+    # (the fake run has no histories to summarise: its metrics are not what is tested here)
+    mp.setattr(sim_stage, "stored_metrics", lambda ds: ds)
     try:
         sim_stage.run_case(proc / "ingest", proc / "fit", "sec",
                            {"controller": "sec", "duration_s": 0.5}, proc / "sim" / "sec.nc")

@@ -64,9 +64,10 @@ def test_config_runs_it_with_the_reduced_cases_inside_its_table(manifest):
         v = case.get("initial_speed_m_s") or case.get("reference_speed_m_s") or math.hypot(
             *case.get("reference_velocity_m_s", (3.0, 4.0, 0.0)))
         assert min(speeds) < v < max(speeds), (name, v)
-    # its region of attraction stays cheap: at most 8 starts of any case
+    # its region of attraction stays cheap: at most 8 starts of any case it runs
     roa = d["roa"]
-    assert max([roa["n_starts"], *roa.get("n_starts_by_case", {}).values()]) <= 8
+    by_case = roa.get("n_starts_by_case", {})
+    assert max(by_case.get(c, roa["n_starts"]) for c in d["run_cases"]) <= 8
 
 
 def test_it_floats_at_its_altitude(manifest):
