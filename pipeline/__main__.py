@@ -95,19 +95,23 @@ def _cmd_sim(a: argparse.Namespace) -> None:
     from .config import dataset_config, load_config
     from .sim.stage import run_case
 
+    cfg = None  # the configuration file, read when --options does not give the case
     if a.options is not None:
         case = _json_option(a.options, "--options")
     else:
+        cfg = load_config(a.config)
         dataset = a.dataset or a.ingest_dir.resolve().parent.name
-        cases = dataset_config(load_config(a.config), dataset).get("cases", {})
+        cases = dataset_config(cfg, dataset).get("cases", {})
         if a.case not in cases:
             from .errors import ConfigError
 
             raise ConfigError(f"no case {a.case!r}; cases: {sorted(cases)}", a.config,
                               column="cases")
         case = cases[a.case]
-    output = (_json_option(a.output_options, "--output-options") if a.output_options is not None
-              else load_config(a.config).get("sim_output", {}) if a.options is None else {})
+    if a.output_options is not None:
+        output = _json_option(a.output_options, "--output-options")
+    else:  # the file's sim_output, or the defaults beside --options
+        output = cfg.get("sim_output", {}) if cfg is not None else {}
     live = None
     if a.connect is not None or a.serve_web:
         from .config import dataset_config, load_config

@@ -59,15 +59,19 @@ from .errors import ConfigError
 # --------------------------------------------------------------------------------------------
 
 
-def _from_dict(cls, d: dict | None):
+def _from_dict(cls, d: dict | None, block: str | None = None):
     """``cls`` from a configuration dict: NaN and infinities refused, unknown keys refused
-    (naming the expected ones), lists made tuples; the omitted fields take their defaults."""
+    (naming the expected ones, and ``block``, the config.yaml section, as the column when
+    given), lists made tuples; the omitted fields take their defaults."""
     from .config import check_finite
 
     d = dict(d or {})
     check_finite(d, f"{cls.__name__} (--options or config.yaml)")
     names = {f.name for f in fields(cls)}
     unknown = set(d) - names
+    if unknown and block is not None:
+        raise ConfigError(f"unknown {block} option(s) {sorted(unknown)}; expected "
+                          f"{sorted(names)}", "config.yaml", column=block)
     if unknown:
         raise ConfigError(f"unknown option(s) {sorted(unknown)} for {cls.__name__}; expected "
                           f"{sorted(names)}", "config.yaml")
@@ -1143,12 +1147,7 @@ class RecordingOptions:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> RecordingOptions:
-        d = dict(d or {})
-        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ConfigError(f"unknown recordings option(s) {unknown}; expected "
-                              f"{sorted(cls.__dataclass_fields__)}", column="recordings")
-        return cls(**d)
+        return _from_dict(cls, d, block="recordings")
 
 
 
@@ -1192,12 +1191,7 @@ class SimOutputOptions:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> SimOutputOptions:
-        d = dict(d or {})
-        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ConfigError(f"unknown sim_output option(s) {unknown}; expected "
-                              f"{sorted(cls.__dataclass_fields__)}", column="sim_output")
-        return cls(**d)
+        return _from_dict(cls, d, block="sim_output")
 
     def rounded(self, name: str, values) -> bool:
         """Whether the history ``name`` is stored in single with rounded mantissas."""

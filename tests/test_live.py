@@ -26,6 +26,7 @@ import xarray as xr
 from test_recordings import read_chunks, recording, seconds, timed, vals  # noqa: F401
 
 from pipeline.options import CaseOptions
+from pipeline.recordings.live import group_alive
 from pipeline.sim.simulate import simulate
 from pipeline.sim.stage import load_inputs
 
@@ -42,16 +43,6 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _end(p: subprocess.Popen, grace_s: float = 5.0) -> None:
     """SIGTERM the process group of ``p``, SIGKILL it after ``grace_s``; reap ``p``."""
     for sig, wait in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 5.0)):
@@ -60,9 +51,9 @@ def _end(p: subprocess.Popen, grace_s: float = 5.0) -> None:
         except ProcessLookupError:
             break
         deadline = time.monotonic() + wait
-        while time.monotonic() < deadline and _alive(p.pid):
+        while time.monotonic() < deadline and group_alive(p.pid):
             time.sleep(0.1)
-        if not _alive(p.pid):
+        if not group_alive(p.pid):
             break
     try:
         p.wait(timeout=5)
@@ -136,7 +127,7 @@ def test_sim_connect_streams_the_case_to_a_running_sink(recording, tmp_path):  #
         for p in procs:
             _end(p, grace_s=1.0)
     for p in procs:
-        assert not _alive(p.pid), f"process group {p.pid} ({p.args[:3]}) still running"
+        assert not group_alive(p.pid), f"process group {p.pid} ({p.args[:3]}) still running"
 
     # the artifact is the one written without the flag
     with xr.open_dataset(tmp_path / "live.nc") as a, xr.open_dataset(tmp_path / "plain.nc") as b:

@@ -28,6 +28,8 @@ import sys
 import time
 from pathlib import Path
 
+from pipeline.recordings.live import end_group, group_alive  # the driver's too
+
 REPO = Path(__file__).resolve().parents[1]
 ARTIFACTS = REPO / "test-artifacts"
 GUARD_S = 120
@@ -45,23 +47,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def end_group(pgid: int, grace_s: float = 3.0) -> None:
-    """End the process group ``pgid``: SIGTERM, then SIGKILL whatever is left after
-    ``grace_s`` (the ``rerun`` script and the viewer binary it starts are one group)."""
-    for sig, wait in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 0.0)):
-        try:
-            os.killpg(pgid, sig)
-        except (ProcessLookupError, PermissionError):
-            return
-        deadline = time.monotonic() + wait
-        while time.monotonic() < deadline:
-            try:
-                os.killpg(pgid, 0)
-            except (ProcessLookupError, PermissionError):
-                return
-            time.sleep(0.1)
 
 
 def _raise_exit(signum, frame):  # SIGTERM/SIGHUP to the driver: unwind, run the finally
@@ -200,16 +185,6 @@ def _run_guarded(cmd: list[str], timeout: float, out: Path) -> subprocess.Comple
     return subprocess.CompletedProcess(cmd, p.returncode, out_text, "")
 
 
-def _group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _shoot(rrd: Path, out: Path, t_late: float) -> dict:
     """Screenshots of ``rrd`` at ``t_late`` through the driver (guarded), the artifacts
     copied to test-artifacts/ with ``prefix``; the driver's result, after checking that
@@ -218,7 +193,7 @@ def _shoot(rrd: Path, out: Path, t_late: float) -> dict:
                      out)
     assert r.returncode == 0, f"viewer driver failed:\n{r.stdout[-3000:]}"
     pgid = int((out / "viewer.pgid").read_text())
-    assert not _group_alive(pgid), f"the viewer's process group {pgid} is still running"
+    assert not group_alive(pgid), f"the viewer's process group {pgid} is still running"
     return json.loads((out / "result.json").read_text())
 
 
@@ -402,9 +377,9 @@ def test_live_view_served_to_a_web_viewer_reaches_the_viewer(recording, tmp_path
         os.killpg(sim.pid, signal.SIGTERM)
         assert sim.wait(timeout=30) == 0, log_path.read_text()[-3000:]
         t_end = time.monotonic() + 10
-        while _group_alive(server) and time.monotonic() < t_end:
+        while group_alive(server) and time.monotonic() < t_end:
             time.sleep(0.2)
-        assert not _group_alive(server), f"the server's process group {server} is still running"
+        assert not group_alive(server), f"the server's process group {server} is still running"
     finally:
         end_group(sim.pid, grace_s=1.0)
         if server is not None:

@@ -70,6 +70,20 @@ def end_group(pgid: int, grace_s: float = 3.0) -> None:
             time.sleep(0.1)
 
 
+def group_alive(pgid: int) -> bool:
+    """Whether the process group ``pgid`` still has a process (one of another user's
+    counts: it cannot be signalled, but it exists)."""
+    import os
+
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def start_web_server(grpc_port: int | None = None, web_port: int | None = None):
     """``rerun --serve-web`` on 127.0.0.1 (gRPC ``grpc_port``, default 9876; web viewer
     ``web_port``, default 9090) in its own process group: (the process, its gRPC URL)."""
