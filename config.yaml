@@ -75,6 +75,25 @@ cases:
                  initial: rest, guidance: {type: line_of_sight}}
   sec_lqr_unguided_rest: {controller: lqr, allocation: constrained,
                           feedforward: keep_restoring, initial: rest}
+  # the robust servo-elastic law (issue 24; docs/simulation.md "The robust servo-elastic
+  # law"): the LQR with its rigid loops designed on the modes' quasi-static residualisation
+  # (two time scales: no gain on the modes, no loop closed at their frequencies), every
+  # propeller biased at half its disc in the allocation's null space (thruster biasing:
+  # a correction never turns a thrust vector through zero, which the 20 deg/s servos
+  # cannot), the thrust square to the bias weighted by what the servo turns in 1 s, the
+  # law's own thrust allocated (direct: continuous), anti-windup per channel, Bryson
+  # position 2 m and rate 0.1 rad/s (weights chosen on the reference's box and held out
+  # on the other datasets and on drawn vehicles: docs/simulation.md); the actuators of
+  # sec_lqr_actuators
+  sec_robust: {controller: lqr, allocation: direct, feedforward: keep_restoring,
+               lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
+                     position_m: 2.0, rate_rad_s: 0.1},
+               actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_robust_rest: {controller: lqr, allocation: direct, feedforward: keep_restoring,
+                    initial: rest, guidance: {type: line_of_sight}, duration_s: 500.0,
+                    lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
+                          position_m: 2.0, rate_rad_s: 0.1},
+                    actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
   # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
   # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: of
   # skyship_b's box 1 m tracked 33/64, 5 m 61/64; the reference's 0/64 either way), the
@@ -153,7 +172,10 @@ sweeps:
 # its 64-start fractions on both datasets: benchmarks/bench_roa.py (docs/benchmarks.md)
 roa:
   n_starts: 8
-  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32, sec_mpc_rest: 16}
+  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32, sec_mpc_rest: 16, sec_robust: 64,
+                     sec_robust_rest: 32}
+  # a start from rest reaches the track first: its last 100 s are those of 500 s
+  duration_s_by_case: {sec_robust_rest: 500.0}
   seed: 20261224
   box: {heading_deg: [-5.0, 5.0], lateral_m: [-5.0, 5.0], vertical_m: [-2.0, 2.0],
         sideslip_deg: [-5.0, 5.0], speed_error_m_s: [0.0, 0.0]}
@@ -180,17 +202,17 @@ analysis:
 dataset_overrides:
   skyship_b:
     fit: {aero: {method: rbf}}
-    run_cases: [open_loop_low, ttc, sec, sec_lqr]
+    run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_robust, sec_robust_rest]
     # its FSI runs span 6 to 16 m/s and the cases track the reference's 5 m/s, below them:
     # run flagged (every artifact reports the fraction outside the table), not refused, so
     # that both datasets fly the same cases (docs/simulation.md, the aerodynamic table's range)
     case_defaults: {outside_table: flag}
   # The third (docs/lowalt_a_dataset.md): a low-altitude vehicle at 1 km, FSI conditions on
   # a full grid of 3 to 30 m/s (the default cubic fit; the 5 m/s track inside the table),
-  # the same reduced cases; its region of attraction 8 starts per closed-loop case (not
-  # the 64 of sec_lqr elsewhere): 24 runs, fewer than skyship_b's 80
+  # the same reduced cases and the robust law; its region of attraction 8 starts per
+  # closed-loop case but the robust law's (not the 64 of sec_lqr elsewhere)
   lowalt_a:
-    run_cases: [open_loop_low, ttc, sec, sec_lqr]
+    run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_robust, sec_robust_rest]
     roa: {n_starts_by_case: {sec_lqr: 8}}
     # the servo-elastic sweep over its FSI speeds: 5 to 30 m/s, q = 14 to 500 Pa
     sweeps:

@@ -43,6 +43,8 @@ cases:
   sec_lqr_unguided_rest: {duration_s: 4.0}
   sec_mpc: {duration_s: 4.0}
   sec_mpc_rest: {duration_s: 4.0}
+  sec_robust: {duration_s: 4.0}
+  sec_robust_rest: {duration_s: 4.0}
   unstable_observer: {controller: sec, observer_gain: 1000.0, duration_s: 4.0}
   long: {controller: open_loop, initial_speed_m_s: 9.0, duration_s: 160.0, substeps: 100}
 sweeps:
@@ -64,7 +66,8 @@ sweeps:
 roa:
   duration_s: 4.0
   n_starts: 2
-  n_starts_by_case: {sec_lqr: 2}
+  n_starts_by_case: {sec_lqr: 2, sec_robust: 2, sec_robust_rest: 2}
+  duration_s_by_case: {sec_robust_rest: 4.0}
 dataset_overrides:
   reference:
     run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_lqr_rest, unstable_observer]
@@ -75,4 +78,5 @@ dataset_overrides:
     run_cases: [ttc, sec_lqr]
     recordings: {comparison: [ttc, sec_lqr]}
     # its own region-of-attraction override (8 starts of sec_lqr) shortened the same way
-    roa: {duration_s: 4.0, n_starts: 2, n_starts_by_case: {sec_lqr: 2}}
+    roa: {duration_s: 4.0, n_starts: 2, n_starts_by_case: {sec_lqr: 2, sec_robust: 2},
+          duration_s_by_case: {sec_robust_rest: 4.0}}

@@ -539,6 +539,23 @@ class LQRWeights:
     """the design point: ``equilibrium`` (pipeline.sim.trim: every force and moment
     balanced, the heaviness included) or ``drag`` (equal forward thrust balancing the
     drag, the modes at their static deflection: the earlier, not quite an equilibrium)"""
+    design_model: str = "full"
+    """the model the gains are designed on: ``full`` (the rigid body and the modes together:
+    the gains may use the rigid-elastic coupling of the attached axes, a stabilisation
+    that holds only near the design point) or ``residualized`` (two time scales: the rigid
+    loops designed on the modes' quasi-static residualisation, the modes' gains zero, so
+    that no loop is closed at the elastic frequencies by design; pipeline.sim.lqr
+    .residualize)"""
+    thrust_bias: float = 0.0
+    """thruster biasing: every propeller carries a thrust in the null space of the model's
+    allocation (no net force, moment or modal load), the largest at this fraction of
+    f_max, so that a correction changes the thrust vectors around it instead of turning
+    them through zero (what a vectoring rate limit cannot do quickly); 0: none"""
+    vectoring_horizon_s: float = 1.0
+    """with a bias and a vectoring rate limit: the thrust square to each propeller's bias
+    is weighted as an excursion of thrust_N times the fraction of f_max the biased
+    propeller turns through in this time (mu_rate_max x horizon x its bias over f_max,
+    at most 1)"""
 
 
 DEFAULT_SCHEDULE_M_S = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
@@ -1043,6 +1060,21 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
                               "config.yaml", column="cases.mpc")
     mtm = case.model_thrust_model or (case.thrust_model if designed else ThrustModel.PAPER)
     mms = case.model_mount_shapes or (case.mount_shapes if designed else MountShapes.AXIS)
+    if case.lqr.design_model not in ("full", "residualized"):
+        raise ConfigError(f"lqr.design_model = {case.lqr.design_model!r}; expected full or "
+                          "residualized", "config.yaml", column="cases.lqr.design_model")
+    if not 0.0 <= case.lqr.thrust_bias < 1.0:
+        raise ConfigError(f"lqr.thrust_bias = {case.lqr.thrust_bias!r}; expected a fraction "
+                          "of f_max in [0, 1)", "config.yaml", column="cases.lqr.thrust_bias")
+    if case.controller == Controller.MPC and (case.lqr.design_model != "full"
+                                              or case.lqr.thrust_bias > 0):
+        raise ConfigError("lqr.design_model residualized and lqr.thrust_bias are options of "
+                          "the LQR law; the MPC designs on the full model without a bias",
+                          "config.yaml", column="cases.lqr")
+    if not case.lqr.vectoring_horizon_s > 0.0:
+        raise ConfigError(f"lqr.vectoring_horizon_s = {case.lqr.vectoring_horizon_s!r}; "
+                          "expected a positive time (s)", "config.yaml",
+                          column="cases.lqr.vectoring_horizon_s")
     if case.lqr.clip_mode not in ("vector", "channel"):
         raise ConfigError(f"lqr.clip_mode = {case.lqr.clip_mode!r}; expected vector or "
                           "channel", "config.yaml", column="cases.lqr.clip_mode")
@@ -1405,6 +1437,9 @@ class RoaOptions:
     box: RoaBox = field(default_factory=RoaBox)
     duration_s: float = 300.0
     """each start's run (s), instead of the case's own duration"""
+    duration_s_by_case: dict[str, float] = field(default_factory=dict)
+    """the run of the cases named here instead of duration_s (s; a start from rest that
+    has to reach the track first)"""
     last_s: float = 100.0
     """the RMS window at the end of a run (s): the loop's rms_position_error_last100s_m
     (pipeline.sim.run_metrics.LAST_S), so 100 s and nothing else"""
@@ -1421,6 +1456,9 @@ class RoaOptions:
         box = d.pop("box", None)
         if "n_starts_by_case" in d:
             d["n_starts_by_case"] = dict(d["n_starts_by_case"] or {})
+        if "duration_s_by_case" in d:
+            d["duration_s_by_case"] = {str(k): float(v) for k, v in
+                                       dict(d["duration_s_by_case"] or {}).items()}
         o = _from_dict(cls, d)
         if box is not None:
             if not isinstance(box, Mapping):
@@ -1446,9 +1484,11 @@ class RoaOptions:
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
                 raise ConfigError(f"{where}.{key} = {n!r}; expected a whole number of starts, "
                                   "at least 1", "config.yaml", column=f"{where}.{key}")
-        if o.duration_s <= 0:
-            raise ConfigError(f"{where}.duration_s = {o.duration_s:g}; expected a positive "
-                              "duration (s)", "config.yaml", column=f"{where}.duration_s")
+        for key, t in [("duration_s", o.duration_s), *[
+                (f"duration_s_by_case.{c}", v) for c, v in o.duration_s_by_case.items()]]:
+            if not t > 0:
+                raise ConfigError(f"{where}.{key} = {t:g}; expected a positive duration (s)",
+                                  "config.yaml", column=f"{where}.{key}")
         if not o.threshold_m > 0:
             raise ConfigError(f"{where}.threshold_m = {o.threshold_m:g}; expected a positive "
                               "distance (m)", "config.yaml", column=f"{where}.threshold_m")
@@ -1457,6 +1497,10 @@ class RoaOptions:
     def starts_of(self, case: str) -> int:
         """The number of starts of ``case``."""
         return int(self.n_starts_by_case.get(case, self.n_starts))
+
+    def duration_of(self, case: str) -> float:
+        """The run of each start of ``case`` (s)."""
+        return float(self.duration_s_by_case.get(case, self.duration_s))
 
     def to_dict(self) -> dict:
         """Every field as plain JSON-able values (tuples as lists)."""

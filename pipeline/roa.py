@@ -110,7 +110,8 @@ def roa_cases(cfg: Mapping, dataset: str) -> dict[str, dict]:
     """
     o = roa_options(cfg.get("roa"))
     cases = cfg.get("cases") or {}
-    for key, names in (("cases", o.cases or ()), ("n_starts_by_case", o.n_starts_by_case)):
+    for key, names in (("cases", o.cases or ()), ("n_starts_by_case", o.n_starts_by_case),
+                       ("duration_s_by_case", o.duration_s_by_case)):
         unknown = sorted(set(names) - set(cases))
         if unknown:
             raise ConfigError(f"roa.{key} of dataset {dataset!r} names unknown case(s) "
@@ -212,13 +213,13 @@ def run_starts(vehicle, table, basis, name: str, case: CaseOptions, starts: pd.D
     starts : DataFrame
         :func:`draw_starts`'s table (or any with its columns).
     options : RoaOptions
-        ``duration_s`` and ``threshold_m`` are used.
+        ``duration_of(name)`` and ``threshold_m`` are used.
     threads : int, optional
         Batch threads (default: every core this process may use).
     """
     from .sim.batch import run_batch
 
-    opts = [start_case(case, r, options.duration_s) for _, r in starts.iterrows()]
+    opts = [start_case(case, r, options.duration_of(name)) for _, r in starts.iterrows()]
     labels = [f"{name}/roa/{int(s)}" for s in starts["start"]]
     t0 = time.perf_counter()
     df = run_batch(vehicle, table, basis, opts, labels, threads=threads)
@@ -256,8 +257,9 @@ def run_roa(vehicle, table, basis, cases: Mapping[str, CaseOptions],
     parts, walls = [], {}
     total = sum(o.starts_of(c) for c in cases)
     done = 0
-    log.info("roa: %d case(s), %d starts of %g s (seed %d; box %s)", len(cases), total,
-             o.duration_s, o.seed, {k: list(getattr(o.box, k)) for k in ROA_BOX_UNITS})
+    log.info("roa: %d case(s), %d starts of %g s (by case %s; seed %d; box %s)", len(cases),
+             total, o.duration_s, o.duration_s_by_case, o.seed,
+             {k: list(getattr(o.box, k)) for k in ROA_BOX_UNITS})
     for name, case in cases.items():
         n = o.starts_of(name)
         df = run_starts(vehicle, table, basis, name, case, draw_starts(o.box, n, o.seed), o,
@@ -337,7 +339,9 @@ def roa_figure(roa: pd.DataFrame, options: RoaOptions, path: str | Path) -> Path
         cb = fig.colorbar(sc, ax=axes, shrink=0.8)
         cb.set_label("RMS position error, last 100 s (m)")
         cb.ax.axhline(thr, color="r", lw=1.5)
-    fig.suptitle(f"region of attraction: {options.duration_s:g} s runs; tracked = status ok "
+    runs = f"{options.duration_s:g} s runs" + "".join(
+        f", {c} {t:g} s" for c, t in options.duration_s_by_case.items() if c in cases)
+    fig.suptitle(f"region of attraction: {runs}; tracked = status ok "
                  f"and RMS below {thr:g} m over the last {options.last_s:g} s\n"
                  "o tracked, X completed but lost, black x stopped (not ok)", fontsize=10)
     with atomic_path(path) as tmp:

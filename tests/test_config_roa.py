@@ -23,7 +23,7 @@ def _cfg() -> dict:
 def test_every_closed_loop_case_a_dataset_runs_gets_it_by_default():
     cfg = _cfg()
     assert list(roa_cases(dataset_config(cfg, "skyship_b"), "skyship_b")) == [
-        "sec", "sec_lqr", "ttc"]
+        "sec", "sec_lqr", "sec_robust", "sec_robust_rest", "ttc"]
     ref = roa_cases(dataset_config(cfg, "reference"), "reference")
     closed = sorted(n for n, c in cfg["cases"].items() if c["controller"] != "open_loop")
     assert list(ref) == closed and "open_loop_low" not in ref
@@ -40,6 +40,8 @@ def test_every_closed_loop_case_a_dataset_runs_gets_it_by_default():
     ({"box": {"vertical_m": [1.0]}}, "roa.box.vertical_m"),
     ({"n_starts": 0}, "roa.n_starts"),
     ({"n_starts_by_case": {"sec": 0}}, "roa.n_starts_by_case.sec"),
+    ({"duration_s_by_case": {"sec": 0.0}}, "roa.duration_s_by_case.sec"),
+    ({"duration_s_by_case": {"sec": -5.0}}, "roa.duration_s_by_case.sec"),
     ({"last_s": 50.0}, "roa.last_s"),
     ({"threshold_m": 0.0}, "roa.threshold_m"),
     ({"box": {"yaw_deg": [0, 1]}}, None),
@@ -58,6 +60,7 @@ def test_a_bad_roa_section_is_refused_naming_its_key(section, key):
     ({"n_starts": 0}, "roa.n_starts"),
     ({"cases": ["no_such_case"]}, "roa.cases"),
     ({"n_starts_by_case": {"sec_lqx": 64}}, "roa.n_starts_by_case"),
+    ({"duration_s_by_case": {"sec_lqx": 500.0}}, "roa.duration_s_by_case"),
 ])
 def test_the_workflow_refuses_a_bad_roa_section_at_planning(section, key):
     from pipeline.config import validate_config
@@ -77,3 +80,8 @@ def test_the_shipped_roa_section_is_valid_and_states_the_issues_box():
     assert o.box == RoaBox() and o.duration_s == 300.0 and o.threshold_m == 1.0
     assert o.starts_of("sec_lqr") == 64
     assert RoaOptions().n_starts == 64
+    # the issue's goals: the robust law's 64 starts of 300 s on the track, 32 of 500 s from
+    # rest; every other case the stage's own duration
+    assert o.starts_of("sec_robust") == 64 and o.duration_of("sec_robust") == 300.0
+    assert o.starts_of("sec_robust_rest") == 32 and o.duration_of("sec_robust_rest") == 500.0
+    assert o.duration_of("sec_lqr") == 300.0

@@ -10,10 +10,35 @@ restricted to the controllable subspace (orthonormal basis of the controllabilit
 matrix): uncontrollable directions (with the paper's basis: q_y and the lateral
 channels' unreachable parts) get no gain and are reported. Weights by Bryson's rule:
 Q = diag(1 / e_max^2), R = I / f_scale^2 (pipeline.options.LQRWeights).
+
+Two options make the design robust to where the vehicle really starts and to the
+actuators it really has (issue 24, docs/simulation.md "The robust servo-elastic law"):
+
+- ``design_model: residualized`` (two time scales). In the attached axes of the modal
+  basis the rigid-elastic coupling M_re is large (the reference vehicle's effective yaw
+  inertia at the elastic frequencies is a sixth of its static one), and a design on the
+  full model may stabilise the rigid body through it: its yaw-rate gain then has the
+  destabilising sign and the modes' gains put it right, which holds within about a degree
+  of heading of the design point. The residualised design (singular perturbation,
+  Kokotovic, Khalil & O'Reilly 1986, ch. 2; the modes' fast subsystem set to its
+  quasi-static solution, :func:`residualize`) designs the rigid loops on what the modes do
+  below their frequencies, and gives the modes no gain: the frequency-separation rule of
+  docs/simulation.md made a design step. What the modes do with those gains (spillover)
+  is reported (``spillover_max_real``, instantaneous actuators) and analysed by the linear
+  analysis stage with the real actuators.
+- ``thrust_bias`` (thruster biasing, as dynamic positioning does for azimuth thrusters
+  that turn slowly: Johansen & Fossen 2013, Automatica 49(5), section 2.4). At the trim
+  every propeller of an airship in calm air gives a few newtons; a correction then turns
+  its thrust vector through zero, which a 20 deg/s vectoring servo takes seconds for.
+  With a bias every propeller carries a thrust in the null space of the model's
+  allocation (:func:`null_space_bias`: no net force, moment or modal load in the model),
+  and the thrust square to it, what needs the vectoring, is weighted by how fast the
+  servo can give it (:func:`vectoring_weight`).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -27,6 +52,8 @@ from ..core.rigid import euler_rate_matrix, euler_to_quat, quat_to_euler
 from ..options import LQRWeights
 from .plant import rhs
 from .trim import trim as trim_level
+
+log = logging.getLogger(__name__)
 
 
 def trim(plant, speed: float, psi: float, kind: str = "equilibrium"
@@ -166,6 +193,11 @@ class LQRDesign:
     basis: np.ndarray | None = None  # (n + ni, rank) the controllable subspace designed on
     Q: np.ndarray | None = None      # (n + ni, n + ni) the state weight (Bryson's rule)
     R: np.ndarray | None = None      # (2 n_prop, 2 n_prop) the thrust weight
+    design_model: str = "full"      # "full" or "residualized" (LQRWeights.design_model)
+    spillover_max_real: float = math.nan  # residualized: max Re(eig) of the full model with
+    #                                      its gains (instantaneous actuators; 1/s)
+    bias: np.ndarray | None = None   # (2 n_prop,) the null-space thrust bias in T_trim (N)
+    bias_ratio: float = math.nan     # its smallest propeller magnitude over its largest
 
 
 DEFAULT_WEIGHTS = LQRWeights()
@@ -192,11 +224,13 @@ def hold_undeformed(plant, zt, Tt) -> tuple[np.ndarray, np.ndarray]:
     return z, Tt + dT
 
 
-def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> LQRDesign:
+def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS,
+           f_max: float | None = None, mu_rate_max: float = math.inf) -> LQRDesign:
     """LQR gains on the controllable subspace of the linearised plant, with integral action
     on the position error when ``w.integral_time_s`` > 0 (the state augmented with
     int (p_ref - p) dt, weighted by Bryson's rule as a position error of position_m held
-    for integral_time_s)."""
+    for integral_time_s). ``f_max`` (N) and ``mu_rate_max`` (rad/s), the propellers'
+    limits, are used by ``w.thrust_bias`` alone (the module docstring)."""
     nq, _ = sizes(plant)
     A, B, zt, Tt = linearize(plant, speed, psi, kind=w.trim)
     n = A.shape[0]
@@ -216,6 +250,19 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> 
         qd = np.concatenate([qd, [1.0 / (w.position_m * w.integral_time_s) ** 2] * ni])
     Q = np.diag(qd)
     R = np.eye(B.shape[1]) / w.thrust_N**2
+    bias, ratio = None, math.nan
+    if w.thrust_bias > 0:
+        if f_max is None or not f_max > 0:
+            raise ValueError("a thrust bias needs the propellers' f_max")
+        try:  # no load on the modes either, where the null space allows it
+            bias, ratio = null_space_bias(B[n - N_RIGID - nq:], w.thrust_bias * f_max)
+        except ValueError:  # else the rigid body's alone (a static deflection it holds)
+            bias, ratio = null_space_bias(B[n - N_RIGID - nq:n - nq], w.thrust_bias * f_max)
+        turn = min(1.0, mu_rate_max * w.vectoring_horizon_s * w.thrust_bias)
+        R = vectoring_weight(bias, w.thrust_N, turn)
+    if w.design_model == "residualized" and nq:
+        return _residualized(plant, w, A, B, Aa, Ba, Q, R, zt, Tt, e, ni, integral, speed,
+                             bias, ratio)
     # translation is neutral (no restoring): it is controllable through the thrust.
     # The Krylov basis first (it leaves the barely reached directions alone); when its
     # closed loop is not stable, it missed a direction the instability lives in: the
@@ -232,10 +279,141 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS) -> 
         K[:, n:] = -Ka[:, n:]
     if w.modes_about == "undeformed":
         zt, Tt = hold_undeformed(plant, zt, Tt)
+    if bias is not None:
+        Tt = Tt + bias
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
                      speed=float(speed), integral=integral, modes_about=w.modes_about,
-                     basis=V, Q=Q, R=R)
+                     basis=V, Q=Q, R=R, bias=bias, bias_ratio=ratio)
+
+
+def residualize(A: np.ndarray, B: np.ndarray, fast: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The slow subsystem of x' = A x + B u with the states ``fast`` at their quasi-static
+    solution (singular perturbation: x_f' = 0, x_f = -A_ff^-1 (A_fs x_s + B_f u)):
+    (A_s - A_sf A_ff^-1 A_fs, B_s - A_sf A_ff^-1 B_f, the slow indices). A_ff must be
+    invertible (the modes' stiffness positive)."""
+    slow = np.setdiff1d(np.arange(A.shape[0]), fast)
+    Aff = A[np.ix_(fast, fast)]
+    X = np.linalg.solve(Aff, np.hstack([A[np.ix_(fast, slow)], B[fast]]))
+    Asf = A[np.ix_(slow, fast)]
+    Ar = A[np.ix_(slow, slow)] - Asf @ X[:, :slow.size]
+    Br = B[slow] - Asf @ X[:, slow.size:]
+    return Ar, Br, slow
+
+
+def _residualized(plant, w, A, B, Aa, Ba, Q, R, zt, Tt, e, ni, integral, speed, bias,
+                  ratio) -> LQRDesign:
+    """:func:`design`'s two-time-scale branch: the gains of the rigid states (and the
+    integral) from the residualised model, zero on the modes."""
+    nq, _ = sizes(plant)
+    n = A.shape[0]
+    fast = np.r_[N_RIGID:N_RIGID + nq, n - nq:n]
+    Ar, Br, slow = residualize(Aa, Ba, fast)
+    Qr = Q[np.ix_(slow, slow)]
+    V = controllable_basis(Ar, Br)
+    Kr, cl, unc = _regulate(Ar, Br, Qr, R, V)
+    if not np.max(cl.real) < 0:
+        V = staircase_basis(Ar, Br)
+        Kr, cl, unc = _regulate(Ar, Br, Qr, R, V)
+    Ka = np.zeros((B.shape[1], n + ni))
+    Ka[:, slow] = Kr
+    spill = float(np.max(np.linalg.eigvals(Aa - Ba @ Ka).real))
+    K = np.zeros((B.shape[1], n + N_INTEGRAL))
+    K[:, :n] = Ka[:, :n]
+    if ni:
+        K[:, n:] = -Ka[:, n:]
+    if w.modes_about == "undeformed":
+        zt, Tt = hold_undeformed(plant, zt, Tt)
+    if bias is not None:
+        Tt = Tt + bias
+    return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
+                     closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
+                     speed=float(speed), integral=integral, modes_about=w.modes_about,
+                     basis=controllable_basis(Aa, Ba), Q=Q, R=R,
+                     design_model="residualized", spillover_max_real=spill, bias=bias,
+                     bias_ratio=ratio)
+
+
+AXIS_PATTERNS_MAX_PROP = 8
+"""Up to this many propellers every axis pattern is tried (4^n), beyond a seeded sample."""
+
+
+def null_space_bias(Bdyn: np.ndarray, largest_N: float) -> tuple[np.ndarray, float]:
+    """A thrust pattern T (2 n_prop: the x components, then the z) with Bdyn T = 0 (Bdyn the
+    rows the thrust drives: (6 + nq, 2 n_prop)) and every propeller's magnitude as even
+    as the null space allows, scaled so that the largest is ``largest_N``; returns it and
+    its smallest magnitude over its largest.
+
+    Deterministic: every pattern of each propeller along +-x or +-z (a seeded sample of
+    4096 beyond AXIS_PATTERNS_MAX_PROP propellers) projected onto the null space, the most
+    even kept (ties to the first), then polished by SLSQP (maximise the smallest squared
+    magnitude over the unit sphere of the null-space coordinates).
+
+    Raises
+    ------
+    ValueError
+        The null space is empty, or no pattern in it moves every propeller.
+    """
+    from scipy.optimize import minimize
+
+    m = Bdyn.shape[1]
+    n_prop = m // 2
+    N = sla.null_space(Bdyn)
+    if N.shape[1] == 0:
+        raise ValueError("the allocation has no null space: no thrust bias exists "
+                         "(set lqr.thrust_bias 0)")
+    axes = np.zeros((4, 2))
+    axes[0, 0], axes[1, 0], axes[2, 1], axes[3, 1] = 1.0, -1.0, 1.0, -1.0
+    if n_prop <= AXIS_PATTERNS_MAX_PROP:
+        idx = np.array(np.meshgrid(*[np.arange(4)] * n_prop, indexing="ij")).reshape(
+            n_prop, -1).T
+    else:
+        idx = np.random.default_rng(0).integers(0, 4, size=(4096, n_prop))
+    P = np.zeros((idx.shape[0], m))
+    P[:, :n_prop] = axes[idx, 0]
+    P[:, n_prop:] = axes[idx, 1]
+    C = P @ N  # null-space coordinates of each projected pattern
+    T = C @ N.T
+    mag = np.hypot(T[:, :n_prop], T[:, n_prop:])
+    score = np.min(mag, axis=1) / np.maximum(np.max(mag, axis=1), 1e-300)
+    c0 = C[int(np.argmax(np.round(score, 9)))]
+    c0 = c0 / max(np.linalg.norm(c0), 1e-300)
+
+    def mags2(c):
+        t = N @ c
+        return t[:n_prop] ** 2 + t[n_prop:] ** 2
+
+    res = minimize(lambda z: -z[-1], np.r_[c0, float(np.min(mags2(c0)))], method="SLSQP",
+                   constraints=[{"type": "ineq", "fun": lambda z: mags2(z[:-1]) - z[-1]},
+                                {"type": "eq", "fun": lambda z: z[:-1] @ z[:-1] - 1.0}],
+                   options={"maxiter": 200, "ftol": 1e-12})
+    c = res.x[:-1] if res.success and np.min(mags2(res.x[:-1])) >= np.min(mags2(c0)) else c0
+    t = N @ c
+    mag = np.hypot(t[:n_prop], t[n_prop:])
+    if not np.min(mag) > 1e-6 * np.max(mag):
+        raise ValueError("no thrust pattern in the allocation's null space moves every "
+                         "propeller (set lqr.thrust_bias 0)")
+    return t * (largest_N / np.max(mag)), float(np.min(mag) / np.max(mag))
+
+
+def vectoring_weight(bias: np.ndarray, thrust_N: float, turn: float) -> np.ndarray:
+    """The thrust weight R (2 n_prop square) of a biased design: per propeller, the thrust
+    along its bias weighted by Bryson's rule as an excursion of ``thrust_N``, the thrust
+    square to it (what the vectoring must turn) as one of ``turn`` x thrust_N (turn in
+    (0, 1]: 1 is the unbiased R)."""
+    m = bias.size
+    n_prop = m // 2
+    turn = min(1.0, max(float(turn), 1e-6))
+    Rot = np.zeros((m, m))
+    for i in range(n_prop):
+        c, s = bias[i], bias[n_prop + i]
+        h = math.hypot(c, s)
+        c, s = c / h, s / h
+        Rot[i, i], Rot[n_prop + i, i] = c, s
+        Rot[i, n_prop + i], Rot[n_prop + i, n_prop + i] = -s, c
+    r = np.r_[[1.0 / thrust_N**2] * n_prop, [1.0 / (turn * thrust_N) ** 2] * n_prop]
+    return Rot @ np.diag(r) @ Rot.T
 
 
 def _regulate(Aa, Ba, Q, R, V):
@@ -251,20 +429,25 @@ def _regulate(Aa, Ba, Q, R, V):
     return Ka, cl, unc
 
 
-def design_schedule(plant, speeds, psi: float,
-                    w: LQRWeights = DEFAULT_WEIGHTS) -> list[LQRDesign]:
+def design_schedule(plant, speeds, psi: float, w: LQRWeights = DEFAULT_WEIGHTS,
+                    f_max: float | None = None, mu_rate_max: float = math.inf
+                    ) -> list[LQRDesign]:
     """One design per speed (ascending): the gain schedule interpolated on the command speed.
 
     Raises :class:`pipeline.errors.NumericalError` when a design does not exist (the
     Riccati equation has no stabilising solution, a linearisation is not finite) or
-    is not stable on the linearised plant: the case is then flagged, not the run.
+    is not stable on the linearised plant (a residualised design: on the slow model it is
+    designed on): the case is then flagged, not the run. A residualised design whose gains
+    destabilise the full model's modes (``spillover_max_real`` >= 0) is left out of the
+    schedule with a warning (the schedule holds its neighbours' gains there); none left
+    raises.
     """
     from ..errors import NumericalError
 
     out = []
     for v in sorted(set(float(x) for x in speeds)):
         try:
-            d = design(plant, v, psi, w)
+            d = design(plant, v, psi, w, f_max, mu_rate_max)
         except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
             raise NumericalError(f"the LQR design at {v} m/s failed ({exc}); try other "
                                  "lqr weights (cases.<case>.lqr)") from None
@@ -272,7 +455,15 @@ def design_schedule(plant, speeds, psi: float,
             raise NumericalError(f"the LQR design at {v} m/s is not stable on the linearised "
                                  f"plant (max Re(eig) {np.max(d.closed_loop_eigs.real):.3g}); "
                                  "try other lqr weights (cases.<case>.lqr)")
+        if d.design_model == "residualized" and not d.spillover_max_real < 0:
+            log.warning("the residualised LQR design at %g m/s destabilises the modes "
+                        "(spillover: max Re(eig) %.3g 1/s on the full model): the schedule "
+                        "does not use it", v, d.spillover_max_real)
+            continue
         out.append(d)
+    if not out:
+        raise NumericalError("every residualised LQR design of the schedule destabilises the "
+                             "modes (spillover); try lqr.design_model full or other weights")
     return out
 
 

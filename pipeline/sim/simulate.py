@@ -49,6 +49,7 @@ from ..vehicle import Vehicle
 from .build import (
     build_controller,
     build_plant,
+    limits_part,
     model_of,
     shares_forces,
     trim_thrust,
@@ -147,17 +148,22 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     mpcs = None
     if rc.law in (LawKind.LQR, LawKind.MPC):
         speeds = rc.lqr.schedule_m_s or (DEFAULT_SCHEDULE_M_S if rc.guided else ())
+        lim = limits_part(vehicle, rc.actuators)
         dkey = ("lqr", pkey, rc.model_mount_shapes, rc.model_thrust_model, rc.speed_m_s,
                 rc.psi_ref_rad, rc.lqr, tuple(speeds),
-                tuple(wv[0]) if len(wv) else (0.0, 0.0, 0.0))
+                tuple(wv[0]) if len(wv) else (0.0, 0.0, 0.0), lim.f_max, lim.mu_rate_max)
         if cache is not None and dkey in cache:
             designs = cache[dkey]
         else:
             designs = design_schedule(model, (*speeds, rc.speed_m_s), rc.psi_ref_rad,
-                                      rc.lqr)
+                                      rc.lqr, lim.f_max, lim.mu_rate_max)
             if cache is not None:
                 cache[dkey] = designs
-        design = next(d for d in designs if abs(d.speed - rc.speed_m_s) < 1e-12)
+        design = next((d for d in designs if abs(d.speed - rc.speed_m_s) < 1e-12), None)
+        if design is None:
+            raise NumericalError(f"no LQR design at the case's speed {rc.speed_m_s:g} m/s (a "
+                                 "residualised design there destabilises the modes); try "
+                                 "lqr.design_model full or other weights")
     if rc.law == LawKind.MPC:
         mkey = ("mpc", dkey, rc.mpc, rc.Ts_s, rc.actuators)
         if cache is not None and mkey in cache:
@@ -189,7 +195,6 @@ def mpc_designs(model: Plant, vehicle: Vehicle, rc: ResolvedCase, designs: list)
     """The MPC's QPs (pipeline.sim.mpc.design) on each LQR design of the schedule, with the
     case's actuators' thrust lag in the prediction; NumericalError when one does not exist
     (the discrete Riccati equation has no stabilising solution)."""
-    from .build import limits_part
     from .mpc import design as mpc_design
 
     tau = limits_part(vehicle, rc.actuators).tau_f
@@ -303,7 +308,13 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
                       "lqr_state_dim": int(d.A.shape[0]),
                       "lqr_max_closed_loop_real": float(np.max(d.closed_loop_eigs.real)),
                       "lqr_uncontrollable_eigs": json.dumps(
-                          [complex(e).real for e in d.uncontrollable_eigs])})
+                          [complex(e).real for e in d.uncontrollable_eigs]),
+                      "lqr_design_model": d.design_model})
+        if d.design_model == "residualized":
+            attrs["lqr_spillover_max_real"] = float(d.spillover_max_real)
+        if d.bias is not None:
+            attrs["lqr_thrust_bias_N"] = json.dumps([round(float(b), 6) for b in d.bias])
+            attrs["lqr_thrust_bias_ratio"] = float(d.bias_ratio)
     if r.status != OK:
         t_stop = (last + 1) * rc.Ts_s
         _flag_stop(attrs, rc, name, t_stop, stop_reason(r.status, t_stop, r.x, rc),

@@ -218,6 +218,9 @@ properties:
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
             trim: {enum: [equilibrium, drag], description: "the design point: equilibrium (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
+            design_model: {enum: [full, residualized], description: "full: rigid body and modes designed together; residualized: the rigid loops on the modes' quasi-static residualisation, the modes' gains zero (two time scales; docs/simulation.md)"}
+            thrust_bias: {type: number, minimum: 0, exclusiveMaximum: 1, description: "thruster biasing: every propeller carries a null-space thrust, the largest at this fraction of f_max (1); 0: none"}
+            vectoring_horizon_s: {type: number, exclusiveMinimum: 0, description: "with a bias and a vectoring rate limit: the thrust square to the bias weighted by the fraction of f_max the propeller turns through in this time (s)"}
         mpc:
           type: object
           additionalProperties: false
@@ -496,6 +499,11 @@ properties:
         type: object
         propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
         additionalProperties: {type: integer, minimum: 1, maximum: 100000}
+      duration_s_by_case:
+        description: the run of each start of the cases named here, instead of duration_s (s)
+        type: object
+        propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+        additionalProperties: {type: number, exclusiveMinimum: 0, maximum: 100000}
       seed:
         description: seed of the Latin hypercube (scipy.stats.qmc.LatinHypercube) (1)
         type: integer
