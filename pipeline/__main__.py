@@ -268,6 +268,13 @@ def _cmd_rigid_modes(a: argparse.Namespace) -> None:
                                          _analysis_options(a), a.out))
 
 
+def _cmd_aeroelastic(a: argparse.Namespace) -> None:
+    from .analysis.stage import run_aeroelastic
+
+    log.info("wrote %s", run_aeroelastic(a.ingest_dir, a.fit_dir, _analysis_cases(a),
+                                         _analysis_options(a), a.out))
+
+
 def _cmd_analysis_report(a: argparse.Namespace) -> None:
     from .analysis.stage import run_report
 
@@ -539,7 +546,9 @@ def build_parser() -> argparse.ArgumentParser:
             ("analysis-report", _cmd_analysis_report, "linear predictions against the "
              "nonlinear runs (analysis/predictions.parquet, its HTML page) and the figures"),
             ("rigid-modes", _cmd_rigid_modes, "the bare airframe's six rigid-body modes, named "
-             "as the literature does, against its approximations: analysis/rigid_modes.parquet")):
+             "as the literature does, against its approximations: analysis/rigid_modes.parquet"),
+            ("aeroelastic", _cmd_aeroelastic, "divergence and flutter of the quasi-steady "
+             "aeroelastic coupling, open loop and per controller: analysis/aeroelastic.parquet")):
         s = sub.add_parser(name, help=hlp)
         s.add_argument("--ingest-dir", required=True, type=Path,
                        help="data/processed/<dataset>/ingest/ (vehicle.json)")
@@ -559,6 +568,9 @@ def build_parser() -> argparse.ArgumentParser:
         elif name == "rigid-modes":
             s.add_argument("--out", required=True, type=Path,
                            help="data/processed/<dataset>/analysis/rigid_modes.parquet")
+        elif name == "aeroelastic":
+            s.add_argument("--out", required=True, type=Path,
+                           help="data/processed/<dataset>/analysis/aeroelastic.parquet")
         else:
             s.add_argument("--analysis", required=True, type=Path, nargs="+",
                            help="analysis/<case>.nc files")

@@ -621,6 +621,18 @@ class FilterOptions:
 
 
 @dataclass(frozen=True)
+class AeroelasticOptions:
+    """The quasi-steady aeroelastic coupling (issue 28 §3; pipeline.analysis.aeroelastic,
+    docs/analysis.md): a slender-body strip model calibrated to the dataset's rigid
+    coefficients gives the generalised aerodynamic forces of the deformation (aerodynamic
+    stiffness and damping on the modes, their reaction on the rigid body), added to the
+    plant's truth (the controller's model, design and trim do not know them). Off: today's
+    plant, bit for bit."""
+
+    coupling: bool = False
+
+
+@dataclass(frozen=True)
 class TruthOptions:
     """The plant's truth departing from the model the controller was designed on (the
     robustness studies, issue 24 §5): the controller, its design and its trim keep the
@@ -717,6 +729,7 @@ class CaseOptions:
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
     truth: TruthOptions = field(default_factory=TruthOptions)
     structural_filter: FilterOptions = field(default_factory=FilterOptions)
+    aeroelastic: AeroelasticOptions = field(default_factory=AeroelasticOptions)
     outside_table: str = "refuse"
     """a case commanded (or started above) outside its aerodynamic table's speeds:
     ``refuse`` at setup, or ``flag`` (run it, flagged; pipeline.sim.table_range)"""
@@ -756,6 +769,9 @@ class CaseOptions:
             d["truth"] = TruthOptions(**d["truth"])
         if "structural_filter" in d:
             d["structural_filter"] = FilterOptions(**d["structural_filter"])
+        if "aeroelastic" in d:
+            d["aeroelastic"] = _from_dict(AeroelasticOptions, d["aeroelastic"],
+                                          f"{where}.aeroelastic")
         if "guidance" in d:
             g = dict(d["guidance"])
             if "type" in g:
@@ -942,6 +958,8 @@ class ResolvedCase:
     truth: TruthOptions
     structural_filter: FilterOptions
     """the plant's departures from the controller's model"""
+    aeroelastic: AeroelasticOptions
+    """the quasi-steady aeroelastic coupling in the plant's truth"""
     outside_table: str
     """``refuse`` or ``flag`` a case outside its aerodynamic table (pipeline.sim.table_range)"""
     max_outside_fraction: float
@@ -1068,7 +1086,7 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         n_steps=int(round(case.duration_s / case.Ts_s)), substeps=int(case.substeps),
         open_loop_thrust=case.open_loop_thrust, wind=case.wind, lqr=case.lqr, mpc=case.mpc,
         guidance=case.guidance, guided=guided, actuators=case.actuators, truth=case.truth,
-        structural_filter=case.structural_filter,
+        structural_filter=case.structural_filter, aeroelastic=case.aeroelastic,
         outside_table=str(case.outside_table),
         max_outside_fraction=float(case.max_outside_fraction),
         bounds=tuple(case.bounds), on_divergence=case.on_divergence)
@@ -1489,6 +1507,12 @@ class AnalysisOptions:
     outside the linear model"""
     key_cases: tuple[str, ...] = ("open_loop_low", "ttc", "sec", "sec_lqr")
     """the cases the Campbell and singular-value figures show"""
+    aeroelastic_mach_max: float = 0.3
+    """the divergence and flutter search (analysis/aeroelastic.parquet) up to the dynamic
+    pressure of this Mach number at the dataset's temperature (the incompressible
+    quasi-steady strip model's limit)"""
+    aeroelastic_nonlinear_check: bool = True
+    """fly each loop's predicted crossing just below and above it (two runs per crossing)"""
 
     @classmethod
     def from_dict(cls, d: dict | None) -> AnalysisOptions:

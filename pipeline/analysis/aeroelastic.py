@@ -1,44 +1,6 @@
-"""Quasi-steady aeroelastic coupling of the hull's bending modes, divergence and flutter
-(issue 28 §3-4; docs/analysis.md, "Aeroelastic coupling, divergence and flutter").
-
-The strip model
----------------
-Slender-body theory (Munk 1924, NACA TR 184; its use along a body whose incidence varies:
-Allen & Perkins 1951, NACA TR 1048; Hopkins 1951) gives the crossflow force per unit
-length of a body of revolution of section area S(x) whose axis is displaced z(x, t)
-(body z down, x forward, the air passing from the nose at x_nose to the tail at speed V):
-
-    f_z(x) = -rho (k2 - k1) (d/dt - V d/dx) [S (z_t - V z_x)]
-
-(the section's crossflow velocity relative to the air is z_t - V z_x: its heave rate,
-and the incidence -z_x of the locally sloped axis). Quasi-steady (the S z_tt term, the
-fluid's added modal mass, left out: the plant's modal mass is the structural one; its
-size is reported as ``added_modal_mass_ratio``) and with q = rho V^2 / 2:
-
-    f_z = -2 q g(x) (S z_x)_x + (2 q / V) g(x) [S z_xt + (S z_t)_x]
-
-and the same for y. For a rigid body at incidence alpha (z_t = V alpha) it reduces to
-Munk's f_z = 2 q alpha g S_x: lift on the expanding nose, an equal download on the
-contracting tail, and the destabilising Munk moment 2 q alpha (k2 - k1) Vol.
-
-The factor g(x) is calibrated (Hopkins 1951; Jorgensen 1977, NASA TR R-474: the potential
-crossflow lift acts on the nose up to the maximum section x0 and is lost, in part, aft of
-it where the crossflow separates; fins add lift there): g = g_fore for x >= x0, g = g_aft
-aft of it. The two factors of each plane are fitted (least squares over the table's
-speeds) so that the undeformed hull reproduces the dataset's rigid force and moment slopes
-at small incidence (cz_alpha, cm_alpha; cy_beta, cn_beta), the slopes taken from the
-fitted table's FSI grid as the linear term of c = a alpha + b alpha |alpha| (the second
-term: Allen & Perkins' viscous crossflow, 2 r eta C_dc alpha |alpha| per unit length, whose
-slope at zero incidence is zero: it does not change the linear stiffness, only its size is
-reported, ``crossflow_eta_cdc``). g_fore / (k2 - k1) near 1 and g_aft between 0 and 1 is
-the slender-body picture; g_aft < 0 means the tail (its fins) lifts.
-
-Generalised forces
-------------------
-With z = Phi_z q_m and y = Phi_y q_m along the stations, the generalised aerodynamic force
-on the modes is Q = q A_s q_m + (q / V) A_d q_m_dot (A_s: the aerodynamic stiffness with
-the sign of a load, positive = destabilising; A_d: the aerodynamic damping's matrix), and
-on the rigid body the reaction R_s, R_d (Fy, Fz, L = 0, M, N about the body origin).
+"""Divergence and flutter of the hull's bending modes with the quasi-steady aeroelastic
+coupling (issue 28 §4; docs/analysis.md, "Aeroelastic coupling, divergence and flutter").
+The strip model and its calibration: pipeline.strip.
 
 Divergence and flutter (open loop)
 ----------------------------------
@@ -50,6 +12,11 @@ loops are the per-controller rows):
 swept over q in [0, q_max] at the dataset's density: divergence where a real eigenvalue
 crosses zero (also the smallest positive root of det(K - q A_s) = 0), flutter where a
 complex pair crosses into the right half plane (its frequency reported).
+
+Per controller, the representative case's sampled closed loop (pipeline.analysis.model)
+with the coupling's change of the plant Jacobian added (the same matrices the plant
+carries with the coupling on) is searched over speed for the first elastic eigenvalue
+to leave the unit circle; the loop without the coupling beside it.
 """
 
 from __future__ import annotations
@@ -62,232 +29,12 @@ import numpy as np
 import pandas as pd
 
 from ..errors import NumericalError
+from ..strip import Generalized, model_of
 
-PLANES = ("y", "z")
-"""The crossflow planes: lateral (side force, yaw) and vertical (lift, pitch)."""
-SMALL_INCIDENCE_RAD = 0.53
-"""The table's incidences used for the slopes: |alpha| (|beta|) up to this (rad): every
-shipped table's grid to 30 deg (skyship_b's scattered grid needs its wider points)."""
 REAL_TOL = 1e-7
 """An eigenvalue is real when |imag| <= REAL_TOL max(1, |lambda|) (1/s)."""
 BISECT_REL = 1e-6
 """The crossing's bisection stops at this relative width of q."""
-
-
-@dataclass(frozen=True)
-class Hull:
-    """The hull along its axis: stations x (m, ascending: tail to nose), section areas S
-    (m^2), and per mode the axis displacement and slope on the y and z axes
-    (phi[plane] (n_station, n_mode), kg^-1/2 m; slope[plane] the x-derivative)."""
-
-    x: np.ndarray
-    S: np.ndarray
-    phi: dict[str, np.ndarray]
-    slope: dict[str, np.ndarray]
-
-    def __post_init__(self):
-        x, S = np.asarray(self.x, float), np.asarray(self.S, float)
-        if x.ndim != 1 or x.size < 3 or S.shape != x.shape:
-            raise ValueError(f"hull stations: x {x.shape} and S {S.shape} must be equal "
-                             "1-D arrays of at least 3 stations")
-        if not np.all(np.diff(x) > 0):
-            raise ValueError("hull stations: station_x must increase strictly (tail to nose)")
-        if not (np.all(np.isfinite(S)) and np.all(S >= 0) and S.max() > 0):
-            raise ValueError("hull stations: section_area must be finite, >= 0 and not all 0")
-        for p in PLANES:
-            for name, a in (("phi", self.phi[p]), ("slope", self.slope[p])):
-                a = np.asarray(a, float)
-                if a.ndim != 2 or a.shape[0] != x.size or not np.all(np.isfinite(a)):
-                    raise ValueError(f"hull stations: {name}_{p} must be finite "
-                                     f"(n_station={x.size}, n_mode), got {a.shape}")
-
-    @property
-    def n_modes(self) -> int:
-        return int(np.asarray(self.phi["z"]).shape[1])
-
-    @property
-    def weights(self) -> np.ndarray:
-        """Trapezoid quadrature weights on the stations (m)."""
-        x = np.asarray(self.x, float)
-        w = np.zeros_like(x)
-        dx = np.diff(x)
-        w[:-1] += dx / 2
-        w[1:] += dx / 2
-        return w
-
-    @property
-    def x0(self) -> float:
-        """The station of the largest section (m): fore of it the potential crossflow."""
-        return float(np.asarray(self.x)[int(np.argmax(self.S))])
-
-    def volume(self) -> float:
-        return float(self.weights @ np.asarray(self.S, float))
-
-
-def hull_of(basis) -> Hull:
-    """The :class:`Hull` of a modal basis (fit/modal_basis.nc: station_x, section_area,
-    phi_station, slope_station)."""
-    for v in ("station_x", "section_area", "phi_station", "slope_station"):
-        if v not in basis:
-            raise ValueError(f"fit/modal_basis.nc has no {v}; expected the hull stations "
-                             "written by the fit (rerun the fit stage)")
-    x = np.asarray(basis["station_x"].values, float)
-    order = np.argsort(x)
-    ph = basis["phi_station"].transpose("station", "axis", "mode")
-    sl = basis["slope_station"].transpose("station", "axis", "mode")
-    return Hull(x=x[order], S=np.asarray(basis["section_area"].values, float)[order],
-                phi={p: np.asarray(ph.sel(axis=p).values, float)[order] for p in PLANES},
-                slope={p: np.asarray(sl.sel(axis=p).values, float)[order] for p in PLANES})
-
-
-def factor_profile(hull: Hull, g_fore: float, g_aft: float) -> np.ndarray:
-    """g(x) on the stations: g_fore at and fore of the largest section, g_aft aft of it."""
-    return np.where(np.asarray(hull.x) >= hull.x0, float(g_fore), float(g_aft))
-
-
-def _ddx(hull: Hull, f: np.ndarray) -> np.ndarray:
-    return np.gradient(f, np.asarray(hull.x, float), axis=0, edge_order=2)
-
-
-def rigid_slopes(hull: Hull, g: np.ndarray) -> tuple[float, float]:
-    """(dF/dalpha, dM/dalpha) / q of the undeformed hull (m^2, m^3): the normal force along
-    body z per radian of incidence and its pitching moment about the body origin (nose up
-    positive), from f_z = 2 q alpha g S_x. The lateral plane's (dFy/dbeta, dN/dbeta) / q are
-    the same integrals with the yaw moment's sign flipped (N = x Fy)."""
-    w = hull.weights
-    fz = 2.0 * g * _ddx(hull, np.asarray(hull.S, float))
-    return float(w @ fz), float(-(w @ (np.asarray(hull.x) * fz)))
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """The factors of each plane and how well they reproduce the table."""
-
-    g_fore: dict[str, float]
-    g_aft: dict[str, float]
-    munk_k: float               # k2 - k1 of the hull's prolate spheroid (Lamb)
-    targets: dict[str, np.ndarray]    # per plane (n_speed, 2): force and moment slope / q
-    model: dict[str, np.ndarray]      # the calibrated strip model's, same layout
-    residual: dict[str, float]        # max relative error over speeds and both slopes
-    crossflow_eta_cdc: dict[str, float]  # eta C_dc from the alpha |alpha| term
-    speeds: np.ndarray
-
-
-def table_slopes(table, plane: str, max_incidence: float = SMALL_INCIDENCE_RAD):
-    """Per tabulated speed, the linear and the alpha|alpha| terms of the force and moment
-    coefficients of ``plane`` (z: cz, cm against alpha at beta = 0; y: cy, cn against beta
-    at alpha = 0) fitted over |incidence| <= max_incidence, the FSI grid's finite entries.
-    Returns (speeds, lin (n, 2), quad (n, 2)); a speed with fewer than 2 non-zero incidences
-    is left out."""
-    if plane == "z":
-        inc, other, names = "alpha", "beta", ("cz", "cm")
-    else:
-        inc, other, names = "beta", "alpha", ("cy", "cn")
-    for n in (*names, "V", inc, other):
-        if n not in table:
-            raise ValueError(f"fit/aero_table.nc has no {n}; expected the fitted table")
-    a = np.asarray(table[inc].values, float)
-    o = np.asarray(table[other].values, float)
-    j0 = int(np.argmin(np.abs(o)))
-    if abs(o[j0]) > 1e-9:
-        raise ValueError(f"fit/aero_table.nc: no {other} = 0 in its grid; expected one")
-    speeds, lin, quad = [], [], []
-    for iv, v in enumerate(np.asarray(table["V"].values, float)):
-        row_l, row_q, ok = [], [], True
-        for n in names:
-            c = np.asarray(table[n].transpose("V", inc, other).values, float)[iv, :, j0]
-            m = np.isfinite(c) & (np.abs(a) <= max_incidence) & (np.abs(a) > 0)
-            if np.unique(np.abs(a[m])).size < 2:
-                ok = False
-                break
-            X = np.column_stack([a[m], a[m] * np.abs(a[m]), np.ones(m.sum())])
-            coef = np.linalg.lstsq(X, c[m], rcond=None)[0]
-            row_l.append(coef[0])
-            row_q.append(coef[1])
-        if ok:
-            speeds.append(v)
-            lin.append(row_l)
-            quad.append(row_q)
-    if not speeds:
-        raise ValueError(f"fit/aero_table.nc: no speed with two incidences within "
-                         f"{max_incidence} rad for the {plane} plane's slopes")
-    return np.asarray(speeds), np.asarray(lin), np.asarray(quad)
-
-
-def calibrate(hull: Hull, table, munk_k: float) -> Calibration:
-    """Fit (g_fore, g_aft) of each plane to the table's slopes (module docstring)."""
-    S_ref = float(table.attrs["reference_area_m2"])
-    l_ref = float(table.attrs["reference_length_m"])
-    g_f, g_a, tg, md, res, cdc = {}, {}, {}, {}, {}, {}
-    fore = factor_profile(hull, 1.0, 0.0)
-    aft = factor_profile(hull, 0.0, 1.0)
-    Ff, Mf = rigid_slopes(hull, fore)
-    Fa, Ma = rigid_slopes(hull, aft)
-    speeds = None
-    for p in PLANES:
-        v, lin, quad = table_slopes(table, p)
-        speeds = v if speeds is None else speeds
-        # target per q: force slope = c_F S_ref, moment = c_M S_ref l_ref; the lateral
-        # plane's yaw moment N = x Fy has the opposite sign of M = -x Fz
-        sgn = 1.0 if p == "z" else -1.0
-        T = np.column_stack([lin[:, 0] * S_ref, sgn * lin[:, 1] * S_ref * l_ref])
-        G = np.array([[Ff, Fa], [Mf, Ma]])
-        scale = np.array([1.0, 1.0 / l_ref])  # the moment row in force units
-        A = np.vstack([G * scale[:, None]] * len(v))
-        b = (T * scale).ravel()
-        sol = np.linalg.lstsq(A, b, rcond=None)[0]
-        g_f[p], g_a[p] = float(sol[0]), float(sol[1])
-        model = np.tile(G @ sol, (len(v), 1))
-        tg[p], md[p] = T * np.array([1.0, sgn]), model * np.array([1.0, sgn])
-        res[p] = float(np.max(np.abs(model - T) / np.maximum(np.abs(T), 1e-300)))
-        # viscous crossflow: force term 2 eta C_dc int r dx alpha|alpha| (opposing the
-        # incidence: the sign of the linear term's Munk-fore lift)
-        r_int = float(hull.weights @ np.sqrt(np.asarray(hull.S) / math.pi))
-        cdc[p] = float(np.mean(quad[:, 0]) * S_ref / (-2.0 * r_int)) if r_int > 0 else np.nan
-    return Calibration(g_fore=g_f, g_aft=g_a, munk_k=float(munk_k), targets=tg, model=md,
-                       residual=res, crossflow_eta_cdc=cdc, speeds=np.asarray(speeds))
-
-
-@dataclass(frozen=True)
-class Generalized:
-    """The generalised aerodynamic forces per unit q (module docstring): Q = q A_s q_m +
-    (q / V) A_d q_m_dot on the modes, R_s, R_d (6, n_mode) on the rigid body
-    [Fx, Fy, Fz, L, M, N] about the body origin; added_mass the fluid's modal added mass
-    per unit density (rho (k2 - k1) int S phi phi dx / rho)."""
-
-    A_s: np.ndarray
-    A_d: np.ndarray
-    R_s: np.ndarray
-    R_d: np.ndarray
-    added_mass_per_rho: np.ndarray
-
-
-def generalized_forces(hull: Hull, g: dict[str, np.ndarray], munk_k: float = 0.0
-                       ) -> Generalized:
-    """The generalised aerodynamic matrices of the strip model with factor g[plane](x)."""
-    w = hull.weights
-    x = np.asarray(hull.x, float)
-    S = np.asarray(hull.S, float)[:, None]
-    n = hull.n_modes
-    A_s, A_d = np.zeros((n, n)), np.zeros((n, n))
-    R_s, R_d = np.zeros((6, n)), np.zeros((6, n))
-    Ma = np.zeros((n, n))
-    for p in PLANES:
-        phi = np.asarray(hull.phi[p], float)
-        slope = np.asarray(hull.slope[p], float)
-        gp = np.asarray(g[p], float)[:, None]
-        fs = -2.0 * gp * _ddx(hull, S * slope)           # per q, per unit q_m (N/m / Pa)
-        fd = 2.0 * gp * (S * slope + _ddx(hull, S * phi))  # per q / V, per unit q_m_dot
-        A_s += phi.T @ (w[:, None] * fs)
-        A_d += phi.T @ (w[:, None] * fd)
-        Ma += munk_k * phi.T @ (w[:, None] * S * phi)
-        k = 1 if p == "y" else 2
-        R_s[k] += w @ fs
-        R_d[k] += w @ fd
-        arm = x if p == "y" else -x  # N = x Fy, M = -x Fz
-        R_s[5 if p == "y" else 4] += (w * arm) @ fs
-        R_d[5 if p == "y" else 4] += (w * arm) @ fd
-    return Generalized(A_s=A_s, A_d=A_d, R_s=R_s, R_d=R_d, added_mass_per_rho=Ma)
 
 
 # --- the open-loop sweep --------------------------------------------------------------
@@ -390,40 +137,45 @@ def static_divergence(K, A_s) -> float:
 # --- the linearised loops of the cases (per controller) ---------------------------------
 
 
-def coupling_matrix(op, gen: Generalized, rho: float) -> np.ndarray:
+def coupling_matrix(op, gen: Generalized, rho: float, x: np.ndarray) -> np.ndarray:
     """dA: the coupling's change of the plant Jacobian (pipeline.analysis.model's z layout)
-    at the operating point's speed: the generalised forces of the deformation (q A_s,
-    (q / V) A_d on the modes; R_s, R_d on the rigid body) through the inverse of the plant's
-    mass matrix."""
+    about the plant state x (pipeline.core.layout; calm air): the generalised forces of the
+    deformation, q A_s q_m + (q / V) A_d q_m_dot on the modes and R_s, R_d on the rigid body
+    (the plant's ``aeroelastic: {coupling: true}``), through the inverse of the plant's
+    mass matrix; their derivatives in the modal states and, through q = rho V^2 / 2 and
+    V = |v|, in the body velocity (the trim's elastic offset makes those non-zero)."""
     from ..core.codes import N_RIGID
+    from ..core.layout import MODES, VEL
 
     nq = op.nq
     n = N_RIGID + nq
-    V = float(op.speed)
-    qd = 0.5 * rho * V * V
+    x = np.asarray(x, float)
+    v = x[VEL:VEL + 3]
+    V = float(np.linalg.norm(v))
+    if not V > 0:
+        return np.zeros((2 * n, 2 * n))
+    qm, qr = x[MODES:MODES + nq], x[MODES + nq:MODES + 2 * nq]
     Msys = np.asarray(op.plant.inertia.M, float)
-    Fs = np.vstack([gen.R_s, gen.A_s]) * qd
-    Fd = np.vstack([gen.R_d, gen.A_d]) * (0.5 * rho * V)  # q / V
+    Fs = np.vstack([gen.R_s, gen.A_s])
+    Fd = np.vstack([gen.R_d, gen.A_d])
     dA = np.zeros((2 * n, 2 * n))
-    dA[n:, N_RIGID:n] = np.linalg.solve(Msys, Fs)
-    dA[n:, n + N_RIGID:] = np.linalg.solve(Msys, Fd)
+    dA[n:, N_RIGID:n] = np.linalg.solve(Msys, 0.5 * rho * V * V * Fs)
+    dA[n:, n + N_RIGID:] = np.linalg.solve(Msys, 0.5 * rho * V * Fd)  # q / V
+    for i in range(3):  # d(q)/dv_i = rho v_i, d(q / V)/dv_i = rho v_i / (2 V)
+        dF = rho * v[i] * (Fs @ qm) + 0.5 * rho * v[i] / V * (Fd @ qr)
+        dA[n:, n + i] += np.linalg.solve(Msys, dF)
     return dA
 
 
-def elastic_growth(lm, dA: np.ndarray | None) -> tuple[float, complex]:
+def elastic_growth(lm, dA: np.ndarray | None = None) -> tuple[float, complex]:
     """(the largest growth rate (1/s) of the sampled closed loop's elastic eigenvalues,
     that eigenvalue (discrete)) with the plant's Jacobian plus dA (None: as linearised).
     An eigenvalue is elastic when the modal states (coordinates and rates) carry more than
     half of its participation."""
     from ..core.codes import N_RIGID
-    from .linear import SampledLoop, zoh
     from .rigid_modes import participation
 
-    loop = lm.loop
-    if dA is not None:
-        Ad, Bd = zoh(lm.A + dA, lm.B, loop.Ts)
-        loop = SampledLoop(Ad=Ad, Bd=Bd, Kx=loop.Kx, Kc=loop.Kc, Hx=loop.Hx, Hc=loop.Hc,
-                           Ts=loop.Ts)
+    loop = _coupled_loop(lm, dA)
     Acl = loop.closed_loop()
     nq = lm.op.nq
     n = N_RIGID + nq
@@ -440,6 +192,35 @@ def elastic_growth(lm, dA: np.ndarray | None) -> tuple[float, complex]:
     g = np.log(np.maximum(np.abs(lam), 1e-300)) / loop.Ts
     k = int(np.argmax(np.where(el, g, -np.inf)))
     return float(g[k]), complex(lam[k])
+
+
+def _coupled_loop(lm, dA: np.ndarray | None):
+    """The sampled loop of lm with the plant's Jacobian plus dA (None: lm's own)."""
+    from .linear import SampledLoop, zoh
+
+    loop = lm.loop
+    if dA is None:
+        return loop
+    Ad, Bd = zoh(lm.A + dA, lm.B, loop.Ts)
+    return SampledLoop(Ad=Ad, Bd=Bd, Kx=loop.Kx, Kc=loop.Kc, Hx=loop.Hx, Hc=loop.Hc,
+                       Ts=loop.Ts)
+
+
+def dominant_mode(lm, dA: np.ndarray | None = None) -> int:
+    """The mode (index) whose coordinate and rate carry most of the participation of the
+    loop's (plus dA) fastest-growing elastic eigenvalue."""
+    from ..core.codes import N_RIGID
+    from .rigid_modes import participation
+
+    nq = lm.op.nq
+    n = N_RIGID + nq
+    lam, P = participation(_coupled_loop(lm, dA).closed_loop())
+    idx = [*range(N_RIGID, n), *range(n + N_RIGID, 2 * n)]
+    share = P[idx].sum(axis=0)
+    g = np.where(share > 0.5, np.abs(lam), -np.inf)
+    k = int(np.argmax(g))
+    per_mode = P[idx[:nq], k] + P[idx[nq:], k]
+    return int(np.argmax(per_mode))
 
 
 # --- the table analysis/aeroelastic.parquet ---------------------------------------------
@@ -459,14 +240,14 @@ COLUMNS = ["controller", "case", "analysis", "status",
            "searched_q_max_Pa", "searched_speed_max_m_s", "mach_max",
            "case_speed_m_s", "elastic_growth_uncoupled_1_s", "elastic_growth_coupled_1_s",
            "elastic_growth_uncoupled_at_searched_max_1_s",
-           "elastic_growth_coupled_at_searched_max_1_s",
-           "nonlinear_check", "calibration_g_fore_z", "calibration_g_aft_z",
+           "elastic_growth_coupled_at_searched_max_1_s", "elastic_growth_coupled_direct_1_s",
+           "nonlinear_check", "nonlinear_growth_below_1_s", "nonlinear_growth_above_1_s",
+           "nonlinear_agrees", "calibration_g_fore_z", "calibration_g_aft_z",
            "calibration_g_fore_y", "calibration_g_aft_y", "calibration_residual_z",
            "calibration_residual_y", "munk_k2_minus_k1", "crossflow_eta_cdc_z",
            "added_modal_mass_ratio_max", "note"]
 
-NONLINEAR_NOT_RUN = ("not run: the coupling is in the linear model only (the simulated "
-                     "plant, pipeline.sim.forces, does not carry it)")
+NONLINEAR_NOT_RUN = "not run: no crossing below q_max to check"
 
 
 def q_limit(vehicle, mach_max: float) -> tuple[float, float, float]:
@@ -478,15 +259,6 @@ def q_limit(vehicle, mach_max: float) -> tuple[float, float, float]:
     T = float(atm.temperature_K) if atm.temperature_K else 288.15
     v_max = mach_max * math.sqrt(GAMMA_AIR * R_AIR * T)
     return rho, 0.5 * rho * v_max ** 2, v_max
-
-
-def model_of(basis, table) -> tuple[Hull, Calibration, Generalized]:
-    """The dataset's strip model: its hull, calibration and generalised forces."""
-    hull = hull_of(basis)
-    k = float(basis.attrs.get("lamb_k2", math.nan)) - float(basis.attrs.get("lamb_k1", 0.0))
-    cal = calibrate(hull, table, k)
-    g = {p: factor_profile(hull, cal.g_fore[p], cal.g_aft[p]) for p in PLANES}
-    return hull, cal, generalized_forces(hull, g, k if math.isfinite(k) else 0.0)
 
 
 def representative_cases(cases: dict[str, dict]) -> dict[str, str]:
@@ -501,10 +273,46 @@ def representative_cases(cases: dict[str, dict]) -> dict[str, str]:
     return out
 
 
-def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache, speeds):
+CHECK_BAND = 0.05
+"""The nonlinear check flies the case at (1 -+ CHECK_BAND) times the predicted speed."""
+CHECK_DURATION_S = 30.0
+"""Length of each nonlinear check run (s)."""
+
+
+def nonlinear_check(vehicle, table, basis, case, v_pred: float, mode: str,
+                    freq_hz: float) -> dict:
+    """Fly ``case`` (the coupling on) just below and just above the predicted crossing speed
+    and fit the growth rate of the mode's envelope (pipeline.analysis.predictions'
+    envelope_growth): the prediction holds when it is negative below and positive above.
+    Returns the row's nonlinear_* entries."""
+    from ..sim.simulate import simulate
+    from . import model as mdl
+    from .predictions import channel_signal, envelope_growth
+
+    out, runs = {}, []
+    for side, f in (("below", 1 - CHECK_BAND), ("above", 1 + CHECK_BAND)):
+        c = mdl.case_at_speed(case, f * v_pred).replace(duration_s=CHECK_DURATION_S)
+        ds = simulate(vehicle, table, basis, c, name=f"aeroelastic_check_{side}").to_xarray()
+        t, y, _ = channel_signal(ds, mode)
+        g, _ = envelope_growth(t, y, freq_hz, oscillatory=freq_hz > 0)
+        st = str(ds.attrs.get("status", "ok"))
+        out[f"nonlinear_growth_{side}_1_s"] = g
+        runs.append(f"{f * v_pred:.4g} m/s: {mode} growth {g:.3g} 1/s"
+                    + ("" if st == "ok" else f" (the run stopped: {st})"))
+    gb, ga = out["nonlinear_growth_below_1_s"], out["nonlinear_growth_above_1_s"]
+    ok = bool(gb < 0 < ga)
+    out["nonlinear_agrees"] = ok
+    out["nonlinear_check"] = (("agrees" if ok else "does not agree")
+                              + f" (growth changes sign within {100 * CHECK_BAND:.0f} %: "
+                              + ("yes" if ok else "no") + "): " + "; ".join(runs))
+    return out
+
+
+def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache, speeds,
+              check=True):
     """The row of one case's linearised loop: the first speed up to v_max where an elastic
     eigenvalue of the coupled loop grows (module docstring)."""
-    from ..options import CaseOptions
+    from ..options import AeroelasticOptions, CaseOptions
     from . import model as mdl
     from .case import case_speed
 
@@ -513,19 +321,26 @@ def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache
     grid = sorted({float(s) for s in speeds if 0 < s <= v_max} | {own}
                   | {float(s) for s in np.geomspace(max(own, 1.0), v_max, SPEED_POINTS)})
     evals: dict[float, tuple[float, float, complex]] = {}
+    modes_at: dict[float, str] = {}
+
+    co_on = co.replace(aeroelastic=AeroelasticOptions(coupling=True))
 
     def at(v):
+        """(growth off, growth on, the eigenvalue on) at v: the loop linearised once, the
+        coupling's dA (:func:`coupling_matrix`) added at the same equilibrium."""
         if v not in evals:
             op = mdl.operating_point(vehicle, table, basis, co, v, "redesign", cache)
             lm = mdl.linearize(op)
-            g_off, _ = elastic_growth(lm, None)
-            g_on, lam = elastic_growth(lm, coupling_matrix(op, gen, rho))
+            g_off, _ = elastic_growth(lm)
+            dA = coupling_matrix(op, gen, rho, mdl.x_of(op, lm.eq.e, mdl.T_LIN))
+            g_on, lam = elastic_growth(lm, dA)
             evals[v] = (g_off, g_on, lam)
+            modes_at[v] = op.modes[dominant_mode(lm, dA)] if op.nq else ""
         return evals[v]
 
     row = {"controller": str(co.controller), "case": name, "analysis": "linearised_loop",
            "case_speed_m_s": own, "nonlinear_check": NONLINEAR_NOT_RUN}
-    searched, fail, done = math.nan, "", []
+    searched, fail, done, notes = math.nan, "", [], []
     for v in grid:  # every speed (about 0.1 s each): the growths along the whole range
         try:
             at(v)
@@ -534,13 +349,18 @@ def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache
             break
         searched = v
         done.append(v)
+    try:  # the coupled plant linearised directly at the case's own speed (its own trim)
+        op = mdl.operating_point(vehicle, table, basis, co_on, own, "redesign", cache)
+        row["elastic_growth_coupled_direct_1_s"] = elastic_growth(mdl.linearize(op))[0]
+    except (NumericalError, np.linalg.LinAlgError, ValueError, ArithmeticError) as e:
+        notes.append(f"the coupled plant's own linearisation fails at {own:.4g} m/s ({e})")
     for k, v in (("", own), ("_at_searched_max", searched)):
         if v in evals:
             row[f"elastic_growth_uncoupled{k}_1_s"] = evals[v][0]
             row[f"elastic_growth_coupled{k}_1_s"] = evals[v][1]
     row["searched_speed_max_m_s"] = searched
     row["searched_q_max_Pa"] = 0.5 * rho * searched ** 2 if searched == searched else math.nan
-    notes = [fail] if fail else []
+    notes += [fail] if fail else []
 
     def crossing(j):
         """The first speed where the loop's elastic growth (j = 0: coupling off, 1: on)
@@ -559,7 +379,7 @@ def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache
             except (NumericalError, np.linalg.LinAlgError, ValueError, ArithmeticError):
                 break
             lo, hi = (mid, hi) if g <= neutral else (lo, mid)
-        return (0.5 * (lo + hi), evals[hi][2] if j else None), bool(on and on[0])
+        return (0.5 * (lo + hi), evals[hi][2], hi), bool(on and on[0])
 
     (c_on, low_on), (c_off, low_off) = crossing(1), crossing(0)
     row["uncoupled_crossing_speed_m_s"] = c_off[0] if c_off else math.nan
@@ -569,18 +389,28 @@ def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache
         notes.append(f"with the coupling off an elastic eigenvalue grows already at "
                      f"{grid[0]:.4g} m/s")
     if c_on is not None:
-        v, lam = c_on
+        v, lam, v_hi = c_on
         kind = "divergence" if abs(np.angle(lam)) < 1e-6 else "flutter"
         row[f"{kind}_speed_m_s"] = v
         row[f"{kind}_q_Pa"] = 0.5 * rho * v * v
         row[f"{kind}_status"] = "found"
         if kind == "flutter":
             row["flutter_frequency_hz"] = abs(float(np.angle(lam))) / (2 * math.pi * co.Ts_s)
-        off = (f"the loop without the coupling crosses at {c_off[0]:.4g} m/s"
-               f" ({100 * (v / c_off[0] - 1):+.2g} %): the loop's own crossing, moved by "
-               "the coupling" if c_off else "the loop without the coupling does not cross:"
-               " the coupling's")
+        if c_off is None:
+            off = "the loop without the coupling does not cross: the coupling's crossing"
+        else:
+            d = v / c_off[0] - 1
+            off = (f"the loop without the coupling crosses at {c_off[0]:.4g} m/s "
+                   f"({100 * d:+.2g} %): the loop's own crossing, "
+                   + ("moved by the coupling" if abs(d) > 1e-3 else "the coupling does not "
+                      "move it"))
         row["status"] = f"{kind} at {v:.4g} m/s (q = {0.5 * rho * v * v:.4g} Pa); {off}"
+        if check:
+            try:
+                row.update(nonlinear_check(vehicle, table, basis, co_on, v, modes_at[v_hi],
+                                           row.get("flutter_frequency_hz", 0.0)))
+            except (NumericalError, np.linalg.LinAlgError, ValueError, ArithmeticError) as e:
+                row["nonlinear_check"] = f"failed: {e}"
     elif low_on:
         row["status"] = (f"an elastic eigenvalue grows from the lowest searched speed, "
                          f"{grid[0]:.4g} m/s ({'also' if low_off else 'not'} with the "
@@ -596,11 +426,12 @@ def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache
 
 
 def aeroelastic(vehicle, table, basis, cases: dict[str, dict], speeds, mach_max: float,
-                neutral: float) -> tuple[pd.DataFrame, dict]:
+                neutral: float, check: bool = True) -> tuple[pd.DataFrame, dict]:
     """The table ``analysis/aeroelastic.parquet`` and a summary for the log: the restrained
     modes' divergence and flutter (row ``open_loop`` / ``restrained_modes``), then per
     controller of ``cases`` its representative case's linearised loop with the coupling
-    (module docstring). Every row carries the calibration."""
+    (module docstring), its crossing flown just below and above (``check``: the nonlinear
+    check). Every row carries the calibration."""
 
     rho, q_max, v_max = q_limit(vehicle, mach_max)
     _, cal, gen = model_of(basis, table)
@@ -638,7 +469,7 @@ def aeroelastic(vehicle, table, basis, cases: dict[str, dict], speeds, mach_max:
     for ctrl, name in sorted(representative_cases(cases).items()):
         try:
             r = _loop_row(vehicle, table, basis, name, cases[name], gen, rho, v_max, neutral,
-                          cache, speeds)
+                          cache, speeds, check)
         except (NumericalError, np.linalg.LinAlgError, ValueError, ArithmeticError) as e:
             r = {"controller": ctrl, "case": name, "analysis": "linearised_loop",
                  "status": f"failed: {e}", "nonlinear_check": NONLINEAR_NOT_RUN}

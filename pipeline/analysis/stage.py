@@ -152,3 +152,37 @@ def run_rigid_modes(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str
                       dataset=up.get("dataset", vehicle.name),
                       dataset_sha256=up.get("dataset_sha256"))
     return write_parquet(df, out, meta)
+
+
+def run_aeroelastic(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str, dict],
+                    options: dict | None, out: str | Path) -> Path:
+    """``analysis/aeroelastic.parquet``: the divergence and flutter dynamic pressures and
+    speeds of the quasi-steady aeroelastic coupling, the restrained modes' and per
+    controller of ``cases`` its representative case's loop (pipeline.analysis.aeroelastic;
+    docs/analysis.md)."""
+    from ..io import write_parquet
+    from .aeroelastic import aeroelastic
+
+    opts = AnalysisOptions.from_dict(options)
+    vehicle, table, basis = load_inputs(ingest_dir, fit_dir)
+    up = json.loads(table.attrs.get("pipeline_provenance", "{}"))
+    t0 = time.perf_counter()
+    df, s = aeroelastic(vehicle, table, basis, cases, opts.speeds_m_s,
+                        opts.aeroelastic_mach_max, opts.neutral_growth_1_s,
+                        opts.aeroelastic_nonlinear_check)
+    cal = s["calibration"]
+    log.info("aeroelastic: strip model g_fore/g_aft z %.4g/%.4g, y %.4g/%.4g (k2 - k1 = "
+             "%.4g), calibration residual z %.2g, y %.2g; searched to q = %.4g Pa "
+             "(%.4g m/s, Mach %g); det(K - q A_s) = 0 at %.4g Pa", cal.g_fore["z"],
+             cal.g_aft["z"], cal.g_fore["y"], cal.g_aft["y"], cal.munk_k, cal.residual["z"],
+             cal.residual["y"], s["q_max"], s["v_max"], opts.aeroelastic_mach_max,
+             s["q_static"])
+    for r in df.itertuples():
+        log.info("aeroelastic %s %s: %s", r.controller, r.case or r.analysis, r.status)
+    log.info("aeroelastic stage: %.1f s", time.perf_counter() - t0)
+    meta = provenance("analysis", **input_record(input_files(ingest_dir, fit_dir),
+                                                 Path(out).parent),
+                      analysis=opts.__dict__, cases=sorted(cases),
+                      dataset=up.get("dataset", vehicle.name),
+                      dataset_sha256=up.get("dataset_sha256"))
+    return write_parquet(df, out, meta)

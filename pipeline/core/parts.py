@@ -33,10 +33,13 @@ Structure = namedtuple("Structure", ["K", "C"])
 """Generalised stiffness K and damping C (nq, nq): F_S = -K q - C q_dot."""
 
 Aero = namedtuple("Aero", ["on", "rho", "S", "l", "V", "alpha", "beta", "table", "st_x",
-                           "phi_st"])
+                           "phi_st", "ae_on", "ae_Fs", "ae_Fd"])
 """on (0/1); density rho (kg/m^3), reference area S (m^2) and length l (m); the tabulated
 coefficients over the axes V (m/s), alpha, beta (rad): table (nV, na, nb, 6); the hull
-stations st_x (ns, m) and the axis shapes there phi_st (ns, 3, nq) for Q_A."""
+stations st_x (ns, m) and the axis shapes there phi_st (ns, 3, nq) for Q_A; ae_on (0/1):
+the quasi-steady aeroelastic coupling (pipeline.analysis.aeroelastic), the generalised
+forces of the deformation q_dyn ae_Fs q + (q_dyn / V) ae_Fd q_dot ((6 + nq, nq) each, on
+the rigid body and the modes; zero and unread when ae_on is 0)."""
 
 Mounts = namedtuple("Mounts", ["r", "phi", "slope", "model"])
 """The propeller mounts: positions r (n_prop, 3, m, body), shapes phi (n_prop, 3, nq,

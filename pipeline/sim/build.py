@@ -284,7 +284,8 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
         structure=Structure(K=_c(K), C=_c(Cm)),
         aero=Aero(on=1 if opts.aero else 0, rho=float(atm.density_kg_m3),
                     S=float(ref.area_m2), l=float(ref.length_m), V=fast.V, alpha=fast.alpha,
-                    beta=fast.beta, table=fast.values, st_x=_c(st_x), phi_st=_c(phi_st)),
+                    beta=fast.beta, table=fast.values, st_x=_c(st_x), phi_st=_c(phi_st),
+                    ae_on=0, ae_Fs=np.zeros((n, nq)), ae_Fd=np.zeros((n, nq))),
         mounts=Mounts(r=_c(vehicle.propeller_positions()), phi=phi, slope=slope,
                         model=int(opts.thrust_model.code)),
         wind=Wind(t=_c(wind_t), v=_c(np.asarray(wind_v).reshape(-1, 3))),
@@ -316,6 +317,23 @@ def with_truth(plant: Plant, basis: xr.Dataset, vehicle: Vehicle, opts: PlantOpt
     F[1] += float(truth.side_force_N)
     return plant._replace(inertia=inertia, aero=aero,
                           fault=plant.fault._replace(F=_c(F)))
+
+
+def with_coupling(plant: Plant, basis: xr.Dataset, table: xr.Dataset) -> Plant:
+    """The plant with the quasi-steady aeroelastic coupling (case option ``aeroelastic:
+    {coupling: true}``; pipeline.analysis.aeroelastic, docs/analysis.md): the generalised
+    aerodynamic forces of the deformation on the modes and the rigid body, added to the
+    plant's truth only (the controller's model, its design and its trim do not know them).
+    A rigid plant (no modes) is returned as it is."""
+    from ..strip import model_of as strip_model
+
+    nq = plant.structure.K.shape[0]
+    if not nq:
+        return plant
+    _, _, gen = strip_model(basis, table)
+    Fs = np.vstack([gen.R_s, gen.A_s])
+    Fd = np.vstack([gen.R_d, gen.A_d])
+    return plant._replace(aero=plant.aero._replace(ae_on=1, ae_Fs=_c(Fs), ae_Fd=_c(Fd)))
 
 
 def model_of(plant: Plant, vehicle: Vehicle, basis: xr.Dataset, shapes: MountShapes,

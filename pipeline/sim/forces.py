@@ -185,7 +185,9 @@ def aerodynamic_into(aero, wind, x, R, t, nq, ps, F):
     """F_A (MODEL.md §3): q_dyn S [cx cy cz], q_dyn S l [cl cm cn] from the table at the
     air-relative (V, alpha, beta), alpha = atan2(w_r, u_r), beta = asin(v_r / V); the
     resultant at the centre of pressure on the hull axis, x_cp = (-M Fz + N Fy) / (Fy^2 +
-    Fz^2) clamped to the hull, Q_A = phi_axis(x_cp)^T [Fx Fy Fz]. The wrench goes into
+    Fz^2) clamped to the hull, Q_A = phi_axis(x_cp)^T [Fx Fy Fz]; with the aeroelastic
+    coupling on (aero.ae_on), the deformation's loads q_dyn ae_Fs q + (q_dyn / V) ae_Fd q_dot
+    on the rigid body and the modes besides (x_cp is the table's). The wrench goes into
     ps.wa and Q_A into ps.Qa as well; returns (V, alpha, beta, x_cp)."""
     w = ps.wa
     Q = ps.Qa
@@ -228,6 +230,17 @@ def aerodynamic_into(aero, wind, x, R, t, nq, ps, F):
         for a in range(3):
             acc += w[a] * (phi_st[k, a, j] * (1 - f) + phi_st[k + 1, a, j] * f)
         Q[j] = acc
+    if aero.ae_on != 0:  # the deformation's loads (pipeline.analysis.aeroelastic); V > 0
+        qv = qd / V
+        Fs, Fd = aero.ae_Fs, aero.ae_Fd
+        for i in range(N_RIGID + nq):
+            acc = 0.0
+            for j in range(nq):
+                acc += qd * Fs[i, j] * x[MODES + j] + qv * Fd[i, j] * x[MODES + nq + j]
+            if i < N_RIGID:
+                w[i] += acc
+            else:
+                Q[i - N_RIGID] += acc
     for a in range(N_RIGID):
         F[a] += w[a]
     for j in range(nq):

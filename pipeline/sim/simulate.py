@@ -52,6 +52,7 @@ from .build import (
     model_of,
     shares_forces,
     trim_thrust,
+    with_coupling,
     with_truth,
 )
 from .loop import ALLOCATION, NUMERICAL, OK, STATUS, History, drive, drive_segments
@@ -142,6 +143,8 @@ def prepare(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseOp
     # nominal plant: rc.truth, the robustness studies)
     model = model_of(plant, vehicle, basis, rc.model_mount_shapes, rc.model_thrust_model)
     plant = with_truth(plant, basis, vehicle, rc.plant, rc.truth)
+    if rc.aeroelastic.coupling:
+        plant = with_coupling(plant, basis, table)
     designs = design = None
     nq = plant.structure.K.shape[0]
     mpcs = None

@@ -81,6 +81,39 @@ rule rigid_modes:
         "--out {output:q}"
 
 
+rule aeroelastic:
+    """Divergence and flutter of the quasi-steady aeroelastic coupling (slender-body strip
+    model calibrated to the table): the restrained modes and each controller's loop
+    (docs/analysis.md)."""
+    input:
+        vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
+        table=f"{PROCESSED}/{{dataset}}/fit/aero_table.nc",
+        basis=f"{PROCESSED}/{{dataset}}/fit/modal_basis.nc",
+        compiled=f"{PROCESSED}/{{dataset}}/sim/.compiled.json",
+    output:
+        f"{PROCESSED}/{{dataset}}/analysis/aeroelastic.parquet",
+    log:
+        f"{LOGS}/{{dataset}}/aeroelastic.log",
+    conda:
+        "../envs/pipeline.yaml"
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        code=code("aeroelastic"),
+        ingest=stage_dir("ingest"),
+        fit=stage_dir("fit"),
+        cases=lambda wc: analysis_cases_json(wc.dataset),
+        options=lambda wc: analysis_json(wc.dataset),
+    message:
+        "aeroelastic {wildcards}"
+    shell:
+        "OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 "
+        "python -m pipeline --log {log:q} aeroelastic --ingest-dir {params.ingest:q} "
+        "--fit-dir {params.fit:q} --cases {params.cases:q} --options {params.options:q} "
+        "--out {output:q}"
+
+
 rule analysis_report:
     """The linear predictions beside the nonlinear runs (predictions.parquet and its report
     page) and the analysis figures."""

@@ -310,6 +310,7 @@ def analysis_targets(dataset):
         *analysis_files(dataset),
         f"{PROCESSED}/{dataset}/analysis/predictions.parquet",
         f"{PROCESSED}/{dataset}/analysis/rigid_modes.parquet",
+        f"{PROCESSED}/{dataset}/analysis/aeroelastic.parquet",
         f"{PROCESSED}/{dataset}/report/predictions.html",
         *[f"{PROCESSED}/{dataset}/figures/{f}" for f in ANALYSIS_FIGURES],
     ]

@@ -245,6 +245,12 @@ properties:
             notch_q: {type: number, exclusiveMinimum: 0, maximum: 100, description: "the notches' quality factor f / bandwidth"}
             rolloff_hz: {type: [number, "null"], exclusiveMinimum: 0, description: "a second-order Butterworth low-pass at this frequency (Hz); null: none"}
             separation: {type: [number, "null"], minimum: 1, description: "the frequency-separation rule: every rigid-body rate gain K_D capped at the first free-free elastic angular frequency over this factor; null: the gains as configured"}
+        aeroelastic:
+          type: object
+          additionalProperties: false
+          description: "the quasi-steady aeroelastic coupling (docs/analysis.md, Aeroelastic coupling, divergence and flutter): the slender-body strip model's generalised aerodynamic forces of the deformation added to the plant's truth; off (the default) is today's plant"
+          properties:
+            coupling: {type: boolean, description: "add the deformation's aerodynamic loads (stiffness, damping, rigid-body reaction) to the plant"}
         truth:
           type: object
           additionalProperties: false
@@ -598,6 +604,19 @@ properties:
         type: number
         minimum: 0
         maximum: 1
+      aeroelastic_mach_max:
+        description: >
+          the divergence and flutter search (analysis/aeroelastic.parquet) up to the dynamic
+          pressure of this Mach number at the dataset's temperature: the incompressible
+          quasi-steady strip model's limit (1)
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.8
+      aeroelastic_nonlinear_check:
+        description: >
+          fly each linearised loop's predicted divergence or flutter speed just below and just
+          above it (5 %) with the coupling on: does the run's growth change sign?
+        type: boolean
       key_cases:
         description: cases the Campbell and singular-value figures show (those configured)
         type: array
