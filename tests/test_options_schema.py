@@ -38,6 +38,7 @@ BLOCKS: dict[str, type] = {
     "cases.*.actuators": opt.ActuatorOptions,
     "cases.*.truth": opt.TruthOptions,
     "cases.*.structural_filter": opt.FilterOptions,
+    "cases.*.aeroelastic": opt.AeroelasticOptions,
     "recordings": opt.RecordingOptions,
     "sim_output": opt.SimOutputOptions,
     "sweeps.*": opt.SweepOptions,

@@ -248,7 +248,7 @@ properties:
         aeroelastic:
           type: object
           additionalProperties: false
-          description: "the quasi-steady aeroelastic coupling (docs/analysis.md, Aeroelastic coupling, divergence and flutter): the slender-body strip model's generalised aerodynamic forces of the deformation added to the plant's truth; off (the default) is today's plant"
+          description: "the quasi-steady aeroelastic coupling (docs/analysis.md, Aeroelastic coupling, divergence and flutter): the slender-body strip model's generalised aerodynamic forces of the deformation added to the plant's truth; off is today's plant (default: see pipeline/options.py)"
           properties:
             coupling: {type: boolean, description: "add the deformation's aerodynamic loads (stiffness, damping, rigid-body reaction) to the plant"}
         truth:
