@@ -421,6 +421,9 @@ def _loop_row(vehicle, table, basis, name, case, gen, rho, v_max, neutral, cache
         row["status"] = "none below q_max"
         if fail:
             row["status"] = f"none below {row['searched_q_max_Pa']:.4g} Pa (trim limit)"
+        if c_off is not None:
+            row["status"] += (f" (without the coupling the loop crosses at {c_off[0]:.4g} m/s:"
+                              " the coupling removes that crossing)")
     row["note"] = "; ".join(notes)
     return row
 
