@@ -50,6 +50,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InputError
+
+BASIS = "fit/modal_basis.nc"
+TABLE = "fit/aero_table.nc"
+
 PLANES = ("y", "z")
 """The crossflow planes: lateral (side force, yaw) and vertical (lift, pitch)."""
 SMALL_INCIDENCE_RAD = 0.53
@@ -71,18 +76,21 @@ class Hull:
     def __post_init__(self):
         x, S = np.asarray(self.x, float), np.asarray(self.S, float)
         if x.ndim != 1 or x.size < 3 or S.shape != x.shape:
-            raise ValueError(f"hull stations: x {x.shape} and S {S.shape} must be equal "
-                             "1-D arrays of at least 3 stations")
+            raise InputError(f"hull stations: x {x.shape} and S {S.shape} must be equal "
+                             "1-D arrays of at least 3 stations", BASIS, column="station_x")
         if not np.all(np.diff(x) > 0):
-            raise ValueError("hull stations: station_x must increase strictly (tail to nose)")
+            raise InputError("hull stations: station_x must increase strictly (tail to nose)",
+                             BASIS, column="station_x")
         if not (np.all(np.isfinite(S)) and np.all(S >= 0) and S.max() > 0):
-            raise ValueError("hull stations: section_area must be finite, >= 0 and not all 0")
+            raise InputError("hull stations: section_area must be finite, >= 0 and not all 0",
+                             BASIS, column="section_area")
         for p in PLANES:
             for name, a in (("phi", self.phi[p]), ("slope", self.slope[p])):
                 a = np.asarray(a, float)
                 if a.ndim != 2 or a.shape[0] != x.size or not np.all(np.isfinite(a)):
-                    raise ValueError(f"hull stations: {name}_{p} must be finite "
-                                     f"(n_station={x.size}, n_mode), got {a.shape}")
+                    raise InputError(f"hull stations: {name}_{p} must be finite "
+                                     f"(n_station={x.size}, n_mode), got {a.shape}", BASIS,
+                                     column=f"{name}_station")
 
     @property
     def n_modes(self) -> int:
@@ -112,8 +120,8 @@ def hull_of(basis) -> Hull:
     phi_station, slope_station)."""
     for v in ("station_x", "section_area", "phi_station", "slope_station"):
         if v not in basis:
-            raise ValueError(f"fit/modal_basis.nc has no {v}; expected the hull stations "
-                             "written by the fit (rerun the fit stage)")
+            raise InputError(f"no {v}; expected the hull stations the fit writes", BASIS,
+                             column=v, hint="rerun the fit stage")
     x = np.asarray(basis["station_x"].values, float)
     order = np.argsort(x)
     ph = basis["phi_station"].transpose("station", "axis", "mode")
@@ -168,12 +176,14 @@ def table_slopes(table, plane: str, max_incidence: float = SMALL_INCIDENCE_RAD):
         inc, other, names = "beta", "alpha", ("cy", "cn")
     for n in (*names, "V", inc, other):
         if n not in table:
-            raise ValueError(f"fit/aero_table.nc has no {n}; expected the fitted table")
+            raise InputError(f"no {n}; expected the fitted table's", TABLE, column=n,
+                             hint="rerun the fit stage")
     a = np.asarray(table[inc].values, float)
     o = np.asarray(table[other].values, float)
     j0 = int(np.argmin(np.abs(o)))
     if abs(o[j0]) > 1e-9:
-        raise ValueError(f"fit/aero_table.nc: no {other} = 0 in its grid; expected one")
+        raise InputError(f"no {other} = 0 in its grid; expected one (the strip model's "
+                         "slopes are taken there)", TABLE, column=other)
     speeds, lin, quad = [], [], []
     for iv, v in enumerate(np.asarray(table["V"].values, float)):
         row_l, row_q, ok = [], [], True
@@ -192,8 +202,9 @@ def table_slopes(table, plane: str, max_incidence: float = SMALL_INCIDENCE_RAD):
             lin.append(row_l)
             quad.append(row_q)
     if not speeds:
-        raise ValueError(f"fit/aero_table.nc: no speed with two incidences within "
-                         f"{max_incidence} rad for the {plane} plane's slopes")
+        raise InputError(f"no speed with two incidences within "
+                         f"{max_incidence} rad for the {plane} plane's slopes; expected the "
+                         "FSI grid at two non-zero incidences at least", TABLE, column=inc)
     return np.asarray(speeds), np.asarray(lin), np.asarray(quad)
 
 

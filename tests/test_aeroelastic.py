@@ -224,3 +224,40 @@ def test_the_table_names_divergence_and_flutter_and_says_none_honestly(reference
         rel=1e-3)
     assert r.divergence_q_static_Pa > r.searched_q_max_Pa
     assert df.iloc[1].searched_speed_max_m_s > 5.0
+
+
+def test_a_basis_without_hull_stations_names_the_file_and_the_variable(reference_data):
+    from pipeline.errors import InputError
+
+    _, table, basis = reference_data
+    with pytest.raises(InputError, match=r"fit/modal_basis.nc.*slope_station.*rerun the fit"):
+        model_of(basis.drop_vars("slope_station"), table)
+    with pytest.raises(InputError, match=r"fit/aero_table.nc.*cm"):
+        model_of(basis, table.drop_vars("cm"))
+
+
+def test_the_stage_writes_the_table_with_its_provenance(reference_processed, tmp_path):
+    """``python -m pipeline aeroelastic`` (the rule's command): the parquet with the
+    restrained row and a row per controller, the inputs recorded; the nonlinear check
+    switched off by the analysis option."""
+    import json
+
+    import pandas as pd
+
+    from pipeline.__main__ import main
+    from pipeline.io import read_parquet_meta
+
+    out = tmp_path / "analysis" / "aeroelastic.parquet"
+    cases = {"sec_lqr": {"controller": "lqr", "reference_speed_m_s": 5.0},
+             "open_loop_low": {"controller": "open_loop", "initial_speed_m_s": 5.0}}
+    rc = main(["aeroelastic", "--ingest-dir", str(reference_processed / "ingest"),
+               "--fit-dir", str(reference_processed / "fit"), "--cases", json.dumps(cases),
+               "--options", json.dumps({"speeds_m_s": [5.0],
+                                        "aeroelastic_nonlinear_check": False}),
+               "--out", str(out)])
+    assert rc == 0
+    df = pd.read_parquet(out)
+    assert sorted(df.controller) == ["lqr", "open_loop", "open_loop"]
+    assert df.nonlinear_check.str.startswith("not run").all()
+    meta = read_parquet_meta(out)
+    assert meta["stage"] == "analysis" and meta["cases"] == sorted(cases)

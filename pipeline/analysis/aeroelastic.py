@@ -254,8 +254,13 @@ def q_limit(vehicle, mach_max: float) -> tuple[float, float, float]:
     """(rho, q_max, V_max) of the search: the dataset's density and the dynamic pressure
     at Mach ``mach_max`` at its temperature (the incompressible quasi-steady model's limit;
     ISA 288.15 K when the dataset gives none)."""
+    from ..errors import InputError
+
     atm = vehicle.atmosphere
     rho = float(atm.density_kg_m3)
+    if not (rho > 0 and math.isfinite(rho)):
+        raise InputError(f"density {rho!r}: expected a finite density > 0 (kg/m^3)",
+                         "ingest/vehicle.json", column="atmosphere.density_kg_m3")
     T = float(atm.temperature_K) if atm.temperature_K else 288.15
     v_max = mach_max * math.sqrt(GAMMA_AIR * R_AIR * T)
     return rho, 0.5 * rho * v_max ** 2, v_max
