@@ -261,3 +261,32 @@ def test_the_stage_writes_the_table_with_its_provenance(reference_processed, tmp
     assert df.nonlinear_check.str.startswith("not run").all()
     meta = read_parquet_meta(out)
     assert meta["stage"] == "analysis" and meta["cases"] == sorted(cases)
+
+
+def test_the_kernels_branch_is_off_unless_the_flag_says_on(reference_data):
+    """The compiled right-hand side ignores the coupling's matrices while ae_on is 0 (the
+    default: bit for bit), and with the flag on and zero matrices it is bit for bit the
+    same as off; at zero airspeed the coupled kernel adds nothing (the V > 0 guard)."""
+    from pipeline.sim.build import build_plant, with_coupling
+    from pipeline.sim.plant import rhs
+
+    vehicle, table, basis = reference_data
+    plant, _ = build_plant(vehicle, table, basis)
+    on = with_coupling(plant, basis, table)
+    n = on.aero.ae_Fs.shape[0]
+    rng = np.random.default_rng(28)
+    x = np.zeros(13 + 2 * (n - 6))
+    x[3] = 1.0  # unit quaternion
+    x[7:10] = [5.0, 0.1, 0.2]
+    x[13:] = 0.01 * rng.standard_normal(2 * (n - 6))
+    Tv = np.column_stack([np.full(6, 50.0), np.zeros(6)])
+    off = rhs(plant, 0.0, x, Tv)
+    ignored = plant._replace(aero=on.aero._replace(ae_on=0))
+    zero = plant._replace(aero=on.aero._replace(ae_Fs=0 * on.aero.ae_Fs,
+                                                ae_Fd=0 * on.aero.ae_Fd))
+    assert np.array_equal(rhs(ignored, 0.0, x, Tv), off)
+    assert np.array_equal(rhs(zero, 0.0, x, Tv), off)
+    assert not np.array_equal(rhs(on, 0.0, x, Tv), off)
+    x0 = x.copy()
+    x0[7:10] = 0.0
+    assert np.array_equal(rhs(on, 0.0, x0, Tv), rhs(plant, 0.0, x0, Tv))
