@@ -223,6 +223,7 @@ def test_the_table_names_divergence_and_flutter_and_says_none_honestly(reference
         0.5 * vehicle.atmosphere.density_kg_m3 * (0.3 * math.sqrt(1.4 * 287.05 * 216.65)) ** 2,
         rel=1e-3)
     assert r.divergence_q_static_Pa > r.searched_q_max_Pa
+    assert r.altitude_m == 20000.0 and r.density_kg_m3 == vehicle.atmosphere.density_kg_m3
     assert df.iloc[1].searched_speed_max_m_s > 5.0
 
 

@@ -237,7 +237,8 @@ COLUMNS = ["controller", "case", "analysis", "status",
            "divergence_q_static_Pa", "divergence_speed_static_m_s",
            "flutter_q_Pa", "flutter_speed_m_s", "flutter_frequency_hz", "flutter_status",
            "uncoupled_crossing_speed_m_s",
-           "searched_q_max_Pa", "searched_speed_max_m_s", "mach_max",
+           "searched_q_max_Pa", "searched_speed_max_m_s", "mach_max", "altitude_m",
+           "density_kg_m3",
            "case_speed_m_s", "elastic_growth_uncoupled_1_s", "elastic_growth_coupled_1_s",
            "elastic_growth_uncoupled_at_searched_max_1_s",
            "elastic_growth_coupled_at_searched_max_1_s", "elastic_growth_coupled_direct_1_s",
@@ -446,7 +447,9 @@ def aeroelastic(vehicle, table, basis, cases: dict[str, dict], speeds, mach_max:
     M = np.asarray(basis["generalized_mass"].values, float)
     K = np.asarray(basis["stiffness"].values, float)
     C = np.asarray(basis["damping"].values, float)
-    common = {"mach_max": mach_max, "calibration_g_fore_z": cal.g_fore["z"],
+    alt = getattr(vehicle.atmosphere, "altitude_m", None)
+    common = {"altitude_m": float(alt) if alt is not None else math.nan,
+              "density_kg_m3": rho, "mach_max": mach_max, "calibration_g_fore_z": cal.g_fore["z"],
               "calibration_g_aft_z": cal.g_aft["z"], "calibration_g_fore_y": cal.g_fore["y"],
               "calibration_g_aft_y": cal.g_aft["y"], "calibration_residual_z": cal.residual["z"],
               "calibration_residual_y": cal.residual["y"], "munk_k2_minus_k1": cal.munk_k,
