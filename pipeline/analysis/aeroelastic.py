@@ -32,7 +32,8 @@ from ..errors import NumericalError
 from ..strip import Generalized, model_of
 
 REAL_TOL = 1e-7
-"""An eigenvalue is real when |imag| <= REAL_TOL max(1, |lambda|) (1/s)."""
+"""An eigenvalue is real when |imag| <= REAL_TOL max(s, |lambda|), and grows when its real
+part exceeds REAL_TOL s, s the largest structural |lambda| at q = 0 (1/s)."""
 BISECT_REL = 1e-6
 """The crossing's bisection stops at this relative width of q."""
 
