@@ -82,18 +82,49 @@ cases:
   # a correction never turns a thrust vector through zero, which the 20 deg/s servos
   # cannot), the thrust square to the bias weighted by what the servo turns in 1 s, the
   # law's own thrust allocated (direct: continuous), anti-windup per channel, Bryson
-  # position 2 m and rate 0.1 rad/s (weights chosen on the reference's box and held out
-  # on the other datasets and on drawn vehicles: docs/simulation.md); the actuators of
-  # sec_lqr_actuators
+  # position 2 m and rate 0.1 rad/s, the integral over 15 s bounded at 10 of its
+  # excursions (a 60 N side force held; weights chosen on the reference's box and held
+  # out on the other datasets and on drawn vehicles: docs/simulation.md); the actuators
+  # of sec_lqr_actuators
   sec_robust: {controller: lqr, allocation: direct, feedforward: keep_restoring,
                lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
-                     position_m: 2.0, rate_rad_s: 0.1},
+                     position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
+                     integral_clip: 10.0},
                actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
   sec_robust_rest: {controller: lqr, allocation: direct, feedforward: keep_restoring,
                     initial: rest, guidance: {type: line_of_sight}, duration_s: 500.0,
                     lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
-                          position_m: 2.0, rate_rad_s: 0.1},
+                          position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
+                          integral_clip: 10.0},
                     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  # the robust law against a plant it was not designed on (issue 24 §5): the structure's
+  # inertia and the added mass 20 % heavier or lighter than its model, and a steady 60 N
+  # side force (pipeline.options.TruthOptions; the design, trim and observer keep the
+  # nominal model); the aerodynamic coefficients +-20 %
+  sec_robust_heavy: {controller: lqr, allocation: direct, feedforward: keep_restoring,
+                     lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
+                           position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
+                           integral_clip: 10.0},
+                     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
+                     truth: {mass_scale: 1.2, added_mass_scale: 1.2, side_force_N: 60.0}}
+  sec_robust_light: {controller: lqr, allocation: direct, feedforward: keep_restoring,
+                     lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
+                           position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
+                           integral_clip: 10.0},
+                     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
+                     truth: {mass_scale: 0.8, added_mass_scale: 0.8, side_force_N: 60.0}}
+  sec_robust_aero_high: {controller: lqr, allocation: direct, feedforward: keep_restoring,
+                         lqr: {design_model: residualized, thrust_bias: 0.5,
+                               clip_mode: channel, position_m: 2.0, rate_rad_s: 0.1,
+                               integral_time_s: 15.0, integral_clip: 10.0},
+                         actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
+                         truth: {aero_scale: 1.2}}
+  sec_robust_aero_low: {controller: lqr, allocation: direct, feedforward: keep_restoring,
+                        lqr: {design_model: residualized, thrust_bias: 0.5,
+                              clip_mode: channel, position_m: 2.0, rate_rad_s: 0.1,
+                              integral_time_s: 15.0, integral_clip: 10.0},
+                        actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
+                        truth: {aero_scale: 0.8}}
   # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
   # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: of
   # skyship_b's box 1 m tracked 33/64, 5 m 61/64; the reference's 0/64 either way), the
@@ -173,7 +204,8 @@ sweeps:
 roa:
   n_starts: 8
   n_starts_by_case: {sec_lqr: 64, sec_mpc: 32, sec_mpc_rest: 16, sec_robust: 64,
-                     sec_robust_rest: 32}
+                     sec_robust_rest: 32, sec_robust_heavy: 32, sec_robust_light: 32,
+                     sec_robust_aero_high: 32, sec_robust_aero_low: 32}
   # a start from rest reaches the track first: its last 100 s are those of 500 s
   duration_s_by_case: {sec_robust_rest: 500.0}
   seed: 20261224

@@ -45,6 +45,10 @@ cases:
   sec_mpc_rest: {duration_s: 4.0}
   sec_robust: {duration_s: 4.0}
   sec_robust_rest: {duration_s: 4.0}
+  sec_robust_heavy: {duration_s: 4.0}
+  sec_robust_light: {duration_s: 4.0}
+  sec_robust_aero_high: {duration_s: 4.0}
+  sec_robust_aero_low: {duration_s: 4.0}
   unstable_observer: {controller: sec, observer_gain: 1000.0, duration_s: 4.0}
   long: {controller: open_loop, initial_speed_m_s: 9.0, duration_s: 160.0, substeps: 100}
 sweeps:

@@ -539,6 +539,10 @@ class LQRWeights:
     """the design point: ``equilibrium`` (pipeline.sim.trim: every force and moment
     balanced, the heaviness included) or ``drag`` (equal forward thrust balancing the
     drag, the modes at their static deflection: the earlier, not quite an equilibrium)"""
+    integral_clip: float | None = None
+    """the integral's clip in units of position_m x integral_time_s (None: ``clip``, the
+    same as the position's); conditional integration (held while a propeller saturates) is
+    the anti-windup, this only bounds it"""
     design_model: str = "full"
     """the model the gains are designed on: ``full`` (the rigid body and the modes together:
     the gains may use the rigid-elastic coupling of the attached axes, a stabilisation
@@ -653,9 +657,10 @@ class AeroelasticOptions:
 class TruthOptions:
     """The plant's truth departing from the model the controller was designed on (the
     robustness studies, issue 24 §5): the controller, its design and its trim keep the
-    nominal model; the plant gets these. ``mass_scale`` multiplies the rigid-body inertia
-    (mass and moments of inertia as inertia, the centre of gravity kept; the weight and the
-    buoyancy stay: an error in what the model knows, not a heavier vehicle),
+    nominal model; the plant gets these. ``mass_scale`` multiplies the structure's inertia
+    (the rigid body's mass and moments, the rigid-elastic coupling and the modal mass, as
+    inertia, the centre of gravity kept; the weight and the buoyancy stay: an error in what
+    the model knows, not a heavier vehicle; pipeline.sim.build.with_truth),
     ``added_mass_scale`` the added mass, ``aero_scale`` every aerodynamic coefficient;
     ``side_force_N`` is a steady force along body y (N)."""
 
@@ -1089,6 +1094,10 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
         raise ConfigError("lqr.design_model residualized and lqr.thrust_bias are options of "
                           "the LQR law; the MPC designs on the full model without a bias",
                           "config.yaml", column="cases.lqr")
+    if case.lqr.integral_clip is not None and not case.lqr.integral_clip > 0.0:
+        raise ConfigError(f"lqr.integral_clip = {case.lqr.integral_clip!r}; expected a "
+                          "positive multiple of position_m x integral_time_s", "config.yaml",
+                          column="cases.lqr.integral_clip")
     if not case.lqr.vectoring_horizon_s > 0.0:
         raise ConfigError(f"lqr.vectoring_horizon_s = {case.lqr.vectoring_horizon_s!r}; "
                           "expected a positive time (s)", "config.yaml",

@@ -24,7 +24,8 @@ from pipeline.sim.lqr import null_space_bias, residualize, vectoring_weight
 
 ROBUST = {"controller": "lqr", "allocation": "direct", "feedforward": "keep_restoring",
           "lqr": {"design_model": "residualized", "thrust_bias": 0.5, "clip_mode": "channel",
-                  "position_m": 2.0, "rate_rad_s": 0.1},
+                  "position_m": 2.0, "rate_rad_s": 0.1, "integral_time_s": 15.0,
+                  "integral_clip": 10.0},
           "actuators": {"mu_rate_max_deg_s": 20.0, "thrust_time_constant_s": 0.25}}
 """config.yaml's sec_robust (tested equal below)."""
 
@@ -139,6 +140,7 @@ def test_the_vectoring_weight_penalises_the_thrust_square_to_the_bias():
     ({"thrust_bias": 1.0}, "cases.lqr.thrust_bias"),
     ({"thrust_bias": -0.1}, "cases.lqr.thrust_bias"),
     ({"vectoring_horizon_s": 0.0}, "cases.lqr.vectoring_horizon_s"),
+    ({"integral_clip": 0.0}, "cases.lqr.integral_clip"),
 ])
 def test_bad_robust_options_are_refused_naming_the_key(lqr, key):
     with pytest.raises(ConfigError) as e:

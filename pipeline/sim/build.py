@@ -298,10 +298,16 @@ def build_plant(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset,
 def with_truth(plant: Plant, basis: xr.Dataset, vehicle: Vehicle, opts: PlantOptions,
                truth: TruthOptions) -> Plant:
     """The plant's truth departing from the nominal plant (pipeline.options.TruthOptions):
-    the rigid-body inertia times ``mass_scale`` (mass and moments as inertia; the weight,
-    the buoyancy and the centre of gravity kept), the added mass times
-    ``added_mass_scale``, the aerodynamic table times ``aero_scale``, a steady force
-    ``side_force_N`` along body y. The nominal plant when ``truth`` is nominal."""
+    the structure's whole inertia times ``mass_scale`` (the rigid body's mass and moments,
+    the rigid-elastic coupling M_re and the modes' own mass alike, as inertia; the weight,
+    the buoyancy, the centre of gravity and the stiffness kept, so the modes ring at
+    1/sqrt(mass_scale) of their frequencies), the added mass times ``added_mass_scale``,
+    the aerodynamic table times ``aero_scale``, a steady force ``side_force_N`` along body
+    y. The nominal plant when ``truth`` is nominal.
+
+    The coupling scales with the rigid body: in the attached axes of the modal basis M_re
+    carries most of the hull's yaw inertia (84 % on the reference vehicle), so a rigid
+    block scaled alone by 0.8 leaves M_sys indefinite, a plant that cannot exist."""
     if truth.nominal:
         return plant
     mass = mass_matrices(vehicle, basis, opts)
@@ -309,9 +315,13 @@ def with_truth(plant: Plant, basis: xr.Dataset, vehicle: Vehicle, opts: PlantOpt
     M = plant.inertia.M.copy()
     M[:N_RIGID, :N_RIGID] = (truth.mass_scale * mass.M_RB
                              + truth.added_mass_scale * mass.M_A)
+    M[:N_RIGID, N_RIGID:] *= truth.mass_scale
+    M[N_RIGID:, :N_RIGID] *= truth.mass_scale
+    M[N_RIGID:, N_RIGID:] *= truth.mass_scale
     inertia = plant.inertia._replace(M=_c(M), Minv=_c(np.linalg.inv(M)),
                                      m=float(truth.mass_scale * plant.inertia.m),
-                                     I0=_c(truth.mass_scale * plant.inertia.I0))
+                                     I0=_c(truth.mass_scale * plant.inertia.I0),
+                                     Mre=_c(truth.mass_scale * plant.inertia.Mre))
     aero = plant.aero._replace(table=_c(truth.aero_scale * plant.aero.table))
     F = plant.fault.F.copy() if plant.fault.F.size == n else np.zeros(n)
     F[1] += float(truth.side_force_N)
@@ -439,7 +449,8 @@ def build_controller(plant: Plant, vehicle: Vehicle, rc: ResolvedCase, trim_T: n
         e_clip=np.full(2 * n, np.inf) if not lqr else _c(_e_clip(lqr[0].e_clip, n, rc.lqr)),
         speeds=np.zeros(1) if not lqr else np.array([d.speed for d in lqr], float),
         i_clip=np.zeros(3) if not lqr or not lqr[0].integral else np.full(
-            3, rc.lqr.clip * rc.lqr.position_m * rc.lqr.integral_time_s),
+            3, (rc.lqr.clip if rc.lqr.integral_clip is None else rc.lqr.integral_clip)
+            * rc.lqr.position_m * rc.lqr.integral_time_s),
         clip_channel=int(rc.lqr.clip_mode == "channel"))
     return Controller(
         model=model,

@@ -218,6 +218,7 @@ properties:
             modes_about: {enum: [undeformed, trim], description: "regulate the modes about the undeformed shape (q = 0; the thrust also holds the static deflection) or about the trim's static deflection"}
             integral_time_s: {type: number, minimum: 0, description: "integral action on the position error, weighted as a position error held this long (s); 0: off"}
             trim: {enum: [equilibrium, drag], description: "the design point: equilibrium (every force and moment balanced, the heaviness included) or drag (equal forward thrust balancing the drag alone)"}
+            integral_clip: {type: [number, "null"], exclusiveMinimum: 0, description: "the integral's clip in units of position_m x integral_time_s (1; null: clip)"}
             design_model: {enum: [full, residualized], description: "full: rigid body and modes designed together; residualized: the rigid loops on the modes' quasi-static residualisation, the modes' gains zero (two time scales; docs/simulation.md)"}
             thrust_bias: {type: number, minimum: 0, exclusiveMaximum: 1, description: "thruster biasing: every propeller carries a null-space thrust, the largest at this fraction of f_max (1); 0: none"}
             vectoring_horizon_s: {type: number, exclusiveMinimum: 0, description: "with a bias and a vectoring rate limit: the thrust square to the bias weighted by the fraction of f_max the propeller turns through in this time (s)"}
