@@ -57,9 +57,12 @@ cases:
   # designed gains: LQR on the linearised plant, same saturation-aware allocation
   sec_lqr: {controller: lqr, allocation: constrained, feedforward: keep_restoring}
   # TTC with structural filtering (docs/simulation.md, "Structural filtering"): a notch at
-  # each free-free elastic frequency of the fit and every rigid rate gain within the
-  # frequency-separation rule (K_D <= omega_1 / 2: the yaw-rate gain 20 -> 5.0 1/s here)
-  ttc_filtered: {controller: ttc, structural_filter: {notch: true, notch_q: 2.0, separation: 2.0}}
+  # each free-free elastic frequency of the fit, every rigid rate gain within the
+  # frequency-separation rule (K_D <= omega_1 / 2: the yaw-rate gain 20 -> 5.0 1/s here),
+  # and the rigid rows of B served alone (the paper's modal rows command the thrust that
+  # cancels the structure's own stiffness K q: a neutral elastic root at low speed)
+  ttc_filtered: {controller: ttc, allocation_rows: rigid,
+                 structural_filter: {notch: true, notch_q: 2.0, separation: 2.0}}
   # the same with actuators that exist (the paper assumes them instantaneous): vectoring
   # servos at 20 deg/s, thrust following its command with a 0.25 s lag (assumptions)
   sec_lqr_actuators: {controller: lqr, allocation: constrained, feedforward: keep_restoring,
