@@ -89,45 +89,23 @@ cases:
   # excursions (a 60 N side force held; weights chosen on the reference's box and held
   # out on the other datasets and on drawn vehicles: docs/simulation.md); the actuators
   # of sec_lqr_actuators
-  sec_robust: {controller: lqr, allocation: direct, feedforward: keep_restoring,
-               lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
-                     position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
-                     integral_clip: 10.0},
-               actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
-  sec_robust_rest: {controller: lqr, allocation: direct, feedforward: keep_restoring,
-                    initial: rest, guidance: {type: line_of_sight}, duration_s: 500.0,
-                    lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
-                          position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
-                          integral_clip: 10.0},
-                    actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_robust: &robust
+    {controller: lqr, allocation: direct, feedforward: keep_restoring,
+     lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel, position_m: 2.0,
+           rate_rad_s: 0.1, integral_time_s: 15.0, integral_clip: 10.0},
+     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_robust_rest: {<<: *robust, initial: rest, guidance: {type: line_of_sight},
+                    duration_s: 500.0}
   # the robust law against a plant it was not designed on (issue 24 §5): the structure's
   # inertia and the added mass 20 % heavier or lighter than its model, and a steady 60 N
   # side force (pipeline.options.TruthOptions; the design, trim and observer keep the
   # nominal model); the aerodynamic coefficients +-20 %
-  sec_robust_heavy: {controller: lqr, allocation: direct, feedforward: keep_restoring,
-                     lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
-                           position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
-                           integral_clip: 10.0},
-                     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
+  sec_robust_heavy: {<<: *robust,
                      truth: {mass_scale: 1.2, added_mass_scale: 1.2, side_force_N: 60.0}}
-  sec_robust_light: {controller: lqr, allocation: direct, feedforward: keep_restoring,
-                     lqr: {design_model: residualized, thrust_bias: 0.5, clip_mode: channel,
-                           position_m: 2.0, rate_rad_s: 0.1, integral_time_s: 15.0,
-                           integral_clip: 10.0},
-                     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
+  sec_robust_light: {<<: *robust,
                      truth: {mass_scale: 0.8, added_mass_scale: 0.8, side_force_N: 60.0}}
-  sec_robust_aero_high: {controller: lqr, allocation: direct, feedforward: keep_restoring,
-                         lqr: {design_model: residualized, thrust_bias: 0.5,
-                               clip_mode: channel, position_m: 2.0, rate_rad_s: 0.1,
-                               integral_time_s: 15.0, integral_clip: 10.0},
-                         actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
-                         truth: {aero_scale: 1.2}}
-  sec_robust_aero_low: {controller: lqr, allocation: direct, feedforward: keep_restoring,
-                        lqr: {design_model: residualized, thrust_bias: 0.5,
-                              clip_mode: channel, position_m: 2.0, rate_rad_s: 0.1,
-                              integral_time_s: 15.0, integral_clip: 10.0},
-                        actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25},
-                        truth: {aero_scale: 0.8}}
+  sec_robust_aero_high: {<<: *robust, truth: {aero_scale: 1.2}}
+  sec_robust_aero_low: {<<: *robust, truth: {aero_scale: 0.8}}
   # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
   # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: of
   # skyship_b's box 1 m tracked 33/64, 5 m 61/64; the reference's 0/64 either way), the
