@@ -126,10 +126,10 @@ def _fail_lqr_design_when_thrust_n_is(monkeypatch, value: float) -> None:
 
     design = lqr.design
 
-    def failing(P, speed, psi, w=lqr.DEFAULT_WEIGHTS):
+    def failing(P, speed, psi, w=lqr.DEFAULT_WEIGHTS, *limits):
         if w.thrust_N == value:
             raise np.linalg.LinAlgError("Failed to find a finite solution.")
-        return design(P, speed, psi, w)
+        return design(P, speed, psi, w, *limits)
 
     monkeypatch.setattr(lqr, "design", failing)
 

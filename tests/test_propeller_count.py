@@ -105,11 +105,22 @@ def test_every_propeller_thrusts(vehicle_data):
     assert f.min() >= USED * f.max(), f
 
 
+REFUSED = {3: ("sec_robust", "destabilises the modes")}
+"""Propeller counts whose vehicle a controller refuses at setup with a stated reason (case
+prefix, reason): with three propellers (six thrust components for six rigid degrees of
+freedom) there is no internal thrust to bias, and the residualised design's gains at the
+track's speed destabilise the modes (docs/simulation.md, the robust law)."""
+
+
 @pytest.mark.parametrize("case", sorted(CFG["cases"]))
 def test_every_controller_runs(vehicle_data, case):
     n, (vehicle, table, basis) = vehicle_data
     opts = CaseOptions.from_dict({**CFG["cases"][case], "duration_s": 3.0})
     ds = simulate(vehicle, table, basis, opts, name=case).to_xarray()
+    if n in REFUSED and case.startswith(REFUSED[n][0]):
+        assert ds.attrs["status"] == SETUP_FAILED, ds.attrs["status"]
+        assert REFUSED[n][1] in ds.attrs["stop_reason"], ds.attrs["stop_reason"]
+        return
     assert ds.attrs["status"] not in FAILED, ds.attrs["stop_reason"]
     assert ds.sizes["propeller"] == n and ds["f"].shape[1] == n
     for name, v in ds.data_vars.items():

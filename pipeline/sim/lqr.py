@@ -257,9 +257,16 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS,
         try:  # no load on the modes either, where the null space allows it
             bias, ratio = null_space_bias(B[n - N_RIGID - nq:], w.thrust_bias * f_max)
         except ValueError:  # else the rigid body's alone (a static deflection it holds)
-            bias, ratio = null_space_bias(B[n - N_RIGID - nq:n - nq], w.thrust_bias * f_max)
-        turn = min(1.0, mu_rate_max * w.vectoring_horizon_s * w.thrust_bias)
-        R = vectoring_weight(bias, w.thrust_N, turn)
+            try:
+                bias, ratio = null_space_bias(B[n - N_RIGID - nq:n - nq],
+                                              w.thrust_bias * f_max)
+            except ValueError as exc:  # three propellers: no internal force exists
+                log.warning("no thrust bias at %g m/s (%s): the design runs unbiased, its "
+                            "corrections turn thrust vectors through zero", speed, exc)
+                bias, ratio = None, 0.0
+        if bias is not None:
+            turn = min(1.0, mu_rate_max * w.vectoring_horizon_s * w.thrust_bias)
+            R = vectoring_weight(bias, w.thrust_N, turn)
     if w.design_model == "residualized" and nq:
         return _residualized(plant, w, A, B, Aa, Ba, Q, R, zt, Tt, e, ni, integral, speed,
                              bias, ratio)

@@ -318,6 +318,9 @@ def simulate(vehicle: Vehicle, table: xr.Dataset, basis: xr.Dataset, case: CaseO
         if d.bias is not None:
             attrs["lqr_thrust_bias_N"] = json.dumps([round(float(b), 6) for b in d.bias])
             attrs["lqr_thrust_bias_ratio"] = float(d.bias_ratio)
+        elif rc.lqr.thrust_bias > 0:  # asked for, but no null space (three propellers)
+            attrs["lqr_thrust_bias_N"] = "[]"
+            attrs["lqr_thrust_bias_ratio"] = 0.0
     if r.status != OK:
         t_stop = (last + 1) * rc.Ts_s
         _flag_stop(attrs, rc, name, t_stop, stop_reason(r.status, t_stop, r.x, rc),
