@@ -130,7 +130,6 @@ def run_rigid_modes(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str
     """``analysis/rigid_modes.parquet``: the bare airframe's six rigid-body modes at the
     analysis speeds, named and against the literature's approximations
     (pipeline.analysis.rigid_modes), for every open-loop case of ``cases``."""
-    from ..io import write_parquet
     from .rigid_modes import AGREEMENT, rigid_modes
 
     opts = AnalysisOptions.from_dict(options)
@@ -146,6 +145,14 @@ def run_rigid_modes(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str
                  len(df), int(df["holds"].sum()), 100 * AGREEMENT,
                  "" if not len(bad) else "; not: " + ", ".join(
                      f"{r.mode_name} at {r.speed_m_s:g} m/s" for r in bad.itertuples()))
+    return _write_table(df, out, ingest_dir, fit_dir, opts, cases, up, vehicle)
+
+
+def _write_table(df, out, ingest_dir, fit_dir, opts, cases, up: dict, vehicle) -> Path:
+    """An analysis table (rigid modes, aeroelastic) written with its provenance: the
+    inputs, the analysis options, the cases, the dataset as its fit recorded it."""
+    from ..io import write_parquet
+
     meta = provenance("analysis", **input_record(input_files(ingest_dir, fit_dir),
                                                  Path(out).parent),
                       analysis=opts.__dict__, cases=sorted(cases),
@@ -160,7 +167,6 @@ def run_aeroelastic(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str
     speeds of the quasi-steady aeroelastic coupling, the restrained modes' and per
     controller of ``cases`` its representative case's loop (pipeline.analysis.aeroelastic;
     docs/analysis.md)."""
-    from ..io import write_parquet
     from .aeroelastic import aeroelastic
 
     opts = AnalysisOptions.from_dict(options)
@@ -180,9 +186,4 @@ def run_aeroelastic(ingest_dir: str | Path, fit_dir: str | Path, cases: dict[str
     for r in df.itertuples():
         log.info("aeroelastic %s %s: %s", r.controller, r.case or r.analysis, r.status)
     log.info("aeroelastic stage: %.1f s", time.perf_counter() - t0)
-    meta = provenance("analysis", **input_record(input_files(ingest_dir, fit_dir),
-                                                 Path(out).parent),
-                      analysis=opts.__dict__, cases=sorted(cases),
-                      dataset=up.get("dataset", vehicle.name),
-                      dataset_sha256=up.get("dataset_sha256"))
-    return write_parquet(df, out, meta)
+    return _write_table(df, out, ingest_dir, fit_dir, opts, cases, up, vehicle)

@@ -270,24 +270,8 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS,
     if w.design_model == "residualized" and nq:
         return _residualized(plant, w, A, B, Aa, Ba, Q, R, zt, Tt, e, ni, integral, speed,
                              bias, ratio)
-    # translation is neutral (no restoring): it is controllable through the thrust.
-    # The Krylov basis first (it leaves the barely reached directions alone); when its
-    # closed loop is not stable, it missed a direction the instability lives in: the
-    # staircase basis, invariant by construction, then decides (3 propellers at 8 m/s)
-    V = controllable_basis(Aa, Ba)
-    Ka, cl, unc = _regulate(Aa, Ba, Q, R, V)
-    if not np.max(cl.real) < 0:
-        V = staircase_basis(Aa, Ba)
-        Ka, cl, unc = _regulate(Aa, Ba, Q, R, V)
-    # T = T_t - Ka [z - z_ref; integral] = T_t + K [z_ref - z; integral], K = [Ka_z, -Ka_i]
-    K = np.zeros((B.shape[1], n + N_INTEGRAL))
-    K[:, :n] = Ka[:, :n]
-    if ni:
-        K[:, n:] = -Ka[:, n:]
-    if w.modes_about == "undeformed":
-        zt, Tt = hold_undeformed(plant, zt, Tt)
-    if bias is not None:
-        Tt = Tt + bias
+    V, Ka, cl, unc = _regulate_controllable(Aa, Ba, Q, R)
+    K, zt, Tt = _law(plant, w, Ka, n, ni, zt, Tt, bias)
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
                      speed=float(speed), integral=integral, modes_about=w.modes_about,
@@ -317,23 +301,11 @@ def _residualized(plant, w, A, B, Aa, Ba, Q, R, zt, Tt, e, ni, integral, speed, 
     n = A.shape[0]
     fast = np.r_[N_RIGID:N_RIGID + nq, n - nq:n]
     Ar, Br, slow = residualize(Aa, Ba, fast)
-    Qr = Q[np.ix_(slow, slow)]
-    V = controllable_basis(Ar, Br)
-    Kr, cl, unc = _regulate(Ar, Br, Qr, R, V)
-    if not np.max(cl.real) < 0:
-        V = staircase_basis(Ar, Br)
-        Kr, cl, unc = _regulate(Ar, Br, Qr, R, V)
+    V, Kr, cl, unc = _regulate_controllable(Ar, Br, Q[np.ix_(slow, slow)], R)
     Ka = np.zeros((B.shape[1], n + ni))
     Ka[:, slow] = Kr
     spill = float(np.max(np.linalg.eigvals(Aa - Ba @ Ka).real))
-    K = np.zeros((B.shape[1], n + N_INTEGRAL))
-    K[:, :n] = Ka[:, :n]
-    if ni:
-        K[:, n:] = -Ka[:, n:]
-    if w.modes_about == "undeformed":
-        zt, Tt = hold_undeformed(plant, zt, Tt)
-    if bias is not None:
-        Tt = Tt + bias
+    K, zt, Tt = _law(plant, w, Ka, n, ni, zt, Tt, bias)
     return LQRDesign(K=K, z_trim=zt, T_trim=Tt, A=A, B=B, rank=V.shape[1],
                      closed_loop_eigs=cl, uncontrollable_eigs=unc, e_clip=w.clip * e,
                      speed=float(speed), integral=integral, modes_about=w.modes_about,
@@ -421,6 +393,37 @@ def vectoring_weight(bias: np.ndarray, thrust_N: float, turn: float) -> np.ndarr
         Rot[i, n_prop + i], Rot[n_prop + i, n_prop + i] = -s, c
     r = np.r_[[1.0 / thrust_N**2] * n_prop, [1.0 / (turn * thrust_N) ** 2] * n_prop]
     return Rot @ np.diag(r) @ Rot.T
+
+
+def _regulate_controllable(Aa, Ba, Q, R):
+    """(V, Ka, closed-loop eigenvalues, uncontrollable ones) of the LQR on the controllable
+    subspace V of (Aa, Ba). Translation is neutral (no restoring): it is controllable
+    through the thrust. The Krylov basis first (it leaves the barely reached directions
+    alone); when its closed loop is not stable, it missed a direction the instability
+    lives in: the staircase basis, invariant by construction, then decides (3 propellers
+    at 8 m/s)."""
+    V = controllable_basis(Aa, Ba)
+    Ka, cl, unc = _regulate(Aa, Ba, Q, R, V)
+    if not np.max(cl.real) < 0:
+        V = staircase_basis(Aa, Ba)
+        Ka, cl, unc = _regulate(Aa, Ba, Q, R, V)
+    return V, Ka, cl, unc
+
+
+def _law(plant, w, Ka, n, ni, zt, Tt, bias):
+    """(K, z_trim, T_trim) of the law from the regulator's gain Ka (u = -Ka [z; integral]):
+    T = T_t - Ka [z - z_ref; integral] = T_t + K [z_ref - z; integral], K = [Ka_z, -Ka_i];
+    the trim moved to the undeformed shape when the modes are regulated about it, and
+    the thrust bias (None: none) added to its thrust."""
+    K = np.zeros((Ka.shape[0], n + N_INTEGRAL))
+    K[:, :n] = Ka[:, :n]
+    if ni:
+        K[:, n:] = -Ka[:, n:]
+    if w.modes_about == "undeformed":
+        zt, Tt = hold_undeformed(plant, zt, Tt)
+    if bias is not None:
+        Tt = Tt + bias
+    return K, zt, Tt
 
 
 def _regulate(Aa, Ba, Q, R, V):
