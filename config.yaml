@@ -107,15 +107,18 @@ cases:
   sec_robust_aero_high: {<<: *robust, truth: {aero_scale: 1.2}}
   sec_robust_aero_low: {<<: *robust, truth: {aero_scale: 0.8}}
   # constrained MPC (pipeline/sim/mpc.py, docs/simulation.md "Model-predictive control"):
-  # the LQR's model and Bryson weights (the position's excursion 5 m instead of 1 m: of
-  # skyship_b's box 1 m tracked 33/64, 5 m 61/64; the reference's 0/64 either way), the
-  # thrust disc and the vectoring rate as hard constraints, the thrust lag in the
-  # prediction; the actuators of sec_lqr_actuators
-  sec_mpc: {controller: mpc, lqr: {position_m: 5.0},
-            actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
-  sec_mpc_rest: {controller: mpc, lqr: {position_m: 5.0}, initial: rest,
-                 guidance: {type: line_of_sight},
-                 actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  # the thrust disc and the vectoring rate as hard constraints over a 1 s horizon, on the
+  # robust law's model and weights (the residualised rigid model, the thrust bias); the
+  # thrust lag left out of the prediction (with it the plan's gains close the loop near
+  # the elastic frequencies: the reference's box 0/64); the actuators of
+  # sec_lqr_actuators
+  sec_mpc: &mpc
+    {controller: mpc, feedforward: keep_restoring,
+     lqr: {design_model: residualized, thrust_bias: 0.5, position_m: 2.0, rate_rad_s: 0.1,
+           integral_time_s: 15.0, integral_clip: 10.0},
+     mpc: {prediction_lag: false},
+     actuators: {mu_rate_max_deg_s: 20.0, thrust_time_constant_s: 0.25}}
+  sec_mpc_rest: {<<: *mpc, initial: rest, guidance: {type: line_of_sight}, duration_s: 500.0}
 
 # Sweeps (docs/sweeps.md): every parameter point runs every base case (paired comparison);
 # chunks of chunk_size cases are one job each, integrated together (pipeline/sim/batch.py).
@@ -180,15 +183,15 @@ sweeps:
 # (metrics/roa.parquet, figures/roa.png, the tracked fraction in metrics.parquet). 8 starts
 # per case and the issue's 64 for sec_lqr keep the default run about 2-3 minutes longer on
 # 2 cores (docs/benchmarks.md); n_starts alone is 64 (pipeline/options.py RoaOptions).
-# sec_mpc's 32 (about half of 17-58 s on 2 cores) keep the MPC's cases within about a minute;
-# its 64-start fractions on both datasets: benchmarks/bench_roa.py (docs/benchmarks.md)
+# The MPC's and the robust law's starts are the issues' (64 on track, 32 from rest over
+# 500 s); their cost on 2 cores: benchmarks/bench_roa.py (docs/benchmarks.md)
 roa:
   n_starts: 8
-  n_starts_by_case: {sec_lqr: 64, sec_mpc: 32, sec_mpc_rest: 16, sec_robust: 64,
+  n_starts_by_case: {sec_lqr: 64, sec_mpc: 64, sec_mpc_rest: 32, sec_robust: 64,
                      sec_robust_rest: 32, sec_robust_heavy: 32, sec_robust_light: 32,
                      sec_robust_aero_high: 32, sec_robust_aero_low: 32}
   # a start from rest reaches the track first: its last 100 s are those of 500 s
-  duration_s_by_case: {sec_robust_rest: 500.0}
+  duration_s_by_case: {sec_robust_rest: 500.0, sec_mpc_rest: 500.0}
   seed: 20261224
   box: {heading_deg: [-5.0, 5.0], lateral_m: [-5.0, 5.0], vertical_m: [-2.0, 2.0],
         sideslip_deg: [-5.0, 5.0], speed_error_m_s: [0.0, 0.0]}
@@ -215,7 +218,8 @@ analysis:
 dataset_overrides:
   skyship_b:
     fit: {aero: {method: rbf}}
-    run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_robust, sec_robust_rest]
+    run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_robust, sec_robust_rest, sec_mpc,
+                sec_mpc_rest]
     # its FSI runs span 6 to 16 m/s and the cases track the reference's 5 m/s, below them:
     # run flagged (every artifact reports the fraction outside the table), not refused, so
     # that both datasets fly the same cases (docs/simulation.md, the aerodynamic table's range)

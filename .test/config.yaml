@@ -70,8 +70,9 @@ sweeps:
 roa:
   duration_s: 4.0
   n_starts: 2
-  n_starts_by_case: {sec_lqr: 2, sec_robust: 2, sec_robust_rest: 2}
-  duration_s_by_case: {sec_robust_rest: 4.0}
+  n_starts_by_case: {sec_lqr: 2, sec_robust: 2, sec_robust_rest: 2, sec_mpc: 2,
+                     sec_mpc_rest: 2}
+  duration_s_by_case: {sec_robust_rest: 4.0, sec_mpc_rest: 4.0}
 dataset_overrides:
   reference:
     run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_lqr_rest, unstable_observer]

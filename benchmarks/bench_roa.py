@@ -18,9 +18,11 @@ target (issue 24): 64 starts x 300 s in at most 15 s on 2 cores.
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 from dataclasses import replace
 
+import yaml
 from bench_batch import _cpu_ticks as _ticks  # the same /proc/stat readings (benchmarks/)
 from bench_batch import _steal
 
@@ -28,6 +30,22 @@ from pipeline.config import dataset_config, load_config
 from pipeline.options import CaseOptions
 from pipeline.roa import draw_starts, roa_options, run_starts
 from pipeline.sim.stage import load_inputs
+
+
+def _overridden(case: dict, sets: list[str]) -> dict:
+    """The case's options with each KEY=VALUE of ``--set`` applied (dotted keys into the
+    nested options, values parsed as YAML)."""
+    out = copy.deepcopy(case)
+    for kv in sets:
+        key, sep, value = kv.partition("=")
+        if not sep:
+            raise SystemExit(f"--set {kv!r}: expected KEY=VALUE (e.g. mpc.prediction_lag=true)")
+        *path, last = key.split(".")
+        node = out
+        for p in path:
+            node = node.setdefault(p, {})
+        node[last] = yaml.safe_load(value)
+    return out
 
 
 def main() -> None:
@@ -41,6 +59,9 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="override the cases' options (dotted keys, YAML values), e.g. "
+                         "mpc.prediction_lag=true: an ablation without editing config.yaml")
     a = ap.parse_args()
 
     cfg = dataset_config(load_config(a.config), a.dataset)
@@ -50,7 +71,8 @@ def main() -> None:
     o = replace(o, duration_s=a.duration)
     starts = draw_starts(o.box, a.n, o.seed)
     for name in a.cases:
-        case = CaseOptions.from_dict(cfg["cases"][name], where=f"cases.{name}")
+        case = CaseOptions.from_dict(_overridden(cfg["cases"][name], a.set),
+                                     where=f"cases.{name}")
         warm = replace(o, duration_s=1.0)
         run_starts(vehicle, table, basis, name, case, starts.iloc[:1], warm, threads=1)
         for r in range(a.repeat):

@@ -583,6 +583,11 @@ class MPCOptions:
     """the projected-gradient solver's iteration budget per solve"""
     tolerance_N: float = 1e-3
     """the solver stops when no thrust component of the plan moved more than this (N)"""
+    prediction_lag: bool = True
+    """the actuators' thrust lag in the prediction model (each propeller's thrust along its
+    trim direction lagging its command, pipeline.sim.mpc.lag_projection); False leaves
+    the lag to the loop, unmodelled, as the LQR does (docs/simulation.md, "MPC on the
+    residualised model")"""
     blocks: tuple[int, ...] = ()
     """move blocking: how many MPC samples each move of the plan is held for (their count
     replaces ``horizon``, their sum the predicted steps); empty: ``horizon`` moves of one"""
@@ -1089,11 +1094,12 @@ def resolve(case: CaseOptions, nq: int) -> ResolvedCase:
     if not 0.0 <= case.lqr.thrust_bias < 1.0:
         raise ConfigError(f"lqr.thrust_bias = {case.lqr.thrust_bias!r}; expected a fraction "
                           "of f_max in [0, 1)", "config.yaml", column="cases.lqr.thrust_bias")
-    if case.controller == Controller.MPC and (case.lqr.design_model != "full"
-                                              or case.lqr.thrust_bias > 0):
-        raise ConfigError("lqr.design_model residualized and lqr.thrust_bias are options of "
-                          "the LQR law; the MPC designs on the full model without a bias",
-                          "config.yaml", column="cases.lqr")
+    if (c == Controller.MPC and case.lqr.design_model == "residualized"
+            and case.mpc.mount_displacement_m is not None):
+        raise ConfigError("mpc.mount_displacement_m weights the modal states, which the "
+                          "residualised prediction (lqr.design_model: residualized) does "
+                          "not have", "config.yaml", column="cases.mpc.mount_displacement_m",
+                          hint="drop it, or design on lqr.design_model: full")
     if case.lqr.integral_clip is not None and not case.lqr.integral_clip > 0.0:
         raise ConfigError(f"lqr.integral_clip = {case.lqr.integral_clip!r}; expected a "
                           "positive multiple of position_m x integral_time_s", "config.yaml",

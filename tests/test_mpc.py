@@ -48,8 +48,9 @@ def test_unconstrained_first_move_is_the_discrete_lqr(setup, tau):
 def test_unconstrained_mpc_tends_to_the_continuous_lqr(setup):
     """Without an actuator lag, the sampled problem (cost Q Tm, R Tm, zero-order hold)
     tends to the continuous one the LQR solves as Tm -> 0, to first order in Tm: the gap
-    halves with Tm (measured 10.2 Tm relative, the closed loop's fastest eigenvalues
-    about 26 rad/s, so Tm |lambda| sets the scale)."""
+    halves with Tm (measured 0.28 Tm relative on sec_mpc's residualised design, whose
+    closed loop's fastest eigenvalue is 1.2 rad/s; 10.2 Tm on the full design's 26 rad/s:
+    Tm |lambda| sets the scale)."""
     s = setup[3]
     d = s.design
     K0c = np.concatenate([-d.K[:, :-3], d.K[:, -3:]], axis=1)  # u = K0c [z - z_ref; int]
@@ -57,7 +58,7 @@ def test_unconstrained_mpc_tends_to_the_continuous_lqr(setup):
     for Tm in (0.002, 0.001):
         K0 = _design(s, 0.0, 3, Tm).K0
         gap[Tm] = np.linalg.norm(K0 - K0c) / np.linalg.norm(K0c)
-        assert gap[Tm] < 15 * Tm
+        assert gap[Tm] < 1.0 * Tm
     assert 0.4 < gap[0.001] / gap[0.002] < 0.6
 
 
@@ -276,3 +277,87 @@ def test_the_linear_analysis_sees_the_unconstrained_mpc_as_its_lti_law(reference
     Kx0[:, :3] -= op.Ts * K0[:, n2:n2 + 3]
     assert np.linalg.norm(Kx - Kx0) < 1e-5 * np.linalg.norm(Kx0)
     assert np.linalg.norm(Kc - K0[:, n2:n2 + 3]) < 1e-5 * np.linalg.norm(K0[:, n2:n2 + 3])
+
+
+# ------------------------------------------------- the residualised prediction and the lag
+@pytest.mark.parametrize("scale", [1.0, 1e-160, 1e160])
+def test_the_lag_acts_along_each_propellers_trim_thrust(scale):
+    """lag_projection: per propeller the orthogonal projection onto its trim thrust's
+    direction (symmetric, idempotent, rank one, the trim passes, its square is
+    annihilated); an idle propeller (below LAG_IDLE_N) lags in both components. Exact
+    algebra at any scale a trim can have: the idle rule at 1e-160, no overflow at 1e160."""
+    rng = np.random.default_rng(5)
+    n_prop = 4
+    Tt = rng.normal(size=2 * n_prop) * 200.0 * scale
+    Tt[[1, n_prop + 1]] = 0.0  # propeller 1 idle at the trim
+    P = mpc.lag_projection(Tt)
+    assert np.all(np.isfinite(P))
+    assert np.allclose(P, P.T, atol=1e-15) and np.allclose(P @ P, P, atol=1e-12)
+    for i in range(n_prop):
+        ix = [i, n_prop + i]
+        block = P[np.ix_(ix, ix)]
+        t = Tt[ix]
+        if np.hypot(*t) < mpc.LAG_IDLE_N:
+            assert np.array_equal(block, np.eye(2))
+            continue
+        assert np.linalg.matrix_rank(block) == 1
+        c = t / np.hypot(*t)
+        assert np.allclose(block @ c, c, atol=1e-12)
+        assert np.allclose(block @ np.array([-c[1], c[0]]), 0.0, atol=1e-12)
+    off = P.copy()  # no coupling between propellers
+    for i in range(n_prop):
+        ix = [i, n_prop + i]
+        off[np.ix_(ix, ix)] = 0.0
+    assert np.all(off == 0.0)
+
+
+def test_the_residualized_prediction_gives_the_modes_no_gain(setup):
+    """sec_mpc predicts on the residualised rigid model (config.yaml): the plan's gains on
+    the modal displacements and rates are exactly zero, as the residualised LQR's are,
+    and without the lag in the prediction the plan's state has no lag components."""
+    s = setup[3]
+    n = s.design.A.shape[0] // 2
+    nq = n - 6
+    assert s.design.design_model == "residualized" and nq > 0
+    modal = np.r_[6:n, n + 6:2 * n]
+    P = s.ctrl.mpc
+    assert P.lag == 0 and P.F.shape[2] == 2 * n + 3
+    K0 = -np.linalg.solve(P.H[0], P.F[0])[:s.design.T_trim.size]
+    assert np.all(K0[:, modal] == 0.0) and np.abs(K0).max() > 0.0
+    assert np.all(P.F[:, :, modal] == 0.0)
+    # with the lag predicted (along the trim thrust), still blind to the modes
+    d = _design(s, 0.25, 10, 0.1)
+    assert d.lag_s == 0.25 and d.F.shape[1] == 2 * n + 3 + s.design.T_trim.size
+    assert np.all(d.K0[:, modal] == 0.0)
+
+
+def test_prediction_lag_is_the_option_that_adds_the_lag_states(reference_data):
+    """mpc.prediction_lag true (the default) puts the actuators' lag in the plan's state
+    (the loop feeds it the actuators' thrust: lag 1); false leaves it out."""
+    m, table, basis = reference_data
+    size = {}
+    for lag in (True, False):
+        case = {**SEC_MPC, "duration_s": 1.0, "mpc": {"prediction_lag": lag}}
+        s = prepare(m, table, basis, CaseOptions.from_dict(case))
+        size[lag] = (s.ctrl.mpc.lag, s.ctrl.mpc.F.shape[2])
+    n_prop = s.design.T_trim.size // 2
+    assert size[True][0] == 1 and size[False][0] == 0
+    assert size[True][1] - size[False][1] == 2 * n_prop
+
+
+@pytest.mark.parametrize("start", [{"initial_rotation_rad": [0.0, 0.0, math.radians(2.0)]},
+                                   {"initial_offset_m": [0.0, 1.0, 0.0]}],
+                         ids=["heading 2 deg", "lateral 1 m"])
+def test_sec_mpc_recovers_the_starts_that_lost_sec_lqr(reference_data, start):
+    """The two starts of issue 24 from which sec_lqr loses the reference's track (500 m):
+    sec_mpc, with the actuators' 20 deg/s and 0.25 s lag, is back on it, below the region
+    of attraction's 1 m over the last 100 s, and never saturated (the plan keeps inside
+    the discs)."""
+    m, table, basis = reference_data
+    from pipeline.sim.simulate import simulate
+
+    r = simulate(m, table, basis, CaseOptions.from_dict({**SEC_MPC, "duration_s": 300.0,
+                                                         **start}))
+    assert r.status == "ok"
+    assert r.metrics["rms_position_error_last100s_m"] < 1.0
+    assert r.metrics["saturation_fraction"] == 0.0

@@ -148,10 +148,14 @@ def test_bad_robust_options_are_refused_naming_the_key(lqr, key):
     assert e.value.column == key
 
 
-def test_the_mpc_refuses_the_options_it_does_not_have():
-    with pytest.raises(ConfigError, match="MPC"):
-        resolve(CaseOptions.from_dict({"controller": "mpc",
-                                       "lqr": {"design_model": "residualized"}}), 4)
+def test_the_residualized_mpc_refuses_a_weight_on_states_it_does_not_have():
+    """The residualised prediction has no modal states: a mount-displacement weight on
+    them is refused naming the key; without it the same options resolve."""
+    case = {"controller": "mpc", "lqr": {"design_model": "residualized", "thrust_bias": 0.5}}
+    assert resolve(CaseOptions.from_dict(case), 4).lqr.design_model == "residualized"
+    with pytest.raises(ConfigError) as e:
+        resolve(CaseOptions.from_dict({**case, "mpc": {"mount_displacement_m": 0.05}}), 4)
+    assert e.value.column == "cases.mpc.mount_displacement_m"
 
 
 def test_the_defaults_are_todays_design():

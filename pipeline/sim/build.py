@@ -485,6 +485,6 @@ def mpc_part(designs: list | None, rc: ResolvedCase, limits: Limits) -> MPC:
     return MPC(H=_c(np.stack([d.H for d in designs])), F=_c(np.stack([d.F for d in designs])),
                G=_c(np.stack([d.G for d in designs])), L=_c([d.L for d in designs]),
                horizon=int(d0.horizon), hold=hold, max_iter=int(rc.mpc.max_iterations),
-               tol=float(rc.mpc.tolerance_N), lag=int(limits.tau_f > 0),
+               tol=float(rc.mpc.tolerance_N), lag=int(d0.lag_s > 0),
                half_step=float(limits.mu_rate_max * d0.sample_s), start=_c(d0.start),
                shift=int(np.all(np.diff(d0.start) == 1)))

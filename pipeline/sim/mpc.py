@@ -3,11 +3,16 @@
 The prediction model is the sampled plant of the LQR design (pipeline.sim.lqr): the
 error state s = [z - z_ref (2 (6 + nq)); int (p_ref - p) dt (3)] restricted to the
 design's controllable subspace V, extended by the actuators' thrust lag when the case
-has one (each thrust component follows its command with the time constant tau_f, what
-pipeline.sim.limits.actuate_into does to the magnitude), sampled with a zero-order hold
-at the MPC's sample time Tm (an integer number of loop samples: the command is held in
+has one and ``mpc.prediction_lag`` is on (linearised about the trim: each propeller's
+thrust along its trim direction follows its command with the time constant tau_f, what
+pipeline.sim.limits.actuate_into does to the magnitude, the part square to it turned by
+the vectoring at once: :func:`lag_projection`), sampled with a zero-order hold at the
+MPC's sample time Tm (an integer number of loop samples: the command is held in
 between). The observer's disturbance estimate D (a generalised force) enters the
-prediction as a constant (offset-free MPC).
+prediction as a constant (offset-free MPC). On a residualised LQR design
+(``lqr.design_model: residualized``) the prediction is the rigid body's, the modes at
+their quasi-static solution (pipeline.sim.lqr.residualize): the plan has no modal
+states and gives the modes no gain, as the residualised LQR does.
 
 Cost (Bryson's rule, the LQR's weights): sum_k s_k' Q s_k + u_k' R u_k, Q and R the
 LQR's times Tm (the sampled integral of the continuous cost, to first order), plus a
@@ -42,7 +47,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..core.codes import N_RIGID
 from ..core.jit import helper, wrapper
+from .lqr import controllable_basis, residualize
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,7 @@ class MPCDesign:
     sample_s: float
     speed: float
     start: np.ndarray    # (horizon,) the MPC sample each move starts at (move blocking)
+    lag_s: float = 0.0   # the thrust lag of the prediction (s; 0: none, no lag states)
 
 
 def _sampled(Ac, Bc, Ec, Tm):
@@ -89,6 +97,31 @@ def mount_weight(phi: np.ndarray, n: int, d_max: float, ns: int) -> np.ndarray:
         Phi = phi.reshape(-1, nq)
         Qm[6:n, 6:n] = Phi.T @ Phi / d_max**2
     return Qm
+
+
+LAG_IDLE_N = 1e-3
+"""A propeller whose trim thrust is below this (N) has no direction to lag along: both its
+components are modelled as lagging (:func:`lag_projection`)."""
+
+
+def lag_projection(T_trim: np.ndarray) -> np.ndarray:
+    """(m, m), m = 2 n_prop: the part of a thrust change the actuators' lag acts on, linearised
+    about the trim thrust T_trim (the x components, then the z). The lag acts on the
+    magnitude (pipeline.sim.limits.actuate_into), so per propeller the projection onto
+    its trim thrust's direction c c'; a propeller idle at the trim (below LAG_IDLE_N) lags
+    in both components (the identity), as a thrust starting from zero does."""
+    m = T_trim.size
+    n_prop = m // 2
+    P = np.zeros((m, m))
+    for i in range(n_prop):
+        ix, iz = i, n_prop + i
+        f = math.hypot(T_trim[ix], T_trim[iz])
+        if f < LAG_IDLE_N:
+            P[ix, ix] = P[iz, iz] = 1.0
+            continue
+        c = np.array([T_trim[ix], T_trim[iz]]) / f
+        P[np.ix_([ix, iz], [ix, iz])] = np.outer(c, c)
+    return P
 
 
 def design(lqr_design, Minv: np.ndarray, phi: np.ndarray, tau_f: float, horizon: int,
@@ -126,15 +159,35 @@ def design(lqr_design, Minv: np.ndarray, phi: np.ndarray, tau_f: float, horizon:
     Ac = np.zeros((ns, ns))
     Ac[:na, :na] = Aa
     Bc = np.zeros((ns, m))
-    if lag:  # the plant driven by the actuators' thrust a, a' = (u - a) / tau
-        Ac[:na, na:] = Ba
+    if lag:  # the actuators' thrust a, a' = (u - a) / tau, drives the plant along each
+        # propeller's trim thrust; square to it the vectoring turns the thrust at once
+        Pc = lag_projection(d.T_trim)
+        Ac[:na, na:] = Ba @ Pc
         Ac[na:, na:] = -np.eye(m) / tau_f
+        Bc[:na] = Ba @ (np.eye(m) - Pc)
         Bc[na:] = np.eye(m) / tau_f
     else:
         Bc[:na] = Ba
     Ec = np.zeros((ns, n))
     Ec[:na] = Ea
-    Ad, Bd, Ed = _sampled(W.T @ Ac @ W, W.T @ Bc, W.T @ Ec, sample_s)
+    nq = n - N_RIGID
+    if d.design_model == "residualized" and nq:
+        if np.isfinite(mount_displacement_m):
+            raise ValueError("mpc.mount_displacement_m weights the modal states, which the "
+                             "residualised prediction does not have (lqr.design_model full)")
+        # two time scales, as the LQR's residualised design: the prediction on the modes'
+        # quasi-static solution (pipeline.sim.lqr.residualize), the plan blind to the
+        # modal states (their columns of F are zero)
+        fast = np.r_[N_RIGID:n, n + N_RIGID:n2]
+        Ar, BEr, slow = residualize(Ac, np.hstack([Bc, Ec]), fast)
+        Vr = controllable_basis(Ar, BEr[:, :m])
+        W = np.zeros((ns, Vr.shape[1]))
+        W[slow] = Vr
+        nr = W.shape[1]
+        Ad, Bd, Ed = _sampled(Vr.T @ Ar @ Vr, Vr.T @ BEr[:, :m], Vr.T @ BEr[:, m:],
+                              sample_s)
+    else:
+        Ad, Bd, Ed = _sampled(W.T @ Ac @ W, W.T @ Bc, W.T @ Ec, sample_s)
     Qf = np.zeros((ns, ns))
     Qf[:na, :na] = Q
     Qd = W.T @ Qf @ W * sample_s
@@ -174,7 +227,7 @@ def design(lqr_design, Minv: np.ndarray, phi: np.ndarray, tau_f: float, horizon:
     start = np.concatenate([[0], np.cumsum(blk)[:-1]]).astype(float)
     return MPCDesign(H=H, F=F, G=G, L=L, K0=K0, Kd=Kd, Ad=Ad, Bd=Bd, Ed=Ed, P=P, W=W,
                      Qd=Qd, Rd=Rd, horizon=nb, sample_s=float(sample_s), speed=d.speed,
-                     start=start)
+                     start=start, lag_s=float(tau_f) if lag else 0.0)
 
 
 # --- the compiled solver -----------------------------------------------------------------

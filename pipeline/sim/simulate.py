@@ -200,7 +200,7 @@ def mpc_designs(model: Plant, vehicle: Vehicle, rc: ResolvedCase, designs: list)
     (the discrete Riccati equation has no stabilising solution)."""
     from .mpc import design as mpc_design
 
-    tau = limits_part(vehicle, rc.actuators).tau_f
+    tau = limits_part(vehicle, rc.actuators).tau_f if rc.mpc.prediction_lag else 0.0
     o = rc.mpc
     d_max = math.inf if o.mount_displacement_m is None else float(o.mount_displacement_m)
     out = []

@@ -232,6 +232,7 @@ properties:
             mount_displacement_m: {type: [number, "null"], exclusiveMinimum: 0, description: "Bryson's excursion of the modal deformation at each mount (m); null: no such term"}
             max_iterations: {type: integer, minimum: 1, maximum: 100000, description: "the solver's iteration budget per solve"}
             tolerance_N: {type: number, exclusiveMinimum: 0, description: "the solver stops when no thrust component of the plan moved more than this (N)"}
+            prediction_lag: {type: boolean, description: "the actuators' thrust lag in the prediction (true) or left to the loop as unmodelled actuator dynamics (false: the residualised law's choice, docs/simulation.md)"}
             blocks: {type: array, items: {type: integer, minimum: 1, maximum: 1000}, maxItems: 100, description: "move blocking: MPC samples each move of the plan is held for (their count replaces horizon, their sum is the predicted horizon); empty: horizon moves of one sample"}
         actuators:
           type: object
