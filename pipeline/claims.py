@@ -63,13 +63,31 @@ of the fault's RMS."""
 CORRELATED = 0.5
 """|Pearson r| at which two signals correlate (a quarter of the variance shared)."""
 YAW_DIVERGES_RAD = math.radians(5.0)
-SETTLED_RAD = 0.01
-"""Pitch settled: its standard deviation over the last 50 s is at most this (rad)."""
+SETTLED_REL = 0.05
+"""Pitch settled at a new equilibrium: its standard deviation over the last 50 s is at most
+this fraction of its excursion |mean over the last 50 s - pitch at the start| (or
+SETTLED_FLOOR_RAD, the larger): the +-5 % settling band of a step response, stated as a
+standard deviation (a residual sinusoid of amplitude 7 % of the step, or a drift across 17 %
+of it over the 50 s, meets it). Relative, because an absolute band wider than the whole
+excursion (0.01 rad against a 0.004 rad step) cannot fail."""
+SETTLED_FLOOR_RAD = 1e-4
+"""The absolute floor of the settling band (rad, 0.006 deg): a nose moving 2.5 mm against
+the tail of a 50 m hull, below what an attitude reference resolves (0.01-0.1 deg); a pitch
+that barely moved is settled when it wanders less than this."""
 OFFSET_SNR = 3.0
 """A steady offset: the mean over the last 50 s is at least this many standard deviations."""
 OSCILLATION_FACTOR = 2.0
 """Pitch control "excites" an oscillation: its standard deviation over the last 50 s at
 least doubles."""
+LIMIT_CYCLE_M = 1e-3
+"""A structural limit cycle: the mounts' displacement in the structural band (above half the
+lowest elastic frequency, pipeline.metrics.structural_oscillation) has an RMS of at least
+this (m) over the last 50 s: 1 mm, 2e-5 of a 50 m hull and a tenth of its mounts'
+centimetre-scale static sag, a vibration of the structure and not numerical residue."""
+LIMIT_CYCLE_PERSISTS = 0.5
+"""... and at least this fraction of its RMS over the 50 s before: a free oscillation at
+0.5 Hz or above with 1 % structural damping or more decays to exp(-2 pi 0.5 Hz 0.01 50 s) =
+0.21 or less in 50 s, so one that keeps half its amplitude is sustained by the loop."""
 
 CLAIM_CASES = ("open_loop_low", "open_loop_high", "ttc", "ttc_rigid", "sec", "sec_pitch")
 """The cases the claims name (config.yaml ``cases``): the ensembles run for these."""
@@ -89,14 +107,18 @@ class Judgement:
     value: float
     text: str
     why: str = ""
+    note: str = ""
+    """what the verdict does not say (a limit cycle beside a tracking verdict)"""
 
 
-def _untestable(why: str, value: float = math.nan, text: str = "") -> Judgement:
-    return Judgement(False, False, value, text or "-", why)
+def _untestable(why: str, value: float = math.nan, text: str = "", note: str = ""
+                ) -> Judgement:
+    return Judgement(False, False, value, text or "-", why, note)
 
 
-def _judged(holds: bool, value: float, text: str, why: str = "") -> Judgement:
-    return Judgement(True, bool(holds), float(value), text, why)
+def _judged(holds: bool, value: float, text: str, why: str = "", note: str = ""
+            ) -> Judgement:
+    return Judgement(True, bool(holds), float(value), text, why, note)
 
 
 @dataclass(frozen=True)
@@ -164,6 +186,21 @@ def _not_completed(runs: Runs, *cases: str) -> str:
     return "; ".join(_stopped(c, runs[c]) for c in cases if not _completed(runs[c]))
 
 
+def limit_cycle(r: Run) -> tuple[bool | None, str]:
+    """(whether the run ends in a structural limit cycle, what was found): the mounts'
+    structural oscillation over the last 50 s at least LIMIT_CYCLE_M and at least
+    LIMIT_CYCLE_PERSISTS of the 50 s before's. None when the metrics stage did not measure
+    it (a batch row: the ensembles keep no histories)."""
+    a, b = _f(r, "structural_osc_last50s_m"), _f(r, "structural_osc_prev50s_m")
+    f = _f(r, "structural_osc_freq_Hz")
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return None, "structural oscillation not measured (no histories)"
+    yes = a >= LIMIT_CYCLE_M and a >= LIMIT_CYCLE_PERSISTS * b
+    text = (f"mounts oscillate {1e3 * a:.3g} mm RMS at {f:.2f} Hz over the last 50 s "
+            f"({1e3 * b:.3g} mm the 50 s before)")
+    return yes, ("a structural limit cycle: " if yes else "no structural limit cycle: ") + text
+
+
 def ratio(num: float, den: float, floor: float) -> float:
     """num / den, NaN when |den| < floor (or either is not finite): a ratio to a zero
     reference is undefined, not infinite."""
@@ -210,9 +247,16 @@ def _open_loop(case: str, modes: Sequence[str]) -> list[Claim]:
         r = runs[case]
         if not _completed(r):
             return _untestable(_stopped(case, r))
-        sd = _f(r, "pitch_std_last50s_rad")
-        return _judged(sd <= SETTLED_RAD, sd, f"{_f(r, 'steady_pitch_rad'):+.4f} rad (std "
-                       f"{sd:.2g} rad over the last 50 s)")
+        sd, mean = _f(r, "pitch_std_last50s_rad"), _f(r, "steady_pitch_rad")
+        th0 = _f(r, "initial_pitch_rad")
+        text = f"{mean:+.4f} rad (std {sd:.2g} rad over the last 50 s)"
+        if not math.isfinite(th0):
+            return _untestable("no pitch at the start (the metrics stage reads it from the "
+                               "histories)", math.nan, text)
+        exc = abs(mean - th0)
+        band = max(SETTLED_REL * exc, SETTLED_FLOOR_RAD)
+        rel = sd / exc if exc > 0 else math.inf
+        return _judged(sd <= band, rel, f"{th0:+.4f} -> {text}: {rel:.2g} of the excursion")
 
     def correlates(runs):
         r = runs[case]
@@ -253,9 +297,12 @@ def _open_loop(case: str, modes: Sequence[str]) -> list[Claim]:
               "track's heading) and no stop (slowly: no tumble within 300 s)",
               f"{case} simulated (constant trim thrust, no feedback)", yaw),
         Claim(f"{name}: pitch settles at a new equilibrium", "settles", (case,),
-              "std of pitch over the last 50 s (rad)", "standard deviation of theta, t >= 250 s",
-              f"<= {SETTLED_RAD:g} rad (0.6 deg): no oscillation or drift left", done, settles,
-              history=True),
+              "std of pitch over the last 50 s / its excursion",
+              "standard deviation of theta over t >= 250 s over |mean(theta, t >= 250 s) - "
+              "theta(0)|; infinite when the pitch did not move",
+              f"std <= {SETTLED_REL:g} x the excursion (the +-5 % settling band of a step) or "
+              f"<= {SETTLED_FLOOR_RAD:g} rad (below an attitude reference's resolution)", done,
+              settles, history=True),
         Claim(f"{name}: yaw correlates with q_y, pitch with q_z", "correlated", (case,),
               "min(max |r(yaw error, q_y)|, max |r(pitch, q_z)|)",
               "Pearson r over the run; undefined (not testable) when a signal is constant",
@@ -277,25 +324,59 @@ def _ttc(ttc: str) -> list[Claim]:
         e = _f(r, "rms_position_error_last100s_m")
         text = f"RMS position error {e:.3g} m over the last 100 s" + (
             "" if _completed(r) else f"; {_stopped(ttc, r)}")
-        return _judged(tracked(r), e, text)
+        cycle, found = limit_cycle(r)
+        note = (f"tracks in {found}, saturated {100 * _f(r, 'saturation_fraction'):.0f} % "
+                "of the samples (see 'without a structural limit cycle')"
+                if cycle and tracked(r) else "")
+        return _judged(tracked(r), e, text, note=note)
+
+    def smooth(runs):
+        r = runs[ttc]
+        cycle, found = limit_cycle(r)
+        a = _f(r, "structural_osc_last50s_m")
+        if not _completed(r):
+            return _untestable(_stopped(ttc, r), a, found)
+        if cycle is None:
+            return _untestable(found, a, found)
+        e = _f(r, "rms_position_error_last100s_m")
+        text = f"RMS position error {e:.3g} m over the last 100 s; {found}"
+        return _judged(tracked(r) and not cycle, a, text)
 
     def saturates(runs):
         why = _not_tracked(runs, ttc)
         s = _f(runs[ttc], "saturation_fraction")
         text = f"{100 * s:.0f} % of samples"
-        return _untestable(why, s, text) if why else _judged(s >= SATURATES, s, text)
+        cycle, found = limit_cycle(runs[ttc])
+        if not why and cycle:
+            why = (f"{ttc} saturates in {found}: the saturation is the limit cycle's, not the "
+                   "manoeuvre's")
+        note = "" if cycle is not None else f"{found}: saturation judged without it"
+        return (_untestable(why, s, text, note) if why
+                else _judged(s >= SATURATES, s, text, note=note))
 
     return [
         Claim(f"TTC tracks the trajectory ({ttc}: {reading})", "tracks", (ttc,),
               "RMS position error over the last 100 s (m)", "against the track p0 + v t",
               f"{TRACKED}; the paper: 'satisfactory trajectory tracking'",
               f"{ttc} simulated", tracks),
+        Claim(f"TTC tracks without a structural limit cycle ({ttc})", "tracks", (ttc,),
+              "RMS of the mounts' structural oscillation over the last 50 s (m)",
+              "largest over the mounts of the RMS of the displacement above half the lowest "
+              "elastic frequency (linearly detrended), t >= 250 s; the same over 200-250 s for "
+              "persistence",
+              f"tracked and no limit cycle: below {1e3 * LIMIT_CYCLE_M:g} mm RMS or decaying "
+              f"(below {LIMIT_CYCLE_PERSISTS:g} x the 50 s before's); a vehicle that tracks "
+              "while its structure rings at full thrust is not the paper's 'satisfactory "
+              "trajectory tracking'",
+              f"{ttc} completed 300 s; the oscillation measured from the histories", smooth,
+              history=True),
         Claim(f"Thrust saturates in TTC ({ttc})", "saturates", (ttc,),
               "fraction of samples with a propeller at a limit",
               "any of the propellers at 0 or 500 N",
               f">= {SATURATES:g} (paper §4.3: 'near or at maximum thrust capacity during "
               "maneuvering'; a start-up transient is a few per cent)",
-              f"{ttc} tracked: {TRACKED} (a run that tumbles saturates trivially)", saturates),
+              f"{ttc} tracked: {TRACKED}, not in a structural limit cycle (a run that tumbles "
+              "or rings saturates trivially)", saturates),
     ]
 
 
@@ -508,22 +589,75 @@ def _sec_pitch() -> list[Claim]:
     ]
 
 
+PLANT_SHAPES_DEFAULT = "arm"
+"""The plant's mount shapes when no run names them (pipeline.options.PlantOptions)."""
+
+
+def zero_rows(basis, shapes: str) -> list[str] | None:
+    """The rows of B0 built on the basis's ``shapes`` (axis, arm, section:
+    pipeline.options.MountShapes) that are identically zero, by the fit's own rule (row norm
+    at most ``uncontrollable_rtol`` times the row's scale, pipeline.fit.modal.wrench); None
+    when the basis does not carry those shapes at the mounts."""
+    from .fit.modal.wrench import allocation_matrix_of
+
+    var = f"phi_{shapes}"
+    need = (var, "point_position", "row_scale")
+    if basis is None or any(k not in basis for k in need):
+        return None
+    pts = [str(p) for p in basis["point"].values]
+    props = [p.strip() for p in str(basis.attrs.get("mount_points", "")).split(",") if p.strip()]
+    if not props or any(p not in pts for p in props):
+        return None
+    idx = [pts.index(p) for p in props]
+    phi = basis[var].transpose("point", "axis", "mode").values[idx]
+    B = allocation_matrix_of(basis["point_position"].values[idx], phi)
+    rtol = float(basis.attrs.get("uncontrollable_rtol", 1e-4))
+    scale = np.asarray(basis["row_scale"].values, float)
+    zero = np.linalg.norm(B, axis=1) <= rtol * np.maximum(scale, 1e-300)
+    return [str(r) for r, z in zip(basis["row"].values, zero) if z]
+
+
 def _fit(basis) -> Claim:
     unc = str(basis.attrs.get("uncontrollable_channels", "")) if basis is not None else ""
+    model = str(basis.attrs.get("allocation_shapes", "axis")) if basis is not None else "axis"
     names = [s.strip() for s in unc.split(",") if s.strip()]
+    paper = {"Fy", "q1y", "q2y"}
 
-    def judge(_runs):
+    def judge(runs):
         if basis is None:
             return _untestable("no modal basis")
-        return _judged(set(names) == {"Fy", "q1y", "q2y"}, float(len(names)),
-                       ", ".join(names) or "none")
+        shapes = sorted({str(r.get("mount_shapes", "") or "") for c, r in runs.items()
+                         if c in CLAIM_CASES} - {""}) or [PLANT_SHAPES_DEFAULT]
+        found, ok, lost = [], True, []
+        for sh in shapes:
+            z = zero_rows(basis, sh)
+            if z is None:
+                lost.append(sh)
+                continue
+            found.append(f"plant ({sh}): {', '.join(z) or 'none'}")
+            ok = ok and set(z) == paper
+        text = "; ".join(found + [f"controllers' model ({model}): "
+                                  f"{', '.join(names) or 'none'}"])
+        if lost:
+            return _untestable(f"the basis has no {', '.join(lost)} shapes at the mounts",
+                               text=text)
+        n = min(len(zero_rows(basis, sh)) for sh in shapes)
+        return _judged(ok, float(n), text, note="" if ok else (
+            "the controllers' axis-sampled model has them, by construction (no x or z "
+            "component of lateral bending on the axis); on the plant's outrigger mounts "
+            "differential x-thrust bends the hull laterally (u_x = -y w'): the spillover"
+            if model == "axis" else ""))
 
     rank = basis.attrs.get("B_rank") if basis is not None else "?"
     return Claim("Channels 2, 7, 8 (y, q1y, q2y) have no control authority (zero rows of B)",
-                 "y, q1y, q2y", (), "the zero rows of B0",
-                 f"detected from B0 (rank {rank}), with the paper's axis-sampled shapes",
-                 "exactly Fy, q1y, q2y",
-                 "the modal basis was fitted", judge, source="fit")
+                 "y, q1y, q2y", (), "the number of zero rows of the plant's B",
+                 "rows of B built on the plant's mount shapes (the claim cases' "
+                 "`mount_shapes`) with the fit's zero-row rule; the controllers' B0 "
+                 f"(rank {rank}, {model} shapes) beside it",
+                 "exactly Fy, q1y, q2y on the plant: on the model's axis-sampled shapes it "
+                 "holds by construction",
+                 "the modal basis was fitted with the plant's shapes at the mounts", judge,
+                 source="fit")
 
 
 def claims(present: Sequence[str], modes: Sequence[str], basis=None) -> list[Claim]:
@@ -593,11 +727,12 @@ def judge(claim: Claim, runs: Runs, members: Mapping[str, Sequence[Run]] | None 
                    note=f"not run on this dataset: {', '.join(absent)}")
         return _finish(row)
     j0 = claim.judge(runs)
+    why0 = _join(j0.why, j0.note)
     v0 = NOT_TESTABLE if not j0.testable else (HOLDS if j0.holds else FAILS)
     row.update(pipeline=j0.text, single_run_value=j0.value, single_run_verdict=v0,
                precondition_met="yes" if j0.testable else "no")
     if claim.source == "fit":
-        row.update(verdict=v0, chaotic="-", judged_by="the fitted model", note=j0.why)
+        row.update(verdict=v0, chaotic="-", judged_by="the fitted model", note=why0)
         return _finish(row)
     probed = {c: chaos[c] for c in claim.cases if c in chaos}
     hot = [c for c in claim.cases if probed.get(c, {}).get("chaotic")]
@@ -606,7 +741,7 @@ def judge(claim: Claim, runs: Runs, members: Mapping[str, Sequence[Run]] | None 
     unprobed = [c for c in claim.cases if c not in probed]
     if not hot:
         row["chaotic"] = "no" if not unprobed else "not measured"
-        note = j0.why
+        note = why0
         if unprobed:
             note = _join(note, f"chaos not measured for {', '.join(unprobed)}: judged on the "
                                "single run")
@@ -616,13 +751,13 @@ def judge(claim: Claim, runs: Runs, members: Mapping[str, Sequence[Run]] | None 
     single = f"single run ({v0}): one trajectory of a chaotic case, not reproducible"
     if claim.history:
         row.update(verdict=NOT_TESTABLE, judged_by="-", note=_join(
-            j0.why, single, "no ensemble: the quantity needs the histories, which the batch "
+            why0, single, "no ensemble: the quantity needs the histories, which the batch "
                             "does not keep"))
         return _finish(row)
     n = min((len(members.get(c, ())) for c in hot), default=0)
     if n == 0:
         row.update(verdict=NOT_TESTABLE, judged_by="-",
-                   note=_join(j0.why, single, "no ensemble was run"))
+                   note=_join(why0, single, "no ensemble was run"))
         return _finish(row)
     js = [claim.judge({**runs, **{c: members[c][k] for c in hot}}) for k in range(n)]
     nt = sum(j.testable for j in js)

@@ -210,6 +210,61 @@ ROA_COLUMNS = ("roa_starts", "roa_tracked", "roa_tracked_fraction")
 starts, starts tracked, their fraction; 0, 0 and NaN for a case not evaluated."""
 
 
+STRUCTURAL_CUT = 0.5
+"""The structural band of the mount displacement starts at this fraction of the basis's
+lowest elastic natural frequency: above the rigid-body pendulum and roll motions (a few
+hundredths to a tenth of a Hz on an airship), below every elastic mode."""
+STAGE_COLUMNS = ("initial_pitch_rad", "structural_osc_last50s_m", "structural_osc_prev50s_m",
+                 "structural_osc_freq_Hz", "mount_shapes", "model_mount_shapes")
+"""The columns the metrics stage adds from the histories (:func:`stage_metrics`): not
+stored with the run (pipeline.sim.summary) and not computed by the batch, so the
+ensembles' members do not have them."""
+
+
+def structural_oscillation(t: np.ndarray, d: np.ndarray, f_low_hz: float,
+                           window: np.ndarray) -> tuple[float, float]:
+    """(RMS, peak frequency) of the mount displacement ``d`` (time, mount, 3; m) over the
+    samples ``window`` in the structural band: linearly detrended, then the Fourier
+    components below STRUCTURAL_CUT x ``f_low_hz`` removed. The RMS is the largest over
+    the mounts of sqrt(mean |d_band|^2); the frequency that of the spectral peak of that
+    mount. NaN when the window holds fewer than 64 samples or no frequency is given."""
+    from scipy.signal import detrend
+
+    x = np.asarray(d, float)[window]
+    if x.shape[0] < 64 or not np.isfinite(f_low_hz) or f_low_hz <= 0:
+        return np.nan, np.nan
+    dt = float(np.median(np.diff(t[window])))
+    x = detrend(x, axis=0, type="linear")
+    spec = np.fft.rfft(x, axis=0)
+    f = np.fft.rfftfreq(x.shape[0], dt)
+    spec[f < STRUCTURAL_CUT * f_low_hz] = 0.0
+    band = np.fft.irfft(spec, n=x.shape[0], axis=0)
+    rms = np.sqrt(np.mean(np.sum(band**2, axis=2), axis=0))
+    worst = int(np.argmax(rms))
+    power = np.sum(np.abs(spec[:, worst, :]) ** 2, axis=1)
+    return float(rms[worst]), float(f[int(np.argmax(power))]) if power.max() > 0 else np.nan
+
+
+def stage_metrics(ds: xr.Dataset, basis: xr.Dataset | None) -> dict:
+    """What the claims read from a run's histories beside its stored metrics
+    (:data:`STAGE_COLUMNS`): the pitch at the start; the structural oscillation of the
+    mounts (:func:`structural_oscillation`) over the last 50 s and the 50 s before, and its
+    frequency; the plant's and the controller's mount shapes (pipeline.options.MountShapes)."""
+    t = ds["time"].values
+    f_low = (float(np.min(basis["frequency_hz"].values))
+             if basis is not None and "frequency_hz" in basis else np.nan)
+    last = t >= t[-1] - STEADY_S
+    prev = (t >= t[-1] - 2 * STEADY_S) & ~last
+    d = ds["mount_displacement"].values
+    a, fa = structural_oscillation(t, d, f_low, last)
+    b, _ = structural_oscillation(t, d, f_low, prev)
+    return {"initial_pitch_rad": float(ds["X"].sel(channel="theta").values[0]),
+            "structural_osc_last50s_m": a, "structural_osc_prev50s_m": b,
+            "structural_osc_freq_Hz": fa,
+            "mount_shapes": str(ds.attrs.get("mount_shapes", "")),
+            "model_mount_shapes": str(ds.attrs.get("model_mount_shapes", ""))}
+
+
 def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
                 options: dict | None = None, roa=None) -> list[Path]:
     """The metrics stage: metrics.parquet, claims.parquet, claims.md, comparison.parquet.
@@ -221,14 +276,15 @@ def run_metrics(dataset_dir, fit_dir, sims, out_dir, ensembles=None,
     """
     out_dir = Path(out_dir)
     opts = ClaimsOptions.from_dict(options)
+    with xr.open_dataset(Path(fit_dir) / "modal_basis.nc") as b:
+        basis = b.load()
     rows, up = [], {}
     for p in sims:
         with xr.open_dataset(p) as ds:
-            rows.append(case_metrics(ds.load()))
+            ds = ds.load()
+            rows.append({**case_metrics(ds), **stage_metrics(ds, basis)})
             up = up or json.loads(ds.attrs.get("pipeline_provenance", "{}"))
     m = pd.DataFrame(rows).sort_values("case").reset_index(drop=True)
-    with xr.open_dataset(Path(fit_dir) / "modal_basis.nc") as b:
-        basis = b.load()
     m["B_rank"] = int(basis.attrs.get("B_rank", -1))
     m["uncontrollable_channels"] = str(basis.attrs.get("uncontrollable_channels", ""))
     m["B_singular_values"] = json.dumps(

@@ -67,7 +67,7 @@ def run(case: str, **over) -> dict:
     r = {"case": case, "status": "ok", "completed": True, "simulated_s": 300.0,
          "stopped_at_s": math.nan, "rms_position_error_m": 0.1 * cl.TRACK_M,
          "rms_position_error_last100s_m": 0.1 * cl.TRACK_M, "final_yaw_error_rad": 0.0,
-         "final_pitch_rad": 0.0, "altitude_change_m": 0.0, "max_altitude_change_m": 0.0,
+         "final_pitch_rad": 0.0, "initial_pitch_rad": 0.0, "altitude_change_m": 0.0, "max_altitude_change_m": 0.0,
          "saturation_fraction": 0.5, "rms_disp_mean_m": 0.01, "steady_pitch_rad": 0.0,
          "pitch_std_last50s_rad": 0.0, "observer_rms_error_force_N": math.nan,
          "observer_rms_error_moment_N_m": math.nan, "fault_rms_force_N": math.nan,
@@ -231,6 +231,7 @@ def test_observer_is_scored_against_a_fault_that_exists():
 
 def test_open_loop_claims():
     ok = {"final_yaw_error_rad": 2 * cl.YAW_DIVERGES_RAD, "pitch_std_last50s_rad": 0.0,
+          "steady_pitch_rad": 0.02,
           "corr_yaw_q1y": 0.9, "corr_pitch_q1z": -0.9, "steady_q1z": 0.5,
           "std_last50s_q1z": 0.01}
     t = table(run("open_loop_low", **ok), run("ttc"), run("sec"))
@@ -239,7 +240,7 @@ def test_open_loop_claims():
         assert verdict(t, k) == HOLDS, k
     assert verdict(t, "(open_loop_high): yaw diverges") == NOT_TESTABLE  # not run
     bad = dict(ok, final_yaw_error_rad=0.5 * cl.YAW_DIVERGES_RAD,
-               pitch_std_last50s_rad=2 * cl.SETTLED_RAD, corr_yaw_q1y=0.1,
+               pitch_std_last50s_rad=2 * cl.SETTLED_REL * 0.02, corr_yaw_q1y=0.1,
                std_last50s_q1z=0.5 / cl.OFFSET_SNR * 2)
     t = table(run("open_loop_low", **bad))
     for k in ("yaw diverges", "pitch settles", "yaw correlates", "steady q_z"):
@@ -259,7 +260,7 @@ def test_absent_cases_are_not_testable_and_the_ttc_readings_appear_when_run():
     assert verdict(t2, "TTC tracks the trajectory (ttc_rigid") == HOLDS
     assert verdict(t2, "19 % (sec vs ttc_rigid)") == FAILS  # equal errors: not 19 % better
     assert verdict(t2, "19 % (sec vs ttc)") == NOT_TESTABLE
-    assert len(t2) == len(t) + 5
+    assert len(t2) == len(t) + 6  # the reading's three TTC claims and three comparisons
 
 
 def test_every_row_states_tolerance_precondition_and_a_three_valued_verdict(short_cases):
