@@ -81,7 +81,7 @@ OSCILLATION_FACTOR = 2.0
 least doubles."""
 LIMIT_CYCLE_M = 1e-3
 """A structural limit cycle: the mounts' displacement in the structural band (above half the
-lowest elastic frequency, pipeline.metrics.structural_oscillation) has an RMS of at least
+lowest elastic frequency, pipeline.metrics.structural_band) has an RMS of at least
 this (m) over the last 50 s: 1 mm, 2e-5 of a 50 m hull and a tenth of its mounts'
 centimetre-scale static sag, a vibration of the structure and not numerical residue."""
 LIMIT_CYCLE_PERSISTS = 0.5

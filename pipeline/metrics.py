@@ -221,27 +221,39 @@ stored with the run (pipeline.sim.summary) and not computed by the batch, so the
 ensembles' members do not have them."""
 
 
-def structural_oscillation(t: np.ndarray, d: np.ndarray, f_low_hz: float,
-                           window: np.ndarray) -> tuple[float, float]:
-    """(RMS, peak frequency) of the mount displacement ``d`` (time, mount, 3; m) over the
-    samples ``window`` in the structural band: linearly detrended, then the Fourier
-    components below STRUCTURAL_CUT x ``f_low_hz`` removed. The RMS is the largest over
-    the mounts of sqrt(mean |d_band|^2); the frequency that of the spectral peak of that
-    mount. NaN when the window holds fewer than 64 samples or no frequency is given."""
-    from scipy.signal import detrend
+def structural_band(t: np.ndarray, d: np.ndarray, f_low_hz: float) -> np.ndarray | None:
+    """The mount displacement ``d`` (time, ...; m) in the structural band: a 4th-order
+    Butterworth high-pass at STRUCTURAL_CUT x ``f_low_hz`` run forward and backward (no phase
+    shift, 8th order: a rigid-body sway a decade below the cut is attenuated 1e-8). None
+    when the record is too short to filter or no frequency is given."""
+    from scipy.signal import butter, sosfiltfilt
 
-    x = np.asarray(d, float)[window]
-    if x.shape[0] < 64 or not np.isfinite(f_low_hz) or f_low_hz <= 0:
+    if t.size < 64 or not np.isfinite(f_low_hz) or f_low_hz <= 0:
+        return None
+    fs = 1.0 / float(np.median(np.diff(t)))
+    cut = STRUCTURAL_CUT * f_low_hz
+    if cut >= 0.5 * fs:
+        return None
+    sos = butter(4, cut, btype="highpass", fs=fs, output="sos")
+    try:
+        return sosfiltfilt(sos, np.asarray(d, float), axis=0)
+    except ValueError:  # shorter than the filter's padding
+        return None
+
+
+def structural_oscillation(t: np.ndarray, band: np.ndarray | None,
+                           window: np.ndarray) -> tuple[float, float]:
+    """(RMS, peak frequency) over the samples ``window`` of the structural band of the mount
+    displacement (:func:`structural_band`, time x mount x 3): the RMS is the largest over
+    the mounts of sqrt(mean |d_band|^2), the frequency that of the spectral peak of that
+    mount. NaN when there is no band or the window holds fewer than 64 samples."""
+    if band is None or int(np.sum(window)) < 64:
         return np.nan, np.nan
-    dt = float(np.median(np.diff(t[window])))
-    x = detrend(x, axis=0, type="linear")
-    spec = np.fft.rfft(x, axis=0)
-    f = np.fft.rfftfreq(x.shape[0], dt)
-    spec[f < STRUCTURAL_CUT * f_low_hz] = 0.0
-    band = np.fft.irfft(spec, n=x.shape[0], axis=0)
-    rms = np.sqrt(np.mean(np.sum(band**2, axis=2), axis=0))
+    x = band[window]
+    rms = np.sqrt(np.mean(np.sum(x**2, axis=2), axis=0))
     worst = int(np.argmax(rms))
-    power = np.sum(np.abs(spec[:, worst, :]) ** 2, axis=1)
+    power = np.sum(np.abs(np.fft.rfft(x[:, worst, :], axis=0)) ** 2, axis=1)
+    f = np.fft.rfftfreq(x.shape[0], float(np.median(np.diff(t[window]))))
     return float(rms[worst]), float(f[int(np.argmax(power))]) if power.max() > 0 else np.nan
 
 
@@ -249,15 +261,16 @@ def stage_metrics(ds: xr.Dataset, basis: xr.Dataset | None) -> dict:
     """What the claims read from a run's histories beside its stored metrics
     (:data:`STAGE_COLUMNS`): the pitch at the start; the structural oscillation of the
     mounts (:func:`structural_oscillation`) over the last 50 s and the 50 s before, and its
-    frequency; the plant's and the controller's mount shapes (pipeline.options.MountShapes)."""
+    frequency (in the band above half the basis's lowest elastic frequency, filtered over the
+    whole run); the plant's and the controller's mount shapes (pipeline.options.MountShapes)."""
     t = ds["time"].values
     f_low = (float(np.min(basis["frequency_hz"].values))
              if basis is not None and "frequency_hz" in basis else np.nan)
     last = t >= t[-1] - STEADY_S
     prev = (t >= t[-1] - 2 * STEADY_S) & ~last
-    d = ds["mount_displacement"].values
-    a, fa = structural_oscillation(t, d, f_low, last)
-    b, _ = structural_oscillation(t, d, f_low, prev)
+    band = structural_band(t, ds["mount_displacement"].values, f_low)
+    a, fa = structural_oscillation(t, band, last)
+    b, _ = structural_oscillation(t, band, prev)
     return {"initial_pitch_rad": float(ds["X"].sel(channel="theta").values[0]),
             "structural_osc_last50s_m": a, "structural_osc_prev50s_m": b,
             "structural_osc_freq_Hz": fa,

@@ -67,7 +67,8 @@ def run(case: str, **over) -> dict:
     r = {"case": case, "status": "ok", "completed": True, "simulated_s": 300.0,
          "stopped_at_s": math.nan, "rms_position_error_m": 0.1 * cl.TRACK_M,
          "rms_position_error_last100s_m": 0.1 * cl.TRACK_M, "final_yaw_error_rad": 0.0,
-         "final_pitch_rad": 0.0, "initial_pitch_rad": 0.0, "altitude_change_m": 0.0, "max_altitude_change_m": 0.0,
+         "final_pitch_rad": 0.0, "initial_pitch_rad": 0.0, "altitude_change_m": 0.0,
+         "max_altitude_change_m": 0.0,
          "saturation_fraction": 0.5, "rms_disp_mean_m": 0.01, "steady_pitch_rad": 0.0,
          "pitch_std_last50s_rad": 0.0, "observer_rms_error_force_N": math.nan,
          "observer_rms_error_moment_N_m": math.nan, "fault_rms_force_N": math.nan,
@@ -275,7 +276,11 @@ def test_every_row_states_tolerance_precondition_and_a_three_valued_verdict(shor
     assert {"claim", "paper", "pipeline", "holds", "note", "cases"} <= set(t.columns)
     assert any("ensemble" in c for c in t.columns)
     k = next(c for c in t["claim"] if "no control authority" in c)
-    assert t.set_index("claim").loc[k, "verdict"] == HOLDS  # paper basis: Fy, q1y, q2y
+    # the model's axis shapes have Fy, q1y, q2y zero by construction; the default plant's
+    # outrigger mounts bend the hull laterally with differential x-thrust (u_x = -y w')
+    assert t.set_index("claim").loc[k, "verdict"] == FAILS
+    paper_plant = claims_table(pd.DataFrame([run("ttc", mount_shapes="axis")]), basis)
+    assert paper_plant.set_index("claim").loc[k, "verdict"] == HOLDS
     md = claims_markdown(t, "reference")
     assert md.count("\n| ") == len(t) + 1
     n = t["verdict"].value_counts()
