@@ -22,7 +22,7 @@ import xarray as xr
 
 from pipeline import claims as cl
 from pipeline.claims import FAILS, HOLDS, claims, judge, limit_cycle
-from pipeline.metrics import STRUCTURAL_CUT, stage_metrics
+from pipeline.metrics import STAGE_COLUMNS, STRUCTURAL_CUT, stage_metrics
 
 MODES = ("q1y", "q2y", "q1z", "q2z")
 PROPS = ("T1", "T2", "T3", "T4", "T5", "T6")
@@ -291,7 +291,7 @@ def test_a_persistent_oscillation_is_measured_and_a_decaying_one_is_not():
     assert ring["structural_osc_prev50s_m"] == pytest.approx(amp / math.sqrt(2), rel=0.02)
     assert ring["structural_osc_freq_Hz"] == pytest.approx(f, abs=0.05)
     assert ring["initial_pitch_rad"] == pytest.approx(0.003)
-    assert ring["mount_shapes"] == "arm"
+    assert ring["mount_shapes"] == "arm" and set(ring) == set(STAGE_COLUMNS)
     assert limit_cycle(ring)[0] is True
     # the same mode ringing down with 2 % damping from 5 cm: after 200 s nothing is left
     zeta = 0.02
