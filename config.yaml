@@ -20,7 +20,7 @@ fit:
 # file of before (35 MB per 300 s case): series_rate_hz: null, quantize: false, 600 vertices.
 recordings: {exaggeration: 20.0, mesh_rate_hz: 10.0, max_vertices: 300, arrow_m_per_N: 0.02,
              trajectory_rate_hz: 2.0, series_rate_hz: 10.0, quantize: true,
-             comparison: [ttc, sec, sec_lqr]}
+             comparison: [ttc, sec, sec_lqr, sec_robust, sec_mpc]}
 
 # How a run is stored (docs/simulation.md, "What a run writes"): every history at the full
 # controller rate, the tracked positions in double, the others in IEEE single with 14
@@ -226,10 +226,11 @@ dataset_overrides:
     case_defaults: {outside_table: flag}
   # The third (docs/lowalt_a_dataset.md): a low-altitude vehicle at 1 km, FSI conditions on
   # a full grid of 3 to 30 m/s (the default cubic fit; the 5 m/s track inside the table),
-  # the same reduced cases and the robust law; its region of attraction 8 starts per
-  # closed-loop case but the robust law's (not the 64 of sec_lqr elsewhere)
+  # the same reduced cases, the robust law and the MPC on track; its region of attraction
+  # 8 starts per closed-loop case but the robust law's and the MPC's (not the 64 of sec_lqr
+  # elsewhere)
   lowalt_a:
-    run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_robust, sec_robust_rest]
+    run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_robust, sec_robust_rest, sec_mpc]
     roa: {n_starts_by_case: {sec_lqr: 8}}
     # the servo-elastic sweep over its FSI speeds: 5 to 30 m/s, q = 14 to 500 Pa
     sweeps:

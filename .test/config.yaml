@@ -76,6 +76,7 @@ roa:
 dataset_overrides:
   reference:
     run_cases: [open_loop_low, ttc, sec, sec_lqr, sec_lqr_rest, unstable_observer]
+    recordings: {comparison: [ttc, sec, sec_lqr]}  # the laws among its short cases
   skyship_b:
     run_cases: [ttc, sec_lqr, long]
     recordings: {comparison: [ttc, sec_lqr]}  # the two of its short cases that are laws

@@ -22,7 +22,19 @@ from .vehicle import load_vehicle, statics
 
 log = logging.getLogger(__name__)
 
-TABLES = ("metrics.html", "claims.html", "comparison.html", "provenance.html")
+TABLES = ("metrics.html", "claims.html", "comparison.html", "controllers.html",
+          "provenance.html")
+
+CONTROLLER_CASES = ("ttc", "sec_lqr", "sec_robust", "sec_mpc", "ttc_rest", "sec_robust_rest",
+                    "sec_mpc_rest")
+"""The controllers page (issue 25 §4): TTC, the designed LQR, the robust law (the
+recommended controller: docs/simulation.md) and the MPC, on track and from rest, those
+of them the dataset runs."""
+CONTROLLER_COLUMNS = [
+    "case", "controller", "initial", "status", "rms_position_error_m",
+    "rms_position_error_last100s_m", "rms_disp_mean_m", "max_disp_m", "saturation_fraction",
+    "thrust_effort_N", "roa_starts", "roa_tracked_fraction", "loop_ms_per_simulated_s",
+]
 
 _STYLE = """<style>
 body{font-family:sans-serif;font-size:13px;margin:1em}
@@ -59,6 +71,37 @@ def _write(target: Path, text: str) -> None:
 def _table(df: pd.DataFrame) -> str:
     return df.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0,
                       na_rep="-", escape=True)
+
+
+def controllers_table(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The rows of CONTROLLER_CASES the metrics hold, in that order, with the loop's cost
+    (wall time per simulated second, ms: the compiled loop alone, the case's setup and
+    the MPC's QP designs not counted)."""
+    m = metrics.set_index("case")
+    rows = m.loc[[c for c in CONTROLLER_CASES if c in m.index]].reset_index()
+    if {"wall_time_s", "simulated_s"} <= set(rows.columns):
+        span = rows["simulated_s"].where(rows["simulated_s"] > 0)
+        rows["loop_ms_per_simulated_s"] = 1e3 * rows["wall_time_s"] / span
+    return rows[[c for c in CONTROLLER_COLUMNS if c in rows.columns]]
+
+
+def controllers_body(metrics: pd.DataFrame) -> str:
+    """The controllers page's HTML body."""
+    intro = ("<p>TTC (the paper's baseline), the designed LQR on the full model (sec_lqr), "
+             "the robust servo-elastic law (sec_robust: the recommended controller, "
+             "docs/simulation.md) and the constrained MPC (sec_mpc) on the same actuators "
+             "(20 deg/s vectoring, 0.25 s thrust lag for sec_robust and sec_mpc; none for "
+             "ttc and sec_lqr), from the on-track start and from rest (the _rest cases). "
+             "Tracking: RMS position error (m), over the whole run and its last 100 s; "
+             "mount displacement: the mean over the mounts of its RMS, and its largest (m); "
+             "saturation: fraction of samples with a propeller at its limit; thrust effort "
+             "(N); region of attraction: seeded starts over the box of docs/roa.md and the "
+             "fraction tracked; cost: the compiled loop's wall time per simulated second "
+             "(ms; the MPC's QP solved in it).</p>")
+    df = controllers_table(metrics)
+    if df.empty:
+        return intro + "<p>This dataset runs none of these cases.</p>"
+    return intro + _table(df)
 
 
 def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: str | Path,
@@ -103,6 +146,10 @@ def write_tables(dataset_dir: str | Path, ingest_dir: str | Path, metrics_dir: s
             df = df[[c for c in CLAIM_COLUMNS if c in df.columns] or list(df.columns)]
         out[key] = out_dir / f"{key}.html"
         _write(out[key], _page(title, f"<p>{intro}</p>" + _table(df)))
+
+    out["controllers"] = out_dir / "controllers.html"
+    _write(out["controllers"], _page(f"The controllers side by side: {name}",
+                                     controllers_body(metrics)))
 
     manifest = load_manifest(dataset_dir)  # shown below (to MANIFEST_CHARS): the raw index
     vehicle = load_vehicle(ingest_dir)

@@ -65,10 +65,11 @@ def test_config_runs_it_with_the_reduced_cases_inside_its_table(manifest):
             *case.get("reference_velocity_m_s", (3.0, 4.0, 0.0)))
         assert min(speeds) < v < max(speeds), (name, v)
     # its region of attraction stays cheap: at most 8 starts of any case it runs but the
-    # recommended controller's, which gets the issue's 64 on the track and 32 from rest
+    # recommended controller's and the MPC's, which get the issues' 64 on the track and 32
+    # from rest
     roa = d["roa"]
     by_case = roa.get("n_starts_by_case", {})
-    robust = {"sec_robust": 64, "sec_robust_rest": 32}
+    robust = {"sec_robust": 64, "sec_robust_rest": 32, "sec_mpc": 64}
     assert {c: by_case.get(c) for c in robust} == robust
     assert max(by_case.get(c, roa["n_starts"]) for c in d["run_cases"]
                if c not in robust) <= 8

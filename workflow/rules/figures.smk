@@ -41,9 +41,10 @@ rule figures:
 
 
 rule report_tables:
-    """HTML tables for `snakemake --report`: metrics, claims, comparison, provenance (the
-    manifest is shown there, up to 20,000 characters; the vehicle's description comes
-    from vehicle.json)."""
+    """HTML tables for `snakemake --report`: metrics, claims, comparison, controllers
+    (TTC, the LQR, the robust law and the MPC side by side), provenance (the manifest is
+    shown there, up to 20,000 characters; the vehicle's description comes from
+    vehicle.json)."""
     input:
         manifest=f"{RAW}/{{dataset}}/manifest.yaml",
         vehicle=f"{PROCESSED}/{{dataset}}/ingest/vehicle.json",
