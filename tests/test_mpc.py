@@ -361,3 +361,12 @@ def test_sec_mpc_recovers_the_starts_that_lost_sec_lqr(reference_data, start):
     assert r.status == "ok"
     assert r.metrics["rms_position_error_last100s_m"] < 1.0
     assert r.metrics["saturation_fraction"] == 0.0
+    # the applied thrust in every sample: inside the disc, turning at most 20 deg/s
+    n_prop = r.inputs.shape[1] // 2
+    f = np.hypot(r.inputs[:, :n_prop], r.inputs[:, n_prop:])
+    assert f.max() <= 500.0 * (1 + 1e-12)
+    mu = np.arctan2(r.inputs[:, n_prop:], r.inputs[:, :n_prop])
+    turn = np.abs((np.diff(mu, axis=0) + np.pi) % (2 * np.pi) - np.pi)
+    both = (f[1:] > 1e-3) & (f[:-1] > 1e-3)
+    both[0] = False  # t = 0: the actuators start at the first command
+    assert turn[both].max() <= math.radians(20.0) * 0.01 * (1 + 1e-9)
