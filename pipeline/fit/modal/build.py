@@ -56,6 +56,7 @@ from .matrices import gravity_buoyancy, modal_matrices
 from .points import check_points, point_shapes, station_shapes, vehicle_points
 from .selection import GAMMA_COLUMNS, modes_table, select_coordinates
 from .shapes import NodalShapes, coordinate_fields, nodal_shapes
+from .volume import check_volume
 from .warning import ModalBasisWarning
 from .wrench import allocation_rank
 
@@ -129,6 +130,7 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
     check_points(fit, points, vehicle)
     check_mounts(fit.radius_at, (fit.x_min, fit.x_max), vehicle)
     mm = _mass_model(vehicle, fit, ns, options.n_slices)
+    volume = check_volume(vehicle, mm.volume)  # before any work a refusal would waste
     classes = classify_modes(fit, mm, ns, t["frequency_hz"].to_numpy(float))
     agree = label_agreement(t, ns, classes)
     try:
@@ -157,8 +159,10 @@ def build_modal_basis(shapes: pd.DataFrame, modes: pd.DataFrame, vehicle: Vehicl
                          ps.for_allocation(options.allocation_shapes)[prop],
                          np.abs(fields).max(axis=(1, 2)), [c.name for c in coords],
                          options.rank_rtol, options.zero_row_rtol)
-    return basis_dataset(options, vehicle, ns, t, fit, spans, mm, classes, agree, coords,
-                         points, ps, st, mat, gb, ar, mass)
+    ds = basis_dataset(options, vehicle, ns, t, fit, spans, mm, classes, agree, coords,
+                       points, ps, st, mat, gb, ar, mass)
+    ds.attrs.update(volume.attrs())
+    return ds
 
 
 def _selection_error(exc: InputError, vehicle: Vehicle, options: ModalBasisOptions
