@@ -370,3 +370,30 @@ def test_sec_mpc_recovers_the_starts_that_lost_sec_lqr(reference_data, start):
     both = (f[1:] > 1e-3) & (f[:-1] > 1e-3)
     both[0] = False  # t = 0: the actuators start at the first command
     assert turn[both].max() <= math.radians(20.0) * 0.01 * (1 + 1e-9)
+
+
+def test_the_limits_hold_in_every_sample_of_the_boxs_worst_starts(reference_data):
+    """The region of attraction keeps no histories, so the limits are checked here on the
+    box's starts (config.yaml's box and seed, the stage's draw) that ask the most of the
+    actuators: the four with the largest heading and lateral offsets, 60 s each (the
+    transient: the plan's work is done by then). Applied thrust inside the disc and
+    turning at most 20 deg/s in every sample."""
+    from pipeline.roa import draw_starts, roa_options, start_case
+    from pipeline.sim.simulate import simulate
+
+    m, table, basis = reference_data
+    o = roa_options(load_config(REPO / "config.yaml")["roa"])
+    starts = draw_starts(o.box, 64, o.seed)
+    hard = (starts["heading_offset_deg"].abs() / 5.0 + starts["lateral_offset_m"].abs() / 5.0)
+    for _, st in starts.loc[hard.nlargest(4).index].iterrows():
+        r = simulate(m, table, basis, start_case(CaseOptions.from_dict(SEC_MPC), st, 60.0))
+        assert r.status == "ok"
+        n_prop = r.inputs.shape[1] // 2
+        f = np.hypot(r.inputs[:, :n_prop], r.inputs[:, n_prop:])
+        assert f.max() <= 500.0 * (1 + 1e-12)
+        mu = np.arctan2(r.inputs[:, n_prop:], r.inputs[:, :n_prop])
+        turn = np.abs((np.diff(mu, axis=0) + np.pi) % (2 * np.pi) - np.pi)
+        both = (f[1:] > 1e-3) & (f[:-1] > 1e-3)
+        both[0] = False
+        assert turn[both].max() <= math.radians(20.0) * 0.01 * (1 + 1e-9)
+        assert turn[both].max() > 0.5 * math.radians(20.0) * 0.01  # the servos did work
