@@ -260,3 +260,25 @@ def test_the_robust_law_holds_a_drawn_vehicle_of_another_size_and_propeller_coun
     assert np.all(df["status"] == "ok"), describe(spec)
     assert np.all(df["rms_position_error_last100s_m"] < 1.0), df[
         "rms_position_error_last100s_m"].tolist()
+
+
+def test_the_linear_analysis_finds_the_biased_laws_equilibrium(reference_data):
+    """The actuators start at the law's trim thrust with its bias (pipeline.analysis.model
+    _initial_c): the equilibrium converges, and the sampled closed loop's slowest pole is
+    the residualised design's (the slow model the gains were designed on: the modes,
+    faster, settle under it). Before the bias was in the actuators' start, the servos sat
+    in their rate limit (no derivative) and the analysis reported +0.39 1/s, no
+    equilibrium. Measured: -0.0255 + 0.038j against the design's -0.0256 + 0.0375j."""
+    from pipeline.analysis.model import linearize, operating_point
+
+    v, t, b = reference_data
+    op = operating_point(v, t, b, CaseOptions.from_dict(ROBUST), 5.0, "redesign", {})
+    lm = linearize(op)
+    assert lm.eq.converged
+    s = np.log(np.linalg.eigvals(lm.J_map).astype(complex)) / op.Ts
+    slow = s[np.argmax(s.real)]
+    d = _design(reference_data, ROBUST).design
+    design = d.closed_loop_eigs[np.argmax(d.closed_loop_eigs.real)]
+    assert slow.real < 0
+    assert abs(slow.real - design.real) < 0.1 * abs(design)
+    assert abs(abs(slow.imag) - abs(design.imag)) < 0.1 * abs(design)

@@ -149,6 +149,8 @@ class Operating:
     sat: np.ndarray = field(default_factory=lambda: np.zeros(0))  # entry flags (saturated)
     warm: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_prop, 2) warm start
     scratch: tuple | None = None  # (control, allocation) scratch, reused (reset per call)
+    T_act: np.ndarray | None = None  # (2 n_prop,) the actuators' thrust at the trim: T_trim
+    #                                  plus the law's thrust bias (None: T_trim)
 
     @property
     def nq(self) -> int:
@@ -234,12 +236,14 @@ def operating_point(vehicle, table, basis, case: CaseOptions, speed: float, lqr_
     p0 = np.asarray(cv.reference_start_m, float)
     x[:3] = p0 + v_ref * T_LIN
     modes = list(map(str, basis["mode"].values)) if s.plant.structure.K.shape[0] else []
+    T_trim = np.concatenate([tr.Tv[:, 0], tr.Tv[:, 1]])
+    bias = getattr(s.design, "bias", None)  # the law holds it at the trim (pipeline.sim.lqr)
     return Operating(speed=float(speed), plant=s.plant, ctrl=ctrl, law=str(rc.law),
                      Ts=float(cv.Ts_s), n_sub=int(cv.substeps), psi=float(rc.psi_ref_rad),
                      v_ref=v_ref, p0=p0, x_trim=x,
-                     T_trim=np.concatenate([tr.Tv[:, 0], tr.Tv[:, 1]]),
+                     T_trim=T_trim,
                      trim_residual=tr.relative_residual(), layout=controller_layout(ctrl, modes),
-                     modes=modes)
+                     modes=modes, T_act=None if bias is None else T_trim + bias)
 
 
 # --- the nonlinear maps ------------------------------------------------------------
@@ -279,8 +283,9 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     if op.warm.size:
         state.T[:] = op.warm
     else:
-        state.T[:, 0] = op.T_trim[:n_prop]
-        state.T[:, 1] = op.T_trim[n_prop:]
+        Ta = op.T_trim if op.T_act is None else op.T_act
+        state.T[:, 0] = Ta[:n_prop]
+        state.T[:, 1] = Ta[n_prop:]
     out = control_step(ctrl, T_LIN, x, state, cs, als)
     Tv = out.Tv
     Fo = generalized_forces(ctrl.model, T_LIN, x, Tv, MODELLED)
@@ -464,7 +469,9 @@ def _step_limits(op: Operating, nc: int) -> np.ndarray:
 def _initial_c(op: Operating, e: np.ndarray) -> np.ndarray:
     """The controller states the simulation starts with at the plant state of e: the
     observer's with D = 0 (pipeline.sim.observer.observer_init), no integral, the
-    actuators at the trim thrust. (Solving for the states' equilibrium with the plant held
+    actuators at the trim thrust (with the law's thrust bias, which it holds there: from
+    the trim alone a rate-limited servo would be turning, and the rate limit's clip has
+    no derivative). (Solving for the states' equilibrium with the plant held
     still is ill-posed: the observer and a rank-deficient allocation form a loop of unit
     gain in the range of B B^+; the joint iteration of :func:`equilibrium` settles them.)"""
     lay = op.layout
@@ -473,7 +480,7 @@ def _initial_c(op: Operating, e: np.ndarray) -> np.ndarray:
     c = np.zeros(lay.nc)
     c[:lay.n_obs] = xi[:lay.n_obs]
     if lay.n_act:
-        c[lay.n_obs + lay.n_int:] = op.T_trim
+        c[lay.n_obs + lay.n_int:] = op.T_trim if op.T_act is None else op.T_act
     return c
 
 
