@@ -345,6 +345,21 @@ def test_prediction_lag_is_the_option_that_adds_the_lag_states(reference_data):
     assert size[True][1] - size[False][1] == 2 * n_prop
 
 
+def _assert_within_limits(r) -> float:
+    """The applied thrust of a run (SimulationResult.inputs) in every sample inside the
+    500 N disc and turning at most 20 deg/s (Ts 0.01 s); returns the largest turn per
+    sample (rad)."""
+    n_prop = r.inputs.shape[1] // 2
+    f = np.hypot(r.inputs[:, :n_prop], r.inputs[:, n_prop:])
+    assert f.max() <= 500.0 * (1 + 1e-12)
+    mu = np.arctan2(r.inputs[:, n_prop:], r.inputs[:, :n_prop])
+    turn = np.abs((np.diff(mu, axis=0) + np.pi) % (2 * np.pi) - np.pi)
+    both = (f[1:] > 1e-3) & (f[:-1] > 1e-3)
+    both[0] = False  # t = 0: the actuators start at the first command
+    assert turn[both].max() <= math.radians(20.0) * 0.01 * (1 + 1e-9)
+    return float(turn[both].max())
+
+
 @pytest.mark.parametrize("start", [{"initial_rotation_rad": [0.0, 0.0, math.radians(2.0)]},
                                    {"initial_offset_m": [0.0, 1.0, 0.0]}],
                          ids=["heading 2 deg", "lateral 1 m"])
@@ -361,15 +376,7 @@ def test_sec_mpc_recovers_the_starts_that_lost_sec_lqr(reference_data, start):
     assert r.status == "ok"
     assert r.metrics["rms_position_error_last100s_m"] < 1.0
     assert r.metrics["saturation_fraction"] == 0.0
-    # the applied thrust in every sample: inside the disc, turning at most 20 deg/s
-    n_prop = r.inputs.shape[1] // 2
-    f = np.hypot(r.inputs[:, :n_prop], r.inputs[:, n_prop:])
-    assert f.max() <= 500.0 * (1 + 1e-12)
-    mu = np.arctan2(r.inputs[:, n_prop:], r.inputs[:, :n_prop])
-    turn = np.abs((np.diff(mu, axis=0) + np.pi) % (2 * np.pi) - np.pi)
-    both = (f[1:] > 1e-3) & (f[:-1] > 1e-3)
-    both[0] = False  # t = 0: the actuators start at the first command
-    assert turn[both].max() <= math.radians(20.0) * 0.01 * (1 + 1e-9)
+    _assert_within_limits(r)
 
 
 def test_the_limits_hold_in_every_sample_of_the_boxs_worst_starts(reference_data):
@@ -388,12 +395,4 @@ def test_the_limits_hold_in_every_sample_of_the_boxs_worst_starts(reference_data
     for _, st in starts.loc[hard.nlargest(4).index].iterrows():
         r = simulate(m, table, basis, start_case(CaseOptions.from_dict(SEC_MPC), st, 60.0))
         assert r.status == "ok"
-        n_prop = r.inputs.shape[1] // 2
-        f = np.hypot(r.inputs[:, :n_prop], r.inputs[:, n_prop:])
-        assert f.max() <= 500.0 * (1 + 1e-12)
-        mu = np.arctan2(r.inputs[:, n_prop:], r.inputs[:, :n_prop])
-        turn = np.abs((np.diff(mu, axis=0) + np.pi) % (2 * np.pi) - np.pi)
-        both = (f[1:] > 1e-3) & (f[:-1] > 1e-3)
-        both[0] = False
-        assert turn[both].max() <= math.radians(20.0) * 0.01 * (1 + 1e-9)
-        assert turn[both].max() > 0.5 * math.radians(20.0) * 0.01  # the servos did work
+        assert _assert_within_limits(r) > 0.5 * math.radians(20.0) * 0.01  # servos worked
