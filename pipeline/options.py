@@ -1184,7 +1184,7 @@ class RecordingOptions:
     trajectory_rate_hz: float = 2.0
     series_rate_hz: float | None = 10.0
     quantize: bool = True
-    comparison: tuple[str, ...] = ("ttc", "sec", "sec_lqr")
+    comparison: tuple[str, ...] = ("ttc", "sec", "sec_lqr", "sec_robust", "sec_mpc")
 
     def __post_init__(self) -> None:
         for name in ("exaggeration", "mesh_rate_hz", "arrow_m_per_N", "trajectory_rate_hz",

@@ -23,7 +23,7 @@ def _cfg() -> dict:
 def test_every_closed_loop_case_a_dataset_runs_gets_it_by_default():
     cfg = _cfg()
     assert list(roa_cases(dataset_config(cfg, "skyship_b"), "skyship_b")) == [
-        "sec", "sec_lqr", "sec_robust", "sec_robust_rest", "ttc"]
+        "sec", "sec_lqr", "sec_mpc", "sec_mpc_rest", "sec_robust", "sec_robust_rest", "ttc"]
     ref = roa_cases(dataset_config(cfg, "reference"), "reference")
     closed = sorted(n for n, c in cfg["cases"].items() if c["controller"] != "open_loop")
     assert list(ref) == closed and "open_loop_low" not in ref

@@ -105,11 +105,12 @@ def test_every_propeller_thrusts(vehicle_data):
     assert f.min() >= USED * f.max(), f
 
 
-REFUSED = {3: ("sec_robust", "destabilises the modes")}
+REFUSED = {3: (("sec_robust", "sec_mpc"), "destabilises the modes")}
 """Propeller counts whose vehicle a controller refuses at setup with a stated reason (case
 prefix, reason): with three propellers (six thrust components for six rigid degrees of
 freedom) there is no internal thrust to bias, and the residualised design's gains at the
-track's speed destabilise the modes (docs/simulation.md, the robust law)."""
+track's speed destabilise the modes (docs/simulation.md, the robust law; the MPC predicts
+on the same residualised design)."""
 
 
 @pytest.mark.parametrize("case", sorted(CFG["cases"]))

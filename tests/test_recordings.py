@@ -529,7 +529,7 @@ def test_comparison_cases_are_checked_against_the_dataset(recording, compared, t
     from pipeline.recordings.stage import comparison_of
 
     cfg = dataset_config(load_config(REPO / "config.yaml"), "skyship_b")
-    assert comparison_of(cfg, "skyship_b") == ("ttc", "sec", "sec_lqr")
+    assert comparison_of(cfg, "skyship_b") == ("ttc", "sec", "sec_lqr", "sec_robust", "sec_mpc")
     bad = {**cfg, "recordings": {"comparison": ["ttc", "sec_pitch", "sec"]}}
     with pytest.raises(ConfigError, match=r"skyship_b.*\['sec_pitch'\].*does not run"):
         comparison_of(bad, "skyship_b")
