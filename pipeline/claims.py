@@ -628,7 +628,7 @@ def _fit(basis) -> Claim:
             return _untestable("no modal basis")
         shapes = sorted({str(r.get("mount_shapes", "") or "") for c, r in runs.items()
                          if c in CLAIM_CASES} - {""}) or [PLANT_SHAPES_DEFAULT]
-        found, ok, lost = [], True, []
+        found, ok, lost, counts = [], True, [], []
         for sh in shapes:
             z = zero_rows(basis, sh)
             if z is None:
@@ -636,13 +636,13 @@ def _fit(basis) -> Claim:
                 continue
             found.append(f"plant ({sh}): {', '.join(z) or 'none'}")
             ok = ok and set(z) == paper
+            counts.append(len(z))
         text = "; ".join(found + [f"controllers' model ({model}): "
                                   f"{', '.join(names) or 'none'}"])
         if lost:
             return _untestable(f"the basis has no {', '.join(lost)} shapes at the mounts",
                                text=text)
-        n = min(len(zero_rows(basis, sh)) for sh in shapes)
-        return _judged(ok, float(n), text, note="" if ok else (
+        return _judged(ok, float(min(counts)), text, note="" if ok else (
             "the controllers' axis-sampled model has them, by construction (no x or z "
             "component of lateral bending on the axis); on the plant's outrigger mounts "
             "differential x-thrust bends the hull laterally (u_x = -y w'): the spillover"

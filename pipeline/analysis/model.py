@@ -143,14 +143,14 @@ class Operating:
     p0: np.ndarray
     x_trim: np.ndarray      # plant layout, position on the track at T_LIN
     T_trim: np.ndarray      # (2 n_prop,) T_xz
+    T_act: np.ndarray       # (2 n_prop,) the actuators' thrust at the trim: T_trim plus the
+    #                         law's thrust bias (the law holds it there; pipeline.sim.lqr)
     trim_residual: float
     layout: ControllerLayout
     modes: list[str]
     sat: np.ndarray = field(default_factory=lambda: np.zeros(0))  # entry flags (saturated)
     warm: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_prop, 2) warm start
     scratch: tuple | None = None  # (control, allocation) scratch, reused (reset per call)
-    T_act: np.ndarray | None = None  # (2 n_prop,) the actuators' thrust at the trim: T_trim
-    #                                  plus the law's thrust bias (None: T_trim)
 
     @property
     def nq(self) -> int:
@@ -237,13 +237,13 @@ def operating_point(vehicle, table, basis, case: CaseOptions, speed: float, lqr_
     x[:3] = p0 + v_ref * T_LIN
     modes = list(map(str, basis["mode"].values)) if s.plant.structure.K.shape[0] else []
     T_trim = np.concatenate([tr.Tv[:, 0], tr.Tv[:, 1]])
-    bias = getattr(s.design, "bias", None)  # the law holds it at the trim (pipeline.sim.lqr)
+    bias = getattr(s.design, "bias", None)
     return Operating(speed=float(speed), plant=s.plant, ctrl=ctrl, law=str(rc.law),
                      Ts=float(cv.Ts_s), n_sub=int(cv.substeps), psi=float(rc.psi_ref_rad),
                      v_ref=v_ref, p0=p0, x_trim=x,
-                     T_trim=T_trim,
+                     T_trim=T_trim, T_act=T_trim if bias is None else T_trim + bias,
                      trim_residual=tr.relative_residual(), layout=controller_layout(ctrl, modes),
-                     modes=modes, T_act=None if bias is None else T_trim + bias)
+                     modes=modes)
 
 
 # --- the nonlinear maps ------------------------------------------------------------
@@ -283,9 +283,8 @@ def controller_eval(op: Operating, x: np.ndarray, c: np.ndarray):
     if op.warm.size:
         state.T[:] = op.warm
     else:
-        Ta = op.T_trim if op.T_act is None else op.T_act
-        state.T[:, 0] = Ta[:n_prop]
-        state.T[:, 1] = Ta[n_prop:]
+        state.T[:, 0] = op.T_act[:n_prop]
+        state.T[:, 1] = op.T_act[n_prop:]
     out = control_step(ctrl, T_LIN, x, state, cs, als)
     Tv = out.Tv
     Fo = generalized_forces(ctrl.model, T_LIN, x, Tv, MODELLED)
@@ -480,7 +479,7 @@ def _initial_c(op: Operating, e: np.ndarray) -> np.ndarray:
     c = np.zeros(lay.nc)
     c[:lay.n_obs] = xi[:lay.n_obs]
     if lay.n_act:
-        c[lay.n_obs + lay.n_int:] = op.T_trim if op.T_act is None else op.T_act
+        c[lay.n_obs + lay.n_int:] = op.T_act
     return c
 
 

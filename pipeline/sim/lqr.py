@@ -278,6 +278,13 @@ def design(plant, speed: float, psi: float, w: LQRWeights = DEFAULT_WEIGHTS,
                      basis=V, Q=Q, R=R, bias=bias, bias_ratio=ratio)
 
 
+def modal_states(nq: int) -> np.ndarray:
+    """The indices of the modal displacements and rates in the error state z = [p, Theta,
+    q, v, omega, q_dot] (2 (6 + nq)): the fast states of the residualised designs."""
+    n = N_RIGID + nq
+    return np.r_[N_RIGID:n, n + N_RIGID:2 * n]
+
+
 def residualize(A: np.ndarray, B: np.ndarray, fast: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The slow subsystem of x' = A x + B u with the states ``fast`` at their quasi-static
@@ -299,8 +306,7 @@ def _residualized(plant, w, A, B, Aa, Ba, Q, R, zt, Tt, e, ni, integral, speed, 
     integral) from the residualised model, zero on the modes."""
     nq, _ = sizes(plant)
     n = A.shape[0]
-    fast = np.r_[N_RIGID:N_RIGID + nq, n - nq:n]
-    Ar, Br, slow = residualize(Aa, Ba, fast)
+    Ar, Br, slow = residualize(Aa, Ba, modal_states(nq))
     V, Kr, cl, unc = _regulate_controllable(Ar, Br, Q[np.ix_(slow, slow)], R)
     Ka = np.zeros((B.shape[1], n + ni))
     Ka[:, slow] = Kr

@@ -49,7 +49,7 @@ import scipy.linalg as sla
 
 from ..core.codes import N_RIGID
 from ..core.jit import helper, wrapper
-from .lqr import controllable_basis, residualize
+from .lqr import controllable_basis, modal_states, residualize
 
 
 @dataclass(frozen=True)
@@ -178,8 +178,7 @@ def design(lqr_design, Minv: np.ndarray, phi: np.ndarray, tau_f: float, horizon:
         # two time scales, as the LQR's residualised design: the prediction on the modes'
         # quasi-static solution (pipeline.sim.lqr.residualize), the plan blind to the
         # modal states (their columns of F are zero)
-        fast = np.r_[N_RIGID:n, n + N_RIGID:n2]
-        Ar, BEr, slow = residualize(Ac, np.hstack([Bc, Ec]), fast)
+        Ar, BEr, slow = residualize(Ac, np.hstack([Bc, Ec]), modal_states(nq))
         Vr = controllable_basis(Ar, BEr[:, :m])
         W = np.zeros((ns, Vr.shape[1]))
         W[slow] = Vr
